@@ -1,0 +1,5 @@
+import sys
+
+from modarm.cli import main
+
+sys.exit(main())

@@ -1,0 +1,50 @@
+"""Plain NumPy reference kinematics: readable, batched, and the oracle for the fast kernels.
+
+Everything here follows :mod:`modarm.kinematics.dh`'s convention. ``q`` is over the free
+joints, shape ``(..., chain.dof)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from modarm.kinematics.dh import DHChain, dh_matrix
+
+
+def fk_frames_ref(chain: DHChain, q) -> np.ndarray:
+    """World poses of frames 0..n: (..., dof) -> (..., n + 1, 4, 4).
+
+    Frame 0 is ``world_T_base``; frame i is ``world_T_base A_1 ... A_i``.
+    """
+    qf = chain.full_q(q)
+    theta = qf + chain.theta_offset
+    A = dh_matrix(theta, chain.d, chain.a, chain.alpha)  # (..., n, 4, 4)
+    batch = qf.shape[:-1]
+    out = np.empty(batch + (chain.n + 1, 4, 4))
+    T = np.broadcast_to(chain.world_T_base, batch + (4, 4))
+    out[..., 0, :, :] = T
+    for i in range(chain.n):
+        T = T @ A[..., i, :, :]
+        out[..., i + 1, :, :] = T
+    return out
+
+
+def fk_ref(chain: DHChain, q) -> np.ndarray:
+    """World pose of the tool: (..., dof) -> (..., 4, 4)."""
+    return fk_frames_ref(chain, q)[..., -1, :, :] @ chain.n_T_tool
+
+
+def jacobian_ref(chain: DHChain, q) -> np.ndarray:
+    """Geometric Jacobian at the tool point in world axes, rows ``[v; w]``: (..., 6, dof).
+
+    Column j (free joint j, about axis z_{j-1}): ``[z x (p_tool - o), z]``.
+    """
+    F = fk_frames_ref(chain, q)
+    p_tool = (F[..., -1, :, :] @ chain.n_T_tool)[..., :3, 3]
+    idx = chain.free  # joint i rotates about z of frame i (0-based: frame index i)
+    Fj = np.take(F, idx, axis=-3)  # (..., dof, 4, 4)
+    z = Fj[..., :3, 2]
+    o = Fj[..., :3, 3]
+    v = np.cross(z, p_tool[..., None, :] - o)
+    J = np.concatenate([v, z], axis=-1)  # (..., dof, 6)
+    return np.swapaxes(J, -1, -2)
