@@ -1,0 +1,269 @@
+"""The module model of DESIGN.md: an assembly as a product of transforms, and its D-H chain.
+
+Every module is a product of elementary transforms from one interface frame to the next
+(``S = [[0,0,1],[0,-1,0],[1,0,0]]``, q the module joint angle)::
+
+    link L, orientation k : Tz(L) Rz(360 k / R)
+    joint type 0 (roll)   : Tz(l1) Rz(q) Tz(d + l2)
+    joint type 1 (turret) : Rz(q) Tz(d) S Tz(l1 + l2)
+    joint type 2 (elbow)  : Tz(l1) S Rz(q) Tz(d + l2)
+    joint type 3 (pivot)  : Tz(l1) S Rz(q) Tz(d) S Tz(l2)
+    wrist                 : Tz(l1) Rz(q1) S Rz(q2) S Rz(q3) Tz(l2)
+
+:func:`module_ops` turns an assembly into that list of operations; from it come the direct
+forward kinematics (:func:`module_fk`, the test oracle), the module skeleton used for
+collisions (:func:`module_skeleton`, :func:`skeleton_anchors`) and the standard D-H chain
+(:func:`to_dh`). The D-H frames are placed on the joint axes found at q = 0: the common
+normal of consecutive axes, or, for parallel axes, the normal through the next joint's
+physical point (which gives the paper's d1 = 1.1 in Table 2); frame n sits at the foot of
+the tool point on the last axis (d7 = 0.05 in Table 2).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from modarm.assembly.assembly import Assembly
+from modarm.geometry.rotations import hom_rot_z, trans_z
+from modarm.kinematics.dh import DHChain
+
+#: The swap S of DESIGN.md as a 4x4 transform (a rotation: S S = I).
+S4 = np.array([[0.0, 0, 1, 0], [0, -1, 0, 0], [1, 0, 0, 0], [0, 0, 0, 1]])
+
+_EPS = 1e-9
+
+
+def module_ops(assembly: Assembly, catalog) -> list[tuple]:
+    """The assembly as elementary operations, base to tool.
+
+    Returns a list of ``("T", length)``, ``("R", angle_rad)``, ``("S",)`` and ``("J", i)``
+    (rotation by the module joint angle of joint i, 0-based over all n joints).
+    """
+    ops: list[tuple] = []
+    j = 0
+    R = catalog.orientations
+    for row in assembly.rows:
+        ops.append(("T", float(catalog.link(row.link).length)))
+        if row.orientation % R:
+            ops.append(("R", 2.0 * math.pi * row.orientation / R))
+        if row.is_wrist:
+            w = catalog.wrist(row.joint)
+            ops += [("T", w.l1), ("J", j), ("S",), ("J", j + 1), ("S",), ("J", j + 2),
+                    ("T", w.l2)]
+            j += 3
+            continue
+        m = catalog.joint(row.joint)
+        if m.type == 0:
+            ops += [("T", m.l1), ("J", j), ("T", m.d + m.l2)]
+        elif m.type == 1:
+            ops += [("J", j), ("T", m.d), ("S",), ("T", m.l1 + m.l2)]
+        elif m.type == 2:
+            ops += [("T", m.l1), ("S",), ("J", j), ("T", m.d + m.l2)]
+        elif m.type == 3:
+            ops += [("T", m.l1), ("S",), ("J", j), ("T", m.d), ("S",), ("T", m.l2)]
+        else:  # validated at the boundary; this is a programming error
+            raise ValueError(f"unknown joint type {m.type}")
+        j += 1
+    return ops
+
+
+def joint_limits(assembly: Assembly, catalog) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper limits of the module joint angles in radians, each shape (n,)."""
+    lo, hi = [], []
+    for row in assembly.rows:
+        if row.is_wrist:
+            lim = catalog.wrist(row.joint).limits
+            lo += list(lim[:, 0])
+            hi += list(lim[:, 1])
+        else:
+            m = catalog.joint(row.joint)
+            lo.append(m.th_min)
+            hi.append(m.th_max)
+    return np.array(lo), np.array(hi)
+
+
+def _walk(ops, world_T_base, q=None):
+    """Yield (op, world_T_current after op) walking the chain; batched over q (..., n)."""
+    if q is None:
+        T = np.array(world_T_base, dtype=float)
+    else:
+        q = np.asarray(q, dtype=float)
+        T = np.broadcast_to(np.asarray(world_T_base, dtype=float), q.shape[:-1] + (4, 4))
+    for op in ops:
+        kind = op[0]
+        if kind == "T":
+            T = T @ trans_z(op[1])
+        elif kind == "R":
+            T = T @ hom_rot_z(op[1])
+        elif kind == "S":
+            T = T @ S4
+        elif q is not None:
+            c, s = np.cos(q[..., op[1]]), np.sin(q[..., op[1]])
+            Rz = np.zeros(q.shape[:-1] + (4, 4))
+            Rz[..., 0, 0] = c
+            Rz[..., 0, 1] = -s
+            Rz[..., 1, 0] = s
+            Rz[..., 1, 1] = c
+            Rz[..., 2, 2] = 1.0
+            Rz[..., 3, 3] = 1.0
+            T = T @ Rz
+        yield op, T
+
+
+def module_fk(assembly: Assembly, catalog, q, world_T_base=None) -> np.ndarray:
+    """Tool pose by direct composition of the module transforms: (..., n) -> (..., 4, 4)."""
+    base = np.eye(4) if world_T_base is None else world_T_base
+    T = None
+    for _, T in _walk(module_ops(assembly, catalog), base, q):
+        pass
+    return T
+
+
+def module_skeleton(assembly: Assembly, catalog, q, world_T_base=None) -> np.ndarray:
+    """The module skeleton polyline: (..., n) -> (..., P, 3).
+
+    The base interface origin, then a point after every non-zero translation (each link's
+    segment; each joint module's l1, d and l2 segments; the wrist's l1 to the wrist centre and
+    l2 to the tool point).
+    """
+    base = np.eye(4) if world_T_base is None else np.asarray(world_T_base, dtype=float)
+    q = np.asarray(q, dtype=float)
+    pts = [np.broadcast_to(base[:3, 3], q.shape[:-1] + (3,))]
+    for op, T in _walk(module_ops(assembly, catalog), base, q):
+        if op[0] == "T" and op[1] != 0.0:
+            pts.append(T[..., :3, 3])
+    return np.stack(pts, axis=-2)
+
+
+def _clean(x: float) -> float:
+    """Drop floating dust: round to 12 decimals (|x| < 1e-12 -> 0).
+
+    Sums of catalog lengths such as 0.1 + 0.3 + 0.1 + 1.2 + 0.1 carry ~1e-16 of rounding;
+    this keeps D-H tables equal to the paper's decimals (a change below 5e-13).
+    """
+    return 0.0 if abs(x) < 1e-12 else round(float(x), 12)
+
+
+def to_dh(assembly: Assembly, catalog, world_T_base=None) -> DHChain:
+    """The standard D-H chain of an assembly (DESIGN.md's convention), with joint limits.
+
+    The chain's forward kinematics equals :func:`module_fk` for every q (tested), and the
+    tool frame of the chain is the module chain's final interface frame.
+    """
+    base = np.eye(4) if world_T_base is None else np.asarray(world_T_base, dtype=float)
+    ops = module_ops(assembly, catalog)
+    axes = []  # (point, direction) of each joint axis at q = 0, world frame
+    T_end = base
+    for op, T in _walk(ops, base):
+        if op[0] == "J":
+            axes.append((T[:3, 3].copy(), T[:3, 2].copy()))
+        T_end = T
+    n = len(axes)
+    if n == 0:
+        raise ValueError("assembly has no joints")
+
+    # frame 0: z along axis 1, origin at the foot of the base origin, x from the base x
+    p1, z = axes[0]
+    b = base[:3, 3]
+    O = p1 + np.dot(b - p1, z) * z
+    x = base[:3, 0] - np.dot(base[:3, 0], z) * z
+    if np.linalg.norm(x) < 1e-6:
+        x = base[:3, 1] - np.dot(base[:3, 1], z) * z
+    x = x / np.linalg.norm(x)
+    F = [_frame(x, z, O)]
+    d, a, alpha, off = [], [], [], []
+    for i in range(n):
+        if i + 1 < n:
+            p, zn = axes[i + 1]
+            cr = np.cross(z, zn)
+            if np.linalg.norm(cr) < _EPS:  # parallel: normal through the next joint's point
+                c_next = p
+                c = O + np.dot(p - O, z) * z
+            else:  # closest points of the two axis lines
+                w0 = O - p
+                bb = np.dot(z, zn)
+                dd, ee = np.dot(z, w0), np.dot(zn, w0)
+                den = 1.0 - bb * bb
+                c = O + ((bb * ee - dd) / den) * z
+                c_next = p + ((ee - bb * dd) / den) * zn
+        else:  # last frame: at the foot of the tool point on the last axis
+            zn = z
+            cr = np.zeros(3)
+            c_next = T_end[:3, 3]
+            c = O + np.dot(c_next - O, z) * z
+        v = c_next - c
+        ai = np.linalg.norm(v)
+        if ai > _EPS:
+            xn = v / ai
+        elif np.linalg.norm(cr) > _EPS:
+            xn = cr / np.linalg.norm(cr)
+        else:
+            xn = x
+            ai = 0.0
+        al = math.atan2(np.dot(np.cross(z, zn), xn), np.dot(z, zn))
+        if abs(abs(al) - math.pi) < 1e-12:
+            al = math.pi
+        th = math.atan2(np.dot(np.cross(x, xn), z), np.dot(x, xn))
+        d.append(_clean(np.dot(c - O, z)))
+        a.append(_clean(ai))
+        alpha.append(_clean(al))
+        off.append(_clean(th))
+        # the frame origin sits exactly c + a x (== c_next up to rounding)
+        O = c + ai * xn
+        x, z = xn, zn
+        F.append(_frame(x, z, O))
+    n_T_tool = np.linalg.inv(F[-1]) @ T_end
+    n_T_tool[np.abs(n_T_tool) < 1e-12] = 0.0
+    F0 = F[0]
+    q_min, q_max = joint_limits(assembly, catalog)
+    return DHChain(d=d, a=a, alpha=alpha, theta_offset=off, q_min=q_min, q_max=q_max,
+                   world_T_base=F0, n_T_tool=n_T_tool, name=str(assembly))
+
+
+def _frame(x, z, o):
+    T = np.eye(4)
+    T[:3, 0] = x
+    T[:3, 1] = np.cross(z, x)
+    T[:3, 2] = z
+    T[:3, 3] = o
+    return T
+
+
+def skeleton_anchors(assembly: Assembly, catalog, world_T_base=None, chain: DHChain | None = None):
+    """Skeleton points attached to D-H frames, for fast skeletons from ``fk_frames``.
+
+    Returns
+    -------
+    frame_index : ndarray of int, shape (P,)
+        The D-H frame (0..n) each skeleton point moves with.
+    local_points : ndarray, shape (P, 3)
+        The point in that frame, so that the world point is
+        ``fk_frames(chain, q)[..., frame_index[k], :, :] @ [local_points[k], 1]``.
+    """
+    base = np.eye(4) if world_T_base is None else np.asarray(world_T_base, dtype=float)
+    if chain is None:
+        chain = to_dh(assembly, catalog, base)
+    from modarm.kinematics.reference import fk_frames_ref
+
+    F0 = fk_frames_ref(chain, np.zeros(chain.dof))  # frames at q = 0
+    Finv = np.linalg.inv(F0)
+    idx = [0]
+    pts = [base[:3, 3]]
+    joints_seen = 0
+    for op, T in _walk(module_ops(assembly, catalog), base):
+        if op[0] == "J":
+            joints_seen = op[1] + 1
+        elif op[0] == "T" and op[1] != 0.0:
+            idx.append(joints_seen)
+            pts.append(T[:3, 3].copy())
+    idx = np.array(idx, dtype=np.int64)
+    local = np.array([(Finv[i] @ np.append(p, 1.0))[:3] for i, p in zip(idx, pts)])
+    return idx, local
+
+
+def skeleton_from_frames(frames, frame_index, local_points) -> np.ndarray:
+    """World skeleton points from D-H frames (..., n+1, 4, 4) and anchors -> (..., P, 3)."""
+    F = np.take(np.asarray(frames), frame_index, axis=-3)  # (..., P, 4, 4)
+    return np.einsum("...ij,...j->...i", F[..., :3, :3], local_points) + F[..., :3, 3]
