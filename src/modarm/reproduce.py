@@ -37,7 +37,7 @@ def collect(modules=CLAIM_MODULES):
         try:
             mod = importlib.import_module(name)
         except ModuleNotFoundError as exc:
-            if exc.name == name:
+            if exc.name and (name == exc.name or name.startswith(exc.name + ".")):
                 continue
             raise
         fns.extend(mod.CLAIMS)

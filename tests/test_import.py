@@ -1,0 +1,64 @@
+"""Importing modarm has no side effects (STYLE.md principle 10) and layers stay ordered."""
+
+import pkgutil
+import subprocess
+import sys
+
+import modarm
+
+CHECK = r"""
+import os, socket, sys, builtins
+opened = []
+real_open = builtins.open
+def spy_open(file, mode="r", *a, **k):
+    if any(c in mode for c in "wax+"):
+        opened.append(file)
+    return real_open(file, mode, *a, **k)
+builtins.open = spy_open
+def no_net(*a, **k):
+    raise AssertionError("network touched at import")
+socket.socket.connect = no_net
+socket.create_connection = no_net
+import modarm, modarm.cli
+modarm.cli.build_parser()
+bad = [m for m in ("matplotlib", "matplotlib.pyplot", "dask", "pinocchio", "yourdfpy")
+       if m in sys.modules]
+assert not bad, bad
+assert not opened, opened
+print("clean")
+"""
+
+
+def test_import_has_no_side_effects(tmp_path):
+    home = tmp_path / "home"
+    home.mkdir()
+    work = tmp_path / "work"
+    work.mkdir()
+    r = subprocess.run([sys.executable, "-c", CHECK], capture_output=True, text=True,
+                       cwd=work, env={"PATH": "", "HOME": str(home), "MPLBACKEND": ""})
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "clean"
+    assert list(work.iterdir()) == [], "import wrote files in the working directory"
+    assert list(home.iterdir()) == [], "import wrote files in the home directory"
+
+
+def test_every_module_imports_and_layers_hold():
+    """Import every module; kinematics knows nothing of tasks, annealing nothing of robots."""
+    import importlib
+
+    names = [m.name for m in pkgutil.walk_packages(modarm.__path__, "modarm.")
+             if not m.name.endswith("__main__")]
+    assert len(names) > 20
+    for name in names:
+        importlib.import_module(name)
+    for name in names:
+        parts = name.split(".")
+        if len(parts) < 2:
+            continue
+        src = open(importlib.import_module(name).__file__).read()
+        if parts[1] == "kinematics":
+            for banned in ("modarm.task", "modarm.assembly", "modarm.design", "modarm.faults"):
+                assert banned not in src, f"{name} imports {banned}"
+        if name == "modarm.design.annealing":
+            for banned in ("modarm.kinematics", "modarm.assembly", "modarm.task"):
+                assert banned not in src, f"annealing knows of robots: {banned}"
