@@ -212,10 +212,13 @@ def _chol_solve(A, b, m):
 def isotropy_one(J):
     """Measure of isotropy of one J (m, n): ``det(J J^T)^(1/m) / (trace(J J^T) / m)``.
 
-    Uses a pivot-free Cholesky of ``J J^T``; 0 when ``J J^T`` is singular (to round-off).
+    Uses a pivot-free Cholesky of ``J J^T``; 0 when ``J J^T`` is singular (to round-off)
+    and when m > n.
     """
     m = J.shape[0]
     n = J.shape[1]
+    if n < m:
+        return 0.0
     A = np.empty((m, m))
     tr = 0.0
     for i in range(m):

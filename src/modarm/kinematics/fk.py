@@ -29,7 +29,8 @@ def as_flat_q(chain: DHChain, q) -> tuple[np.ndarray, tuple[int, ...]]:
         raise RequestError(f"q must have shape (..., {chain.dof}) for this chain "
                            f"({chain.dof} free joints), got shape {q.shape}")
     batch = q.shape[:-1]
-    return np.ascontiguousarray(q.reshape(-1, chain.dof)), batch
+    N = int(np.prod(batch, dtype=np.int64))
+    return np.ascontiguousarray(q.reshape(N, chain.dof)), batch
 
 
 def fk(chain: DHChain, q) -> np.ndarray:
