@@ -10,11 +10,19 @@ from __future__ import annotations
 
 import os
 
-from modarm.task.model import (JOINT_TYPES, Box, Catalog, JointModule, LinkModule, Task,
-                               TaskOptions, TaskPoint, WristModule)
+from modarm.task.model import (
+    JOINT_TYPES,
+    Box,
+    Catalog,
+    JointModule,
+    LinkModule,
+    Task,
+    TaskOptions,
+    TaskPoint,
+    WristModule,
+)
 from modarm.task.paper_format import format_paper, parse_paper, read_paper, write_paper
-from modarm.task.toml_format import (format_toml, looks_like_toml, parse_toml, read_toml,
-                                     write_toml)
+from modarm.task.toml_format import format_toml, looks_like_toml, parse_toml, read_toml, write_toml
 from modarm.task.validate import read_text, validate_task
 
 

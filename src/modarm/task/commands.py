@@ -25,7 +25,6 @@ def summary(task, fmt: str) -> str:
     o = task.options
     types = Counter(j.type for j in cat.joints)
     by_type = ", ".join(f"{types[k]} {name}" for k, name in JOINT_TYPES.items() if types[k])
-    plural = lambda n, word: f"{n} {word}" + ("" if n == 1 else "s")  # noqa: E731
     fault = (f"order {o.fault_tolerance} ({o.fault_tolerance_mode})" if o.fault_tolerance
              else "none")
     rows = [
@@ -46,8 +45,8 @@ def summary(task, fmt: str) -> str:
         ("fault tolerance", fault),
     ]
     width = max(len(k) for k, _ in rows)
-    lines = [f"{task.source}: valid task ({fmt} format), "
-             f"{plural(len(cat.links) + len(cat.joints) + len(cat.wrists), 'module')}"]
+    n_modules = len(cat.links) + len(cat.joints) + len(cat.wrists)
+    lines = [f"{task.source}: valid task ({fmt} format), {n_modules} modules"]
     lines += [f"  {k.ljust(width)}  {val}" for k, val in rows]
     return "\n".join(lines)
 

@@ -35,8 +35,16 @@ import re
 
 from modarm.errors import RequestError, TaskFileError
 from modarm.task import validate as v
-from modarm.task.model import Box, Catalog, JointModule, LinkModule, Task, TaskOptions, \
-    TaskPoint, WristModule
+from modarm.task.model import (
+    Box,
+    Catalog,
+    JointModule,
+    LinkModule,
+    Task,
+    TaskOptions,
+    TaskPoint,
+    WristModule,
+)
 from modarm.task.validate import Where
 
 #: Characters separating tokens on a line (ASCII whitespace only: anything else is garbage).
@@ -73,7 +81,7 @@ class _Rows:
         line, tokens = self._take(what)
         where = Where(self.file, line)
         if len(tokens) != 1:
-            got = f"{len(tokens)} numbers {show_tokens(tokens)}"
+            got = _n_numbers(tokens)
             if self.last is not None and len(tokens) == self.last[1]:
                 kind, _, count, count_line = self.last
                 got += (f": more {kind} rows than the count {count} on line {count_line}")
@@ -88,11 +96,12 @@ class _Rows:
         v.check_count(count, where, what_count)
         rows = []
         for _ in range(count):
-            expected = f"a {kind} row: {len(columns)} numbers ({' '.join(columns)})"
+            article = "an" if kind[0] in "aeiou" else "a"
+            expected = f"{article} {kind} row: {len(columns)} numbers ({' '.join(columns)})"
             line, tokens = self._take(expected)
             row_where = Where(self.file, line)
             if len(tokens) != len(columns):
-                got = f"{len(tokens)} numbers {show_tokens(tokens)}"
+                got = _n_numbers(tokens)
                 if len(tokens) == 1:
                     got += f" (fewer {kind} rows than the count {count} on line {where.line}?)"
                 row_where.fail(None, expected, got)
@@ -116,6 +125,10 @@ def show_tokens(tokens: list[str]) -> str:
     return v.show(" ".join(tokens))
 
 
+def _n_numbers(tokens: list[str]) -> str:
+    return f"{len(tokens)} number{'' if len(tokens) == 1 else 's'} {show_tokens(tokens)}"
+
+
 def _floats(tokens: list[str], names: tuple[str, ...], where: Where, kind: str) -> list[float]:
     return [v.parse_float(t, where, f"{kind} {n}") for t, n in zip(tokens, names)]
 
@@ -135,6 +148,7 @@ def parse_paper(text: str, source: str = "<string>") -> Task:
     TaskFileError
         For any malformed or invalid content, with the line it is on.
     """
+    text = text.removeprefix("\ufeff")  # a UTF-8 byte order mark is harmless
     if not text.strip():
         raise TaskFileError(source, None, "a task file", "an empty file")
     rows = _Rows(text, source)

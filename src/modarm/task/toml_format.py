@@ -68,8 +68,16 @@ from typing import Any
 
 from modarm.errors import TaskFileError
 from modarm.task import validate as v
-from modarm.task.model import Box, Catalog, JointModule, LinkModule, Task, TaskOptions, \
-    TaskPoint, WristModule
+from modarm.task.model import (
+    Box,
+    Catalog,
+    JointModule,
+    LinkModule,
+    Task,
+    TaskOptions,
+    TaskPoint,
+    WristModule,
+)
 from modarm.task.paper_format import write_text_atomic
 from modarm.task.validate import Where
 
@@ -209,6 +217,7 @@ def parse_toml(text: str, source: str = "<string>") -> Task:
         For TOML syntax errors (with tomllib's line), unknown or missing keys, values of the
         wrong type and every rule of :mod:`modarm.task.validate`.
     """
+    text = text.removeprefix("\ufeff")  # a UTF-8 byte order mark is harmless
     file = source
     if not text.strip():
         raise TaskFileError(file, None, "a task file", "an empty file")
@@ -406,12 +415,12 @@ def format_toml(task: Task) -> str:
     out += ["", "[options]",
             f"tolerance_position = {_f(o.tolerance_position)}",
             f"tolerance_angle_deg = {_f(o.tolerance_angle_deg)}",
-            f"characteristic_length = {_f(o.characteristic_length)}"
-            "  # divides the Jacobian's position rows",
+            (f"characteristic_length = {_f(o.characteristic_length)}"
+             "  # divides the Jacobian's position rows"),
             f"link_radius = {_f(o.link_radius)}",
             f"base_pose = {_arr(o.base_pose)}  # x y z Xrot Yrot Zrot",
-            f"first_joint_vertical = {'true' if o.first_joint_vertical else 'false'}"
-            "  # first joint module of type 0 or 1",
+            (f"first_joint_vertical = {'true' if o.first_joint_vertical else 'false'}"
+             "  # first joint module of type 0 or 1"),
             f"isotropy_measure = {_s(o.isotropy_measure)}  # or \"sigma_ratio\"",
             f"fault_tolerance = {o.fault_tolerance}  # order k (0: none)",
             f"fault_tolerance_mode = {_s(o.fault_tolerance_mode)}  # \"general\" or \"task\""]

@@ -34,8 +34,16 @@ from dataclasses import dataclass, field
 from typing import NoReturn
 
 from modarm.errors import TaskFileError
-from modarm.task.model import JOINT_TYPES, Box, JointModule, LinkModule, Task, TaskOptions, \
-    TaskPoint, WristModule
+from modarm.task.model import (
+    JOINT_TYPES,
+    Box,
+    JointModule,
+    LinkModule,
+    Task,
+    TaskOptions,
+    TaskPoint,
+    WristModule,
+)
 
 #: Allowed values of the string options.
 ISOTROPY_MEASURES = ("isotropy", "sigma_ratio")
@@ -114,7 +122,8 @@ def read_text(path: str | os.PathLike) -> str:
     """
     file = os.fspath(path)
     try:
-        data = open(file, "rb").read()
+        with open(file, "rb") as fh:
+            data = fh.read()
     except FileNotFoundError:
         raise TaskFileError(file, None, "an existing task file", "no such file") from None
     except IsADirectoryError:
@@ -130,8 +139,7 @@ def read_text(path: str | os.PathLike) -> str:
         line = data.count(b"\n", 0, exc.start) + 1
         raise TaskFileError(file, line, "UTF-8 text",
                             f"undecodable byte 0x{data[exc.start]:02x}") from None
-    if text.startswith("\ufeff"):  # a UTF-8 byte order mark is harmless
-        text = text[1:]
+    text = text.removeprefix("\ufeff")  # a UTF-8 byte order mark is harmless
     nul = text.find("\x00")
     if nul >= 0:
         raise TaskFileError(file, text.count("\n", 0, nul) + 1, "text",
@@ -190,10 +198,10 @@ def _positive(value: float, where: Where, what: str, name: str | None) -> None:
 
 
 def _range(lo: float, hi: float, where: Where, what: str, name_lo: str, name_hi: str) -> None:
-    _finite(lo, where, f"{what} minimum", name_lo)
-    _finite(hi, where, f"{what} maximum", name_hi)
+    _finite(lo, where, f"{what} {name_lo}", name_lo)
+    _finite(hi, where, f"{what} {name_hi}", name_hi)
     if lo > hi:
-        where.fail(name_lo, f"{what} minimum <= maximum", f"{show(lo)} > {show(hi)}")
+        where.fail(name_lo, f"{what} {name_lo} <= {name_hi}", f"{show(lo)} > {show(hi)}")
 
 
 def _module_number(number: int, where: Where, kind: str) -> None:
@@ -217,7 +225,8 @@ def check_joint(joint: JointModule, where: Where) -> None:
         where.fail("type", f"joint type ({types})", show(joint.type))
     for name in ("l1", "d", "l2"):
         _length(getattr(joint, name), where, f"joint {name}", name)
-    _range(joint.th_min_deg, joint.th_max_deg, where, "joint limit", "th_min_deg", "th_max_deg")
+    _range(joint.th_min_deg, joint.th_max_deg, where, "joint limits", "th_min_deg",
+           "th_max_deg")
 
 
 def check_wrist(wrist: WristModule, where: Where) -> None:
@@ -229,7 +238,11 @@ def check_wrist(wrist: WristModule, where: Where) -> None:
         where.fail("limits_deg", "three (min, max) pairs of wrist limits",
                    show(wrist.limits_deg))
     for k, (lo, hi) in enumerate(wrist.limits_deg, start=1):
-        _range(lo, hi, where, f"wrist joint {k} limit", "limits_deg", "limits_deg")
+        _finite(lo, where, f"wrist min{k}", "limits_deg")
+        _finite(hi, where, f"wrist max{k}", "limits_deg")
+        if lo > hi:
+            where.fail("limits_deg", f"wrist joint {k} limits min{k} <= max{k}",
+                       f"{show(lo)} > {show(hi)}")
 
 
 def check_unique(numbers: Iterable[tuple[int, Where]], kind: str) -> None:
