@@ -375,6 +375,51 @@ def _errs(e, rows, m):
 
 
 @njit(cache=True)
+def _lm_step(J, e, rows, m, dof, lam, w, A, y, g, dx):
+    """Damped step ``dx = (J^T J + lam I)^-1 J^T e`` over the task rows, columns weighted by
+    ``w`` (0 drops a joint); the m x m form ``J^T (J J^T + lam I)^-1 e`` when m <= dof.
+    Also sets ``g = J^T e``. False if the system is not positive definite."""
+    for j in range(dof):
+        s = 0.0
+        for r in range(m):
+            s += J[rows[r], j] * e[rows[r]]
+        g[j] = s * w[j]
+    if m <= dof:
+        for a_ in range(m):
+            for b_ in range(a_ + 1):
+                s = 0.0
+                for j in range(dof):
+                    s += J[rows[a_], j] * J[rows[b_], j] * w[j]
+                A[a_, b_] = s
+                A[b_, a_] = s
+            A[a_, a_] += lam
+            y[a_] = e[rows[a_]]
+        if not _chol_solve(A, y, m):
+            return False
+        for j in range(dof):
+            s = 0.0
+            for r in range(m):
+                s += J[rows[r], j] * y[r]
+            dx[j] = s * w[j]
+    else:
+        for a_ in range(dof):
+            for b_ in range(a_ + 1):
+                s = 0.0
+                for r in range(m):
+                    s += J[rows[r], a_] * J[rows[r], b_]
+                s *= w[a_] * w[b_]
+                A[a_, b_] = s
+                A[b_, a_] = s
+            A[a_, a_] += lam
+            y[a_] = g[a_]
+        if not _chol_solve(A, y, dof):
+            return False
+        for j in range(dof):
+            dx[j] = y[j]
+    return True
+
+
+@njit(cache=True)
 def ik_solve_one(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, Tt, q_start,
                  rows, max_iter, tol_pos, tol_rot, q_out):
     """Levenberg-Marquardt IK for one target ``Tt`` (4, 4) from one start (dof,).
@@ -382,7 +427,8 @@ def ik_solve_one(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, Tt,
     ``rows`` (m,) int64 are the task rows of ``[vx vy vz wx wy wz]`` to match (e.g.
     ``[0, 1, 2, 3, 4, 5]`` for a pose, ``[0, 1, 5]`` planar pose). Joint limits
     ``q_min``/``q_max`` (dof,) are enforced by projection after every step
-    (:func:`project_angle`). Damping follows Nielsen's gain-ratio rule (Madsen, Nielsen &
+    (:func:`project_angle`) with an active set (a joint on a bound that the step pushes
+    outwards is held for that step). Damping follows Nielsen's gain-ratio rule (Madsen, Nielsen &
     Tingleff, *Methods for non-linear least squares problems*, 2004, Alg. 3.16) with
     ``lambda_0 = 1e-3 max diag(J^T J)``. Writes the final posture to ``q_out`` (dof,) and returns
     ``(success, pos_err, rot_err, iterations)``; one iteration is one FK + Jacobian evaluation
@@ -409,6 +455,7 @@ def ik_solve_one(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, Tt,
     msz = m if m <= dof else dof
     A = np.empty((msz, msz))
     y = np.empty(msz)
+    w = np.empty(dof)
     for j in range(dof):
         q[j] = project_angle(q_start[j], q_min[j], q_max[j])
     frames_into(params, ca, sa, locked, locked_q, base, q, F)
@@ -429,41 +476,22 @@ def ik_solve_one(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, Tt,
     it = 0
     success = pe <= tol_pos and re <= tol_rot
     while not success and it < max_iter:
-        # g = J^T e over the task rows
+        # active set: a joint sitting on a bound that the step would push further out is
+        # held (its column dropped) and the step recomputed, so the others keep converging
         for j in range(dof):
-            s = 0.0
-            for r in range(m):
-                s += J[rows[r], j] * e[rows[r]]
-            g[j] = s
-        if m <= dof:  # (J J^T + lam I) y = e,  dx = J^T y
-            for a_ in range(m):
-                for b_ in range(a_ + 1):
-                    s = 0.0
-                    for j in range(dof):
-                        s += J[rows[a_], j] * J[rows[b_], j]
-                    A[a_, b_] = s
-                    A[b_, a_] = s
-                A[a_, a_] += lam
-                y[a_] = e[rows[a_]]
-            ok = _chol_solve(A, y, m)
+            w[j] = 1.0
+        for _pass in range(4):
+            ok = _lm_step(J, e, rows, m, dof, lam, w, A, y, g, dx)
+            if not ok:
+                break
+            changed = False
             for j in range(dof):
-                s = 0.0
-                for r in range(m):
-                    s += J[rows[r], j] * y[r]
-                dx[j] = s
-        else:  # (J^T J + lam I) dx = J^T e
-            for a_ in range(dof):
-                for b_ in range(a_ + 1):
-                    s = 0.0
-                    for r in range(m):
-                        s += J[rows[r], a_] * J[rows[r], b_]
-                    A[a_, b_] = s
-                    A[b_, a_] = s
-                A[a_, a_] += lam
-                y[a_] = g[a_]
-            ok = _chol_solve(A, y, dof)
-            for j in range(dof):
-                dx[j] = y[j]
+                if w[j] == 1.0 and (q[j] == q_min[j] or q[j] == q_max[j]):
+                    if project_angle(q[j] + dx[j], q_min[j], q_max[j]) == q[j]:
+                        w[j] = 0.0
+                        changed = True
+            if not changed:
+                break
         if not ok:
             lam *= nu
             nu *= 2.0
