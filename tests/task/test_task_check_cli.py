@@ -6,7 +6,7 @@ import subprocess
 import sys
 
 import pytest
-from conftest import DATA, FIG4, FIG4_TOML
+from task_paths import DATA, FIG4, FIG4_TOML
 
 import modarm.cli
 
@@ -73,3 +73,18 @@ def test_task_package_import_is_light():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
     assert out.strip() == "[]"
+
+
+def test_console_entry_point_end_to_end():
+    """``python -m modarm check`` with the real dispatcher (every capability registered)."""
+    ok = subprocess.run([sys.executable, "-m", "modarm", "check", str(FIG4)],
+                        capture_output=True, text=True, check=False)
+    assert ok.returncode == 0, ok.stderr
+    assert "joint modules          4 (1 roll, 1 turret, 1 elbow-out, 1 pivot)" in ok.stdout
+    bad = subprocess.run([sys.executable, "-m", "modarm", "check",
+                          str(DATA / "missing_row.task")], capture_output=True, text=True,
+                         check=False)
+    assert bad.returncode == 2 and bad.stdout == ""
+    assert bad.stderr.splitlines() == [(
+        f"modarm check: error: {DATA / 'missing_row.task'}:8: expected a link row: 2 numbers "
+        "(number length), got 1 number '1' (fewer link rows than the count 3 on line 5?)")]

@@ -7,7 +7,7 @@ those files where the problem is.
 from __future__ import annotations
 
 import pytest
-from conftest import DATA
+from task_paths import DATA
 
 from modarm.errors import ModarmError, TaskFileError
 from modarm.task import load_task, parse_paper, parse_toml, read_paper

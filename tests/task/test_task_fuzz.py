@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import dataclasses
 
-from conftest import FIG4, FIG4_TOML
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from task_paths import FIG4, FIG4_TOML
 
 from modarm.errors import TaskFileError
 from modarm.task import (

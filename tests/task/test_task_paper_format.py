@@ -6,7 +6,7 @@ import dataclasses
 import math
 
 import pytest
-from conftest import DATA, FIG4
+from task_paths import DATA, FIG4
 
 from modarm.errors import RequestError, TaskFileError
 from modarm.task import (
@@ -72,7 +72,8 @@ def test_writer_keeps_the_fig4_layout():
     assert [len(r) for r in data] == [len(r) for r in fig4 if r]
 
 
-def test_number_spellings_comments_whitespace_and_line_endings(fig4_text):
+def test_number_spellings_comments_whitespace_and_line_endings():
+    fig4_text = FIG4.read_text()
     task = parse_paper(fig4_text)
     variant = (fig4_text.replace("2.    -2.", "2.0e0\t-2.000")
                .replace("\n", "   # trailing comment\r\n"))

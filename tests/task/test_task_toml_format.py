@@ -6,7 +6,7 @@ import dataclasses
 import tomllib
 
 import pytest
-from conftest import DATA, FIG4, FIG4_TOML
+from task_paths import DATA, FIG4, FIG4_TOML
 
 from modarm.errors import TaskFileError
 from modarm.task import (
