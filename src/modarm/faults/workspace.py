@@ -1,0 +1,594 @@
+"""The fault tolerant workspace (paper Secs. 3, 4.2, 4.5), numerically, for any chain.
+
+A point (or pose) is in the k-th order FTWS when every k-ROD, for every frozen angle, still
+reaches it. :func:`check_points` decides this for given targets:
+
+* for each k-subset J of the free joints, the frozen angles are swept over a dense grid
+  (:func:`modarm.faults.rod.frozen_angle_grid`, 5 degree steps for k = 1 by default) in an
+  order where neighbours are consecutive;
+* at each angle all still-undecided targets are solved together by the numba
+  Levenberg-Marquardt IK of :mod:`modarm.kinematics` (both cores, one thread per target so
+  results do not depend on the thread count): first from the previous angle's solution
+  (continuation), then from ``n_starts`` random starts, then from ``4 n_starts`` more with a
+  larger iteration budget. Only if all fail is the target declared unreachable by that ROD,
+  and the (joints, angles) pair reported with the best residual (``miss``: how far the ROD
+  stays from the target, a margin outside);
+* "refined near failures": after the sweep, surviving targets are re-tested at the angles
+  halfway between each grid angle that made some target fail and its neighbours.
+
+"Not reachable" from a finite multi-start is the hard case near a boundary (a miss of
+1e-3 is "outside" only at IK tolerance); :func:`ftws_grid` therefore reports a grid-resolution
+signed margin to the traced boundary for every sample, and uses the closed form where one is
+exact (planar positional chains without limits, :mod:`modarm.faults.planar`).
+
+Structure used: a chain whose first joint turns about the base z axis (no limit) has an
+FTWS symmetric about that axis (a free first joint spins every ROD's workspace, and a frozen
+one is intersected over all its angles), so an x-z cross-section with x >= 0 determines it
+(``FTWSGrid.axisymmetric``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from modarm.errors import RequestError
+from modarm.faults import planar as P
+from modarm.faults.robots import is_planar, robot_space_default
+from modarm.faults.rod import check_order, fault_sets, frozen_angle_grid
+from modarm.geometry.rotations import rot_xyz
+from modarm.kinematics import _kernels as K
+from modarm.kinematics.dh import DHChain
+from modarm.kinematics.fk import chain_arrays
+from modarm.kinematics.ik import random_q
+from modarm.kinematics.jacobian import space_rows
+
+SPACES = ("position", "pose", "planar-position", "planar-pose")
+PLANES = {"xz": (0, 2, 1), "xy": (0, 1, 2), "yz": (1, 2, 0)}
+
+
+@dataclass(frozen=True)
+class FaultCheck:
+    """Per-target outcome of :func:`check_points`.
+
+    Attributes
+    ----------
+    fault_tolerant : ndarray of bool, shape (P,)
+    failing_joints : ndarray of int, shape (P, k)
+        The first joint set found whose ROD misses the target (-1 where tolerant).
+    failing_angles : ndarray, shape (P, k)
+        Its frozen angles, radians (nan where tolerant).
+    miss : ndarray, shape (P,)
+        Best residual ``sqrt(pos_err^2 + rot_err^2)`` of that ROD (nan where tolerant).
+    settings : dict
+        order, space, n_angles, n_starts, joint_limits, max_iter, seed.
+    """
+
+    fault_tolerant: np.ndarray
+    failing_joints: np.ndarray
+    failing_angles: np.ndarray
+    miss: np.ndarray
+    settings: dict = field(default_factory=dict)
+
+
+def targets_4x4(targets, space: str) -> np.ndarray:
+    """Targets as world poses, shape (P, 4, 4).
+
+    ``position``: (P, 3); ``planar-position``: (P, 2) or (P, 3); ``pose``: (P, 4, 4);
+    ``planar-pose``: (P, 4, 4) or (P, 3) rows ``(x, y, heading_rad)``.
+    """
+    t = np.asarray(targets, dtype=float)
+    if space not in SPACES:
+        raise RequestError(f"unknown space {space!r}; expected one of {', '.join(SPACES)}")
+    if space in ("pose", "planar-pose") and t.ndim == 3 and t.shape[1:] == (4, 4):
+        return np.ascontiguousarray(t)
+    if t.ndim != 2:
+        raise RequestError(f"targets for space {space!r}: expected shape (P, 3), got {t.shape}")
+    T = np.zeros((t.shape[0], 4, 4))
+    T[:] = np.eye(4)
+    if space == "planar-pose":
+        if t.shape[1] != 3:
+            raise RequestError(f"planar-pose targets: expected rows (x, y, heading), got {t.shape}")
+        c, s = np.cos(t[:, 2]), np.sin(t[:, 2])
+        T[:, 0, 0], T[:, 0, 1], T[:, 1, 0], T[:, 1, 1] = c, -s, s, c
+        T[:, :2, 3] = t[:, :2]
+        return T
+    if space == "pose" or t.shape[1] not in ((2, 3) if space == "planar-position" else (3,)):
+        raise RequestError(f"targets for space {space!r}: expected shape (P, 3), got {t.shape}")
+    T[:, : t.shape[1], 3] = t
+    return T
+
+
+class _Solver:
+    """Batched multi-stage IK of one ROD, straight on the numba kernels (no per-call checks)."""
+
+    def __init__(self, rows, max_iter, tol_pos, tol_rot, parallel):
+        self.rows = rows
+        self.max_iter = max_iter
+        self.tol_pos = tol_pos
+        self.tol_rot = tol_rot
+        self.parallel = parallel
+
+    def solve(self, rod: DHChain, Tt, q0, max_iter):
+        Tn, S, dof = q0.shape
+        q_out = np.empty((Tn, S, dof))
+        ok = np.empty((Tn, S), dtype=np.bool_)
+        pe = np.empty((Tn, S))
+        re = np.empty((Tn, S))
+        it = np.empty((Tn, S), dtype=np.int64)
+        params, locked, locked_q, base, tool = chain_arrays(rod)
+        lo = np.full(dof, -np.inf)
+        hi = np.full(dof, np.inf)
+        if self.limits:
+            lo = np.ascontiguousarray(rod.free_q_min, dtype=float)
+            hi = np.ascontiguousarray(rod.free_q_max, dtype=float)
+        # numba's thread pool costs milliseconds per call on a busy machine: worth it only
+        # for large batches (the kernels give identical results either way)
+        kern = K.ik_solve_flat_parallel if (self.parallel and Tn * S >= 512) else K.ik_solve_flat
+        kern(params, locked, locked_q, base, tool, lo, hi, np.ascontiguousarray(Tt),
+                  np.ascontiguousarray(q0), self.rows, int(max_iter), self.tol_pos,
+                  self.tol_rot, True, q_out, ok, pe, re, it)
+        score = np.where(ok, -1.0, pe * pe + re * re)
+        best = np.argmin(score, axis=1)
+        idx = np.arange(Tn)
+        return q_out[idx, best], ok[idx, best], np.sqrt(np.maximum(score[idx, best], 0.0))
+
+
+def _reach(solver, rod, Tt, warm, starts_a, starts_b, max_iter):
+    """Reachability of targets Tt (T, 4, 4) by ``rod``: continuation from ``warm`` (T, dof) or
+    None, then random starts. Returns (q (T, dof), ok (T,), miss (T,))."""
+    T = Tt.shape[0]
+    dof = rod.dof
+    q = np.zeros((T, dof))
+    ok = np.zeros(T, bool)
+    miss = np.full(T, np.inf)
+    todo = np.arange(T)
+    if warm is not None:
+        q1, ok1, m1 = solver.solve(rod, Tt, warm[:, None, :], max_iter)
+        q[:], ok[:], miss[:] = q1, ok1, m1
+        todo = np.flatnonzero(~ok1)
+    for starts, iters in ((starts_a, max_iter), (starts_b, 3 * max_iter)):
+        if todo.size == 0:
+            break
+        q0 = np.broadcast_to(starts, (todo.size,) + starts.shape)
+        q2, ok2, m2 = solver.solve(rod, Tt[todo], q0, iters)
+        better = ok2 | (m2 < miss[todo])
+        q[todo[better]] = q2[better]
+        miss[todo[better]] = m2[better]
+        ok[todo[ok2]] = True
+        todo = todo[~ok2]
+    return q, ok, miss
+
+
+def default_n_angles(order: int) -> int:
+    """Frozen angle samples per joint: 72 (5 deg) for k = 1, 24 for k = 2, 12 beyond."""
+    return {0: 1, 1: 72, 2: 24}.get(order, 12)
+
+
+def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None = None,
+                 joint_limits: bool = False, n_angles: int | None = None, n_starts: int = 8,
+                 max_iter: int = 60, tol_pos: float = 1e-6, tol_rot: float = 1e-5,
+                 refine: bool = True, parallel: bool = True,
+                 rng: np.random.Generator | int | None = 0) -> FaultCheck:
+    """Decide k-th order general-purpose fault tolerance of targets, numerically.
+
+    Parameters
+    ----------
+    chain : DHChain
+    targets : array_like
+        Shape (P, 3) positions, (P, 4, 4) poses, or (P, 3) ``(x, y, heading)`` for
+        "planar-pose" (see :func:`targets_4x4`).
+    order : int
+        k, ``0 <= k < chain.dof``.
+    space : str, optional
+        "position", "pose", "planar-position" or "planar-pose"; default
+        :func:`modarm.faults.robots.robot_space_default`.
+    joint_limits : bool
+        Respect joint limits in the RODs and freeze only within the limits (off: the
+        paper's theory).
+    n_angles : int, optional
+        Frozen angle samples per joint (default :func:`default_n_angles`).
+    n_starts : int
+        Random IK starts per target in the second stage (``4 n_starts`` in the third).
+    max_iter : int
+        LM iterations per start (3x in the last stage).
+    tol_pos, tol_rot : float
+        IK success tolerances.
+    refine : bool
+        Re-test survivors halfway around angles that made any target fail.
+    parallel : bool
+        Use numba's threads (results are the same).
+    rng : Generator, int or None
+        Seed of the random starts (same seed, same result).
+
+    Returns
+    -------
+    FaultCheck
+    """
+    space = space or robot_space_default(chain)
+    k = check_order(chain, order)
+    Tt = targets_4x4(targets, space)
+    rng = np.random.default_rng(rng)
+    n_angles = int(n_angles or default_n_angles(k))
+    if n_angles < 1 or n_starts < 1:
+        raise RequestError(f"need n_angles >= 1 and n_starts >= 1, got {n_angles}, {n_starts}")
+    base = chain if joint_limits else chain.without_limits()
+    solver = _Solver(space_rows(space), max_iter, tol_pos, tol_rot, parallel)
+    solver.limits = joint_limits
+    Pn = Tt.shape[0]
+    ft = np.ones(Pn, bool)
+    fj = np.full((Pn, k), -1, dtype=int)
+    fa = np.full((Pn, k), np.nan)
+    miss = np.full(Pn, np.nan)
+
+    def mark(idx, joints, angles, m):
+        ft[idx] = False
+        fj[idx] = joints
+        fa[idx] = angles
+        miss[idx] = m
+
+    for joints in fault_sets(base, k):
+        grid = frozen_angle_grid(base, joints, n_angles, joint_limits)
+        dof = base.dof - k
+        template = base.lock(list(joints), np.zeros(k)) if k else base
+        starts_a = random_q(template, (n_starts,), rng)
+        starts_b = random_q(template, (4 * n_starts,), rng)
+        alive = np.flatnonzero(ft)
+        warm = None
+        bad_rows = []
+        for g, angles in enumerate(grid):
+            if alive.size == 0:
+                break
+            rod = base.lock(list(joints), angles) if k else base
+            q, ok, m = _reach(solver, rod, Tt[alive], warm, starts_a, starts_b, max_iter)
+            if np.any(~ok):
+                mark(alive[~ok], joints, angles, m[~ok])
+                bad_rows.append(g)
+            alive = alive[ok]
+            warm = q[ok] if dof else None
+        if refine and bad_rows and k:
+            step = 2 * np.pi / n_angles
+            extra = np.unique(np.concatenate([grid[bad_rows] + s * step / 2
+                                              for s in (-1.0, 1.0)]), axis=0)
+            if joint_limits:
+                keep = np.all((extra >= base.q_min[list(joints)])
+                              & (extra <= base.q_max[list(joints)]), axis=1)
+                extra = extra[keep]
+            for angles in extra:
+                alive = np.flatnonzero(ft)
+                if alive.size == 0:
+                    break
+                rod = base.lock(list(joints), angles)
+                _, ok, m = _reach(solver, rod, Tt[alive], None, starts_a, starts_b, max_iter)
+                if np.any(~ok):
+                    mark(alive[~ok], joints, angles, m[~ok])
+        if not ft.any():
+            break
+    settings = {"order": k, "space": space, "n_angles": n_angles, "n_starts": n_starts,
+                "max_iter": max_iter, "joint_limits": bool(joint_limits), "refine": refine,
+                "tol_pos": tol_pos, "tol_rot": tol_rot}
+    return FaultCheck(ft, fj, fa, miss, settings)
+
+
+# ------------------------------------------------------------------------------------------
+# grids over a plane cross-section
+
+
+@dataclass(frozen=True)
+class FTWSGrid:
+    """A sampled FTWS cross-section.
+
+    Attributes
+    ----------
+    plane : str
+        "xz", "xy" or "yz" (world axes; the third coordinate is ``offset``).
+    u, v : ndarray, shape (Nu,), (Nv,)
+        Sample coordinates along the plane's first and second axis.
+    points : ndarray, shape (Nv, Nu, 3)
+        World positions.
+    fault_tolerant : ndarray of bool, shape (Nv, Nu)
+    failing_joints : ndarray of int, shape (Nv, Nu, k)
+    failing_angles : ndarray, shape (Nv, Nu, k)
+        Radians; nan / -1 inside.
+    margin : ndarray, shape (Nv, Nu)
+        Signed distance to the boundary, > 0 inside: exact for the planar closed form,
+        else to the traced boundary (midpoints between unlike neighbours; grid resolution).
+    boundary : ndarray, shape (B, 2)
+        Traced boundary points (u, v).
+    annulus : tuple or None
+        ``(R_min, R_max)`` when the planar closed form applies and is one annulus.
+    axisymmetric : bool
+        The FTWS is symmetric about the base z axis (then this x-z half-section with
+        ``u = x >= 0`` determines it).
+    method : str
+        "closed-form" or "numeric".
+    settings : dict
+    """
+
+    plane: str
+    u: np.ndarray
+    v: np.ndarray
+    points: np.ndarray
+    fault_tolerant: np.ndarray
+    failing_joints: np.ndarray
+    failing_angles: np.ndarray
+    margin: np.ndarray
+    boundary: np.ndarray
+    annulus: tuple | None
+    axisymmetric: bool
+    method: str
+    settings: dict = field(default_factory=dict)
+
+
+def is_axisymmetric(chain: DHChain, joint_limits: bool = False) -> bool:
+    """FTWS symmetric about the base z axis: the base is the identity and the first joint is
+    free and unlimited (or limits are ignored)."""
+    if chain.locked[0]:
+        return False
+    lim = np.isfinite(chain.q_min[0]) and np.isfinite(chain.q_max[0]) and \
+        chain.q_max[0] - chain.q_min[0] < 2 * np.pi
+    return bool(np.allclose(chain.world_T_base, np.eye(4)) and not (joint_limits and lim))
+
+
+def reach_bound(chain: DHChain) -> float:
+    """An upper bound of the distance from the base origin to the tool point."""
+    return float(np.sum(np.hypot(chain.a, chain.d)) + np.linalg.norm(chain.n_T_tool[:3, 3]))
+
+
+def planar_lengths(chain: DHChain) -> np.ndarray | None:
+    """Effective link lengths when a planar closed form applies (planar, no locked joints),
+    the tool offset folded into the last link; else None."""
+    if not is_planar(chain) or chain.locked.any():
+        return None
+    lengths = np.array(chain.a, dtype=float)
+    t = chain.n_T_tool[:2, 3]
+    lengths[-1] = float(np.hypot(lengths[-1] + t[0], t[1]))
+    return lengths
+
+
+def trace_boundary(u, v, inside) -> np.ndarray:
+    """Midpoints between horizontally or vertically adjacent samples of unlike class.
+
+    Parameters
+    ----------
+    u, v : ndarray, shape (Nu,), (Nv,)
+    inside : ndarray of bool, shape (Nv, Nu)
+
+    Returns
+    -------
+    ndarray, shape (B, 2)
+    """
+    U, V = np.meshgrid(u, v)
+    pts = []
+    dh = inside[:, 1:] != inside[:, :-1]
+    pts.append(np.stack([(U[:, 1:] + U[:, :-1])[dh] / 2, V[:, 1:][dh]], -1))
+    dv = inside[1:, :] != inside[:-1, :]
+    pts.append(np.stack([U[1:, :][dv], (V[1:, :] + V[:-1, :])[dv] / 2], -1))
+    return np.concatenate(pts, 0) if pts else np.zeros((0, 2))
+
+
+def _grid_margin(u, v, inside, boundary) -> np.ndarray:
+    if boundary.shape[0] == 0:
+        return np.where(inside, np.inf, -np.inf)
+    from scipy.spatial import cKDTree
+
+    U, V = np.meshgrid(u, v)
+    d, _ = cKDTree(boundary).query(np.stack([U.ravel(), V.ravel()], -1))
+    d = d.reshape(U.shape)
+    return np.where(inside, d, -d)
+
+
+def ftws_grid(chain: DHChain, order: int = 1, *, plane: str = "xz", grid: int = 101,
+              bounds=None, offset: float = 0.0, space: str | None = None,
+              joint_limits: bool = False, method: str = "auto", n_orientations: int = 8,
+              rng: np.random.Generator | int | None = 0, **check_kw) -> FTWSGrid:
+    """Classify a ``grid x grid`` sample of a plane cross-section as inside/outside the FTWS.
+
+    Parameters
+    ----------
+    chain : DHChain
+    order : int
+        k.
+    plane : {"xz", "xy", "yz"}
+    grid : int
+        Samples per axis (>= 2).
+    bounds : ((u0, u1), (v0, v1)), optional
+        Default: the reach bound ``R`` in every direction; ``u`` in ``[0, R]`` when the FTWS
+        is axisymmetric and the plane is "xz".
+    offset : float
+        The third coordinate of the plane.
+    space : str, optional
+        Default :func:`robot_space_default`. For "pose", each sample is tested in
+        ``n_orientations`` random orientations (the *dextrous* FTWS, Sec. 4.5); for
+        "planar-pose", in ``n_orientations`` equally spaced headings.
+    joint_limits : bool
+    method : {"auto", "closed-form", "numeric"}
+        "auto" uses the planar closed form when exact (planar positional, no limits).
+    rng : seed of the random IK starts and orientations.
+    **check_kw
+        Passed to :func:`check_points` (n_angles, n_starts, max_iter, parallel, ...).
+
+    Returns
+    -------
+    FTWSGrid
+    """
+    if plane not in PLANES:
+        raise RequestError(f"unknown plane {plane!r}; expected one of {', '.join(PLANES)}")
+    space = space or robot_space_default(chain)
+    if space not in SPACES:
+        raise RequestError(f"unknown space {space!r}; expected one of {', '.join(SPACES)}")
+    if int(grid) < 2:
+        raise RequestError(f"grid needs at least 2 samples per axis, got {grid}")
+    k = check_order(chain, order)
+    if space.startswith("planar") and plane != "xy":
+        raise RequestError(f"space {space!r} lives in the x-y plane; got plane {plane!r}")
+    iu, iv, iw = PLANES[plane]
+    axisym = is_axisymmetric(chain, joint_limits) and not space.startswith("planar")
+    R = reach_bound(chain) * 1.05
+    if bounds is None:
+        bounds = ((0.0 if (axisym and plane == "xz") else -R, R), (-R, R))
+    (u0, u1), (v0, v1) = bounds
+    u = np.linspace(u0, u1, int(grid))
+    v = np.linspace(v0, v1, int(grid))
+    U, V = np.meshgrid(u, v)
+    pts = np.zeros(U.shape + (3,))
+    pts[..., iu], pts[..., iv], pts[..., iw] = U, V, offset
+    flat = pts.reshape(-1, 3)
+    lengths = planar_lengths(chain)
+    closed = (lengths is not None and not joint_limits and space == "planar-position"
+              and plane == "xy" and offset == 0.0)
+    if method == "closed-form" and not closed:
+        raise RequestError("the closed form applies only to planar positional chains "
+                           "without joint limits, in the x-y plane")
+    annulus = None
+    rng = np.random.default_rng(rng)
+    settings = {"order": k, "space": space, "plane": plane, "grid": int(grid),
+                "bounds": [[float(u0), float(u1)], [float(v0), float(v1)]],
+                "offset": float(offset), "joint_limits": bool(joint_limits)}
+    if closed and method != "numeric":
+        radii = P.ftws_radii(lengths, k)
+        r = np.linalg.norm(flat[:, :2], axis=1)
+        inside = P.contains(radii, r)
+        fj, fa = planar_failing(lengths, k, flat[:, :2], inside)
+        margin = P.radial_margin(radii, r).reshape(U.shape)
+        if len(radii) == 1:
+            annulus = (float(radii[0][0]), float(radii[0][1]))
+        inside = inside.reshape(U.shape)
+        settings.update({"method": "closed-form", "radii": [list(x) for x in radii]})
+        boundary = trace_boundary(u, v, inside)
+        return FTWSGrid(plane, u, v, pts, inside, fj.reshape(U.shape + (k,)),
+                        fa.reshape(U.shape + (k,)), margin, boundary, annulus, axisym,
+                        "closed-form", settings)
+    targets, n_or = _grid_targets(flat, space, n_orientations, rng)
+    res = check_points(chain, targets, k, space=space, joint_limits=joint_limits, rng=rng,
+                       **check_kw)
+    ft = res.fault_tolerant.reshape(-1, n_or)
+    inside = ft.all(axis=1)
+    first_bad = np.argmin(ft, axis=1)
+    rows = np.arange(flat.shape[0]) * n_or + first_bad
+    fj = np.where(inside[:, None], -1, res.failing_joints[rows])
+    fa = np.where(inside[:, None], np.nan, res.failing_angles[rows])
+    inside = inside.reshape(U.shape)
+    boundary = trace_boundary(u, v, inside)
+    margin = _grid_margin(u, v, inside, boundary)
+    settings.update({"method": "numeric", "orientations": n_or, **res.settings})
+    return FTWSGrid(plane, u, v, pts, inside, fj.reshape(U.shape + (k,)),
+                    fa.reshape(U.shape + (k,)), margin, boundary, None, axisym, "numeric",
+                    settings)
+
+
+def random_rotations(n: int, rng) -> np.ndarray:
+    """Uniform random rotations (unit quaternions), shape (n, 3, 3)."""
+    q = rng.normal(size=(n, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    w, x, y, z = q.T
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+    ], 1)
+
+
+def _grid_targets(flat, space, n_orientations, rng):
+    """Targets for grid positions (N, 3): the positions, or N x O poses."""
+    if space in ("position", "planar-position"):
+        return flat if space == "position" else flat[:, :2], 1
+    O = max(1, int(n_orientations))
+    N = flat.shape[0]
+    T = np.zeros((N, O, 4, 4))
+    T[:] = np.eye(4)
+    T[..., :3, 3] = flat[:, None, :]
+    if space == "pose":
+        T[..., :3, :3] = random_rotations(O, rng)[None]
+    else:
+        h = 2 * np.pi * np.arange(O) / O
+        T[..., :3, :3] = rot_xyz(np.stack([np.zeros(O), np.zeros(O), h], -1))[None]
+    return T.reshape(N * O, 4, 4), O
+
+
+def planar_rod_reaches(lengths, joints, angles, points) -> np.ndarray:
+    """Exact reachability of points by a planar ROD (no limits), from Eq. (*) of planar.py.
+
+    Frozen joints merge links rigidly; a frozen prefix (base joint frozen) is a fixed vector.
+
+    Parameters
+    ----------
+    lengths : array_like, shape (n,)
+    joints : sequence of int, frozen joints
+    angles : array_like, shape (k,) or (A, k)
+        Frozen module angles (radians).
+    points : array_like, shape (N, 2)
+
+    Returns
+    -------
+    ndarray of bool, shape (A, N) (or (N,) for one angle set)
+    """
+    lengths = np.asarray(lengths, float)
+    n = lengths.size
+    angles = np.asarray(angles, float)
+    single = angles.ndim == 1
+    angles = np.atleast_2d(angles)
+    pts = np.asarray(points, float)
+    frozen = {int(j): c for c, j in enumerate(joints)}
+    out = np.empty((angles.shape[0], pts.shape[0]), bool)
+    for a, ang in enumerate(angles):
+        # walk the chain: heading accumulates frozen angles; free joints start a new group
+        prefix = 0j
+        groups = []
+        heading = 0.0
+        cur = None
+        for i in range(n):
+            if i in frozen:
+                heading += ang[frozen[i]]
+            else:
+                if cur is not None:
+                    groups.append(abs(cur))
+                cur = 0j
+                heading = 0.0
+            vec = lengths[i] * np.exp(1j * heading)
+            if cur is None:
+                prefix += vec
+            else:
+                cur += vec
+        groups.append(abs(cur))
+        lo, hi = P.annulus(groups)
+        r = np.abs(pts[:, 0] + 1j * pts[:, 1] - prefix)
+        out[a] = (r >= lo - 1e-9) & (r <= hi + 1e-9)
+    return out[0] if single else out
+
+
+def planar_failing(lengths, order, points, inside, n_angles: int | None = None):
+    """A failing (joints, angles) pair for every outside point, by the exact ROD test.
+
+    Returns (joints (N, k) int, angles (N, k)), -1 / nan for inside points (or where no
+    sampled angle fails: the boundary between samples)."""
+    N = points.shape[0]
+    fj = np.full((N, order), -1, int)
+    fa = np.full((N, order), np.nan)
+    if order == 0:
+        return fj, fa
+    todo = np.flatnonzero(~inside)
+    n = len(lengths)
+    for joints in fault_sets(DHChainLike(n), order):
+        if todo.size == 0:
+            break
+        grid = frozen_angle_grid(DHChainLike(n), joints, n_angles or default_n_angles(order))
+        reach = planar_rod_reaches(lengths, joints, grid, points[todo])  # (A, T)
+        miss = ~reach
+        hit = miss.any(axis=0)
+        first = np.argmax(miss, axis=0)
+        fj[todo[hit]] = joints
+        fa[todo[hit]] = grid[first[hit]]
+        todo = todo[~hit]
+    return fj, fa
+
+
+class DHChainLike:
+    """Minimal stand-in for :func:`fault_sets`/:func:`frozen_angle_grid` on planar lengths."""
+
+    def __init__(self, n):
+        self.n = n
+        self.free = np.arange(n)
+        self.q_min = np.full(n, -np.inf)
+        self.q_max = np.full(n, np.inf)
