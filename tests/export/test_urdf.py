@@ -14,8 +14,13 @@ import zlib
 import numpy as np
 import pytest
 
-from modarm.export.urdf import (PLACEHOLDER_EFFORT, chain_to_urdf, matrix_from_rpy,
-                                rpy_from_matrix, write_urdf)
+from modarm.export.urdf import (
+    PLACEHOLDER_EFFORT,
+    chain_to_urdf,
+    matrix_from_rpy,
+    rpy_from_matrix,
+    write_urdf,
+)
 from modarm.geometry.rotations import pose_matrix, rot_xyz
 from modarm.kinematics.dh import DHChain
 from modarm.kinematics.reference import fk_frames_ref, fk_ref

@@ -196,8 +196,8 @@ def chain_to_urdf(chain: DHChain, name: str = "modarm_robot", skeleton=None,
     n = chain.n
     visuals = _cylinder_visuals(chain, skeleton, radius) if skeleton is not None else {}
     lines = ['<?xml version="1.0"?>',
-             f"<!-- written by modarm: standard D-H chain, {n} joints ({chain.dof} free); "
-             f"effort/velocity limits are placeholders -->",
+             (f"<!-- written by modarm: standard D-H chain, {n} joints ({chain.dof} free); "
+              f"effort/velocity limits are placeholders -->"),
              f"<robot name={quoteattr(str(name))}>"]
     if visuals:
         lines.append('  <material name="module"><color rgba="0.35 0.45 0.75 1"/></material>')

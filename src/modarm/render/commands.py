@@ -1,0 +1,47 @@
+"""``modarm render RESULT [--point K] [--task TASK] -o fig.png``: a picture of a design."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(subparsers) -> None:
+    """Add the ``render`` subcommand (imports nothing heavy)."""
+    p = subparsers.add_parser(
+        "render", help="draw a design in its postures and the search's penalty history",
+        description="Draw a design result (modarm.design/1) in 3-D, as the paper's Fig. 5: "
+                    "the module skeleton in its posture for a task point, the joints, the "
+                    "tool frame, the obstacles and all task points with their approach axes; "
+                    "and the penalty history of the search in a second panel. Without "
+                    "--point, every task point's posture is drawn as small multiples.")
+    p.add_argument("result", metavar="RESULT", help="modarm.design/1 result file")
+    p.add_argument("--point", type=int, default=None, metavar="K",
+                   help="task point to draw, 1-based as in the paper (default: all)")
+    p.add_argument("--task", default=None, metavar="TASK",
+                   help="task file (default: the result's inputs.task)")
+    p.add_argument("-o", "--output", required=True, metavar="FIG",
+                   help="image file to write (.png, .pdf, .svg)")
+    p.add_argument("--dpi", type=int, default=110, help="resolution (default 110)")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Render; RobotFileError / TaskFileError propagate to the dispatcher (exit 2)."""
+    import sys
+
+    from modarm.errors import RequestError
+    from modarm.render.robot import check_result, load_result, render_design, resolve_task
+
+    if args.point is not None and args.point < 1:
+        raise RequestError(f"--point: expected a task point number >= 1, got {args.point}")
+    doc = load_result(args.result)
+    check_result(doc, str(args.result))
+    task = resolve_task(doc, args.result, args.task)
+    if task is None:
+        print("modarm render: note: task file not found (give --task); obstacles and task "
+              "points are not drawn", file=sys.stderr)
+    elif args.point is not None and args.point > len(task.points):
+        raise RequestError(f"--point: expected 1..{len(task.points)}, got {args.point}")
+    out = render_design(args.result, args.output, point=args.point, task=task, dpi=args.dpi)
+    print(f"wrote {out}")
+    return 0
