@@ -22,15 +22,15 @@ import os
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")  # before numba is imported: one core
 
-import argparse  # noqa: E402
-import time  # noqa: E402
+import argparse
+import time
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from modarm.kinematics import DHChain, fk, fk_frames_ref, random_q  # noqa: E402
-from modarm.kinematics import _kernels as K  # noqa: E402
-from modarm.kinematics.fk import chain_arrays  # noqa: E402
-from modarm.kinematics.jacobian import fk_jacobian, space_rows  # noqa: E402
+from modarm.kinematics import DHChain, fk, fk_frames_ref, random_q
+from modarm.kinematics import _kernels as K
+from modarm.kinematics.fk import chain_arrays
+from modarm.kinematics.jacobian import fk_jacobian, space_rows
 
 
 def table2_chain() -> DHChain:

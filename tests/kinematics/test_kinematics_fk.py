@@ -6,8 +6,17 @@ from kin_helpers import random_chain
 from scipy.spatial.transform import Rotation
 
 from modarm.errors import RequestError
-from modarm.kinematics import (fk, fk_frames, fk_frames_ref, fk_jacobian, fk_ref, jacobian,
-                               jacobian_ref, random_q, task_jacobian)
+from modarm.kinematics import (
+    fk,
+    fk_frames,
+    fk_frames_ref,
+    fk_jacobian,
+    fk_ref,
+    jacobian,
+    jacobian_ref,
+    random_q,
+    task_jacobian,
+)
 
 CHAINS = [(seed, n, lock_p) for seed, (n, lock_p) in
           enumerate([(1, 0.0), (2, 0.5), (5, 0.3), (7, 0.0), (7, 0.4), (8, 0.3), (12, 0.5)])]

@@ -7,8 +7,8 @@ from scipy.spatial.transform import Rotation
 
 from modarm.errors import RequestError
 from modarm.geometry.rotations import rotation_error
-from modarm.kinematics import _kernels as K
 from modarm.kinematics import IKResult, fk, ik, ik_best, random_q
+from modarm.kinematics import _kernels as K
 
 TOL_POS, TOL_ROT = 1e-6, 1e-5
 
@@ -158,12 +158,12 @@ def test_spaces():
     assert ok.all()
     np.testing.assert_allclose(fk(chain, q)[:, :2, :], T[:, :2, :], atol=1e-5)
     # a 2-D position target is accepted for the planar space
-    q2, ok2 = ik_best(chain, T[:, :2, 3], 10, space="planar-position", rng=rng)
+    _q2, ok2 = ik_best(chain, T[:, :2, 3], 10, space="planar-position", rng=rng)
     assert ok2.all()
     # spatial position on a random 4-DOF chain
     chain = random_chain(rng, 4)
     T = fk(chain, random_q(chain, 20, rng))
-    q, ok, pe, re = ik_best(chain, T[:, :3, 3], 20, space="position", rng=rng,
+    q, ok, _pe, re = ik_best(chain, T[:, :3, 3], 20, space="position", rng=rng,
                             return_errors=True)
     assert ok.mean() >= 0.95 and np.all(re == 0.0)
     np.testing.assert_allclose(fk(chain, q)[ok, :3, 3], T[ok, :3, 3], atol=1e-6)

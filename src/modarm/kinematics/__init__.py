@@ -13,9 +13,9 @@ from modarm.kinematics.jacobian import SPACE_ROWS, fk_jacobian, jacobian, task_j
 from modarm.kinematics.reference import fk_frames_ref, fk_ref, jacobian_ref
 
 __all__ = [
+    "SPACE_ROWS",
     "DHChain",
     "IKResult",
-    "SPACE_ROWS",
     "dh_matrix",
     "fk",
     "fk_frames",

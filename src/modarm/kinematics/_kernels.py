@@ -452,7 +452,7 @@ def ik_solve_one(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, Tt,
     qn = np.empty(dof)
     dx = np.empty(dof)
     g = np.empty(dof)
-    msz = m if m <= dof else dof
+    msz = min(m, dof)
     A = np.empty((msz, msz))
     y = np.empty(msz)
     w = np.empty(dof)
@@ -486,10 +486,10 @@ def ik_solve_one(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, Tt,
                 break
             changed = False
             for j in range(dof):
-                if w[j] == 1.0 and (q[j] == q_min[j] or q[j] == q_max[j]):
-                    if project_angle(q[j] + dx[j], q_min[j], q_max[j]) == q[j]:
-                        w[j] = 0.0
-                        changed = True
+                if (w[j] == 1.0 and (q[j] == q_min[j] or q[j] == q_max[j])
+                        and project_angle(q[j] + dx[j], q_min[j], q_max[j]) == q[j]):
+                    w[j] = 0.0
+                    changed = True
             if not changed:
                 break
         if not ok:

@@ -211,7 +211,7 @@ def ik_best(chain: DHChain, target, q0, *, space: str = "pose", limits: bool = T
         if q0 < 1:
             raise RequestError(f"need at least one start, got {q0}")
         q0 = random_q(chain, (int(q0),), rng)
-    rows, Tt, q0f, q_min, q_max, batch, S = _prepare(chain, target, q0, space, limits,
+    rows, Tt, q0f, q_min, q_max, batch, _S = _prepare(chain, target, q0, space, limits,
                                                      max_iter, tol_pos, tol_rot)
     q, ok, pe, re, _ = _run(chain, Tt, q0f, rows, q_min, q_max, max_iter, tol_pos, tol_rot,
                             True, parallel)
