@@ -1,0 +1,42 @@
+"""``modarm sweep``: many design searches (task x seed) on one executor, resumable."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(subparsers) -> None:
+    """Add the ``sweep`` subcommand (imports nothing heavy)."""
+    p = subparsers.add_parser(
+        "sweep", help="run design searches for every task x seed (resumable, parallel)",
+        description="Run one design search per task file and seed, each an independent job, "
+                    "writing DIR/<task-stem>/seed-<S>.json (modarm.design/1) and "
+                    "DIR/summary.json + DIR/summary.md as jobs finish. Rerunning the same "
+                    "command resumes: finished jobs are kept and not run again. A failed job "
+                    "is retried once; the exit status is 1 if any job failed.")
+    p.add_argument("tasks", nargs="+", metavar="TASK", help="task files (paper format or TOML)")
+    p.add_argument("--seeds", default="1-20",
+                   help="seeds: a range LO-HI, a list, or both (e.g. 1-5,9); default 1-20")
+    p.add_argument("--budget", type=int, default=None,
+                   help="evaluation budget per job (default: the design search's default)")
+    p.add_argument("--executor", default=None, metavar="SPEC",
+                   help="where jobs run: local (default), process, dask://HOST:PORT or "
+                        "dask://local; default $MODARM_EXECUTOR or local")
+    p.add_argument("--workers", type=int, default=1,
+                   help="local worker processes (default 1: in this process)")
+    p.add_argument("-o", "--output", required=True, metavar="DIR", help="sweep directory")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the sweep; exit status 0 when every job is done, 1 when some failed."""
+    import sys
+
+    from modarm.scale.sweep import parse_seeds, run_sweep
+
+    seeds = parse_seeds(args.seeds)
+    res = run_sweep(args.tasks, seeds, args.output, budget=args.budget,
+                    executor=args.executor, workers=args.workers,
+                    progress=None if args.quiet else sys.stderr)
+    return 0 if res.ok else 1

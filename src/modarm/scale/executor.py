@@ -1,0 +1,304 @@
+"""One execution layer for every parallel part of modarm: a ``concurrent.futures.Executor``.
+
+Parallel code in modarm (annealing chains and restarts, sweeps of design jobs, blocks of
+fault tolerant workspace samples, failure sampling) is written against the standard
+:class:`concurrent.futures.Executor` interface and gets its executor from here::
+
+    with get_executor(spec, workers) as ex:
+        results = map_ordered(fn, items, ex)
+
+``spec`` selects where the work runs:
+
+=========================  ==================================================================
+``None`` / ``"local"``     ``workers == 1``: :class:`InProcessExecutor` (runs each call at
+                           once, in this process); ``workers > 1``: a
+                           :class:`~concurrent.futures.ProcessPoolExecutor` of ``workers``
+                           processes (``forkserver`` start method: numba and ``fork`` do not
+                           mix well once threads exist).
+``"process"``              a process pool even for ``workers == 1``.
+``"dask://HOST:PORT"``     a Dask scheduler: ``dask.distributed.Client(HOST:PORT)`` and its
+                           ``get_executor()``; ``workers`` is ignored (the cluster decides).
+``"dask://local"``         a ``dask.distributed.LocalCluster`` of ``workers`` processes
+                           (one thread each) started here and closed on exit.
+=========================  ==================================================================
+
+When ``spec`` is None the environment variable ``MODARM_EXECUTOR`` is used if set. Dask is
+an optional extra (``pip install 'modarm[dask]'``) imported only when a ``dask://`` spec is
+used. An :class:`~concurrent.futures.Executor` instance is accepted wherever a spec is and is
+used as is (and not shut down).
+
+Results never depend on the executor: callers split work by seed and by block (fixed block
+sizes, :func:`blocks`, :func:`spawn_seeds`), never by worker count or timing, and
+:func:`map_ordered` returns results in input order.
+
+This module imports nothing else of modarm but :mod:`modarm.errors`, so that every layer
+may use it.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import contextlib
+import multiprocessing
+import os
+import threading
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from typing import Any, TypeVar
+
+import numpy as np
+
+from modarm.errors import ModarmError
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+#: environment variable naming the default executor spec
+ENV_VAR = "MODARM_EXECUTOR"
+
+#: start method of local process pools (see the module docstring and benchmarks/scale.py)
+START_METHOD = "forkserver"
+
+#: modules the forkserver imports once, so that each worker starts warm (a name that does
+#: not import is skipped by multiprocessing; these are names, not imports of this module)
+FORKSERVER_PRELOAD = ["numpy", "modarm.kinematics", "modarm.task", "modarm.design.search",
+                      "modarm.faults"]
+
+
+class ExecutorSpecError(ModarmError, ValueError):
+    """An executor spec (``--executor`` or ``MODARM_EXECUTOR``) that modarm cannot use."""
+
+
+class InProcessExecutor(cf.Executor):
+    """An Executor that runs each submitted call at once, in the calling thread.
+
+    ``submit`` returns an already finished :class:`concurrent.futures.Future` holding the
+    result or the exception, so code written for a pool runs unchanged (and debuggably)
+    with ``--workers 1``. ``KeyboardInterrupt`` and ``SystemExit`` are not captured.
+    """
+
+    def __init__(self) -> None:
+        self._shutdown = False
+        self._lock = threading.Lock()
+
+    def submit(self, fn: Callable[..., R], /, *args: Any, **kwargs: Any) -> cf.Future:
+        with self._lock:
+            if self._shutdown:
+                raise RuntimeError("cannot schedule new futures after shutdown")
+        future: cf.Future = cf.Future()
+        future.set_running_or_notify_cancel()
+        try:
+            result = fn(*args, **kwargs)
+        except Exception as exc:  # the job's failure belongs to its future
+            future.set_exception(exc)
+        else:
+            future.set_result(result)
+        return future
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        with self._lock:
+            self._shutdown = True
+
+
+def resolve_spec(spec: str | None) -> str:
+    """The effective spec: ``spec``, else ``$MODARM_EXECUTOR``, else ``"local"``."""
+    if spec is None or spec == "":
+        spec = os.environ.get(ENV_VAR, "") or "local"
+    return spec.strip()
+
+
+def _check_workers(workers: int) -> int:
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise ExecutorSpecError(f"workers: expected an integer >= 1, got {workers!r}")
+    return int(workers)
+
+
+def _dask_address(spec: str) -> str:
+    address = spec[len("dask://"):]
+    if not address:
+        raise ExecutorSpecError(
+            f"executor {spec!r}: expected dask://HOST:PORT or dask://local")
+    return address
+
+
+def _import_distributed():
+    try:
+        import dask.distributed as distributed  # noqa: PLC0415 (optional extra, lazily)
+    except ImportError:
+        raise ExecutorSpecError(
+            "a dask:// executor needs Dask: pip install 'modarm[dask]'") from None
+    return distributed
+
+
+def process_pool(workers: int) -> cf.ProcessPoolExecutor:
+    """A process pool of ``workers`` processes with modarm's start method."""
+    ctx = multiprocessing.get_context(START_METHOD)
+    if START_METHOD == "forkserver":
+        ctx.set_forkserver_preload(FORKSERVER_PRELOAD)
+    return cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+
+
+@contextlib.contextmanager
+def get_executor(spec: str | cf.Executor | None = None,
+                 workers: int = 1) -> Iterator[cf.Executor]:
+    """An executor for ``spec`` and ``workers``, shut down when the ``with`` block ends.
+
+    Parameters
+    ----------
+    spec : str, Executor or None
+        ``None``/``"local"``, ``"process"``, ``"dask://HOST:PORT"``, ``"dask://local"``
+        (module docstring), or an Executor used as is (not shut down here). ``None`` reads
+        ``$MODARM_EXECUTOR`` first.
+    workers : int
+        Local parallelism: processes of a local pool or of a ``dask://local`` cluster.
+
+    Yields
+    ------
+    concurrent.futures.Executor
+
+    Raises
+    ------
+    ExecutorSpecError
+        Unknown spec, ``workers < 1``, or Dask asked for but not installed.
+    """
+    if isinstance(spec, cf.Executor):
+        yield spec
+        return
+    workers = _check_workers(workers)
+    spec = resolve_spec(spec)
+    if spec == "local" or spec == "process":
+        if workers == 1 and spec == "local":
+            ex: cf.Executor = InProcessExecutor()
+        else:
+            ex = process_pool(workers)
+        try:
+            yield ex
+        finally:
+            ex.shutdown(wait=True, cancel_futures=True)
+        return
+    if spec.startswith("dask://"):
+        address = _dask_address(spec)
+        distributed = _import_distributed()
+        cluster = None
+        try:
+            if address == "local":
+                cluster = distributed.LocalCluster(
+                    n_workers=workers, threads_per_worker=1, processes=True,
+                    dashboard_address=None)
+                client = distributed.Client(cluster)
+            else:
+                client = distributed.Client(address, timeout="10s")
+        except OSError as exc:
+            if cluster is not None:
+                cluster.close()
+            raise ExecutorSpecError(
+                f"executor {spec!r}: cannot reach the Dask scheduler ({exc})") from None
+        # pure=False: a retried call must run again, not return the cached (failed) result
+        ex = client.get_executor(pure=False)
+        try:
+            yield ex
+        finally:
+            with contextlib.suppress(Exception):
+                ex.shutdown(wait=False)
+            client.close()
+            if cluster is not None:
+                cluster.close()
+        return
+    raise ExecutorSpecError(
+        f"executor: expected 'local', 'process', 'dask://HOST:PORT' or 'dask://local', "
+        f"got {spec!r}")
+
+
+def executor_slots(executor: cf.Executor) -> int:
+    """How many calls ``executor`` runs at once (1 when it cannot tell).
+
+    In-process: 1; process pool: its worker count; Dask: the cluster's threads now.
+    """
+    if isinstance(executor, InProcessExecutor):
+        return 1
+    n = getattr(executor, "_max_workers", None)
+    if isinstance(n, int) and n > 0:
+        return n
+    client = getattr(executor, "_client", None)
+    if client is not None:
+        try:
+            return max(1, sum(client.nthreads().values()))
+        except Exception:  # a scheduler that cannot answer: be conservative
+            return 1
+    return 1
+
+
+def map_ordered(fn: Callable[[T], R], items: Iterable[T],
+                executor: cf.Executor | None = None) -> list[R]:
+    """``[fn(x) for x in items]`` computed on ``executor``, in input order.
+
+    The order of the result is the order of ``items`` whatever order the calls finish in.
+    If a call raises, the calls not yet started are cancelled and the exception of the
+    first failing item (in input order) is raised.
+
+    Parameters
+    ----------
+    fn : callable
+        Picklable (module-level) when ``executor`` runs in other processes.
+    items : iterable
+        One call per item.
+    executor : Executor or None
+        ``None`` runs in this process.
+
+    Returns
+    -------
+    list
+        ``fn(item)`` for each item, in input order.
+    """
+    items = list(items)
+    if executor is None:
+        return [fn(x) for x in items]
+    futures = [executor.submit(fn, x) for x in items]
+    try:
+        return [f.result() for f in futures]
+    finally:
+        for f in futures:
+            f.cancel()
+
+
+def blocks(n: int, block_size: int) -> list[slice]:
+    """Split ``range(n)`` into consecutive slices of ``block_size`` (the last may be short).
+
+    The split depends on ``n`` and ``block_size`` only, never on the number of workers, so
+    that results stay identical whatever executor runs the blocks.
+
+    Returns
+    -------
+    list of slice
+        ``[slice(0, b), slice(b, 2b), ...]``; empty for ``n == 0``.
+    """
+    if block_size < 1:
+        raise ValueError(f"block_size must be >= 1, got {block_size}")
+    return [slice(i, min(i + block_size, n)) for i in range(0, n, block_size)]
+
+
+def split_blocks(array: np.ndarray, block_size: int) -> list[np.ndarray]:
+    """``array`` cut along its first axis into blocks of :func:`blocks`.
+
+    Parameters
+    ----------
+    array : ndarray, shape (N, ...)
+    block_size : int
+
+    Returns
+    -------
+    list of ndarray, shapes (<= block_size, ...)
+        Views of ``array``; ``np.concatenate`` of them gives ``array`` back.
+    """
+    array = np.asarray(array)
+    return [array[s] for s in blocks(len(array), block_size)]
+
+
+def spawn_seeds(seed: int | np.random.SeedSequence | None,
+                n: int) -> list[np.random.SeedSequence]:
+    """``n`` independent child seeds of ``seed`` (one per block or per chain).
+
+    ``np.random.default_rng(child)`` in block ``i`` then draws the same numbers whatever
+    process runs it and whatever the number of workers.
+    """
+    ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    return ss.spawn(n)
