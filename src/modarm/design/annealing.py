@@ -11,7 +11,8 @@ The temperature ``T`` starts at ``t0`` and follows a cooling schedule; the run s
 * the search is frozen: ``patience`` trials in a row were rejected while ``T`` is below
   ``t0 * frozen_fraction`` ("frozen"; with ``restarts`` left the run instead restarts from
   ``restart(rng)``, or from the best state, and reheats to ``t0``),
-* the objective has been called ``budget`` times ("budget"),
+* the objective has been called ``budget`` times, or raised :class:`StopAnnealing`
+  (an objective with its own budget, e.g. one that does not count cache hits) ("budget"),
 * ``callback`` returned True or the user pressed Ctrl-C ("interrupted").
 
 ``t0=None`` estimates the start temperature from the initial spread of penalties (after
@@ -20,6 +21,13 @@ evaluations and may end the run at once) and ``t0 = mean(dF+) / ln(1 / chi0)``, 
 average uphill step is accepted with probability ``chi0`` at the start.
 
 Every call of ``objective`` is one evaluation: ``nfev`` equals the number of calls.
+
+With ``bounded=True`` the objective is called as ``objective(y, bound)`` and may stop early:
+it returns the exact value when that is below ``bound``, else any value ``>= bound``. The
+uniform number ``u`` of Eq. 2 is drawn *before* each trial, so the acceptance test
+``dF <= 0 or exp(-dF / T) > u`` is exactly ``F(y) < bound`` with ``bound = F(x) - T ln u``:
+the run is the same as with exact values (a rejected trial's value is never the best). Such
+values are recorded in the history as they were returned (lower bounds).
 """
 
 from __future__ import annotations
@@ -88,6 +96,10 @@ class AnnealResult(Generic[X]):
     history: dict = field(repr=False)
 
 
+class StopAnnealing(Exception):
+    """Raised by an objective to end the run with status "budget" (its own budget is spent)."""
+
+
 class _Stop(Exception):
     def __init__(self, status: int):
         self.status = status
@@ -99,7 +111,7 @@ def anneal(objective: Callable[[X], float], x0: X, neighbour: Callable[[X, np.ra
            stop_at: float = 0.0, callback: Callable[[dict], bool | None] | None = None,
            patience: int = 100, frozen_fraction: float = 1e-2, restarts: int = 0,
            restart: Callable[[np.random.Generator], X] | None = None, n_t0: int = 8,
-           chi0: float = 0.8) -> AnnealResult:
+           chi0: float = 0.8, bounded: bool = False) -> AnnealResult:
     """Minimise ``objective`` over a discrete state space by simulated annealing (Eq. 2).
 
     Parameters
@@ -135,6 +147,8 @@ def anneal(objective: Callable[[X], float], x0: X, neighbour: Callable[[X, np.ra
         Neighbours sampled to estimate ``t0``.
     chi0 : float
         Initial acceptance probability of an average uphill move (``t0`` estimate).
+    bounded : bool
+        Call ``objective(x, bound)`` (early stop allowed, see the module docstring).
 
     Returns
     -------
@@ -146,10 +160,13 @@ def anneal(objective: Callable[[X], float], x0: X, neighbour: Callable[[X, np.ra
     hist = {"nfev": [], "fun": [], "current": [], "best": [], "temperature": []}
     state = {"nfev": 0, "best_x": x0, "best": math.inf, "cur": math.inf, "T": math.nan}
 
-    def evaluate(x):
+    def evaluate(x, bound=math.inf):
         if state["nfev"] >= budget:
             raise _Stop(2)
-        f = float(objective(x))
+        try:
+            f = float(objective(x, bound) if bounded else objective(x))
+        except StopAnnealing:
+            raise _Stop(2) from None
         state["nfev"] += 1
         if f < state["best"]:
             state["best"], state["best_x"] = f, x
@@ -189,12 +206,17 @@ def anneal(objective: Callable[[X], float], x0: X, neighbour: Callable[[X, np.ra
         while True:
             T = schedule(t_start, k)
             state["T"] = T
+            u = rng.random()
+            if T > 0:
+                bound = math.inf if u <= 0.0 else fx - T * math.log(u)
+            else:
+                bound = math.nextafter(fx, math.inf)
             y = neighbour(x, rng)
-            fy = evaluate(y)
+            fy = evaluate(y, bound)
             nit += 1
             k += 1
-            d = fy - fx
-            if d <= 0 or (T > 0 and math.exp(-d / T) > rng.random()):
+            # Eq. 2: dF <= 0, or exp(-dF / T) > u  <=>  F(y) < F(x) - T ln u
+            if fy <= fx or fy < bound:
                 x, fx = y, fy
                 rejected = 0
             else:

@@ -1,0 +1,342 @@
+"""The design penalty (paper Sec. 2.3, Eqs. 3-5): how far an assembly is from meeting the task.
+
+One term per requirement, each zero exactly when the requirement is met and growing with the
+violation (lengths in the task's unit, angles in radians; ``L_c`` is
+``task.options.characteristic_length``):
+
+* reachability  ``P_reach = max(0, |p_t - p| - tol_pos) + L_c max(0, angle(R_t R^T) - tol_rot)``
+  (the pose error beyond the task's tolerances, DESIGN.md: 1e-3 and 0.5 degrees by default);
+* joint limits  ``P_lim = sum_i max(0, q_min_i - q_i) + max(0, q_i - q_max_i)``;
+* obstacles     ``P_obs = sum over skeleton segments and boxes of the penetration depth``
+  ``max(0, r - dist(segment, box))``, ``r = options.link_radius``; the skeleton is the module
+  polyline of DESIGN.md (:func:`modarm.assembly.skeleton_anchors`); a segment that only touches
+  a face (within :data:`modarm.geometry.boxes.TOUCH_RTOL` of the scene size) is free;
+* isotropy      ``P_iso = max(0, mi_min - mi(J_c))``, ``mi`` the measure of
+  ``options.isotropy_measure`` (Kim & Khosla's ``det(J J^T)^(1/6) / (tr(J J^T)/6)`` or
+  ``sigma_min / sigma_max``) of the 6 x n geometric Jacobian at the tool point with its
+  position rows divided by ``L_c``.
+
+``P_post = P_reach + P_lim + P_obs + P_iso`` (Eq. 3); ``P_task = min over postures`` (Eq. 4),
+the postures coming from the limit-aware multi-start IK and then improved on ``P_post``
+itself along the self-motion (:mod:`modarm.design._kernels`); ``P_conf = sum over task points``
+(Eq. 5). Because the IK keeps joints inside their ranges, ``P_lim`` of the postures found is 0;
+an unreachable pose shows up as ``P_reach``.
+
+A design is a **solution** when ``P_conf == 0``: every task point has a posture meeting all
+four requirements with the pose inside the task's tolerances.
+
+The IK starts are a fixed set (seeded by :data:`PENALTY_SEED`), so ``P_conf`` is a function of
+the assembly alone; :class:`PenaltyModel` caches it per assembly.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from modarm.assembly import skeleton_anchors, to_dh
+from modarm.design import _kernels as K
+from modarm.errors import RequestError
+from modarm.geometry.boxes import TOUCH_RTOL, boxes_from_task, skeleton_penetration
+from modarm.geometry.rotations import rotation_error
+from modarm.kinematics.dh import DHChain
+from modarm.kinematics.reference import fk_frames_ref, jacobian_ref
+
+#: names of the four requirement terms, in breakdown order
+REQUIREMENTS = ("reachability", "joint limits", "obstacles", "isotropy")
+#: seed of the fixed IK start set (the penalty must not depend on the search's seed)
+PENALTY_SEED = 20260
+_MEASURES = {"isotropy": 0, "sigma_ratio": 1}
+
+
+# ---------------------------------------------------------------------------------------
+# one function per requirement (plain NumPy; the readable reference of the kernel)
+
+
+def reach_penalty(world_T_tool, world_T_target, tol_pos: float, tol_rot: float,
+                  char_length: float = 1.0) -> np.ndarray:
+    """Reachability: pose error beyond the tolerances (zero exactly when within them).
+
+    ``max(0, |p_t - p| - tol_pos) + char_length * max(0, angle(R_t R^T) - tol_rot)``
+
+    Parameters
+    ----------
+    world_T_tool, world_T_target : ndarray, shape (..., 4, 4)
+    tol_pos : float
+        Position tolerance (length units).
+    tol_rot : float
+        Orientation tolerance (radians).
+    char_length : float
+        Converts the orientation excess to a length.
+
+    Returns
+    -------
+    ndarray, shape (...)
+    """
+    T = np.asarray(world_T_tool, dtype=float)
+    Tt = np.asarray(world_T_target, dtype=float)
+    pe = np.linalg.norm(Tt[..., :3, 3] - T[..., :3, 3], axis=-1)
+    re = rotation_error(Tt[..., :3, :3], T[..., :3, :3])
+    return np.maximum(0.0, pe - tol_pos) + char_length * np.maximum(0.0, re - tol_rot)
+
+
+def limit_penalty(q, q_min, q_max) -> np.ndarray:
+    """Joint limits: total excess beyond the ranges, radians.
+
+    ``sum_i max(0, q_min_i - q_i) + max(0, q_i - q_max_i)``; q (..., n) -> (...).
+    """
+    q = np.asarray(q, dtype=float)
+    return (np.maximum(0.0, np.asarray(q_min) - q) + np.maximum(0.0, q - np.asarray(q_max))).sum(-1)
+
+
+def obstacle_penalty(points, boxes_T, boxes_half, radius: float = 0.0) -> np.ndarray:
+    """Obstacle avoidance: summed penetration depth of the skeleton polyline into the boxes.
+
+    ``sum_{segments s, boxes b} max(0, radius - dist(s, b))`` with touching free
+    (:func:`modarm.geometry.boxes.skeleton_penetration`); points (..., P, 3) -> (...).
+    """
+    return skeleton_penetration(points, boxes_T, boxes_half, radius)
+
+
+def isotropy_measure(J, char_length: float = 1.0, measure: str = "isotropy") -> np.ndarray:
+    """The measure of isotropy of J (..., 6, n) with position rows divided by char_length.
+
+    ``"isotropy"``: ``det(A)^(1/6) / (trace(A)/6)``, ``A = J_c J_c^T`` (Kim & Khosla);
+    ``"sigma_ratio"``: ``sigma_min / sigma_max`` of ``J_c``.
+    """
+    Jc = np.array(J, dtype=float)
+    Jc[..., :3, :] /= char_length
+    A = Jc @ np.swapaxes(Jc, -1, -2)
+    ev = np.clip(np.linalg.eigvalsh(A), 0.0, None)
+    m = A.shape[-1]
+    if measure == "sigma_ratio":
+        return np.sqrt(ev[..., 0] / ev[..., -1])
+    return np.prod(ev / ev.mean(-1, keepdims=True), axis=-1) ** (1.0 / m)
+
+
+def isotropy_penalty(J, mi_min: float, char_length: float = 1.0,
+                     measure: str = "isotropy") -> np.ndarray:
+    """Isotropy: shortfall below the minimum, ``max(0, mi_min - mi(J_c))``; (..., 6, n) -> (...)."""
+    return np.maximum(0.0, mi_min - isotropy_measure(J, char_length, measure))
+
+
+# ---------------------------------------------------------------------------------------
+# the compiled problem
+
+
+@dataclass(frozen=True)
+class Problem:
+    """The task's arrays, prepared once for the kernel."""
+
+    targets: np.ndarray      # (K, 4, 4)
+    boxes_T: np.ndarray      # (B, 4, 4)
+    boxes_half: np.ndarray   # (B, 3)
+    radius: float
+    tol_pos: float
+    tol_rot: float
+    char_length: float
+    mi_min: float
+    measure: int
+    world_T_base: np.ndarray
+
+
+def make_problem(task) -> Problem:
+    """The kernel's view of a task (3-D tasks only)."""
+    if task.dims != 3:
+        raise RequestError(f"{task.source}: design search supports 3-D tasks (dims 3), "
+                           f"got dims {task.dims}")
+    o = task.options
+    boxes_T, boxes_half = boxes_from_task(task)
+    targets = np.ascontiguousarray(np.stack([p.world_T_point for p in task.points]))
+    return Problem(targets=targets, boxes_T=np.ascontiguousarray(boxes_T, dtype=float).reshape(-1, 4, 4),
+                   boxes_half=np.ascontiguousarray(boxes_half, dtype=float).reshape(-1, 3),
+                   radius=float(o.link_radius), tol_pos=float(o.tolerance_position),
+                   tol_rot=float(o.tolerance_angle), char_length=float(o.characteristic_length),
+                   mi_min=float(task.mi_min), measure=_MEASURES[o.isotropy_measure],
+                   world_T_base=o.world_T_base)
+
+
+def posture_terms_ref(chain: DHChain, anchors, problem: Problem, point: int, q) -> np.ndarray:
+    """Plain NumPy reference of the four terms of postures q (..., n) at one task point.
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+        reach, limits, obstacles, isotropy.
+    """
+    idx, local = anchors
+    q = np.asarray(q, dtype=float)
+    F = fk_frames_ref(chain, q)
+    T = F[..., -1, :, :] @ chain.n_T_tool
+    pts = np.einsum("...kij,kj->...ki", F[..., idx, :3, :3], local) + F[..., idx, :3, 3]
+    J = jacobian_ref(chain, q)
+    pr = problem
+    return np.stack([
+        reach_penalty(T, pr.targets[point], pr.tol_pos, pr.tol_rot, pr.char_length),
+        limit_penalty(q, chain.q_min, chain.q_max),
+        obstacle_penalty(pts, pr.boxes_T, pr.boxes_half, pr.radius),
+        isotropy_penalty(J, pr.mi_min, pr.char_length,
+                         "isotropy" if pr.measure == 0 else "sigma_ratio"),
+    ], axis=-1)
+
+
+# ---------------------------------------------------------------------------------------
+# results
+
+
+@dataclass(frozen=True)
+class Breakdown:
+    """P_conf of one assembly with its breakdown per task point and requirement.
+
+    Attributes
+    ----------
+    total : float
+        P_conf (Eq. 5).
+    terms : ndarray, shape (K, 4)
+        Per point: reachability, joint limits, obstacles, isotropy of the best posture.
+    q : ndarray, shape (K, n)
+        Best posture per point (module joint angles, radians).
+    pos_err, rot_err, isotropy, penetration : ndarray, shape (K,)
+        Raw values at the best posture (length, radians, measure, depth).
+    """
+
+    total: float
+    terms: np.ndarray
+    q: np.ndarray
+    pos_err: np.ndarray
+    rot_err: np.ndarray
+    isotropy: np.ndarray
+    penetration: np.ndarray
+
+    @property
+    def point_penalty(self) -> np.ndarray:
+        """P_task per point (Eq. 4), shape (K,)."""
+        return self.terms.sum(1)
+
+    @property
+    def is_solution(self) -> bool:
+        """Every point has a posture meeting all four requirements (P_conf == 0)."""
+        return bool(self.total == 0.0)
+
+    def failures(self) -> list[str]:
+        """One phrase per unmet (point, requirement), e.g. ``"point 3: reachability (pose error 0.42)"``.
+
+        Points are numbered from 1 as in the task file.
+        """
+        out = []
+        for k in range(self.terms.shape[0]):
+            for r, name in enumerate(REQUIREMENTS):
+                v = self.terms[k, r]
+                if not v > 0.0:
+                    continue
+                if r == 0:
+                    detail = (f"position error {self.pos_err[k]:.3g}, "
+                              f"orientation error {math.degrees(self.rot_err[k]):.3g} deg")
+                elif r == 1:
+                    detail = f"excess {math.degrees(v):.3g} deg"
+                elif r == 2:
+                    detail = f"penetration {self.penetration[k]:.3g}"
+                else:
+                    detail = f"isotropy {self.isotropy[k]:.3g}"
+                out.append(f"point {k + 1}: {name} ({detail}; penalty {v:.3g})")
+        return out
+
+
+@dataclass(frozen=True)
+class Settings:
+    """How hard P_conf searches each point (part of the penalty's definition)."""
+
+    starts: int = 24
+    max_iter: int = 60
+    ik_tol: float = 1e-11
+    n_refine: int = 3
+    refine_iter: int = 25
+
+
+@dataclass
+class PenaltyModel:
+    """P_conf of assemblies for one task, cached by assembly.
+
+    ``evaluations`` counts the P_conf computations actually run (cache misses); a bounded
+    call that stopped early is cached as a lower bound and counted as an evaluation too.
+    """
+
+    task: object
+    settings: Settings = field(default_factory=Settings)
+
+    def __post_init__(self):
+        self.problem = make_problem(self.task)
+        self.evaluations = 0
+        self._cache: dict = {}
+        self._bounds: dict = {}
+        self._units: dict = {}
+
+    def _unit_starts(self, n: int) -> np.ndarray:
+        if n not in self._units:
+            rng = np.random.default_rng([PENALTY_SEED, n])
+            self._units[n] = rng.random((self.settings.starts, n))
+        return self._units[n]
+
+    def chain(self, assembly) -> DHChain:
+        """The assembly's D-H chain in this task (base pose, joint limits)."""
+        return to_dh(assembly, self.task.catalog, self.problem.world_T_base)
+
+    def compiled(self, assembly):
+        chain = self.chain(assembly)
+        idx, local = skeleton_anchors(assembly, self.task.catalog, self.problem.world_T_base,
+                                      chain=chain)
+        return chain, (np.ascontiguousarray(idx, dtype=np.int64),
+                       np.ascontiguousarray(local, dtype=float))
+
+    def _run(self, assembly, bound: float):
+        chain, (idx, local) = self.compiled(assembly)
+        pr, st = self.problem, self.settings
+        n = chain.n
+        Kp = pr.targets.shape[0]
+        terms = np.empty((Kp, 4))
+        raw = np.empty((Kp, 4))
+        q = np.empty((Kp, n))
+        total, complete = K.conf_penalty(
+            chain.params(), np.ascontiguousarray(chain.locked), np.ascontiguousarray(chain.locked_q),
+            np.ascontiguousarray(chain.world_T_base), np.ascontiguousarray(chain.n_T_tool),
+            np.ascontiguousarray(chain.q_min), np.ascontiguousarray(chain.q_max), idx, local,
+            pr.targets, pr.boxes_T, pr.boxes_half, pr.radius, TOUCH_RTOL, pr.tol_pos,
+            pr.tol_rot, pr.char_length, pr.mi_min, pr.measure, self._unit_starts(n),
+            st.max_iter, st.ik_tol, st.n_refine, st.refine_iter, bound, terms, raw, q)
+        self.evaluations += 1
+        return float(total), bool(complete), terms, raw, q
+
+    def breakdown(self, assembly) -> Breakdown:
+        """The full P_conf with its breakdown (cached)."""
+        key = assembly
+        if key not in self._cache:
+            total, _, terms, raw, q = self._run(assembly, math.inf)
+            self._bounds.pop(key, None)
+            self._cache[key] = Breakdown(total=total, terms=terms, q=q, pos_err=raw[:, 0],
+                                         rot_err=raw[:, 1], isotropy=raw[:, 2],
+                                         penetration=raw[:, 3])
+        return self._cache[key]
+
+    def __call__(self, assembly, bound: float = math.inf) -> float:
+        """P_conf, or any value ``>= bound`` when P_conf ``>= bound`` (early stop)."""
+        if assembly in self._cache:
+            return self._cache[assembly].total
+        lb = self._bounds.get(assembly)
+        if lb is not None and lb >= bound:
+            return lb
+        total, complete, terms, raw, q = self._run(assembly, bound)
+        if complete:
+            self._bounds.pop(assembly, None)
+            self._cache[assembly] = Breakdown(total=total, terms=terms, q=q, pos_err=raw[:, 0],
+                                              rot_err=raw[:, 1], isotropy=raw[:, 2],
+                                              penetration=raw[:, 3])
+        else:
+            self._bounds[assembly] = total
+        return total
+
+
+def penalty(task, assembly, settings: Settings | None = None) -> Breakdown:
+    """P_conf of one assembly for a task, with its breakdown (no cache kept)."""
+    return PenaltyModel(task, settings or Settings()).breakdown(assembly)

@@ -1,0 +1,328 @@
+"""Design search: simulated annealing over assemblies guided by the penalty (paper Sec. 2).
+
+The search is a sequence of independent annealing **chains** (restarts). Chain ``i`` starts from
+a random valid assembly drawn from ``np.random.default_rng([seed, i])``, anneals with the
+neighbour moves of :mod:`modarm.design.moves` on P_conf (:mod:`modarm.design.penalty`) and
+ends at zero penalty, when frozen, or after its share of the budget (``chain_budget``). The
+next chain starts when one ends without a solution, until one succeeds or the total budget is
+spent. The answer is the **lowest-index chain that succeeds** (else the best design seen) and
+the evaluations are those of chains ``0..i`` as if run one after another, so the result for a
+seed is the same whatever ``workers``: with ``workers > 1`` later chains merely run
+speculatively in other processes (and a chain whose true share turns out smaller than the one it
+ran with is re-run with that share).
+
+**What counts as an evaluation**: one P_conf computation of one assembly (the paper's
+"configurations evaluated", Sec. 2.4). Each chain caches P_conf by assembly; a revisit is free
+and not counted, and the neighbour move prefers assemblies the chain has not evaluated yet. A
+computation that stopped early because its partial sum already exceeded the acceptance
+threshold of Eq. 2 (:func:`modarm.design.annealing.anneal` with ``bounded=True``) counts as a
+full evaluation; such a rejected trial's penalty is never reported as a penalty.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from concurrent.futures import Executor, ProcessPoolExecutor
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from modarm.design.annealing import AnnealResult, Geometric, StopAnnealing, anneal
+from modarm.design.moves import MoveSpace
+from modarm.design.penalty import Breakdown, PenaltyModel, Settings
+from modarm.errors import RequestError
+
+
+@dataclass(frozen=True)
+class SearchOptions:
+    """Tuning of the annealing chains (defaults chosen on the Fig. 4 task)."""
+
+    chain_budget: int = 1500
+    alpha: float = 0.995
+    patience: int = 60
+    frozen_fraction: float = 0.05
+    n_t0: int = 6
+    chi0: float = 0.5
+    tries_unseen: int = 8
+    settings: Settings = field(default_factory=Settings)
+
+
+@dataclass(frozen=True)
+class ChainResult:
+    """One annealing chain: its best assembly and its accounting."""
+
+    index: int
+    budget: int
+    assembly: object
+    penalty: float
+    breakdown: Breakdown
+    evaluations: int
+    trials: int
+    message: str
+    t0: float
+    history: dict
+
+
+@dataclass(frozen=True)
+class DesignResult:
+    """Outcome of :func:`design`.
+
+    Attributes
+    ----------
+    success : bool
+        The assembly is a solution (P_conf == 0).
+    assembly : Assembly
+        Best assembly (of the succeeding chain, else the lowest penalty seen).
+    chain : DHChain
+        Its D-H chain in the task (base pose, joint limits).
+    penalty : float
+        Its P_conf.
+    breakdown : Breakdown
+        Per point and requirement; ``breakdown.q`` the posture per point (radians).
+    evaluations : int
+        P_conf computations of chains ``0..winner`` (see the module docstring).
+    trials : int
+        Annealing trials of those chains (revisits included).
+    message : str
+        Stop reason: "zero penalty", "budget", "frozen" (last chain) or "interrupted".
+    chains : int
+        Chains counted.
+    seed : int
+    budget : int
+    history : dict of str to list
+        Per evaluation over the counted chains: ``"evaluation"`` (running count), ``"fun"``,
+        ``"current"``, ``"best"`` (over all chains so far), ``"temperature"``, ``"chain"``.
+    wall_s : float
+    """
+
+    success: bool
+    assembly: object
+    chain: object
+    penalty: float
+    breakdown: Breakdown
+    evaluations: int
+    trials: int
+    message: str
+    chains: int
+    seed: int
+    budget: int
+    history: dict
+    wall_s: float
+    workers: int = 1
+
+    @property
+    def postures(self) -> np.ndarray:
+        """Posture per task point, module joint angles in radians, shape (K, n)."""
+        return self.breakdown.q
+
+
+class _Objective:
+    """P_conf with a distinct-evaluation budget (cache hits are free)."""
+
+    def __init__(self, model: PenaltyModel, budget: int):
+        self.model = model
+        self.budget = budget
+        self.counts: list[int] = []  # evaluations so far after each call
+
+    def __call__(self, a, bound=math.inf):
+        m = self.model
+        if a not in m._cache and not (a in m._bounds and m._bounds[a] >= bound):
+            if m.evaluations >= self.budget:
+                raise StopAnnealing()
+        f = m(a, bound)
+        self.counts.append(m.evaluations)
+        return f
+
+    def seen(self, a) -> bool:
+        return a in self.model._cache or a in self.model._bounds
+
+
+def run_chain(task, seed: int, index: int, budget: int, options: SearchOptions = SearchOptions(),
+              progress=None) -> ChainResult:
+    """Run annealing chain ``index`` of the search for ``seed`` with ``budget`` evaluations.
+
+    Picklable entry point for worker processes; deterministic in ``(task, seed, index, budget,
+    options)``.
+    """
+    rng = np.random.default_rng([int(seed), int(index)])
+    space = MoveSpace.for_task(task)
+    model = PenaltyModel(task, options.settings)
+    obj = _Objective(model, budget)
+
+    def neighbour(a, r):
+        b = space.neighbour(a, r)
+        for _ in range(options.tries_unseen - 1):
+            if not obj.seen(b):
+                break
+            b = space.neighbour(a, r)
+        return b
+
+    callback = None
+    if progress is not None:
+        def callback(info):
+            progress({"chain": index, "evaluations": model.evaluations, "best": info["best"],
+                      "current": info["fun"], "temperature": info["temperature"]})
+            return False
+
+    res: AnnealResult = anneal(obj, space.random(rng), neighbour, rng=rng,
+                               budget=20 * options.chain_budget + 100, schedule=Geometric(options.alpha),
+                               patience=options.patience,
+                               frozen_fraction=options.frozen_fraction, n_t0=options.n_t0,
+                               chi0=options.chi0, callback=callback, bounded=True)
+    bd = model.breakdown(res.x)  # a cache hit: the best value is always a full evaluation
+    hist = {"evaluation": list(obj.counts), **{k: list(res.history[k])
+                                               for k in ("fun", "current", "best", "temperature")}}
+    return ChainResult(index=index, budget=budget, assembly=res.x, penalty=float(bd.total),
+                       breakdown=bd, evaluations=model.evaluations, trials=res.nfev,
+                       message=res.message, t0=res.t0, history=hist)
+
+
+def _chain_budget(budget: int, used: int, options: SearchOptions) -> int:
+    return max(0, min(options.chain_budget, budget - used))
+
+
+def design(task, *, seed: int = 0, budget: int = 20_000, workers: int = 1,
+           options: SearchOptions | None = None, progress=None,
+           executor: Executor | None = None) -> DesignResult:
+    """Design an assembly for ``task`` by annealing chains (see the module docstring).
+
+    Parameters
+    ----------
+    task : modarm.task.Task
+        A 3-D task (DOF, catalog, points, obstacles, options).
+    seed : int
+        The result is a function of ``(task, seed, budget, options)`` alone.
+    budget : int
+        Maximum P_conf evaluations over all chains.
+    workers : int
+        Processes running chains concurrently (same result for every value).
+    options : SearchOptions
+        Chain length, cooling, penalty settings.
+    progress : callable ``info -> None`` or None
+        Called with ``{"chain", "evaluations", "best", "current", "temperature"}`` (evaluations
+        counted over all chains so far; with ``workers > 1`` only when chains finish).
+    executor : concurrent.futures.Executor or None
+        Run chains on this executor instead of a new process pool of ``workers``.
+
+    Returns
+    -------
+    DesignResult
+    """
+    if budget < 1:
+        raise RequestError(f"budget: expected at least 1 evaluation, got {budget}")
+    if workers < 1:
+        raise RequestError(f"workers: expected at least 1, got {workers}")
+    options = options or SearchOptions()
+    MoveSpace.for_task(task)  # validate before any work
+    t_start = time.perf_counter()
+    done: list[ChainResult] = []
+    interrupted = False
+    used = 0
+
+    def counted_progress(offset):
+        if progress is None:
+            return None
+        return lambda info: progress({**info, "evaluations": offset + info["evaluations"],
+                                      "best": min(info["best"], _best_so_far(done))})
+
+    try:
+        if workers == 1 and executor is None:
+            index = 0
+            while used < budget:
+                cb = _chain_budget(budget, used, options)
+                r = run_chain(task, seed, index, cb, options, counted_progress(used))
+                done.append(r)
+                used += r.evaluations
+                if r.penalty == 0.0 or r.message == "interrupted":
+                    interrupted = r.message == "interrupted"
+                    break
+                index += 1
+        else:
+            done, interrupted = _run_parallel(task, seed, budget, options, workers, executor,
+                                              progress)
+    except KeyboardInterrupt:
+        interrupted = True
+    wall = time.perf_counter() - t_start
+    return _assemble(task, seed, budget, done, interrupted, wall, workers)
+
+
+def _best_so_far(done) -> float:
+    return min((r.penalty for r in done), default=math.inf)
+
+
+def _run_parallel(task, seed, budget, options, workers, executor, progress):
+    """Speculative parallel chains with sequential accounting (see the module docstring)."""
+    own = executor is None
+    ex = executor or ProcessPoolExecutor(max_workers=workers)
+    futures = {}
+    done: list[ChainResult] = []
+    used = 0
+    interrupted = False
+    next_index = 0
+    try:
+        while used < budget:
+            while len(futures) < workers:
+                futures[next_index] = ex.submit(run_chain, task, seed, next_index,
+                                                options.chain_budget, options)
+                next_index += 1
+            i = len(done)
+            r = futures.pop(i).result()
+            share = _chain_budget(budget, used, options)
+            if share < r.budget and r.evaluations > share:
+                r = run_chain(task, seed, i, share, options)  # its true (smaller) share
+            elif share < r.budget:
+                r = replace(r, budget=share)
+            done.append(r)
+            used += r.evaluations
+            if progress is not None:
+                progress({"chain": i, "evaluations": used, "best": _best_so_far(done),
+                          "current": r.penalty, "temperature": math.nan})
+            if r.penalty == 0.0 or r.message == "interrupted":
+                interrupted = r.message == "interrupted"
+                break
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        for f in futures.values():
+            f.cancel()
+        if own:
+            ex.shutdown(wait=not interrupted, cancel_futures=True)
+    return done, interrupted
+
+
+def _assemble(task, seed, budget, done, interrupted, wall, workers) -> DesignResult:
+    if not done:
+        raise KeyboardInterrupt
+    win = next((r for r in done if r.penalty == 0.0), None)
+    best = win or min(done, key=lambda r: (r.penalty, r.index))
+    hist = {"evaluation": [], "fun": [], "current": [], "best": [], "temperature": [],
+            "chain": []}
+    offset = 0
+    running = math.inf
+    for r in done:
+        h = r.history
+        for e, f, c, b, t in zip(h["evaluation"], h["fun"], h["current"], h["best"],
+                                 h["temperature"]):
+            running = min(running, b)
+            hist["evaluation"].append(offset + e)
+            hist["fun"].append(f)
+            hist["current"].append(c)
+            hist["best"].append(running)
+            hist["temperature"].append(t)
+            hist["chain"].append(r.index)
+        offset += r.evaluations
+    if win is not None:
+        message = "zero penalty"
+    elif interrupted:
+        message = "interrupted"
+    elif offset >= budget:
+        message = "budget"
+    else:
+        message = done[-1].message
+    model = PenaltyModel(task)
+    return DesignResult(success=win is not None, assembly=best.assembly,
+                        chain=model.chain(best.assembly), penalty=best.penalty,
+                        breakdown=best.breakdown, evaluations=offset,
+                        trials=sum(r.trials for r in done), message=message, chains=len(done),
+                        seed=seed, budget=budget, history=hist, wall_s=wall, workers=workers)
