@@ -1202,7 +1202,10 @@ def _explain(acc: Acceptability, pre: Preimage, ok, W, thr, res: CycleSearch):
                 parts.append(f"with joint {j + 1} frozen at any angle it has at sample {i} "
                              f"(alpha = {i / na:.4f}) the remaining arm cannot follow the path")
     elif empty is not None:
-        parts.append("the failures of different joints together leave no acceptable posture")
+        ruled = [int((~acc.accept_joint[j, empty]).sum()) for j in range(n)]
+        who = ", ".join(f"joint {j + 1}'s failure rules out {ruled[j]}" for j in range(n))
+        parts.append(f"the failures of different joints together leave no acceptable posture: "
+                     f"of the {S * nb} postures at sample {empty}, {who}")
     else:
         parts.append("acceptable postures exist at every sample but no continuous periodic "
                      "beta(alpha) connects them")
