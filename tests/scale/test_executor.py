@@ -1,0 +1,97 @@
+"""The execution layer: executors by spec, ordered maps, blocks and seeds (issue 7, item 1)."""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import sys
+
+import numpy as np
+import pytest
+import scale_jobs
+
+from modarm.errors import ModarmError
+from modarm.scale import executor as sx
+
+
+def test_in_process_executor_runs_at_once_and_keeps_exceptions():
+    with sx.get_executor(None, 1) as ex:
+        assert isinstance(ex, sx.InProcessExecutor)
+        f = ex.submit(pow, 2, 10)
+        assert f.done() and f.result() == 1024
+        g = ex.submit(scale_jobs.fail_on_two, 2)
+        assert g.done() and isinstance(g.exception(), ValueError)
+    with pytest.raises(RuntimeError):
+        ex.submit(pow, 2, 3)
+
+
+def test_process_pool_for_workers_above_one():
+    with sx.get_executor("local", 2) as ex:
+        assert isinstance(ex, cf.ProcessPoolExecutor)
+        assert sx.executor_slots(ex) == 2
+        # later items finish first; the result is still in input order
+        assert sx.map_ordered(scale_jobs.sleepy_identity, [0, 1, 2, 3], ex) == [0, 1, 2, 3]
+
+
+def test_map_ordered_raises_the_first_failing_item():
+    with pytest.raises(ValueError, match="two"):
+        sx.map_ordered(scale_jobs.fail_on_two, [0, 1, 2, 3], sx.InProcessExecutor())
+    assert sx.map_ordered(scale_jobs.fail_on_two, [5, 1], None) == [5, 1]
+
+
+def test_blocks_do_not_depend_on_workers_and_map_back():
+    x = np.random.default_rng(0).normal(size=(103, 3))
+    parts = sx.split_blocks(x, 10)
+    assert [len(p) for p in parts] == [10] * 10 + [3]
+    np.testing.assert_array_equal(np.concatenate(parts), x)
+    assert sx.blocks(0, 4) == []
+    with pytest.raises(ValueError):
+        sx.blocks(5, 0)
+    ref = np.linalg.norm(x, axis=1)
+    serial = np.concatenate(sx.map_ordered(scale_jobs.block_norms, parts, None))
+    with sx.get_executor("process", 2) as ex:
+        pooled = np.concatenate(sx.map_ordered(scale_jobs.block_norms, parts, ex))
+    np.testing.assert_array_equal(serial, ref)
+    np.testing.assert_array_equal(pooled, ref)
+
+
+def test_spawn_seeds_are_reproducible_and_distinct():
+    a = [np.random.default_rng(s).integers(1 << 30) for s in sx.spawn_seeds(7, 4)]
+    b = [np.random.default_rng(s).integers(1 << 30) for s in sx.spawn_seeds(7, 4)]
+    assert a == b and len(set(a)) == 4
+
+
+def test_an_executor_instance_is_used_as_is_and_not_shut_down():
+    mine = sx.InProcessExecutor()
+    with sx.get_executor(mine, 5) as ex:
+        assert ex is mine
+    assert mine.submit(pow, 3, 2).result() == 9
+
+
+@pytest.mark.parametrize("spec", ["bogus", "dask://", "tcp://host:1"])
+def test_bad_specs_are_one_line_errors(spec):
+    with pytest.raises(sx.ExecutorSpecError, match="executor"):
+        with sx.get_executor(spec, 1):
+            pass
+
+
+def test_bad_worker_count():
+    with pytest.raises(ModarmError, match="workers"):
+        with sx.get_executor(None, 0):
+            pass
+
+
+def test_environment_variable_is_the_default(monkeypatch):
+    monkeypatch.setenv(sx.ENV_VAR, "nonsense")
+    with pytest.raises(sx.ExecutorSpecError, match="nonsense"):
+        with sx.get_executor(None, 1):
+            pass
+    monkeypatch.setenv(sx.ENV_VAR, "local")
+    with sx.get_executor(None, 1) as ex:
+        assert isinstance(ex, sx.InProcessExecutor)
+
+
+def test_missing_dask_says_how_to_install(monkeypatch):
+    monkeypatch.setitem(sys.modules, "dask.distributed", None)  # import fails
+    with pytest.raises(sx.ExecutorSpecError, match=r"pip install 'modarm\[dask\]'"):
+        with sx.get_executor("dask://127.0.0.1:8786", 1):
+            pass

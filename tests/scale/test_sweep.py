@@ -1,0 +1,237 @@
+"""``modarm sweep``: same results on every executor, resume, retries, dead workers (issue 7).
+
+The jobs are real design searches (:func:`modarm.scale.sweep.design_job`) on two small
+4-DOF tasks (tests/data/scale), a fraction of a second each. The Dask tests run a real
+``dask.distributed.LocalCluster`` of 2 worker processes.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from scale_jobs import BUDGET, TASKS, LoggedJob, result_key
+
+from modarm.cli import main
+from modarm.scale.sweep import SWEEP_SCHEMA, parse_seeds, run_sweep
+
+SEEDS = [1, 2, 3]
+JOBS = [(t.stem, s) for t in TASKS for s in SEEDS]
+HERE = Path(__file__).resolve().parent
+
+
+def results(out: Path) -> dict:
+    """(stem, seed) -> result_key of every result file in a sweep directory."""
+    found = {}
+    for stem, seed in JOBS:
+        p = out / stem / f"seed-{seed}.json"
+        if p.exists():
+            found[(stem, seed)] = result_key(json.loads(p.read_text()))
+    return found
+
+
+def mtimes(out: Path) -> dict:
+    return {(s, sd): (out / s / f"seed-{sd}.json").stat().st_mtime_ns for s, sd in JOBS
+            if (out / s / f"seed-{sd}.json").exists()}
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory) -> dict:
+    """The sweep run in this process (``--workers 1``): the results every executor must give."""
+    out = tmp_path_factory.mktemp("ref")
+    res = run_sweep(TASKS, SEEDS, out, budget=BUDGET, workers=1, progress=None)
+    assert res.ok and sorted(res.ran) == sorted(JOBS)
+    ref = results(out)
+    assert len(ref) == 6
+    # the two tasks and three seeds are genuinely different jobs
+    assert len({k[2] for k in ref.values()}) > 1
+    return ref
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    distributed = pytest.importorskip("dask.distributed")
+    import dask
+
+    # a worker death fails its task at once (default: 3 reschedules), so that the sweep's
+    # own retry is what is tested, quickly
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        lc = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                      dashboard_address=None)
+    try:
+        yield lc
+    finally:
+        lc.close()
+
+
+def dask_spec(cluster) -> str:
+    return "dask://" + cluster.scheduler_address.removeprefix("tcp://")
+
+
+def test_parse_seeds():
+    assert parse_seeds("1-3") == [1, 2, 3]
+    assert parse_seeds("4,1-2,9") == [4, 1, 2, 9]
+    assert parse_seeds("0") == [0]
+
+
+@pytest.mark.parametrize("bad", ["", "a-b", "5-1", "1,1", "-3", "1-"])
+def test_bad_seeds_exit_2(bad, tmp_path, capsys):
+    assert main(["sweep", str(TASKS[0]), "--seeds", bad, "-o", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--seeds" in err
+
+
+def test_bad_requests_exit_2(tmp_path, capsys):
+    other = tmp_path / "x" / "reach4.task"
+    other.parent.mkdir()
+    other.write_bytes(TASKS[0].read_bytes())
+    assert main(["sweep", str(TASKS[0]), str(other), "-o", str(tmp_path / "o")]) == 2
+    assert "same name stem" in capsys.readouterr().err
+    assert main(["sweep", str(TASKS[0]), "--executor", "bogus", "--seeds", "1",
+                 "-o", str(tmp_path / "o")]) == 2
+    assert "executor" in capsys.readouterr().err
+
+
+def test_dask_cluster_gives_the_same_results_as_one_worker(reference, cluster, tmp_path,
+                                                          capsys):
+    out = tmp_path / "dask"
+    status = main(["sweep", *map(str, TASKS), "--seeds", "1-3", "--budget", str(BUDGET),
+                   "--executor", dask_spec(cluster), "-o", str(out)])
+    assert status == 0
+    assert results(out) == reference
+    err = capsys.readouterr().err
+    assert "[6/6]" in err  # progress on stderr, one line per finished job
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["schema"] == SWEEP_SCHEMA and summary["counts"]["done"] == 6
+    for row in summary["rows"]:
+        doc = json.loads((out / row["file"]).read_text())
+        assert (row["success"], row["evaluations"], row["penalty"], row["wall_s"]) == (
+            doc["success"], doc["evaluations"], doc["penalty"], doc["wall_s"])
+    md = (out / "summary.md").read_text()
+    assert md.count("| reach4") == 6 and "evaluations" in md
+
+
+def check_killed_worker_sweep(reference, out: Path, log: Path, executor, workers):
+    """A job that kills its worker every time: the others finish; the rerun completes it."""
+    job = LoggedJob(str(log))
+    (log / "kill-reach4b-2").touch()
+    res = run_sweep(TASKS, SEEDS, out, budget=BUDGET, executor=executor, workers=workers,
+                    job=job, progress=None)
+    others = [j for j in JOBS if j != ("reach4b", 2)]
+    assert not res.ok and res.failed == [("reach4b", 2)]
+    assert sorted(res.ran) == sorted(others)
+    assert len(job.executions("reach4b", 2)) == 2  # tried, then retried once
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["counts"] == {"jobs": 6, "done": 5, "failed": 1, "pending": 0}
+    (failed,) = summary["failed"]
+    assert (failed["task"], failed["seed"], failed["attempts"]) == ("reach4b", 2, 2)
+    assert "worker" in failed["error"] and "died" in failed["error"]
+    assert "reach4b seed 2" in (out / "summary.md").read_text()
+    done = results(out)
+    assert done == {k: v for k, v in reference.items() if k != ("reach4b", 2)}
+
+    before = mtimes(out)
+    counts = {j: len(job.executions(*j)) for j in others}
+    (log / "kill-reach4b-2").unlink()
+    res2 = run_sweep(TASKS, SEEDS, out, budget=BUDGET, executor=executor, workers=workers,
+                     job=job, progress=None)
+    assert res2.ok and res2.ran == [("reach4b", 2)] and sorted(res2.skipped) == sorted(others)
+    assert {j: len(job.executions(*j)) for j in others} == counts  # none ran again
+    assert {k: v for k, v in mtimes(out).items() if k in before} == before  # none rewritten
+    assert results(out) == reference
+
+
+def test_process_pool_survives_a_killed_worker(reference, tmp_path):
+    log = tmp_path / "log"
+    log.mkdir()
+    check_killed_worker_sweep(reference, tmp_path / "out", log, None, 2)
+
+
+def test_dask_survives_a_killed_worker(reference, cluster, tmp_path):
+    log = tmp_path / "log"
+    log.mkdir()
+    check_killed_worker_sweep(reference, tmp_path / "out", log, dask_spec(cluster), 1)
+
+
+def test_a_job_that_raises_is_retried_once_and_the_sweep_goes_on(reference, tmp_path):
+    log = tmp_path / "log"
+    log.mkdir()
+    (log / "raise-reach4-1").touch()          # fails once, then succeeds
+    (log / "raise-always-reach4b-3").touch()  # fails twice: reported, the sweep goes on
+    job = LoggedJob(str(log))
+    out = tmp_path / "out"
+    res = run_sweep(TASKS, SEEDS, out, budget=BUDGET, workers=1, job=job, progress=None)
+    assert res.failed == [("reach4b", 3)]
+    assert len(job.executions("reach4", 1)) == 2 and len(job.executions("reach4b", 3)) == 2
+    assert all(len(job.executions(*j)) == 1 for j in JOBS if j not in
+               [("reach4", 1), ("reach4b", 3)])
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["failed"] == [{"task": "reach4b", "seed": 3, "attempts": 2,
+                                  "error": "RuntimeError: planned failure of reach4b seed 3"}]
+    assert {(r["task"], r["seed"]): r["status"] for r in summary["rows"]}[("reach4b", 3)] == \
+        "failed"
+    assert results(out) == {k: v for k, v in reference.items() if k != ("reach4b", 3)}
+    # a rerun (here by the CLI, whose job has no planned failure) completes the failed job
+    assert main(["sweep", *map(str, TASKS), "--seeds", "1-3", "--budget", str(BUDGET),
+                 "-q", "-o", str(out)]) == 0
+    assert results(out) == reference
+
+
+def test_only_a_file_that_parses_with_the_same_inputs_counts_as_done(reference, tmp_path):
+    log = tmp_path / "log"
+    log.mkdir()
+    job = LoggedJob(str(log))
+    out = tmp_path / "out"
+    assert run_sweep(TASKS, SEEDS, out, budget=BUDGET, job=job, progress=None).ok
+    truncated = out / "reach4" / "seed-2.json"
+    truncated.write_text(truncated.read_text()[:100])
+    other_budget = out / "reach4b" / "seed-1.json"
+    doc = json.loads(other_budget.read_text())
+    doc["sweep"]["budget"] = BUDGET + 1
+    other_budget.write_text(json.dumps(doc))
+    n = len(job.executions())
+    res = run_sweep(TASKS, SEEDS, out, budget=BUDGET, job=job, progress=None)
+    assert sorted(res.ran) == [("reach4", 2), ("reach4b", 1)]
+    assert len(job.executions()) == n + 2
+    assert results(out) == reference
+
+
+RUNNER = """
+import sys
+sys.path.insert(0, {here!r})
+from scale_jobs import BUDGET, TASKS, LoggedJob
+from modarm.scale.sweep import run_sweep
+run_sweep(TASKS, [1, 2, 3], {out!r}, budget=BUDGET, workers=1,
+          job=LoggedJob({log!r}, sleep=0.4), progress=None)
+"""
+
+
+def test_an_interrupted_sweep_resumes_and_does_no_finished_job_twice(reference, tmp_path):
+    out, log = tmp_path / "out", tmp_path / "log"
+    log.mkdir()
+    code = RUNNER.format(here=str(HERE), out=str(out), log=str(log))
+    proc = subprocess.Popen([sys.executable, "-c", code])
+    try:
+        deadline = time.monotonic() + 60
+        while len(mtimes(out)) < 2 and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.05)
+        os.kill(proc.pid, signal.SIGKILL)  # the sweep itself dies, mid-job
+    finally:
+        proc.wait()
+    before = mtimes(out)
+    assert 2 <= len(before) < 6, "the sweep was not interrupted mid-way"
+    job = LoggedJob(str(log))
+    counts = {j: len(job.executions(*j)) for j in JOBS}
+    res = run_sweep(TASKS, SEEDS, out, budget=BUDGET, workers=1, job=job, progress=None)
+    assert res.ok and sorted(res.skipped) == sorted(before)
+    rerun = {j: len(job.executions(*j)) - counts[j] for j in JOBS}
+    assert all(rerun[j] == 0 for j in before)       # no finished job twice
+    assert all(rerun[j] == 1 for j in JOBS if j not in before)  # the rest exactly once
+    assert {k: v for k, v in mtimes(out).items() if k in before} == before
+    assert results(out) == reference
