@@ -374,6 +374,10 @@ def _errs(e, rows, m):
     return math.sqrt(pe), math.sqrt(re)
 
 
+#: iterations over which a start's cost must halve (0 disables the check)
+STALL_WINDOW = 10
+
+
 @njit(cache=True)
 def _lm_step(J, e, rows, m, dof, lam, w, A, y, g, dx):
     """Damped step ``dx = (J^T J + lam I)^-1 J^T e`` over the task rows, columns weighted by
@@ -474,6 +478,9 @@ def ik_solve_one(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, Tt,
     lam = 1e-3 * max(dmax, 1e-12)
     nu = 2.0
     it = 0
+    stall_window = STALL_WINDOW
+    next_check = stall_window
+    cost_check = cost
     success = pe <= tol_pos and re <= tol_rot
     while not success and it < max_iter:
         # active set: a joint sitting on a bound that the step would push further out is
@@ -535,6 +542,13 @@ def ik_solve_one(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, Tt,
             nu *= 2.0
             if lam > 1e16 * max(dmax, 1e-12):
                 break
+        # stagnation: a start whose cost has not halved over the last STALL_WINDOW
+        # iterations sits in a local minimum (or crawls along a limit); give it up
+        if stall_window > 0 and it >= next_check:
+            if cost > 0.5 * cost_check:
+                break
+            cost_check = cost
+            next_check = it + stall_window
     # tidy: unlimited joints into [-pi, pi)
     for j in range(dof):
         v = q[j]
