@@ -69,22 +69,19 @@ def test_an_executor_instance_is_used_as_is_and_not_shut_down():
 
 @pytest.mark.parametrize("spec", ["bogus", "dask://", "tcp://host:1"])
 def test_bad_specs_are_one_line_errors(spec):
-    with pytest.raises(sx.ExecutorSpecError, match="executor"):
-        with sx.get_executor(spec, 1):
-            pass
+    with pytest.raises(sx.ExecutorSpecError, match="executor"), sx.get_executor(spec, 1):
+        pass
 
 
 def test_bad_worker_count():
-    with pytest.raises(ModarmError, match="workers"):
-        with sx.get_executor(None, 0):
-            pass
+    with pytest.raises(ModarmError, match="workers"), sx.get_executor(None, 0):
+        pass
 
 
 def test_environment_variable_is_the_default(monkeypatch):
     monkeypatch.setenv(sx.ENV_VAR, "nonsense")
-    with pytest.raises(sx.ExecutorSpecError, match="nonsense"):
-        with sx.get_executor(None, 1):
-            pass
+    with pytest.raises(sx.ExecutorSpecError, match="nonsense"), sx.get_executor(None, 1):
+        pass
     monkeypatch.setenv(sx.ENV_VAR, "local")
     with sx.get_executor(None, 1) as ex:
         assert isinstance(ex, sx.InProcessExecutor)
@@ -92,6 +89,6 @@ def test_environment_variable_is_the_default(monkeypatch):
 
 def test_missing_dask_says_how_to_install(monkeypatch):
     monkeypatch.setitem(sys.modules, "dask.distributed", None)  # import fails
-    with pytest.raises(sx.ExecutorSpecError, match=r"pip install 'modarm\[dask\]'"):
-        with sx.get_executor("dask://127.0.0.1:8786", 1):
-            pass
+    msg = r"pip install 'modarm\[dask\]'"
+    with pytest.raises(sx.ExecutorSpecError, match=msg), sx.get_executor("dask://h:1", 1):
+        pass

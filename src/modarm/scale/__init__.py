@@ -16,8 +16,8 @@ from modarm.scale.executor import (
     executor_slots,
     get_executor,
     map_ordered,
-    split_blocks,
     spawn_seeds,
+    split_blocks,
 )
 
 __all__ = [
@@ -28,6 +28,6 @@ __all__ = [
     "executor_slots",
     "get_executor",
     "map_ordered",
-    "split_blocks",
     "spawn_seeds",
+    "split_blocks",
 ]

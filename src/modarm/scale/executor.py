@@ -42,7 +42,7 @@ import contextlib
 import multiprocessing
 import os
 import threading
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator
 from typing import Any, TypeVar
 
 import numpy as np
@@ -88,7 +88,7 @@ class InProcessExecutor(cf.Executor):
         future.set_running_or_notify_cancel()
         try:
             result = fn(*args, **kwargs)
-        except Exception as exc:  # the job's failure belongs to its future
+        except Exception as exc:  # noqa: BLE001 (the job's failure belongs to its future)
             future.set_exception(exc)
         else:
             future.set_result(result)
@@ -122,7 +122,7 @@ def _dask_address(spec: str) -> str:
 
 def _import_distributed():
     try:
-        import dask.distributed as distributed  # noqa: PLC0415 (optional extra, lazily)
+        import dask.distributed as distributed  # noqa: PLR0402 (fails if the extra is missing)
     except ImportError:
         raise ExecutorSpecError(
             "a dask:// executor needs Dask: pip install 'modarm[dask]'") from None
@@ -222,7 +222,7 @@ def executor_slots(executor: cf.Executor) -> int:
     if client is not None:
         try:
             return max(1, sum(client.nthreads().values()))
-        except Exception:  # a scheduler that cannot answer: be conservative
+        except Exception:  # noqa: BLE001 (a scheduler that cannot answer: be conservative)
             return 1
     return 1
 

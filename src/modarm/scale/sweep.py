@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
-from modarm.errors import ModarmError, RequestError
+from modarm.errors import RequestError
 from modarm.scale.executor import (
     InProcessExecutor,
     executor_slots,
@@ -243,8 +243,9 @@ def _fmt(v, spec: str = "") -> str:
 def summary_markdown(summary: dict) -> str:
     """The Markdown table of a ``modarm.sweep/1`` summary."""
     c = summary["counts"]
-    lines = [f"# modarm sweep: {c['done']} of {c['jobs']} jobs done, {c['failed']} failed, "
-             f"{c['pending']} pending", "",
+    title = (f"# modarm sweep: {c['done']} of {c['jobs']} jobs done, {c['failed']} failed, "
+             f"{c['pending']} pending")
+    lines = [title, "",
              f"budget: {_fmt(summary['budget'])}, executor: {summary['executor']}", "",
              "| task | seed | status | success | evaluations | wall time (s) | penalty |",
              "|---|---:|---|---|---:|---:|---:|"]
