@@ -376,6 +376,8 @@ def _errs(e, rows, m):
 
 #: iterations over which a start's cost must halve (0 disables the check)
 STALL_WINDOW = 10
+#: relative cost drop a start must make per STALL_WINDOW iterations
+STALL_DROP = 1e-4
 
 
 @njit(cache=True)
@@ -542,10 +544,11 @@ def ik_solve_one(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, Tt,
             nu *= 2.0
             if lam > 1e16 * max(dmax, 1e-12):
                 break
-        # stagnation: a start whose cost has not halved over the last STALL_WINDOW
-        # iterations sits in a local minimum (or crawls along a limit); give it up
+        # stagnation: a start whose cost fell by less than STALL_DROP (relative) over the
+        # last STALL_WINDOW iterations sits at a minimum (a local one, or the closest
+        # approach to an unreachable target); stop there
         if stall_window > 0 and it >= next_check:
-            if cost > 0.5 * cost_check:
+            if cost > (1.0 - STALL_DROP) * cost_check:
                 break
             cost_check = cost
             next_check = it + stall_window
