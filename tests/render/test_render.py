@@ -237,3 +237,17 @@ def test_rendering_never_uses_pyplot(tmp_path, task):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.strip()
     assert out == "False True"
+
+
+def test_search_history_with_chains():
+    """modarm.design.search's history: running evaluation count over restarted chains; lines
+    are broken where a new chain starts so chains are not joined."""
+    from modarm.render.history import _broken
+
+    h = {"evaluation": [1, 2, 3, 4, 5], "fun": [3.0, 2, 5, 1, 0], "current": [3.0, 2, 5, 1, 0],
+         "best": [3.0, 2, 2, 1, 0], "temperature": [1.0, 0.5, 1.0, 0.5, 0.25],
+         "chain": [0, 0, 1, 1, 1]}
+    c = normalize_history(h)[0]
+    np.testing.assert_array_equal(c["chain"], [0, 0, 1, 1, 1])
+    assert np.isnan(_broken(c, c["temperature"])).tolist() == [False, False, True, False, False]
+    assert first_zero(c) == 5.0

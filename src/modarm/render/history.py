@@ -3,8 +3,10 @@
 :func:`normalize_history` accepts every shape a search may write (all JSON):
 
 - a dict of equal-length lists, the annealer's own record
-  (:class:`modarm.design.annealing.AnnealResult.history`): ``"nfev"`` (or ``"evaluation"``),
-  ``"current"``, ``"best"``, optionally ``"fun"`` and ``"temperature"``;
+  (:class:`modarm.design.annealing.AnnealResult.history`) or the search's
+  (:class:`modarm.design.search.DesignResult.history`): ``"nfev"`` (or ``"evaluation"``),
+  ``"current"``, ``"best"``, optionally ``"fun"``, ``"temperature"`` and ``"chain"`` (the
+  annealing chain, i.e. restart, each evaluation belongs to);
 - a list of rows ``[evaluation, current, best]`` (optionally ``, temperature``);
 - a list of dicts with those keys, one per evaluation;
 - a list of any of the above, one per independent chain (``--workers``), or a dict
@@ -28,7 +30,8 @@ def _from_columns(d: dict) -> dict | None:
         return None
     n = len(best if best is not None else cur)
     out = {"evaluation": np.arange(1, n + 1, dtype=float) if ev is None else ev}
-    for key, val in (("current", cur), ("best", best), ("temperature", d.get("temperature"))):
+    for key, val in (("current", cur), ("best", best), ("temperature", d.get("temperature")),
+                     ("chain", d.get("chain"))):
         if val is not None:
             out[key] = val
     try:
@@ -77,8 +80,8 @@ def normalize_history(history) -> list[dict]:
     Returns
     -------
     list of dict
-        Per chain: ``"evaluation"``, ``"current"``, ``"best"`` and maybe ``"temperature"``,
-        each shape (E,). Empty when there is no usable history.
+        Per chain: ``"evaluation"``, ``"current"``, ``"best"`` and maybe ``"temperature"``
+        and ``"chain"``, each shape (E,). Empty when there is no usable history.
     """
     if history is None:
         return []
@@ -91,6 +94,15 @@ def normalize_history(history) -> list[dict]:
     if isinstance(history, list):  # one history per chain
         return [c for c in (_one(h) for h in history) if c is not None]
     return []
+
+
+def _broken(chain: dict, values: np.ndarray) -> np.ndarray:
+    """``values`` with NaN where a new annealing chain starts, so lines do not join chains."""
+    if "chain" not in chain or chain["chain"].size < 2:
+        return values
+    out = np.array(values, dtype=float)
+    out[np.flatnonzero(np.diff(chain["chain"]) != 0) + 1] = np.nan
+    return out
 
 
 def first_zero(chain: dict) -> float | None:
@@ -129,14 +141,15 @@ def draw_history(ax, history, *, paper_evaluations: float | None = 2700.0) -> No
     for i, c in enumerate(chains):
         ev = c["evaluation"]
         lab = f" (chain {i + 1})" if many else ""
-        ax.plot(ev, np.where(c["current"] > 0, c["current"], np.nan), lw=0.8, alpha=0.55,
-                color="tab:blue", label="current penalty" + lab if i == 0 or not many else None)
+        ax.plot(ev, _broken(c, np.where(c["current"] > 0, c["current"], np.nan)), lw=0.8,
+                alpha=0.55, color="tab:blue",
+                label="current penalty" + lab if i == 0 or not many else None)
         ax.step(ev, np.where(c["best"] > 0, c["best"], np.nan), where="post", lw=1.8,
                 color="tab:red", label="best penalty" if i == 0 else None)
         z = first_zero(c)
         if z is not None:
             ax.axvline(z, color="tab:green", lw=1.5, ls="-",
-                       label=f"zero penalty at evaluation {z:g}" if i == 0 or not many else None)
+                       label=f"zero penalty at {z:,.0f}" if i == 0 or not many else None)
     if positive.size:
         from matplotlib.ticker import FuncFormatter
 
@@ -145,9 +158,15 @@ def draw_history(ax, history, *, paper_evaluations: float | None = 2700.0) -> No
         ax.yaxis.set_major_formatter(plain)
         if positive.max() / positive.min() < 100:  # few decades: label the minor ticks too
             ax.yaxis.set_minor_formatter(plain)
+    for i, c in enumerate(chains):
+        if "chain" in c and c["chain"].size:
+            starts = np.flatnonzero(np.diff(c["chain"]) != 0) + 1
+            for k, s in enumerate(starts):
+                ax.axvline(c["evaluation"][s], color="tab:purple", lw=0.8, ls=":",
+                           label="new annealing chain" if i == 0 and k == 0 else None)
     if paper_evaluations:
         ax.axvline(paper_evaluations, color="0.5", ls="--", lw=1,
-                   label=f"paper: about {paper_evaluations:,.0f} evaluations (Sec. 2.4)")
+                   label=f"paper: ~{paper_evaluations:,.0f} (Sec. 2.4)")
     ax.set_xlabel("evaluations (P_conf of one assembly each)")
     ax.set_ylabel("penalty P_conf")
     ax.grid(True, which="both", alpha=0.25)
@@ -156,8 +175,8 @@ def draw_history(ax, history, *, paper_evaluations: float | None = 2700.0) -> No
     if temps:
         tax = ax.twinx()
         for c in temps:
-            tax.plot(c["evaluation"], c["temperature"], color="tab:orange", lw=0.8, alpha=0.7,
-                     label="temperature")
+            tax.plot(c["evaluation"], _broken(c, c["temperature"]), color="tab:orange", lw=0.8,
+                     alpha=0.6, label="temperature")
         if np.all(np.concatenate([c["temperature"][np.isfinite(c["temperature"])]
                                   for c in temps]) > 0):
             tax.set_yscale("log")
@@ -165,4 +184,5 @@ def draw_history(ax, history, *, paper_evaluations: float | None = 2700.0) -> No
         tax.tick_params(axis="y", colors="tab:orange")
         h2, l2 = tax.get_legend_handles_labels()
         handles, labels = handles + h2[:1], labels + l2[:1]
-    ax.legend(handles, labels, loc="upper right", fontsize="small", framealpha=0.85)
+    ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncols=3,
+              fontsize="small", frameon=False)

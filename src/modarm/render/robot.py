@@ -280,6 +280,9 @@ def draw_environment(ax, task, lo, hi, *, highlight: int | None = None, axis_len
         ax.quiver(*start, *(axis_len * z), color=col, lw=2.2 if hot else 1.2,
                   arrow_length_ratio=0.35, zorder=2)
         ax.scatter(*pos, color=col, s=45 if hot else 18, depthshade=False, zorder=3)
+        if hot:  # a ring that stays visible around the tool frame drawn on top of it
+            ax.scatter(*pos, s=260, facecolors="none", edgecolors=col, linewidths=1.8,
+                       depthshade=False, zorder=8)
         if labels:
             ax.text(*(pos + 0.07), str(k), color=col, fontsize=10 if hot else 8,
                     fontweight="bold" if hot else "normal", zorder=3)
@@ -455,8 +458,8 @@ def figure_design(result: dict, task=None, point: int | None = None):
         k = len(entries)
         cols = min(4, k)
         rows = math.ceil(k / cols)
-        fig = _new_figure((3.6 * cols, 3.3 * rows + 3.4))
-        gs = fig.add_gridspec(rows + 1, cols, height_ratios=[3.3] * rows + [3.0])
+        fig = _new_figure((3.6 * cols, 3.3 * rows + 4.0))
+        gs = fig.add_gridspec(rows + 1, cols, height_ratios=[3.3] * rows + [3.6])
         for i, e in enumerate(entries):
             ax = fig.add_subplot(gs[i // cols, i % cols], projection="3d")
             draw_design(result, task, e["point"], ax, bounds=bounds, legend=False)
