@@ -212,3 +212,50 @@ def test_bad_requests():
         ik(chain, np.zeros(3), np.zeros((1, 7)))
     with pytest.raises(RequestError, match="start"):
         ik_best(chain, np.eye(4), 0)
+
+
+def test_non_finite_input_is_a_request_error():
+    chain = table2_chain()
+    T = np.eye(4)
+    T[0, 3] = np.nan
+    with pytest.raises(RequestError, match="finite"):
+        ik(chain, T, np.zeros((1, 7)))
+
+
+def test_flat_kernel_with_preallocated_outputs_and_from_numba():
+    """The documented hot-loop entries: ik_solve_flat into caller arrays, and ik_solve_one
+    called from another njit function; both agree with ik()."""
+    from numba import njit
+
+    from modarm.kinematics.fk import chain_arrays
+
+    rng = np.random.default_rng(31)
+    chain = random_chain(rng, 7, lock_p=0.3)
+    T = fk(chain, random_q(chain, 4, rng))
+    q0 = random_q(chain, (4, 3), rng)
+    ref = ik(chain, T, q0)
+    params, locked, locked_q, base, tool = chain_arrays(chain)
+    q_min, q_max = chain.free_q_min.copy(), chain.free_q_max.copy()
+    rows = np.arange(6)
+    outs = (np.empty((4, 3, chain.dof)), np.empty((4, 3), np.bool_), np.empty((4, 3)),
+            np.empty((4, 3)), np.empty((4, 3), np.int64))
+    K.ik_solve_flat(params, locked, locked_q, base, tool, q_min, q_max, T, q0, rows, 100,
+                    TOL_POS, TOL_ROT, False, *outs)
+    for got, f in zip(outs, ("q", "success", "pos_err", "rot_err", "iterations"), strict=True):
+        np.testing.assert_array_equal(got, getattr(ref, f))
+
+    @njit
+    def solve_all(T, q0):
+        ca, sa = K.alpha_trig(params)
+        q_out = np.empty(q0.shape)
+        ok = np.empty(q0.shape[:2], np.bool_)
+        for t in range(q0.shape[0]):
+            for s in range(q0.shape[1]):
+                ok[t, s] = K.ik_solve_one(params, ca, sa, locked, locked_q, base, tool, q_min,
+                                          q_max, T[t], q0[t, s], rows, 100, TOL_POS, TOL_ROT,
+                                          q_out[t, s])[0]
+        return q_out, ok
+
+    q_nb, ok_nb = solve_all(T, q0)
+    np.testing.assert_array_equal(q_nb, ref.q)
+    np.testing.assert_array_equal(ok_nb, ref.success)

@@ -114,6 +114,8 @@ def _prepare(chain, target, q0, space, limits, max_iter, tol_pos, tol_rot):
     if not (int(max_iter) >= 0 and tol_pos > 0 and tol_rot > 0):
         raise RequestError(f"need max_iter >= 0 and positive tolerances, got max_iter="
                            f"{max_iter}, tol_pos={tol_pos}, tol_rot={tol_rot}")
+    if not (np.all(np.isfinite(Tt)) and np.all(np.isfinite(q0))):
+        raise RequestError("IK targets and start postures must be finite numbers")
     batch = np.broadcast_shapes(Tt.shape[:-2], q0.shape[:-2])
     S = q0.shape[-2]
     Tt = np.ascontiguousarray(np.broadcast_to(Tt, batch + (4, 4)).reshape(-1, 4, 4))
