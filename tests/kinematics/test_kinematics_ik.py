@@ -259,3 +259,17 @@ def test_flat_kernel_with_preallocated_outputs_and_from_numba():
     q_nb, ok_nb = solve_all(T, q0)
     np.testing.assert_array_equal(q_nb, ref.q)
     np.testing.assert_array_equal(ok_nb, ref.success)
+
+
+def test_random_q_ranges_and_seed():
+    chain = table2_chain().replace(q_min=np.r_[np.radians([-150] * 4), -np.inf, -np.inf, 0.5],
+                                   q_max=np.r_[np.radians([150] * 4), np.inf, 1.0, np.inf])
+    q = random_q(chain, (2000,), 5)
+    assert q.shape == (2000, 7)
+    lo = np.r_[np.radians([-150] * 4), -np.pi, 1.0 - 2 * np.pi, 0.5]
+    hi = np.r_[np.radians([150] * 4), np.pi, 1.0, 0.5 + 2 * np.pi]
+    assert np.all(q >= lo) and np.all(q <= hi)
+    # uniform: every range is covered nearly end to end
+    assert np.all(q.min(0) < lo + 0.02 * (hi - lo)) and np.all(q.max(0) > hi - 0.02 * (hi - lo))
+    np.testing.assert_array_equal(random_q(chain, 3, 9), random_q(chain, 3, 9))
+    assert random_q(chain, (), 0).shape == (7,)
