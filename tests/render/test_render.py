@@ -4,7 +4,6 @@ import matplotlib."""
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
 from pathlib import Path
@@ -164,12 +163,15 @@ def test_render_one_point_png(tmp_path, task):
 
 
 def test_render_all_points_small_multiples(tmp_path, task):
-    res = write_json_atomic(tmp_path / "design.json", synthetic_result(task))
-    out = render_design(res, tmp_path / "all.png", dpi=60)
-    _png_ok(out)
-    fig = figure_design(json.loads(res.read_text()), task)
-    assert sum(ax.name == "3d" for ax in fig.axes) == len(task.points)
+    """No --point: one 3-D view per task point (the same view box), and the history."""
+    fig = figure_design(synthetic_result(task), task)
+    views = [ax for ax in fig.axes if ax.name == "3d"]
+    assert len(views) == len(task.points)
+    assert len({(ax.get_xlim(), ax.get_ylim(), ax.get_zlim()) for ax in views}) == 1
     assert TABLE1 in fig.get_suptitle()
+    assert any(ax.get_title() == "Penalty history of the search" for ax in fig.axes)
+    fig.savefig(tmp_path / "all.png", dpi=60)
+    _png_ok(tmp_path / "all.png")
 
 
 def test_missing_history_says_so(task):
@@ -220,23 +222,21 @@ def test_cli_render_bad_file(tmp_path, capsys, content, fragment):
 
 
 # ----------------------------------------------------------------------------- imports
-def test_import_render_does_not_import_matplotlib():
-    code = ("import sys, modarm.render, modarm.render.robot, modarm.render.history, "
-            "modarm.render.commands; import modarm.cli; modarm.cli.build_parser(); "
-            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'matplotlib'))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True).stdout.strip()
-    assert out == "[]"
-
-
-def test_rendering_never_uses_pyplot(tmp_path, task):
+def test_import_render_does_not_import_matplotlib_and_rendering_avoids_pyplot(tmp_path, task):
+    """In a fresh interpreter: importing modarm.render (and the CLI) loads no matplotlib;
+    rendering then loads matplotlib but never pyplot (Agg canvas only, no window)."""
     res = write_json_atomic(tmp_path / "design.json", synthetic_result(task))
-    code = ("import sys; from modarm.render import render_design; "
+    code = ("import sys, modarm.render, modarm.render.robot, modarm.render.history, "
+            "modarm.render.commands, modarm.cli; modarm.cli.build_parser(); "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'matplotlib')); "
+            "from modarm.render import render_design; "
             f"render_design({str(res)!r}, {str(tmp_path / 'p.png')!r}, point=1, dpi=30); "
             "print('matplotlib.pyplot' in sys.modules, 'matplotlib' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True).stdout.strip()
-    assert out == "False True"
+                         check=True).stdout.split("\n")
+    assert out[0] == "[]"
+    assert out[1] == "False True"
+    _png_ok(tmp_path / "p.png", 2_000)
 
 
 def test_search_history_with_chains():
