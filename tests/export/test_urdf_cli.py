@@ -12,8 +12,12 @@ import pytest
 
 from modarm.assembly import module_skeleton, parse_assembly, skeleton_anchors, to_dh
 from modarm.cli import main
-from modarm.export.results import (assembly_to_list, chain_from_dict, chain_to_dict,
-                                   write_json_atomic)
+from modarm.export.results import (
+    assembly_to_list,
+    chain_from_dict,
+    chain_to_dict,
+    write_json_atomic,
+)
 from modarm.export.urdf import chain_to_urdf, matrix_from_rpy
 from modarm.kinematics.reference import fk_frames_ref, fk_ref
 from modarm.task import load_task
@@ -135,3 +139,37 @@ def test_export_bad_file_is_one_line_exit_2(tmp_path, capsys, content, fragment)
 def test_export_missing_file(tmp_path, capsys):
     assert main(["export", str(tmp_path / "nope.json"), "--urdf", str(tmp_path / "x.urdf")]) == 2
     assert "cannot read" in capsys.readouterr().err
+
+
+def test_skeleton_visuals_in_pinocchio(task):
+    """pinocchio reads the cylinders (coal geometry) and, after its own forward kinematics,
+    places each one on a module skeleton segment: centre at the midpoint, axis along it,
+    length equal to it."""
+    pin = pytest.importorskip("pinocchio")
+    asm = parse_assembly(TABLE1)
+    chain = to_dh(asm, task.catalog)
+    urdf = chain_to_urdf(chain, skeleton=skeleton_anchors(asm, task.catalog), radius=0.05)
+    model = pin.buildModelFromXML(urdf)
+    geom = pin.buildGeomFromUrdfString(model, urdf, pin.GeometryType.VISUAL)
+    data, gdata = model.createData(), pin.GeometryData(geom)
+    q = np.radians([25.0, -40.0, 75.0, 30.0, -60.0, 110.0, -200.0])
+    pin.forwardKinematics(model, data, q)
+    pin.updateGeometryPlacements(model, data, geom, gdata)
+    pts = module_skeleton(asm, task.catalog, q)
+    segs = [(pts[k], pts[k + 1]) for k in range(len(pts) - 1)
+            if np.linalg.norm(pts[k + 1] - pts[k]) > 1e-9]
+    assert geom.ngeoms == len(segs)
+    unmatched = list(range(len(segs)))
+    for obj, placement in zip(geom.geometryObjects, gdata.oMg):
+        assert obj.geometry.radius == pytest.approx(0.05)
+        for k in unmatched:
+            p0, p1 = segs[k]
+            if np.allclose(placement.translation, 0.5 * (p0 + p1), atol=1e-9):
+                u = (p1 - p0) / np.linalg.norm(p1 - p0)
+                assert abs(placement.rotation[:, 2] @ u) == pytest.approx(1.0, abs=1e-12)
+                assert 2 * obj.geometry.halfLength == pytest.approx(np.linalg.norm(p1 - p0))
+                unmatched.remove(k)
+                break
+        else:
+            raise AssertionError(f"{obj.name} is on no skeleton segment")
+    assert not unmatched
