@@ -103,7 +103,8 @@ def targets_4x4(targets, space: str) -> np.ndarray:
 class _Solver:
     """Batched multi-stage IK of one ROD, straight on the numba kernels (no per-call checks)."""
 
-    def __init__(self, rows, max_iter, tol_pos, tol_rot, parallel):
+    def __init__(self, rows, max_iter, tol_pos, tol_rot, parallel, limits):
+        self.limits = limits
         self.rows = rows
         self.max_iter = max_iter
         self.tol_pos = tol_pos
@@ -169,7 +170,7 @@ def default_n_angles(order: int) -> int:
 def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None = None,
                  joint_limits: bool = False, n_angles: int | None = None, n_starts: int = 8,
                  max_iter: int = 60, tol_pos: float = 1e-6, tol_rot: float = 1e-5,
-                 refine: bool = True, parallel: bool = True,
+                 refine: bool = True, workers: int | None = 1, parallel: bool = False,
                  rng: np.random.Generator | int | None = 0) -> FaultCheck:
     """Decide k-th order general-purpose fault tolerance of targets, numerically.
 
@@ -196,9 +197,14 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
     tol_pos, tol_rot : float
         IK success tolerances.
     refine : bool
-        Re-test survivors halfway around angles that made any target fail.
+        Re-test survivors halfway around every grid angle that made any target fail.
+    workers : int or None
+        Processes, each taking a block of targets (None: one per available core when there
+        are enough targets). The result does not depend on it: every target's computation
+        uses only its own continuation and the same shared random starts, and the refined
+        angles are gathered from all blocks before the refinement pass.
     parallel : bool
-        Use numba's threads (results are the same).
+        Use numba's threads inside the IK kernel for large batches (same results).
     rng : Generator, int or None
         Seed of the random starts (same seed, same result).
 
@@ -214,61 +220,130 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
     if n_angles < 1 or n_starts < 1:
         raise RequestError(f"need n_angles >= 1 and n_starts >= 1, got {n_angles}, {n_starts}")
     base = chain if joint_limits else chain.without_limits()
-    solver = _Solver(space_rows(space), max_iter, tol_pos, tol_rot, parallel)
-    solver.limits = joint_limits
+    plan = []
+    for joints in fault_sets(base, k):
+        template = base.lock(list(joints), np.zeros(k)) if k else base
+        plan.append((tuple(int(j) for j in joints),
+                     frozen_angle_grid(base, joints, n_angles, joint_limits),
+                     random_q(template, (n_starts,), rng),
+                     random_q(template, (4 * n_starts,), rng)))
+    cfg = (space, max_iter, tol_pos, tol_rot, parallel, joint_limits)
+    Pn = Tt.shape[0]
+    blocks = _blocks(Pn, workers)
+    jobs = [(base, Tt[b0:b1], k, plan, cfg) for b0, b1 in blocks]
+    parts = _map(_sweep_block, jobs, len(blocks))
+    ft = np.concatenate([p[0] for p in parts])
+    fj = np.concatenate([p[1] for p in parts])
+    fa = np.concatenate([p[2] for p in parts])
+    miss = np.concatenate([p[3] for p in parts])
+    if refine and k:
+        step = 2 * np.pi / n_angles
+        extra_plan = []
+        for s_, (joints, grid, sa, sb) in enumerate(plan):
+            bad = sorted(set().union(*[p[4][s_] for p in parts]))
+            if not bad:
+                continue
+            extra = np.unique(np.concatenate([grid[bad] + h * step / 2 for h in (-1.0, 1.0)]),
+                              axis=0)
+            if joint_limits:
+                keep = np.all((extra >= base.q_min[list(joints)])
+                              & (extra <= base.q_max[list(joints)]), axis=1)
+                extra = extra[keep]
+            extra_plan.append((joints, extra, sa, sb))
+        alive = np.flatnonzero(ft)
+        if extra_plan and alive.size:
+            blocks = _blocks(alive.size, workers)
+            jobs = [(base, Tt[alive[b0:b1]], k, extra_plan, cfg) for b0, b1 in blocks]
+            parts = _map(_refine_block, jobs, len(blocks))
+            ft2 = np.concatenate([p[0] for p in parts])
+            fj[alive] = np.concatenate([p[1] for p in parts])
+            fa[alive] = np.concatenate([p[2] for p in parts])
+            miss[alive] = np.concatenate([p[3] for p in parts])
+            ft[alive] = ft2
+    settings = {"order": k, "space": space, "n_angles": n_angles, "n_starts": n_starts,
+                "max_iter": max_iter, "joint_limits": bool(joint_limits), "refine": refine,
+                "tol_pos": tol_pos, "tol_rot": tol_rot}
+    return FaultCheck(ft, fj, fa, miss, settings)
+
+
+def _blocks(n: int, workers: int | None) -> list[tuple[int, int]]:
+    """Contiguous target blocks: one per worker (None: per usable core, if n >= 2000)."""
+    if workers is None:
+        try:
+            import os
+            cores = len(os.sched_getaffinity(0))
+        except (AttributeError, OSError):  # pragma: no cover
+            cores = 1
+        workers = cores if n >= 2000 else 1
+    w = max(1, min(int(workers), max(n, 1)))
+    edges = np.linspace(0, n, w + 1).round().astype(int)
+    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
+
+
+def _map(fn, jobs, n):
+    if n <= 1:
+        return [fn(j) for j in jobs]
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("fork")) as pool:
+        return list(pool.map(fn, jobs))
+
+
+def _sweep_block(job):
+    """Phase 1 for a block of targets: every joint set, every grid angle, in order."""
+    base, Tt, k, plan, (space, max_iter, tol_pos, tol_rot, parallel, limits) = job
+    solver = _Solver(space_rows(space), max_iter, tol_pos, tol_rot, parallel, limits)
     Pn = Tt.shape[0]
     ft = np.ones(Pn, bool)
     fj = np.full((Pn, k), -1, dtype=int)
     fa = np.full((Pn, k), np.nan)
     miss = np.full(Pn, np.nan)
-
-    def mark(idx, joints, angles, m):
-        ft[idx] = False
-        fj[idx] = joints
-        fa[idx] = angles
-        miss[idx] = m
-
-    for joints in fault_sets(base, k):
-        grid = frozen_angle_grid(base, joints, n_angles, joint_limits)
-        dof = base.dof - k
-        template = base.lock(list(joints), np.zeros(k)) if k else base
-        starts_a = random_q(template, (n_starts,), rng)
-        starts_b = random_q(template, (4 * n_starts,), rng)
+    bad_sets = []
+    for joints, grid, starts_a, starts_b in plan:
         alive = np.flatnonzero(ft)
         warm = None
-        bad_rows = []
+        bad = set()
         for g, angles in enumerate(grid):
             if alive.size == 0:
                 break
             rod = base.lock(list(joints), angles) if k else base
             q, ok, m = _reach(solver, rod, Tt[alive], warm, starts_a, starts_b, max_iter)
             if np.any(~ok):
-                mark(alive[~ok], joints, angles, m[~ok])
-                bad_rows.append(g)
+                idx = alive[~ok]
+                ft[idx] = False
+                fj[idx] = joints
+                fa[idx] = angles
+                miss[idx] = m[~ok]
+                bad.add(g)
             alive = alive[ok]
-            warm = q[ok] if dof else None
-        if refine and bad_rows and k:
-            step = 2 * np.pi / n_angles
-            extra = np.unique(np.concatenate([grid[bad_rows] + s * step / 2
-                                              for s in (-1.0, 1.0)]), axis=0)
-            if joint_limits:
-                keep = np.all((extra >= base.q_min[list(joints)])
-                              & (extra <= base.q_max[list(joints)]), axis=1)
-                extra = extra[keep]
-            for angles in extra:
-                alive = np.flatnonzero(ft)
-                if alive.size == 0:
-                    break
-                rod = base.lock(list(joints), angles)
-                _, ok, m = _reach(solver, rod, Tt[alive], None, starts_a, starts_b, max_iter)
-                if np.any(~ok):
-                    mark(alive[~ok], joints, angles, m[~ok])
-        if not ft.any():
-            break
-    settings = {"order": k, "space": space, "n_angles": n_angles, "n_starts": n_starts,
-                "max_iter": max_iter, "joint_limits": bool(joint_limits), "refine": refine,
-                "tol_pos": tol_pos, "tol_rot": tol_rot}
-    return FaultCheck(ft, fj, fa, miss, settings)
+            warm = q[ok] if rod.dof else None
+        bad_sets.append(bad)
+    return ft, fj, fa, miss, bad_sets
+
+
+def _refine_block(job):
+    """Phase 2 for a block of surviving targets: the extra angles of each joint set."""
+    base, Tt, k, plan, (space, max_iter, tol_pos, tol_rot, parallel, limits) = job
+    solver = _Solver(space_rows(space), max_iter, tol_pos, tol_rot, parallel, limits)
+    Pn = Tt.shape[0]
+    ft = np.ones(Pn, bool)
+    fj = np.full((Pn, k), -1, dtype=int)
+    fa = np.full((Pn, k), np.nan)
+    miss = np.full(Pn, np.nan)
+    for joints, extra, starts_a, starts_b in plan:
+        for angles in extra:
+            alive = np.flatnonzero(ft)
+            if alive.size == 0:
+                break
+            rod = base.lock(list(joints), angles)
+            _, ok, m = _reach(solver, rod, Tt[alive], None, starts_a, starts_b, max_iter)
+            idx = alive[~ok]
+            ft[idx] = False
+            fj[idx] = joints
+            fa[idx] = angles
+            miss[idx] = m[~ok]
+    return ft, fj, fa, miss
 
 
 # ------------------------------------------------------------------------------------------

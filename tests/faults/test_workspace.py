@@ -1,0 +1,138 @@
+"""Numerical FTWS (paper Secs. 3, 4.5): k-RODs, the point check, grids, determinism."""
+
+import numpy as np
+import pytest
+
+from modarm.errors import RequestError
+from modarm.faults.robots import load_robot, planar_chain
+from modarm.faults.rod import fault_sets, frozen_angle_grid, lock_joints, rod_jacobian
+from modarm.faults.templates import SQRT3, in_table3_ftws, table3_boundary_distance
+from modarm.faults.workspace import check_points, ftws_grid, targets_4x4, trace_boundary
+from modarm.kinematics import jacobian
+
+
+def test_rod_jacobian_is_full_jacobian_without_frozen_columns():
+    """Sec. 5: the k-ROD Jacobian is the full one with the frozen columns deleted."""
+    chain = load_robot("template:8dof")
+    rng = np.random.default_rng(0)
+    q = rng.uniform(-3, 3, (5, 8))
+    joints = [2, 6]
+    rod = lock_joints(chain, joints, q[0, joints])
+    keep = [i for i in range(8) if i not in joints]
+    J_full = jacobian(chain, q[:1])
+    np.testing.assert_allclose(rod_jacobian(J_full, chain, joints), jacobian(rod, q[:1, keep]),
+                               atol=1e-12)
+    assert rod.dof == 6
+    with pytest.raises(RequestError):
+        lock_joints(chain, [1, 1], [0, 0])
+
+
+def test_fault_sets_and_snake_grid():
+    chain = planar_chain([1, 1, 1, 1])
+    assert len(fault_sets(chain, 2)) == 6
+    grid = frozen_angle_grid(chain, (0, 2), 6)
+    assert grid.shape == (36, 2)
+    step = 2 * np.pi / 6
+    d = np.abs(np.diff(grid, axis=0))
+    # consecutive samples differ in exactly one joint by one step
+    assert np.all(np.isclose(d, step).sum(axis=1) == 1)
+    assert np.all(np.isclose(d, 0) | np.isclose(d, step))
+    lim = chain.replace(q_min=np.full(4, -1.0), q_max=np.full(4, 1.0))
+    g = frozen_angle_grid(lim, (1,), 5, joint_limits=True)
+    np.testing.assert_allclose(g[:, 0], np.linspace(-1, 1, 5))
+
+
+def test_impossible_requests():
+    chain = planar_chain([1, 1, 1])
+    with pytest.raises(RequestError):
+        check_points(chain, [[1.0, 0.0]], 3, space="planar-position")
+    with pytest.raises(RequestError):
+        ftws_grid(chain, 1, plane="xw")
+    with pytest.raises(RequestError):
+        targets_4x4(np.zeros((2, 5)), "position")
+    with pytest.raises(RequestError):
+        check_points(chain, [[1.0, 0.0, 0.0]], 1, space="orbit")
+
+
+def test_same_seed_same_result_and_workers_do_not_matter():
+    chain = load_robot("template:5dof")
+    rng = np.random.default_rng(3)
+    pts = np.stack([rng.uniform(0, 3, 40), np.zeros(40), rng.uniform(-3, 3, 40)], -1)
+    a = check_points(chain, pts, 1, n_angles=24, rng=7)
+    b = check_points(chain, pts, 1, n_angles=24, rng=7, workers=2)
+    np.testing.assert_array_equal(a.fault_tolerant, b.fault_tolerant)
+    np.testing.assert_array_equal(a.failing_joints, b.failing_joints)
+    np.testing.assert_array_equal(a.failing_angles, b.failing_angles)
+    np.testing.assert_array_equal(a.miss, b.miss)
+    assert a.fault_tolerant.any() and (~a.fault_tolerant).any()
+
+
+def test_order_zero_is_the_workspace():
+    chain = planar_chain([1, 0.5])
+    pts = np.array([[1.2, 0], [0.4, 0], [1.6, 0]])
+    res = check_points(chain, pts, 0, space="planar-position")
+    np.testing.assert_array_equal(res.fault_tolerant, [True, False, False])
+
+
+def test_table3_cross_section_101_grid():
+    """Sec. 4.5, Table 3 / Fig. 8: on a 101 x 101 grid over x in [0, 3], z in [-3, 3] the
+    numerical FTWS agrees with the region bounded by two arcs of radius 2 about (1, 0) and
+    the line x = 2 (|z| <= sqrt 3) at every grid point farther than 0.02 from it."""
+    chain = load_robot("template:5dof?a=0.3&b=0.2")
+    g = ftws_grid(chain, 1, plane="xz", grid=101, bounds=((0, 3), (-3, 3)), workers=None)
+    assert g.axisymmetric and g.method == "numeric"
+    X, Z = np.meshgrid(g.u, g.v)
+    analytic = in_table3_ftws(np.stack([X, np.zeros_like(X), Z], -1))
+    far = table3_boundary_distance(X, Z) > 0.02
+    wrong = far & (g.fault_tolerant != analytic)
+    assert not wrong.any(), list(zip(X[wrong], Z[wrong]))
+    # every outside point names a failing (joint, angle)
+    out = ~g.fault_tolerant
+    assert np.all(g.failing_joints[out] >= 0)
+    # no holes or voids: every row and column of the section meets the FTWS in one interval,
+    # and the axis x = 0 is inside for |z| < sqrt 3 (no central void)
+    for line in list(g.fault_tolerant) + list(g.fault_tolerant.T):
+        idx = np.flatnonzero(line)
+        if idx.size:
+            assert idx[-1] - idx[0] + 1 == idx.size
+    axis_far = far[:, 0]
+    np.testing.assert_array_equal(g.fault_tolerant[axis_far, 0], np.abs(Z[axis_far, 0]) < SQRT3)
+    # the traced boundary lies on the analytic one (within a grid step)
+    d = table3_boundary_distance(g.boundary[:, 0], g.boundary[:, 1])
+    assert np.max(d) < 0.035
+
+
+@pytest.mark.parametrize("a, b", [(0.0, 0.0), (0.8, -0.5)])
+def test_table3_cross_section_for_any_offsets(a, b):
+    """Sec. 4.5: the cross-section is the same for any a, b (coarse grid)."""
+    chain = load_robot(f"template:5dof?a={a}&b={b}")
+    g = ftws_grid(chain, 1, plane="xz", grid=25, bounds=((0, 3), (-3, 3)), n_angles=36)
+    X, Z = np.meshgrid(g.u, g.v)
+    analytic = in_table3_ftws(np.stack([X, np.zeros_like(X), Z], -1))
+    far = table3_boundary_distance(X, Z) > 0.02
+    np.testing.assert_array_equal(g.fault_tolerant[far], analytic[far])
+
+
+def test_planar_grid_closed_form_and_margin():
+    chain = planar_chain([1, 1, 1, 0.5])
+    g = ftws_grid(chain, 1, plane="xy", grid=41)
+    assert g.method == "closed-form" and g.annulus == (0.5, 1.5)
+    r = np.linalg.norm(g.points[..., :2], axis=-1)
+    np.testing.assert_array_equal(g.fault_tolerant, (r >= 0.5) & (r <= 1.5))
+    np.testing.assert_allclose(np.abs(g.margin), np.minimum(np.abs(r - 0.5), np.abs(r - 1.5)))
+    out = ~g.fault_tolerant
+    assert np.all(g.failing_joints[out] >= 0)
+    gn = ftws_grid(chain, 1, plane="xy", grid=15, method="numeric")
+    far = np.abs(gn.margin) > 0  # numeric margins are grid-resolution
+    rn = np.linalg.norm(gn.points[..., :2], axis=-1)
+    exact = (rn >= 0.5) & (rn <= 1.5)
+    sure = np.minimum(np.abs(rn - 0.5), np.abs(rn - 1.5)) > 0.02
+    np.testing.assert_array_equal(gn.fault_tolerant[sure & far], exact[sure & far])
+
+
+def test_trace_boundary_midpoints():
+    u = np.array([0.0, 1.0, 2.0])
+    v = np.array([0.0, 1.0])
+    inside = np.array([[True, True, False], [True, False, False]])
+    b = trace_boundary(u, v, inside)
+    assert {tuple(x) for x in b} == {(1.5, 0.0), (0.5, 1.0), (1.0, 0.5)}
