@@ -1,0 +1,164 @@
+"""Scale-out benchmark (issue 7): one worker vs 2 processes vs a 2-worker Dask LocalCluster.
+
+Measured in one run, on the same work:
+
+1. a design sweep of 2 tasks x 8 seeds (``run_sweep``; the tasks are the Fig. 4 task of the
+   paper's Sec. 2.4 cut to its task points 1-4 and 5-8, tests/data/scale/fig4-*.task);
+2. a fine FTWS cross-section of the Table 3 template (Sec. 4.5; x in [0, 3], z in [-3, 3],
+   ``--grid`` x ``--grid`` samples, order 1), split into fixed blocks of ``--block`` samples,
+   each block classified by :func:`modarm.faults.workspace.check_points` (single-threaded),
+   mapped with :func:`modarm.scale.executor.map_ordered`.
+
+Times include starting the executor (what a user waits for); the baseline is warmed first
+(numba caches loaded) so the speed-ups are conservative. Every configuration must give
+results identical to the baseline; the script says so. Target: speed-up >= 1.7 on 2 cores.
+
+Usage::
+
+    python benchmarks/scale.py [--seeds 8] [--budget 400] [--grid 61] [--block 64]
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from modarm.scale.executor import blocks, get_executor, map_ordered
+from modarm.scale.sweep import run_sweep
+
+ROOT = Path(__file__).resolve().parent.parent
+TASKS = [ROOT / "tests" / "data" / "scale" / "fig4-near.task",
+         ROOT / "tests" / "data" / "scale" / "fig4-far.task"]
+CONFIGS = [("1 worker (in-process)", "local", 1),
+           ("2 processes", "local", 2),
+           ("Dask LocalCluster, 2 workers", "dask://local", 2)]
+
+
+def load() -> str:
+    """The 1, 5 and 15 minute load averages."""
+    return " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def sweep_keys(out: Path) -> dict:
+    keys = {}
+    for p in sorted(out.glob("*/seed-*.json")):
+        d = json.loads(p.read_text())
+        keys[str(p.relative_to(out))] = (d["success"], d["penalty"], d["evaluations"],
+                                         json.dumps(d["assembly"]), json.dumps(d["postures"]))
+    return keys
+
+
+def bench_sweep(seeds: list[int], budget: int, configs) -> list[tuple]:
+    rows = []
+    base = None
+    for name, spec, workers in configs:
+        with tempfile.TemporaryDirectory() as tmp:
+            t = time.perf_counter()
+            res = run_sweep(TASKS, seeds, tmp, budget=budget, executor=spec, workers=workers,
+                            progress=None)
+            wall = time.perf_counter() - t
+            keys = sweep_keys(Path(tmp))
+            job_s = sum(r["wall_s"] or 0.0 for r in res.summary["rows"])
+        base = base or (wall, keys)
+        rows.append((name, wall, base[0] / wall, keys == base[1], job_s,
+                     res.summary["counts"]["done"]))
+    return rows
+
+
+def ftws_block(targets: np.ndarray, *, chain) -> tuple:
+    """Classify one block of positions (single-threaded numba, fixed seed)."""
+    from modarm.faults.workspace import check_points
+
+    r = check_points(chain, targets, 1, space="position", parallel=False, rng=0)
+    return r.fault_tolerant, r.failing_joints, r.failing_angles
+
+
+def bench_ftws(grid: int, block: int, configs) -> tuple[list[tuple], int, float]:
+    from modarm.faults.robots import template_5dof
+    from modarm.faults.templates import in_table3_ftws
+
+    chain = template_5dof()
+    x, z = np.meshgrid(np.linspace(0.0, 3.0, grid), np.linspace(-3.0, 3.0, grid))
+    pts = np.stack([x.ravel(), np.zeros(x.size), z.ravel()], -1)
+    parts = [pts[s] for s in blocks(len(pts), block)]
+    fn = functools.partial(ftws_block, chain=chain)
+    fn(pts[:4])  # warm the baseline's numba caches
+    rows = []
+    base = None
+    inside = None
+    for name, spec, workers in configs:
+        t = time.perf_counter()
+        with get_executor(spec, workers) as ex:
+            t_in = time.perf_counter()
+            out = map_ordered(fn, parts, ex)
+            compute = time.perf_counter() - t_in
+        wall = time.perf_counter() - t
+        ft = np.concatenate([o[0] for o in out])
+        fa = np.concatenate([o[2] for o in out])
+        same = base is None or (np.array_equal(ft, base[1])
+                                and np.array_equal(fa, base[2], equal_nan=True))
+        if base is None:
+            base = (wall, ft, fa)
+            inside = ft
+        rows.append((name, wall, base[0] / wall, same, compute, len(pts) / wall))
+    analytic = in_table3_ftws(pts)
+    agree = float(np.mean(analytic == inside))
+    return rows, len(pts), agree
+
+
+def table(title: str, header: list[str], rows: list[list[str]]) -> str:
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
+    line = "  ".join(h.ljust(w) for h, w in zip(header, widths))
+    out = [title, line, "-" * len(line)]
+    out += ["  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in rows]
+    return "\n".join(out)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seeds", type=int, default=8, help="seeds per task (default 8)")
+    ap.add_argument("--budget", type=int, default=400, help="evaluations per job (400)")
+    ap.add_argument("--grid", type=int, default=61, help="FTWS samples per axis (61)")
+    ap.add_argument("--block", type=int, default=64, help="FTWS samples per block (64)")
+    ap.add_argument("--no-dask", action="store_true", help="skip the Dask configuration")
+    args = ap.parse_args(argv)
+    configs = CONFIGS
+    if args.no_dask:
+        configs = CONFIGS[:2]
+    else:
+        try:
+            import dask.distributed  # noqa: F401
+        except ImportError:
+            print("dask not installed (pip install 'modarm[dask]'): skipping Dask",
+                  file=sys.stderr)
+            configs = CONFIGS[:2]
+    print(f"cores: {os.cpu_count()}, load average before: {load()}")
+    seeds = list(range(1, args.seeds + 1))
+    srows = bench_sweep(seeds, args.budget, configs)
+    print(table(f"\nDesign sweep: 2 tasks x {args.seeds} seeds, budget {args.budget} "
+                "(wall time incl. executor start-up)",
+                ["executor", "wall s", "speed-up", "same results", "sum of job s", "jobs done"],
+                [[n, f"{w:.1f}", f"{s:.2f}x", "yes" if ok else "NO", f"{j:.1f}", str(d)]
+                 for n, w, s, ok, j, d in srows]))
+    frows, npts, agree = bench_ftws(args.grid, args.block, configs)
+    print(table(f"\nFTWS, Table 3 template, order 1: {args.grid} x {args.grid} = {npts} "
+                f"samples in blocks of {args.block}",
+                ["executor", "wall s", "speed-up", "same results", "compute s", "points/s"],
+                [[n, f"{w:.1f}", f"{s:.2f}x", "yes" if ok else "NO", f"{c:.1f}", f"{p:.0f}"]
+                 for n, w, s, ok, c, p in frows]))
+    print(f"(FTWS samples agreeing with the analytic Table 3 region: {100 * agree:.1f}%)")
+    print(f"\nload average after: {load()}; target speed-up >= 1.70x on 2 cores")
+    ok = all(r[3] for r in srows + frows)
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
