@@ -118,6 +118,14 @@ def _crossing(ai, di, hi, si, aj, dj, hj, sj):
 
 
 @njit(cache=True, inline="always")
+def _g_min_at(t, m, a0, a1, a2, b0, b1, b2, h0, h1, h2):
+    """min(m, g(t)) for a candidate t strictly inside (0, 1); m otherwise."""
+    if 0.0 < t < 1.0:
+        return min(m, _g_at(t, a0, a1, a2, b0, b1, b2, h0, h1, h2))
+    return m
+
+
+@njit(cache=True, inline="always")
 def _gmin(a0, a1, a2, b0, b1, b2, h0, h1, h2):
     """Exact minimum over the segment of g = max_i |x_i| - h_i (the inside part)."""
     d0 = b0 - a0
@@ -131,28 +139,18 @@ def _gmin(a0, a1, a2, b0, b1, b2, h0, h1, h2):
     r0, f0 = _signs(d0, a0)
     r1, f1 = _signs(d1, a1)
     r2, f2 = _signs(d2, a2)
-    for k in range(9):
-        if k == 0:
-            t = -a0 / d0 if d0 != 0.0 else -1.0
-        elif k == 1:
-            t = -a1 / d1 if d1 != 0.0 else -1.0
-        elif k == 2:
-            t = -a2 / d2 if d2 != 0.0 else -1.0
-        elif k == 3:
-            t = _crossing(a0, d0, h0, r0, a1, d1, h1, f1)
-        elif k == 4:
-            t = _crossing(a0, d0, h0, f0, a1, d1, h1, r1)
-        elif k == 5:
-            t = _crossing(a0, d0, h0, r0, a2, d2, h2, f2)
-        elif k == 6:
-            t = _crossing(a0, d0, h0, f0, a2, d2, h2, r2)
-        elif k == 7:
-            t = _crossing(a1, d1, h1, r1, a2, d2, h2, f2)
-        else:
-            t = _crossing(a1, d1, h1, f1, a2, d2, h2, r2)
-        if 0.0 < t < 1.0:
-            v = _g_at(t, a0, a1, a2, b0, b1, b2, h0, h1, h2)
-            m = min(m, v)
+    if d0 != 0.0:
+        m = _g_min_at(-a0 / d0, m, a0, a1, a2, b0, b1, b2, h0, h1, h2)
+    if d1 != 0.0:
+        m = _g_min_at(-a1 / d1, m, a0, a1, a2, b0, b1, b2, h0, h1, h2)
+    if d2 != 0.0:
+        m = _g_min_at(-a2 / d2, m, a0, a1, a2, b0, b1, b2, h0, h1, h2)
+    m = _g_min_at(_crossing(a0, d0, h0, r0, a1, d1, h1, f1), m, a0, a1, a2, b0, b1, b2, h0, h1, h2)
+    m = _g_min_at(_crossing(a0, d0, h0, f0, a1, d1, h1, r1), m, a0, a1, a2, b0, b1, b2, h0, h1, h2)
+    m = _g_min_at(_crossing(a0, d0, h0, r0, a2, d2, h2, f2), m, a0, a1, a2, b0, b1, b2, h0, h1, h2)
+    m = _g_min_at(_crossing(a0, d0, h0, f0, a2, d2, h2, r2), m, a0, a1, a2, b0, b1, b2, h0, h1, h2)
+    m = _g_min_at(_crossing(a1, d1, h1, r1, a2, d2, h2, f2), m, a0, a1, a2, b0, b1, b2, h0, h1, h2)
+    m = _g_min_at(_crossing(a1, d1, h1, f1, a2, d2, h2, r2), m, a0, a1, a2, b0, b1, b2, h0, h1, h2)
     return m
 
 
