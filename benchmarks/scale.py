@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import functools
+import inspect
 import json
 import os
 import sys
@@ -84,6 +85,7 @@ def ftws_block(targets: np.ndarray, *, chain) -> tuple:
 def bench_ftws(grid: int, block: int, configs) -> tuple[list[tuple], int, float]:
     from modarm.faults.robots import template_5dof
     from modarm.faults.templates import in_table3_ftws
+    from modarm.faults.workspace import check_points
 
     chain = template_5dof()
     x, z = np.meshgrid(np.linspace(0.0, 3.0, grid), np.linspace(-3.0, 3.0, grid))
@@ -91,6 +93,9 @@ def bench_ftws(grid: int, block: int, configs) -> tuple[list[tuple], int, float]
     parts = [pts[s] for s in blocks(len(pts), block)]
     fn = functools.partial(ftws_block, chain=chain)
     fn(pts[:4])  # warm the baseline's numba caches
+    native = "executor" in inspect.signature(check_points).parameters
+    if native:  # the FTWS check takes an executor itself: benchmark that
+        print("(FTWS: check_points(..., executor=...) blocks the grid itself)")
     rows = []
     base = None
     inside = None
@@ -98,7 +103,11 @@ def bench_ftws(grid: int, block: int, configs) -> tuple[list[tuple], int, float]
         t = time.perf_counter()
         with get_executor(spec, workers) as ex:
             t_in = time.perf_counter()
-            out = map_ordered(fn, parts, ex)
+            if native:
+                r = check_points(chain, pts, 1, space="position", rng=0, executor=ex)
+                out = [(r.fault_tolerant, r.failing_joints, r.failing_angles)]
+            else:
+                out = map_ordered(fn, parts, ex)
             compute = time.perf_counter() - t_in
         wall = time.perf_counter() - t
         ft = np.concatenate([o[0] for o in out])

@@ -172,8 +172,11 @@ def get_executor(spec: str | cf.Executor | None = None,
             ex = process_pool(workers)
         try:
             yield ex
-        finally:
-            ex.shutdown(wait=True, cancel_futures=True)
+        except BaseException:
+            # interrupted or failed: do not wait for running calls to finish
+            _stop_now(ex)
+            raise
+        ex.shutdown(wait=True, cancel_futures=True)
         return
     if spec.startswith("dask://"):
         address = _dask_address(spec)
@@ -206,6 +209,15 @@ def get_executor(spec: str | cf.Executor | None = None,
     raise ExecutorSpecError(
         f"executor: expected 'local', 'process', 'dask://HOST:PORT' or 'dask://local', "
         f"got {spec!r}")
+
+
+def _stop_now(ex: cf.Executor) -> None:
+    """Shut ``ex`` down without waiting; a local pool's processes are terminated."""
+    processes = getattr(ex, "_processes", None) or {}
+    ex.shutdown(wait=False, cancel_futures=True)
+    for proc in list(processes.values()):
+        with contextlib.suppress(Exception):
+            proc.terminate()
 
 
 def executor_slots(executor: cf.Executor) -> int:

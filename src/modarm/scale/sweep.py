@@ -514,7 +514,7 @@ def run_sweep(tasks: Sequence[str | os.PathLike], seeds: Sequence[int], out_dir,
         say(f"interrupted: {len(state)} of {len(jobs)} jobs done; rerun the same command "
             "to resume")
         with _quiet():
-            cm.__exit__(None, None, None)
+            cm.__exit__(*sys.exc_info())
         raise
     cm.__exit__(None, None, None)
     write_summary(final=True)
