@@ -201,11 +201,21 @@ def _rows(space: str) -> np.ndarray:
     return np.arange(2) if space == "planar-position" else np.arange(3)
 
 
+_ARRAYS: list = [None, None]  # (chain, kernel arrays) of the last chain seen
+
+
 def task_fk_jac(chain: DHChain, q, space: str):
-    """Task point and task Jacobian: (..., dof) -> ((..., m), (..., m, dof))."""
-    from modarm.kinematics import fk_jacobian
+    """Task point and task Jacobian: (..., dof) -> ((..., m), (..., m, dof)).
+
+    Calls the kinematics' numba kernel directly (this runs in inner loops of small batches,
+    where :func:`modarm.kinematics.fk_jacobian`'s per-call checks would dominate).
+    """
+    from modarm.kinematics import _kernels as K
+    from modarm.kinematics.fk import chain_arrays
+    if _ARRAYS[0] is not chain:
+        _ARRAYS[:] = [chain, chain_arrays(chain)]
     q = np.asarray(q, dtype=float)
-    T, J = fk_jacobian(chain, q.reshape(-1, q.shape[-1]))
+    T, J = K.fk_jac_flat(*_ARRAYS[1], np.ascontiguousarray(q.reshape(-1, q.shape[-1])))
     rows = _rows(space)
     p = T[:, rows, 3].reshape(q.shape[:-1] + (len(rows),))
     J = J[:, rows, :].reshape(q.shape[:-1] + (len(rows), q.shape[-1]))
@@ -559,13 +569,30 @@ def newton_project(chain, q, target, space, *, frozen=None, iters: int = 20, tol
         todo = err > tol
         if not np.any(todo):
             break
-        Jm = J[todo] * mask[todo][:, None, :]
-        dq = np.einsum("kij,kj->ki", np.linalg.pinv(Jm, rcond=1e-12), r[todo])
+        dq = min_norm_step(J[todo] * mask[todo][:, None, :], r[todo])
         # cap steps (a Newton step far from the solution can jump across the torus)
         big = np.max(np.abs(dq), axis=-1, keepdims=True)
         dq = dq * np.minimum(1.0, 0.5 / np.maximum(big, 1e-300))
         q[todo] += dq
     return q, err
+
+
+def min_norm_step(J, r) -> np.ndarray:
+    """Minimum-norm solutions of ``J dq = r``: ``J^T (J J^T + eps I)^-1 r``, (N, m, n), (N, m) -> (N, n).
+
+    ``eps`` is 1e-14 times the trace of ``J J^T`` (never an exactly singular solve).
+    """
+    A = J @ np.swapaxes(J, -1, -2)
+    m = A.shape[-1]
+    eps = 1e-14 * np.trace(A, axis1=-2, axis2=-1)[..., None, None] + 1e-300
+    y = np.linalg.solve(A + eps * np.eye(m), r[..., None])
+    return (np.swapaxes(J, -1, -2) @ y)[..., 0]
+
+
+def sigma_min(J) -> np.ndarray:
+    """Smallest of the m singular values of (..., m, n) matrices (m <= n), via eig(J J^T)."""
+    A = J @ np.swapaxes(J, -1, -2)
+    return np.sqrt(np.maximum(np.linalg.eigvalsh(A)[..., 0], 0.0))
 
 
 def null_vectors(J) -> np.ndarray:
@@ -758,10 +785,8 @@ def track_rods(chain, q_start, i_start, frozen, path, space, *, substeps: int = 
 
     def sig(qq, rows):
         _, J = task_fk_jac(chain, qq, space)
-        Jm = J * mask[rows][:, None, :]
-        return np.linalg.svd(Jm, compute_uv=False)[:, space_dim - 1]
+        return sigma_min(J * mask[rows][:, None, :])
 
-    space_dim = len(_rows(space))
     min_sig = np.minimum(min_sig, sig(q, np.arange(N)))
     for period in range(periods):
         for t in range(1, na + 1):
@@ -830,10 +855,10 @@ def acceptability(chain, path, pre: Preimage, space, sigma_tol: float = 1e-3, *,
     else:
         N = len(flat)
         i_start = np.repeat(np.arange(na), S * nb)
-        rs = np.empty((N, n))
-        for j in range(n):
-            rs[:, j] = track_rods(chain, flat, i_start, np.full(N, j), path, space,
-                                  substeps=substeps)
+        # every (node, frozen joint) pair in one batch
+        rs = track_rods(chain, np.tile(flat, (n, 1)), np.tile(i_start, n),
+                        np.repeat(np.arange(n), N), path, space, substeps=substeps)
+        rs = rs.reshape(n, N).T
     rs = rs.reshape(na, S, nb, n)
     aj = np.moveaxis(rs > sigma_tol, -1, 0) & pre.valid[None]
     return Acceptability(rod_sigma=rs, accept=np.all(aj, axis=0), accept_joint=aj,
@@ -965,14 +990,15 @@ def _viterbi(acc, ok, node_cost, q, start_col, start, W, wrap_shift, thr):
 def step_threshold(pre: Preimage, window: int) -> float:
     """Largest joint step (rad) allowed between consecutive samples of a trajectory.
 
-    ``(window + 1)`` times the 95th percentile of the joint step between beta neighbours plus
-    the 95th percentile of the step between alpha neighbours at the same beta: it admits the
-    bounded beta steps of the search and rejects jumps between far-apart postures.
+    Twice the sum of the 95th percentiles of the joint step between beta neighbours and of
+    the step between alpha neighbours at the same beta: about one grid cell diagonally, so
+    the search moves like a continuous curve sampled on the grid and cannot jump between
+    far-apart postures (``window`` only bounds the beta index step it tries).
     """
     q = pre.q
     db = joint_distance(q, np.roll(q, -1, axis=2))
     da = joint_distance(q[:-1], q[1:]) if q.shape[0] > 1 else np.zeros(1)
-    return float((window + 1) * np.quantile(db, 0.95) + np.quantile(da, 0.95))
+    return float(2.0 * (np.quantile(db, 0.95) + np.quantile(da, 0.95)))
 
 
 @dataclass
@@ -1062,11 +1088,9 @@ def _rod_sigma_along(chain, q_traj, path, space, model, substeps):
     na, n = q_traj.shape
     if model is not None:
         return planar3r_rod_sigma(model, q_traj, model.to_base(path))
-    out = np.empty((na, n))
-    for j in range(n):
-        out[:, j] = track_rods(chain, q_traj, np.arange(na), np.full(na, j), path, space,
-                               substeps=substeps)
-    return out
+    out = track_rods(chain, np.tile(q_traj, (n, 1)), np.tile(np.arange(na), n),
+                     np.repeat(np.arange(n), na), path, space, substeps=substeps)
+    return out.reshape(n, na).T
 
 
 def _smooth(chain, q_traj, path, space, passes: int = 3):
@@ -1162,8 +1186,11 @@ def fault_tolerant_trajectory(chain: DHChain, path, *, order: int = 1, nb: int =
     sig_grid = None
     if smooth:
         qs, err = _smooth(chain, q_grid, path, space)
+        step_g = joint_distance(q_grid, np.roll(q_grid, -1, 0)).max()
         step_s = joint_distance(qs, np.roll(qs, -1, 0)).max()
-        if np.all(err < 1e-9) and step_s <= thr:
+        moved = joint_distance(qs, q_grid).max()
+        # keep it only if it is a small, smoother change (Newton stayed on the same branch)
+        if np.all(err < 1e-9) and step_s <= step_g and moved <= step_g:
             sig_s = _rod_sigma_along(chain, qs, path, space, model, substeps)
             if np.all(sig_s > sigma_tol):
                 q_out, smoothed, sig_grid = qs, True, sig_s
