@@ -667,3 +667,62 @@ class DHChainLike:
         self.free = np.arange(n)
         self.q_min = np.full(n, -np.inf)
         self.q_max = np.full(n, np.inf)
+
+
+# ------------------------------------------------------------------------------------------
+# critical values (Sec. 4.2, Fig. 8): images of postures where the full Jacobian is singular
+
+
+def _sigma_min(chain, q, rows):
+    from modarm.kinematics.jacobian import fk_jacobian
+
+    T, J = fk_jacobian(chain, q)
+    s = np.linalg.svd(J[..., rows, :], compute_uv=False)[..., -1]
+    return T, s
+
+
+def critical_values(chain: DHChain, space: str | None = None, *, plane: str = "xz",
+                    n: int = 3000, iters: int = 60, rng=0, tol: float = 1e-6) -> np.ndarray:
+    """Sample the critical values of the full chain: tool positions at singular postures.
+
+    Random postures are driven to the singular set by Newton steps on the smallest singular
+    value ``sigma(q)`` of the task Jacobian (position rows: ``q <- q - sigma grad / |grad|^2``,
+    forward-difference gradient); converged postures' tool points are returned. For a planar
+    chain the critical values are exactly the circles ``|sum +-l_i|`` (see
+    :func:`modarm.faults.planar.critical_radii`), sampled instead.
+
+    Returns
+    -------
+    ndarray, shape (M, 2)
+        Cross-section coordinates ``(u, v)`` of the plane (for an axisymmetric chain and the
+        "xz" plane, ``u`` is the distance from the first axis).
+    """
+    space = space or robot_space_default(chain)
+    iu, iv, _ = PLANES.get(plane, (0, 2, 1))
+    rng = np.random.default_rng(rng)
+    lengths = planar_lengths(chain)
+    if lengths is not None and space.startswith("planar"):
+        radii = P.critical_radii(lengths)
+        t = np.linspace(0, 2 * np.pi, 361)
+        pts = np.concatenate([np.stack([r * np.cos(t), r * np.sin(t)], -1) for r in radii])
+        return pts
+    rows = list(space_rows("planar-position" if space.startswith("planar") else "position"))
+    base = chain.without_limits()
+    q = random_q(base, (n,), rng)
+    eye = np.eye(base.dof)[None]
+    for _ in range(iters):
+        _, s = _sigma_min(base, q, rows)
+        # central differences with a step below sigma: sigma is smooth away from its zeros
+        h = np.clip(0.1 * s, 1e-9, 1e-5)[:, None, None]
+        _, sp = _sigma_min(base, q[:, None, :] + h * eye, rows)
+        _, sm = _sigma_min(base, q[:, None, :] - h * eye, rows)
+        grad = (sp - sm) / (2 * h[:, :, 0])
+        g2 = np.sum(grad * grad, axis=1)
+        step = np.where(g2 > 1e-18, s / np.maximum(g2, 1e-18), 0.0)
+        q = q - np.clip(step, 0, 0.5)[:, None] * grad
+    T, s = _sigma_min(base, q, rows)
+    keep = s < tol * max(1.0, reach_bound(chain))
+    p = T[keep, :3, 3]
+    if is_axisymmetric(chain) and plane == "xz":
+        return np.stack([np.hypot(p[:, 0], p[:, 1]), p[:, 2]], -1)
+    return np.stack([p[:, iu], p[:, iv]], -1)

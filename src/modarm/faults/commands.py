@@ -1,0 +1,329 @@
+"""``modarm ftws``, ``modarm ft-check`` and ``modarm template``: fault tolerance commands.
+
+``ROBOT`` is a built-in (``planar:1,1,1,1``, ``template:5dof?a=0.3&b=0.2``, ``template:8dof``)
+or a ``modarm.robot/1`` / ``modarm.design/1`` file (:func:`modarm.faults.robots.load_robot`).
+Joints are numbered from 1 on the command line and in files (the paper's DOF numbers);
+angles are degrees.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+SPACE_CHOICES = ("position", "pose", "planar-position", "planar-pose")
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--order", "-k", type=int, default=1, help="fault tolerance order k (default 1)")
+    p.add_argument("--space", default=None,
+                   help="task space: position, pose, planar-position, planar-pose "
+                        "(default: planar-position for planar chains, position below 6 DOF, "
+                        "else pose)")
+    p.add_argument("--joint-limits", action="store_true",
+                   help="respect joint limits (off by default: the paper's theory has none)")
+    p.add_argument("--angles", type=int, default=None,
+                   help="frozen angle samples per joint (default 72 for k=1, 24 for k=2)")
+    p.add_argument("--starts", type=int, default=8, help="random IK starts (default 8)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="processes (default: one per core for large grids; same result)")
+    p.add_argument("--method", choices=("auto", "numeric", "closed-form"), default="auto",
+                   help="closed form for planar positional chains without limits (auto)")
+
+
+def register(subparsers) -> None:
+    """Add ``ftws``, ``ft-check`` and ``template``."""
+    p = subparsers.add_parser(
+        "ftws", help="fault tolerant workspace cross-section (paper Secs. 3-4)",
+        description="Classify a grid over a plane cross-section as inside or outside the k-th "
+                    "order fault tolerant workspace (every k-ROD, every frozen angle, still "
+                    "reaches the point) and write modarm.ftws/1 JSON.")
+    p.add_argument("robot", metavar="ROBOT", help="robot file or built-in name")
+    _common(p)
+    p.add_argument("--plane", default=None,
+                   help="cross-section plane: xz (default for spatial), xy (planar), yz")
+    p.add_argument("--offset", type=float, default=0.0, help="third coordinate of the plane")
+    p.add_argument("--grid", type=int, default=101, help="samples per axis (default 101)")
+    p.add_argument("--bounds", type=float, nargs=4, metavar=("U0", "U1", "V0", "V1"),
+                   default=None, help="plane ranges (default: the reach)")
+    p.add_argument("--orientations", type=int, default=8,
+                   help="orientations per point for pose spaces (default 8)")
+    p.add_argument("--no-critical", action="store_true",
+                   help="do not compute critical values for the picture")
+    p.add_argument("-o", "--output", default=None, help="write modarm.ftws/1 JSON here")
+    p.add_argument("--png", default=None, help="draw the cross-section (like the paper's Fig. 8)")
+    p.set_defaults(run=run_ftws)
+
+    c = subparsers.add_parser(
+        "ft-check", help="is each given point fault tolerant? (exit 1 if not all)",
+        description="For each point of a CSV file (x,y,z for positions; x,y,z,Xrot,Yrot,Zrot "
+                    "degrees for poses; x,y,heading_deg for planar poses) print 'fault "
+                    "tolerant' or the failing frozen joint(s) and angle(s). Exit 0 when all "
+                    "are fault tolerant, 1 otherwise.")
+    c.add_argument("robot", metavar="ROBOT", help="robot file or built-in name")
+    c.add_argument("points", metavar="POINTS", help="CSV file of points")
+    _common(c)
+    c.set_defaults(run=run_ft_check)
+
+    t = subparsers.add_parser(
+        "template", help="fault tolerant design templates (Tables 3, 4)",
+        description="Sec. 4.5 design templates. 'scale NAME POINTS': the smallest scale factor "
+                    "that puts every point (CSV x,y,z, base frame) in the FTWS of the scaled "
+                    "template. 'show NAME': the D-H table (optionally written as a "
+                    "modarm.robot/1 file with -o).")
+    t.add_argument("action", choices=("scale", "show"))
+    t.add_argument("name", choices=("5dof", "8dof"))
+    t.add_argument("points", nargs="?", default=None, metavar="POINTS")
+    t.add_argument("--a", type=float, default=0.3, help="offset a (default 0.3)")
+    t.add_argument("--b", type=float, default=0.2, help="offset b (default 0.2)")
+    t.add_argument("--scale", type=float, default=1.0, help="for show: scale factor")
+    t.add_argument("--numeric", action="store_true",
+                   help="scale: bisection with the numerical FTWS instead of the analytic region")
+    t.add_argument("-o", "--output", default=None, help="show: write a modarm.robot/1 file")
+    t.set_defaults(run=run_template)
+
+
+# ------------------------------------------------------------------------------------------
+# shared
+
+
+def read_points(path, space: str):
+    """Points of a CSV/whitespace file for a task space.
+
+    One point per line; ``#`` starts a comment; a first line that is not numeric is a
+    header. Columns: ``x,y,z`` (position; ``x,y`` allowed for planar-position),
+    ``x,y,z,Xrot,Yrot,Zrot`` in degrees (pose, fixed-axis X then Y then Z, DESIGN.md),
+    ``x,y,heading_deg`` (planar-pose).
+
+    Returns
+    -------
+    targets : ndarray, (P, 3), (P, 2) or (P, 4, 4)
+        As :func:`modarm.faults.workspace.check_points` takes them (headings in radians).
+    rows : ndarray, shape (P, c)
+        The numbers as read (for printing).
+    """
+    import numpy as np
+
+    from modarm.errors import RequestError
+    from modarm.geometry.rotations import pose_matrix
+
+    want = {"position": (3,), "planar-position": (2, 3), "pose": (6,), "planar-pose": (3,)}[space]
+    what = {"position": "x,y,z", "planar-position": "x,y[,z]",
+            "pose": "x,y,z,Xrot,Yrot,Zrot (deg)", "planar-pose": "x,y,heading (deg)"}[space]
+    try:
+        with open(path, encoding="utf-8") as f:
+            lines = f.readlines()
+    except OSError as exc:
+        raise RequestError(f"{path}: cannot read points ({exc.strerror})") from None
+    rows = []
+    for no, line in enumerate(lines, 1):
+        text = line.split("#", 1)[0].strip()
+        if not text:
+            continue
+        fields = [x for x in text.replace(",", " ").replace(";", " ").split() if x]
+        try:
+            vals = [float(x) for x in fields]
+        except ValueError:
+            if not rows and no == next(i for i, ln in enumerate(lines, 1)
+                                       if ln.split("#", 1)[0].strip()):
+                continue  # header line
+            raise RequestError(f"{path}:{no}: expected numbers {what}, got {text!r}") from None
+        if len(vals) not in want or not all(np.isfinite(vals)):
+            raise RequestError(f"{path}:{no}: expected {what}, got {len(vals)} value(s) {text!r}")
+        rows.append(vals)
+    if not rows:
+        raise RequestError(f"{path}: expected at least one point ({what}), got none")
+    arr = np.array(rows, dtype=float)
+    if space == "pose":
+        return pose_matrix(arr[:, :3], np.radians(arr[:, 3:])), arr
+    if space == "planar-pose":
+        return np.column_stack([arr[:, :2], np.radians(arr[:, 2])]), arr
+    if space == "planar-position":
+        return arr[:, :2], arr
+    return arr, arr
+
+
+def _describe_failure(joints, angles) -> str:
+    import numpy as np
+
+    parts = [f"joint {int(j) + 1} frozen at {np.degrees(a):.1f} deg" for j, a in zip(joints, angles)]
+    return " and ".join(parts)
+
+
+def _failing_list(fj, fa):
+    import numpy as np
+
+    out = []
+    for j, a in zip(fj.reshape(-1, fj.shape[-1]), fa.reshape(-1, fa.shape[-1])):
+        if j.size == 0 or j[0] < 0:
+            out.append(None)
+        else:
+            out.append({"joints": [int(x) + 1 for x in j],
+                        "angles_deg": [float(np.degrees(x)) for x in a]})
+    return out
+
+
+# ------------------------------------------------------------------------------------------
+# ftws
+
+
+def run_ftws(args) -> int:
+    import numpy as np
+
+    from modarm.errors import RequestError
+    from modarm.export.results import chain_to_dict, write_json_atomic
+    from modarm.faults.robots import load_robot, robot_space_default
+    from modarm.faults.workspace import critical_values, ftws_grid
+
+    chain = load_robot(args.robot)
+    space = args.space or robot_space_default(chain)
+    if space not in SPACE_CHOICES:
+        raise RequestError(f"unknown space {space!r}; expected one of {', '.join(SPACE_CHOICES)}")
+    plane = args.plane or ("xy" if space.startswith("planar") else "xz")
+    bounds = None
+    if args.bounds is not None:
+        u0, u1, v0, v1 = args.bounds
+        if not (u1 > u0 and v1 > v0):
+            raise RequestError(f"--bounds: expected U0 < U1 and V0 < V1, got {args.bounds}")
+        bounds = ((u0, u1), (v0, v1))
+    t0 = time.perf_counter()
+    kw = {"n_starts": args.starts, "workers": args.workers}
+    if args.angles is not None:
+        kw["n_angles"] = args.angles
+    g = ftws_grid(chain, args.order, plane=plane, grid=args.grid, bounds=bounds,
+                  offset=args.offset, space=space, joint_limits=args.joint_limits,
+                  method=args.method, n_orientations=args.orientations, rng=args.seed, **kw)
+    wall = time.perf_counter() - t0
+    n_in = int(g.fault_tolerant.sum())
+    n_all = int(g.fault_tolerant.size)
+    print(f"{args.robot}: order-{args.order} FTWS ({space}, plane {plane}, {g.method}): "
+          f"{n_in} of {n_all} samples fault tolerant, {wall:.1f} s "
+          f"({n_all / max(wall, 1e-9):.0f} points/s)")
+    if g.annulus is not None:
+        print(f"  annulus R_min = {g.annulus[0]:.6g}, R_max = {g.annulus[1]:.6g}")
+    elif g.settings.get("radii"):
+        print(f"  radii {g.settings['radii']}")
+    if g.axisymmetric and plane == "xz":
+        print("  symmetric about the first joint axis: the x >= 0 half-section determines it")
+    crit = None
+    if args.png and not args.no_critical:
+        crit = critical_values(chain, space, plane=plane, rng=args.seed)
+    if args.output:
+        payload = {
+            "schema": "modarm.ftws/1",
+            "robot": {"spec": args.robot, **chain_to_dict(chain)},
+            "order": int(args.order),
+            "space": space,
+            "seed": args.seed,
+            "sampling": {**g.settings, "grid": args.grid, "plane": plane},
+            "method": g.method,
+            "axisymmetric": g.axisymmetric,
+            "wall_s": wall,
+            "points": g.points.reshape(-1, 3),
+            "fault_tolerant": g.fault_tolerant.reshape(-1),
+            "margin": g.margin.reshape(-1),
+            "failing": _failing_list(g.failing_joints, g.failing_angles),
+            "boundary": g.boundary,
+            "summary": {"inside": n_in, "total": n_all},
+        }
+        if g.annulus is not None:
+            payload["annulus"] = list(g.annulus)
+        write_json_atomic(args.output, payload)
+        print(f"  wrote {args.output}")
+    if args.png:
+        from modarm.render.ftws import render_ftws
+
+        overlay = None
+        if args.robot.startswith("template:") and plane == "xz" and space in ("position", "pose"):
+            from modarm.faults.robots import load_robot as _lr
+            overlay = ("table3", float(_lr(args.robot).a[0]))
+        render_ftws(g, args.png, critical=crit, overlay=overlay,
+                    title=f"{args.robot}  order {args.order}  ({space})")
+        print(f"  wrote {args.png}")
+    return 0
+
+
+# ------------------------------------------------------------------------------------------
+# ft-check
+
+
+def run_ft_check(args) -> int:
+    import numpy as np
+
+    from modarm.faults import planar as P
+    from modarm.faults.robots import load_robot, robot_space_default
+    from modarm.faults.rod import check_order
+    from modarm.faults.workspace import check_points, planar_failing, planar_lengths
+
+    chain = load_robot(args.robot)
+    space = args.space or robot_space_default(chain)
+    if space not in SPACE_CHOICES:
+        from modarm.errors import RequestError
+        raise RequestError(f"unknown space {space!r}; expected one of {', '.join(SPACE_CHOICES)}")
+    k = check_order(chain, args.order)
+    targets, rows = read_points(args.points, space)
+    lengths = planar_lengths(chain)
+    closed = (lengths is not None and space == "planar-position" and not args.joint_limits
+              and args.method != "numeric")
+    if args.method == "closed-form" and not closed:
+        from modarm.errors import RequestError
+        raise RequestError("the closed form applies only to planar positional chains "
+                           "without joint limits")
+    if closed:
+        radii = P.ftws_radii(lengths, k)
+        r = np.linalg.norm(targets[:, :2], axis=1)
+        ft = P.contains(radii, r)
+        fj, fa = planar_failing(lengths, k, targets[:, :2], ft)
+        miss = -P.radial_margin(radii, r)
+    else:
+        kw = {"n_starts": args.starts, "workers": args.workers}
+        if args.angles is not None:
+            kw["n_angles"] = args.angles
+        res = check_points(chain, targets, k, space=space, joint_limits=args.joint_limits,
+                           rng=args.seed, **kw)
+        ft, fj, fa, miss = res.fault_tolerant, res.failing_joints, res.failing_angles, res.miss
+    for i, row in enumerate(rows):
+        where = ", ".join(f"{v:g}" for v in row)
+        if ft[i]:
+            print(f"point {i + 1} ({where}): fault tolerant")
+        else:
+            why = _describe_failure(fj[i], fa[i]) if fj[i].size and fj[i][0] >= 0 \
+                else "outside the FTWS"
+            print(f"point {i + 1} ({where}): NOT fault tolerant: {why} (misses by {miss[i]:.3g})")
+    bad = int((~ft).sum())
+    print(f"{len(rows) - bad} of {len(rows)} points fault tolerant (order {k}, {space}"
+          f"{', closed form' if closed else ''})")
+    return 0 if bad == 0 else 1
+
+
+# ------------------------------------------------------------------------------------------
+# template
+
+
+def run_template(args) -> int:
+    import numpy as np
+
+    from modarm.errors import RequestError
+    from modarm.faults.templates import TEMPLATES, template_scale
+
+    if args.action == "show":
+        chain = TEMPLATES[args.name](args.a, args.b, args.scale)
+        print(f"template {args.name} (paper Table {3 if args.name == '5dof' else 4}), "
+              f"a={args.a:g}, b={args.b:g}, scale={args.scale:g}")
+        print("  DOF        d        a   alpha_deg")
+        for i in range(chain.n):
+            print(f"  {i + 1:3d} {chain.d[i]:8.4g} {chain.a[i]:8.4g} "
+                  f"{np.degrees(chain.alpha[i]):11.4g}")
+        if args.output:
+            from modarm.export.results import robot_payload, write_json_atomic
+            write_json_atomic(args.output, robot_payload(chain, name=chain.name))
+            print(f"  wrote {args.output}")
+        return 0
+    if args.points is None:
+        raise RequestError("template scale: expected a POINTS file (CSV x,y,z), got none")
+    pts, _ = read_points(args.points, "position")
+    lam = template_scale(args.name, pts, numeric=args.numeric)
+    print(f"smallest scale factor for template {args.name}: {lam:.6g}"
+          f" ({len(pts)} points; FTWS of the unit template scaled by it contains them all)")
+    return 0
