@@ -63,7 +63,7 @@ def cluster():
     # own retry is what is tested, quickly
     with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
         lc = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                      dashboard_address=None)
+                                      dashboard_address=":0")
     try:
         yield lc
     finally:
@@ -235,3 +235,26 @@ def test_an_interrupted_sweep_resumes_and_does_no_finished_job_twice(reference, 
     assert all(rerun[j] == 1 for j in JOBS if j not in before)  # the rest exactly once
     assert {k: v for k, v in mtimes(out).items() if k in before} == before
     assert results(out) == reference
+
+
+def test_workers_with_another_modarm_version_are_refused(cluster, monkeypatch):
+    import modarm._version
+    from modarm.scale.executor import ExecutorSpecError, get_executor
+
+    monkeypatch.setattr(modarm._version, "__version__", "0.0.0-other")
+    msg = "runs modarm .* this is modarm 0.0.0-other"
+    with pytest.raises(ExecutorSpecError, match=msg), get_executor(dask_spec(cluster)):
+        pass
+
+
+def test_dask_local_spec_starts_and_closes_its_own_cluster():
+    pytest.importorskip("dask.distributed")
+    from scale_jobs import sleepy_identity
+
+    from modarm.scale.executor import executor_slots, get_executor, map_ordered
+
+    with get_executor("dask://local", 2) as ex:
+        assert executor_slots(ex) == 2
+        assert map_ordered(sleepy_identity, [0, 1, 2, 3], ex) == [0, 1, 2, 3]
+        client = ex._client
+    assert client.status == "closed"

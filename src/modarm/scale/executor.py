@@ -186,7 +186,7 @@ def get_executor(spec: str | cf.Executor | None = None,
             if address == "local":
                 cluster = distributed.LocalCluster(
                     n_workers=workers, threads_per_worker=1, processes=True,
-                    dashboard_address=None)
+                    dashboard_address=":0")
                 client = distributed.Client(cluster)
             else:
                 client = distributed.Client(address, timeout="10s")
@@ -195,6 +195,13 @@ def get_executor(spec: str | cf.Executor | None = None,
                 cluster.close()
             raise ExecutorSpecError(
                 f"executor {spec!r}: cannot reach the Dask scheduler ({exc})") from None
+        try:
+            _check_workers_versions(client, spec)
+        except BaseException:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+            raise
         # pure=False: a retried call must run again, not return the cached (failed) result
         ex = client.get_executor(pure=False)
         try:
@@ -209,6 +216,31 @@ def get_executor(spec: str | cf.Executor | None = None,
     raise ExecutorSpecError(
         f"executor: expected 'local', 'process', 'dask://HOST:PORT' or 'dask://local', "
         f"got {spec!r}")
+
+
+def _worker_modarm_version() -> str:
+    """Run on a Dask worker: the modarm version it imports."""
+    from modarm._version import __version__
+
+    return __version__
+
+
+def _check_workers_versions(client, spec: str) -> None:
+    """Every connected Dask worker imports this modarm version (else a one-line error)."""
+    from modarm._version import __version__
+
+    try:
+        versions = client.run(_worker_modarm_version)
+    except ImportError as exc:
+        raise ExecutorSpecError(
+            f"executor {spec!r}: a Dask worker cannot import modarm ({exc}); install "
+            f"modarm=={__version__} with the dask extra on every worker") from None
+    wrong = {w: v for w, v in versions.items() if v != __version__}
+    if wrong:
+        w, v = sorted(wrong.items())[0]
+        raise ExecutorSpecError(
+            f"executor {spec!r}: worker {w} runs modarm {v}, this is modarm {__version__}; "
+            "install the same version on every worker")
 
 
 def _stop_now(ex: cf.Executor) -> None:
