@@ -78,13 +78,18 @@ def test_bad_worker_count():
         pass
 
 
-def test_environment_variable_is_the_default(monkeypatch):
+def test_environment_variable_is_the_command_line_default_only(monkeypatch, tmp_path, capsys):
+    from modarm.cli import main
+
     monkeypatch.setenv(sx.ENV_VAR, "nonsense")
-    with pytest.raises(sx.ExecutorSpecError, match="nonsense"), sx.get_executor(None, 1):
-        pass
-    monkeypatch.setenv(sx.ENV_VAR, "local")
-    with sx.get_executor(None, 1) as ex:
+    assert sx.cli_spec(None) == "nonsense" and sx.cli_spec("dask://h:1") == "dask://h:1"
+    with sx.get_executor(None, 1) as ex:  # library calls do not read the environment
         assert isinstance(ex, sx.InProcessExecutor)
+    task = scale_jobs.TASKS[0]
+    assert main(["sweep", str(task), "--seeds", "1", "-o", str(tmp_path)]) == 2
+    assert "'nonsense'" in capsys.readouterr().err
+    monkeypatch.delenv(sx.ENV_VAR)
+    assert sx.cli_spec(None) is None
 
 
 def test_missing_dask_says_how_to_install(monkeypatch):

@@ -33,10 +33,11 @@ def run(args: argparse.Namespace) -> int:
     """Run the sweep; exit status 0 when every job is done, 1 when some failed."""
     import sys
 
+    from modarm.scale.executor import cli_spec
     from modarm.scale.sweep import parse_seeds, run_sweep
 
     seeds = parse_seeds(args.seeds)
     res = run_sweep(args.tasks, seeds, args.output, budget=args.budget,
-                    executor=args.executor, workers=args.workers,
+                    executor=cli_spec(args.executor), workers=args.workers,
                     progress=None if args.quiet else sys.stderr)
     return 0 if res.ok else 1

@@ -22,7 +22,9 @@ fault tolerant workspace samples, failure sampling) is written against the stand
                            (one thread each) started here and closed on exit.
 =========================  ==================================================================
 
-When ``spec`` is None the environment variable ``MODARM_EXECUTOR`` is used if set. Dask is
+``spec=None`` means ``"local"``. The environment variable ``MODARM_EXECUTOR`` is the default
+of the command line's ``--executor`` only (:func:`cli_spec`), never read by library calls, so
+that a job running on a worker never sends work back to the cluster by accident. Dask is
 an optional extra (``pip install 'modarm[dask]'``) imported only when a ``dask://`` spec is
 used. An :class:`~concurrent.futures.Executor` instance is accepted wherever a spec is and is
 used as is (and not shut down).
@@ -99,11 +101,16 @@ class InProcessExecutor(cf.Executor):
             self._shutdown = True
 
 
+def cli_spec(value: str | None) -> str | None:
+    """A command's ``--executor`` value, defaulting to ``$MODARM_EXECUTOR`` (None if unset)."""
+    if value:
+        return value
+    return os.environ.get(ENV_VAR) or None
+
+
 def resolve_spec(spec: str | None) -> str:
-    """The effective spec: ``spec``, else ``$MODARM_EXECUTOR``, else ``"local"``."""
-    if spec is None or spec == "":
-        spec = os.environ.get(ENV_VAR, "") or "local"
-    return spec.strip()
+    """The spec a value stands for: ``"local"`` for None or empty, else the stripped text."""
+    return (spec or "local").strip()
 
 
 def _check_workers(workers: int) -> int:
@@ -146,8 +153,8 @@ def get_executor(spec: str | cf.Executor | None = None,
     ----------
     spec : str, Executor or None
         ``None``/``"local"``, ``"process"``, ``"dask://HOST:PORT"``, ``"dask://local"``
-        (module docstring), or an Executor used as is (not shut down here). ``None`` reads
-        ``$MODARM_EXECUTOR`` first.
+        (module docstring), or an Executor used as is (not shut down here). ``None``:
+        ``"local"`` (the environment is not read here; see :func:`cli_spec`).
     workers : int
         Local parallelism: processes of a local pool or of a ``dask://local`` cluster.
 
@@ -237,7 +244,7 @@ def _check_workers_versions(client, spec: str) -> None:
             f"modarm=={__version__} with the dask extra on every worker") from None
     wrong = {w: v for w, v in versions.items() if v != __version__}
     if wrong:
-        w, v = sorted(wrong.items())[0]
+        w, v = min(wrong.items())
         raise ExecutorSpecError(
             f"executor {spec!r}: worker {w} runs modarm {v}, this is modarm {__version__}; "
             "install the same version on every worker")
