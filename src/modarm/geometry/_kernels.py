@@ -37,7 +37,7 @@ import math
 from numba import njit
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def sdf_local(x: float, y: float, z: float, hx: float, hy: float, hz: float) -> float:
     """Signed distance of the point (x, y, z), in box coordinates, to the box |x_i| <= h_i."""
     qx = abs(x) - hx
@@ -54,7 +54,7 @@ def sdf_local(x: float, y: float, z: float, hx: float, hy: float, hz: float) -> 
     return m
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _g_at(t, a0, a1, a2, b0, b1, b2, h0, h1, h2):
     """``max_i |x_i(t)| - h_i`` at ``x(t) = (1 - t) a + t b``."""
     u = 1.0 - t
@@ -67,7 +67,7 @@ def _g_at(t, a0, a1, a2, b0, b1, b2, h0, h1, h2):
     return m
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _excess(x, h):
     """Signed excess of x beyond the slab [-h, h] (0 inside): d/dx of 0.5 * dist^2."""
     if x > h:
@@ -77,14 +77,14 @@ def _excess(x, h):
     return 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _fprime(t, a0, a1, a2, d0, d1, d2, h0, h1, h2):
     """Half the derivative of the squared outside distance along the segment, at t."""
     return (d0 * _excess(a0 + t * d0, h0) + d1 * _excess(a1 + t * d1, h1)
             + d2 * _excess(a2 + t * d2, h2))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _bracket(t, a0, a1, a2, d0, d1, d2, h0, h1, h2, tl, fl, tr, fr):
     """Update the bracket (tl, fl) <= 0 < (tr, fr) of f' with the breakpoint t."""
     if 0.0 < t < 1.0:
@@ -97,7 +97,7 @@ def _bracket(t, a0, a1, a2, d0, d1, d2, h0, h1, h2, tl, fl, tr, fr):
     return tl, fl, tr, fr
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _signs(d, a):
     """Signs s making the line s x(t) - h rise (first) and fall (second); one flat line if d=0."""
     if d > 0.0:
@@ -108,7 +108,7 @@ def _signs(d, a):
     return s, s
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _crossing(ai, di, hi, si, aj, dj, hj, sj):
     """t where si x_i(t) - hi = sj x_j(t) - hj (x = a + t d), or -1 if parallel."""
     den = si * di - sj * dj
@@ -117,7 +117,7 @@ def _crossing(ai, di, hi, si, aj, dj, hj, sj):
     return ((sj * aj - hj) - (si * ai - hi)) / den
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _g_min_at(t, m, a0, a1, a2, b0, b1, b2, h0, h1, h2):
     """min(m, g(t)) for a candidate t strictly inside (0, 1); m otherwise."""
     if 0.0 < t < 1.0:
@@ -154,7 +154,7 @@ def _gmin(a0, a1, a2, b0, b1, b2, h0, h1, h2):
     return m
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _outside_distance(a0, a1, a2, b0, b1, b2, h0, h1, h2):
     """Distance between the segment and the box, for a segment that misses the box."""
     d0 = b0 - a0
@@ -208,7 +208,7 @@ def segment_box_distance_local(a0: float, a1: float, a2: float, b0: float, b1: f
     return max(m, best)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _to_local(T, p0, p1, p2):
     """Box coordinates ``R^T (p - c)`` of a world point, T = world_T_box (4, 4)."""
     x = p0 - T[0, 3]
@@ -219,7 +219,7 @@ def _to_local(T, p0, p1, p2):
             T[0, 2] * x + T[1, 2] * y + T[2, 2] * z)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _absmax3(x, y, z):
     m = abs(x)
     m = max(m, abs(y))
@@ -227,7 +227,7 @@ def _absmax3(x, y, z):
     return m
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _box_scale(T, half):
     """Largest of |centre|_inf and the half extents: the box's coordinate scale."""
     m = _absmax3(T[0, 3], T[1, 3], T[2, 3])
