@@ -1,0 +1,104 @@
+"""``modarm trajectory`` end to end: the result file (modarm.trajectory/1), exit codes 0/1/2,
+one-line errors for bad paths, pictures."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from modarm.cli import main
+
+ROOT = Path(__file__).resolve().parents[2]
+PATHS = ROOT / "examples" / "paths"
+DATA = ROOT / "tests" / "data" / "trajectory"
+
+
+def run(capsys, *argv):
+    rc = main(["trajectory", *map(str, argv)])
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def test_found_trajectory_written(tmp_path, capsys):
+    out = tmp_path / "traj.json"
+    rc, stdout, _ = run(capsys, "planar:1,1,1", PATHS / "planar-circle-ok.csv", "--order", "1",
+                        "--grid", "90,120", "-o", out, "--fail", "2:30")
+    assert rc == 0 and "fault tolerant trajectory found" in stdout
+    doc = json.loads(out.read_text())
+    assert doc["schema"] == "modarm.trajectory/1" and doc["modarm_version"]
+    assert doc["fault_tolerant"] is True and doc["reason"] is None
+    assert doc["grid"] == [90, 120] and doc["inputs"]["grid"] == [90, 120]
+    assert len(doc["robot"]["dh"]["rows"]) == 3
+    q = np.radians(np.array(doc["theta_deg"]))
+    p = np.array(doc["path"])
+    assert q.shape == (90, 3) and p.shape == (90, 2)
+    # own FK of the written angles reproduces the written path samples
+    c = np.cumsum(q, axis=1)
+    tool = np.c_[np.cos(c).sum(1), np.sin(c).sum(1)]
+    np.testing.assert_allclose(tool, p, atol=1e-6)
+    # the path samples lie on the CSV polygon and start at its first point
+    csv = np.loadtxt(PATHS / "planar-circle-ok.csv", delimiter=",", skiprows=1)
+    np.testing.assert_allclose(p[0], csv[0], atol=1e-12)
+    alt = doc["alternate"]
+    assert alt["joint"] == 2 and alt["sample"] == 30 and alt["min_sigma"] > 0
+    qa = np.radians(np.array(alt["theta_deg"]))
+    np.testing.assert_allclose(qa[:, 1], q[30, 1], atol=1e-9)
+
+
+def test_no_trajectory_still_written_exit_1(tmp_path, capsys):
+    out = tmp_path / "traj.json"
+    rc, stdout, _ = run(capsys, "planar:1,1,1", PATHS / "planar-circle-impossible.csv",
+                        "--grid", "90,180", "-o", out)
+    assert rc == 1 and "no fault tolerant trajectory" in stdout
+    doc = json.loads(out.read_text())
+    assert doc["fault_tolerant"] is False and doc["theta_deg"] == []
+    assert "no acceptable posture at sample" in doc["reason"]
+    assert doc["empty_sample"] is not None
+
+
+@pytest.mark.parametrize("robot, name, match", [
+    ("planar:1,1,1", "two-points.csv", "at least 3 points"),
+    ("planar:1,1,1", "repeated-first.csv", "repeated-first.csv:6: .*repeated at the end"),
+    ("planar:1,1,1", "open-arc.csv", "open-arc.csv:41: .*an open path"),
+    ("planar:1,1,1", "not-a-number.csv", "not-a-number.csv:6: expected a number, got 'abc'"),
+    ("planar:1,1,1", "out-of-reach.csv", r"out-of-reach.csv:2: expected a point within the arm's "
+                                         r"reach 0 <= r <= 3, got r = 3.1"),
+    ("planar:1,1,1", "three-columns.csv", "three-columns.csv:4: expected 2 numbers x,y"),
+    ("planar:1,1,1,1", "two-points.csv", "needs one redundant DOF"),
+])
+def test_bad_input_one_line_exit_2(tmp_path, capsys, robot, name, match):
+    out = tmp_path / "traj.json"
+    rc, _, err = run(capsys, robot, DATA / name, "-o", out)
+    assert rc == 2
+    assert err.count("\n") == 1 and err.startswith("modarm trajectory: error: ")
+    import re
+    assert re.search(match, err), err
+    assert not out.exists()
+
+
+def test_spatial_point_out_of_reach(tmp_path, capsys):
+    f = tmp_path / "far.csv"
+    th = np.linspace(0, 2 * np.pi, 10, endpoint=False)
+    f.write_text("x,y,z\n" + "".join(f"{4 + 0.1 * np.cos(t)},{0.1 * np.sin(t)},0\n" for t in th))
+    rc, _, err = run(capsys, PATHS / "spatial4.robot.json", f, "-o", tmp_path / "o.json")
+    assert rc == 2 and "far.csv:2: expected a point within the arm's reach" in err
+
+
+def test_order_and_grid_checked(tmp_path, capsys):
+    rc, _, err = run(capsys, "planar:1,1,1", PATHS / "planar-circle-ok.csv", "--order", "2",
+                     "-o", tmp_path / "o.json")
+    assert rc == 2 and "order 1" in err
+    rc, _, err = run(capsys, "planar:1,1,1", PATHS / "planar-circle-ok.csv", "--grid", "10",
+                     "-o", tmp_path / "o.json")
+    assert rc == 2 and "--grid" in err
+
+
+def test_pictures(tmp_path, capsys):
+    rc, stdout, _ = run(capsys, "planar:1,1,1", PATHS / "planar-circle-ok.csv", "--grid", "36,72",
+                        "-o", tmp_path / "t.json", "--png", tmp_path / "png")
+    assert rc == 0
+    for name in ("path", "preimage", "acceptable", "beta"):
+        png = tmp_path / "png" / f"{name}.png"
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert f"{name}.png" in stdout
