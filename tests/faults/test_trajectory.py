@@ -69,6 +69,14 @@ def read(name, na):
 
 
 # ---- paths ---------------------------------------------------------------------------------
+@pytest.mark.parametrize("name", ["planar-circle-ok", "planar-circle-impossible"])
+def test_example_csvs_are_the_documented_circles(name):
+    """examples/paths/*.csv are the circles modarm reproduce uses (faults.traj_claims)."""
+    from modarm.faults.traj_claims import example_path
+    pts, _ = T.read_path_csv(PATHS / f"{name}.csv", dim=2)
+    np.testing.assert_allclose(pts, example_path(name), atol=1e-8)
+
+
 def test_read_path_header_comments_and_line_numbers(tmp_path):
     f = tmp_path / "p.csv"
     f.write_text("# a comment\nx,y\n\n1,0\n0,1\n-1,0\n")
