@@ -185,7 +185,8 @@ def design_payload(task, result, *, seed: int, budget: int | None) -> dict:
             "penalty": float(result.penalty), "evaluations": int(result.evaluations),
             "seed": int(seed), "wall_s": float(result.wall_s),
             "message": str(result.message),
-            "inputs": {"budget": budget, "seed": int(seed), "workers": 1},
+            "inputs": {"task": str(getattr(task, "source", "")), "budget": budget,
+                       "seed": int(seed), "workers": 1},
             "assembly": assembly_to_list(result.assembly), **chain_to_dict(result.chain),
             "postures": postures}
 
