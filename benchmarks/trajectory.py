@@ -1,0 +1,91 @@
+"""Trajectory benchmark: the Sec. 5 planar example (unit 3R, examples/paths/planar-circle-ok)
+on a 360 x 360 (alpha, beta) grid.
+
+Run by hand (not part of the tests)::
+
+    .venv/bin/python benchmarks/trajectory.py [--grid 360] [--spatial]
+
+Prints, measured in this run (numba compilation excluded by a warm-up on a small grid):
+
+- the wall time of ``fault_tolerant_trajectory`` at the grid, split into preimage,
+  acceptable set, edges and cycle search; target (issue 5): under 10 s on 2 cores;
+- the baseline: the NumPy reference of the acceptable-set kernel (min over the whole path of
+  every ROD's sigma_min) on a subset, and the kernel's speed-up per posture;
+- with ``--spatial``: the 4R spatial example at 48 x 48 (numerical preimage and ROD tracking).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from modarm.faults import trajectory as T
+from modarm.faults.robots import load_robot, planar_chain
+from modarm.faults.traj_claims import example_path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--grid", type=int, default=360)
+    ap.add_argument("--spatial", action="store_true")
+    args = ap.parse_args()
+    g = args.grid
+    chain = planar_chain([1.0, 1.0, 1.0])
+    pts = example_path("planar-circle-ok")
+    T.fault_tolerant_trajectory(chain, T.resample_closed(pts, 24), nb=24)  # warm-up (compile)
+
+    path = T.resample_closed(pts, g)
+    m = T.planar3r_of(chain)
+    t0 = time.perf_counter()
+    pre = T.planar3r_preimage(m, path, g)
+    t1 = time.perf_counter()
+    acc = T.acceptability(chain, path, pre, "planar-position", model=m)
+    t2 = time.perf_counter()
+    thr = T.step_threshold(pre, 3)
+    ok = T._edges_kernel(pre.q, pre.valid, pre.wrap_sheet, pre.wrap_shift, 3, thr)
+    t3 = time.perf_counter()
+    T.find_cycle(acc.accept, pre, ok, 3, thr)
+    t4 = time.perf_counter()
+    res = T.fault_tolerant_trajectory(chain, path, nb=g)
+    t5 = time.perf_counter()
+    print(f"planar 3R, circle r=0.3 about (1.5, 0), grid {g} x {g}: "
+          f"fault tolerant = {res.fault_tolerant}, margin {res.margin:.4f}")
+    print(f"  parts: preimage {t1 - t0:.3f} s, acceptable set {t2 - t1:.3f} s, "
+          f"edges {t3 - t2:.3f} s, cycle search {t4 - t3:.3f} s")
+    total = t5 - t4
+    print(f"  fault_tolerant_trajectory total: {total:.3f} s  (target < 10 s: "
+          f"{'OK' if total < 10 else 'MISSED'}; ratio to target {total / 10:.3f})")
+
+    # baseline: NumPy reference of the acceptable-set kernel on a subset of postures
+    flat = pre.q.reshape(-1, 3)
+    sub = flat[:: max(1, len(flat) // 2000)]
+    pb = m.to_base(path)
+    t6 = time.perf_counter()
+    ref = T.planar3r_rod_sigma_ref(m, sub, pb)
+    t7 = time.perf_counter()
+    ker = T.planar3r_rod_sigma(m, sub, pb)
+    t8 = time.perf_counter()
+    per_ref = (t7 - t6) / len(sub)
+    per_ker = (t8 - t7) / len(sub)
+    print(f"  baseline NumPy reference: {per_ref * 1e6:.1f} us/posture, kernel "
+          f"{per_ker * 1e6:.2f} us/posture, speed-up {per_ref / per_ker:.1f}x "
+          f"(max difference {np.abs(ref - ker).max():.2e}); the reference on the whole grid "
+          f"would take ~{per_ref * len(flat):.1f} s")
+
+    if args.spatial:
+        sp = load_robot(str(ROOT / "examples" / "paths" / "spatial4.robot.json"))
+        pts3, _ = T.read_path_csv(ROOT / "examples" / "paths" / "spatial4-circle-ok.csv")
+        path3 = T.resample_closed(pts3, 48)
+        t9 = time.perf_counter()
+        r3 = T.fault_tolerant_trajectory(sp, path3, nb=48)
+        print(f"spatial 4R, circle r=0.2, grid 48 x 48: fault tolerant = {r3.fault_tolerant}, "
+              f"{time.perf_counter() - t9:.2f} s")
+
+
+if __name__ == "__main__":
+    main()
