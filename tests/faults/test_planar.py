@@ -4,6 +4,7 @@ by brute force over frozen angles with the exact reach of each ROD, and by multi
 import numpy as np
 import pytest
 
+from modarm.errors import RequestError
 from modarm.faults import planar as P
 from modarm.faults.robots import planar_chain
 from modarm.faults.rod import fault_sets, frozen_angle_grid
@@ -177,5 +178,5 @@ def test_pose_ftws_with_a_real_last_link():
 def test_annulus_and_errors():
     assert P.annulus((1, 3, 1)) == (1.0, 5.0)
     assert P.ftws_annulus((1, 1, 1, 1), 1) == (0.0, 2.0)
-    with pytest.raises(Exception):
+    with pytest.raises(RequestError):
         P.ftws_radii((1, 1), 2)

@@ -4,11 +4,17 @@ import numpy as np
 import pytest
 
 from modarm.errors import RequestError
-from modarm.faults.templates import (SQRT3, dextrous_monte_carlo, in_table3_ftws,
-                                     sample_table3_ftws, table3_boundary_distance,
-                                     table3_scale, template_scale)
-from modarm.faults.workspace import check_points
 from modarm.faults.robots import template_5dof
+from modarm.faults.templates import (
+    SQRT3,
+    dextrous_monte_carlo,
+    in_table3_ftws,
+    sample_table3_ftws,
+    table3_boundary_distance,
+    table3_scale,
+    template_scale,
+)
+from modarm.faults.workspace import check_points
 from modarm.kinematics import fk
 
 

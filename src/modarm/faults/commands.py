@@ -169,7 +169,6 @@ def _failing_list(fj, fa):
 
 
 def run_ftws(args) -> int:
-    import numpy as np
 
     from modarm.errors import RequestError
     from modarm.export.results import chain_to_dict, write_json_atomic

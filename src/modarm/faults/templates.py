@@ -173,9 +173,8 @@ def dextrous_monte_carlo(n_points: int = 6, n_orientations: int = 2, n_faults: i
     Samples points in the FTWS (margin >= 0.05), random orientations, a random failed joint
     and a random frozen angle; each 7-DOF ROD must reach the pose (multi-start IK).
     """
-    from modarm.kinematics import ik_best
-
     from modarm.faults.workspace import random_rotations
+    from modarm.kinematics import ik_best
 
     rng = np.random.default_rng(rng)
     chain = template_8dof(a, b)

@@ -30,6 +30,7 @@ one is intersected over all its angles), so an x-z cross-section with x >= 0 det
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from itertools import pairwise
 
 import numpy as np
 
@@ -171,6 +172,7 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
                  joint_limits: bool = False, n_angles: int | None = None, n_starts: int = 8,
                  max_iter: int = 60, tol_pos: float = 1e-6, tol_rot: float = 1e-5,
                  refine: bool = True, workers: int | None = 1, parallel: bool = False,
+                 continuation: bool = True,
                  rng: np.random.Generator | int | None = 0) -> FaultCheck:
     """Decide k-th order general-purpose fault tolerance of targets, numerically.
 
@@ -205,6 +207,9 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
         angles are gathered from all blocks before the refinement pass.
     parallel : bool
         Use numba's threads inside the IK kernel for large batches (same results).
+    continuation : bool
+        Start each angle's IK from the previous angle's solution (off: random starts only;
+        the benchmark's baseline).
     rng : Generator, int or None
         Seed of the random starts (same seed, same result).
 
@@ -227,7 +232,7 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
                      frozen_angle_grid(base, joints, n_angles, joint_limits),
                      random_q(template, (n_starts,), rng),
                      random_q(template, (4 * n_starts,), rng)))
-    cfg = (space, max_iter, tol_pos, tol_rot, parallel, joint_limits)
+    cfg = (space, max_iter, tol_pos, tol_rot, parallel, joint_limits, continuation)
     Pn = Tt.shape[0]
     blocks = _blocks(Pn, workers)
     jobs = [(base, Tt[b0:b1], k, plan, cfg) for b0, b1 in blocks]
@@ -277,7 +282,7 @@ def _blocks(n: int, workers: int | None) -> list[tuple[int, int]]:
         workers = cores if n >= 2000 else 1
     w = max(1, min(int(workers), max(n, 1)))
     edges = np.linspace(0, n, w + 1).round().astype(int)
-    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
+    return [(int(a), int(b)) for a, b in pairwise(edges)]
 
 
 def _map(fn, jobs, n):
@@ -292,7 +297,7 @@ def _map(fn, jobs, n):
 
 def _sweep_block(job):
     """Phase 1 for a block of targets: every joint set, every grid angle, in order."""
-    base, Tt, k, plan, (space, max_iter, tol_pos, tol_rot, parallel, limits) = job
+    base, Tt, k, plan, (space, max_iter, tol_pos, tol_rot, parallel, limits, cont) = job
     solver = _Solver(space_rows(space), max_iter, tol_pos, tol_rot, parallel, limits)
     Pn = Tt.shape[0]
     ft = np.ones(Pn, bool)
@@ -317,14 +322,14 @@ def _sweep_block(job):
                 miss[idx] = m[~ok]
                 bad.add(g)
             alive = alive[ok]
-            warm = q[ok] if rod.dof else None
+            warm = q[ok] if (rod.dof and cont) else None
         bad_sets.append(bad)
     return ft, fj, fa, miss, bad_sets
 
 
 def _refine_block(job):
     """Phase 2 for a block of surviving targets: the extra angles of each joint set."""
-    base, Tt, k, plan, (space, max_iter, tol_pos, tol_rot, parallel, limits) = job
+    base, Tt, k, plan, (space, max_iter, tol_pos, tol_rot, parallel, limits, _) = job
     solver = _Solver(space_rows(space), max_iter, tol_pos, tol_rot, parallel, limits)
     Pn = Tt.shape[0]
     ft = np.ones(Pn, bool)

@@ -1,0 +1,78 @@
+"""FTWS benchmark: the paper's Table 3 cross-section (Sec. 4.5, Fig. 8) on a 101 x 101 grid.
+
+Run by hand (not part of the tests)::
+
+    .venv/bin/python benchmarks/ftws.py [--grid 101] [--quick]
+
+Prints, measured in this run:
+
+- the wall time and points classified per second of ``ftws_grid`` on the Table 3 robot
+  (x in [0, 3], z in [-3, 3], k = 1, 72 frozen angles per joint), with 1 worker and with one
+  worker per core, their ratio, and that both give the same classification;
+- agreement with the analytic region at grid points farther than 0.02 from its boundary;
+- the baseline: the same check without IK continuation (random starts at every frozen
+  angle) on a 300-point subset, and the speed-up of continuation per point.
+
+Target (issue 4): under 60 s on 2 cores for the 101 x 101 grid.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+
+from modarm.faults.robots import template_5dof
+from modarm.faults.templates import in_table3_ftws, table3_boundary_distance
+from modarm.faults.workspace import check_points, ftws_grid
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--grid", type=int, default=101)
+    ap.add_argument("--quick", action="store_true", help="51 x 51 grid")
+    args = ap.parse_args()
+    n = 51 if args.quick else args.grid
+    chain = template_5dof(0.3, 0.2)
+    cores = len(os.sched_getaffinity(0))
+    # warm the numba cache so compile time is not measured
+    check_points(chain, np.array([[1.0, 0.0, 0.5]]), 1, n_angles=4)
+
+    results = {}
+    for workers in sorted({1, cores}):
+        t0 = time.perf_counter()
+        g = ftws_grid(chain, 1, plane="xz", grid=n, bounds=((0, 3), (-3, 3)), workers=workers)
+        wall = time.perf_counter() - t0
+        results[workers] = (g, wall)
+        print(f"{n}x{n} grid, {workers} worker(s): {wall:6.1f} s, "
+              f"{g.fault_tolerant.size / wall:7.0f} points/s, {int(g.fault_tolerant.sum())} inside")
+    g1, w1 = results[1]
+    gc, wc = results[cores]
+    print(f"speed-up with {cores} workers: {w1 / wc:.2f}x; same classification: "
+          f"{np.array_equal(g1.fault_tolerant, gc.fault_tolerant)}")
+    X, Z = np.meshgrid(gc.u, gc.v)
+    ana = in_table3_ftws(np.stack([X, np.zeros_like(X), Z], -1))
+    far = table3_boundary_distance(X, Z) > 0.02
+    wrong = int(np.sum(far & (ana != gc.fault_tolerant)))
+    print(f"analytic region: {wrong} disagreements at {int(far.sum())} points farther than 0.02 "
+          f"from the boundary ({int(np.sum(ana != gc.fault_tolerant))} anywhere)")
+    print(f"target < 60 s on 2 cores: {'met' if wc < 60 else 'NOT met'} ({wc:.1f} s)")
+
+    rng = np.random.default_rng(0)
+    sub = rng.choice(X.size, 300, replace=False)
+    pts = np.stack([X.ravel()[sub], np.zeros(300), Z.ravel()[sub]], -1)
+    t0 = time.perf_counter()
+    a = check_points(chain, pts, 1, continuation=True)
+    t_cont = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    b = check_points(chain, pts, 1, continuation=False)
+    t_base = time.perf_counter() - t0
+    print(f"baseline (random starts at every angle, 300 points): {t_base:.2f} s vs "
+          f"{t_cont:.2f} s with continuation: {t_base / t_cont:.1f}x; same answers on "
+          f"{int(np.sum(a.fault_tolerant == b.fault_tolerant))}/300")
+
+
+if __name__ == "__main__":
+    main()
