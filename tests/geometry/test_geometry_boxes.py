@@ -476,3 +476,16 @@ def test_boxes_from_task_rotated_box():
         pytest.approx(0.0, abs=1e-15)
     assert gb.box_signed_distance([1.0, 2.0, 3.0 + 1.0], boxes_T[0], boxes_half[0]) == \
         pytest.approx(0.0, abs=1e-15)
+
+
+def test_non_finite_points_give_nan_not_zero():
+    boxes_T, boxes_half = fig4_boxes()
+    pts = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.5], [np.nan, 0.0, 1.0], [0.5, 0.0, 1.0]])
+    assert np.isnan(gb.skeleton_penetration(pts, boxes_T, boxes_half))
+    pts[2] = [np.inf, 0.0, 1.0]
+    assert np.isnan(gb.skeleton_penetration(pts, boxes_T, boxes_half, radius=0.1))
+    brk = gb.skeleton_penetration_breakdown(pts, boxes_T, boxes_half)
+    assert np.all(np.isnan(brk[1:3])) and np.all(brk[0] == 0.0)
+    assert np.isnan(gb.segment_box_distance([np.nan, 0, 0], [1, 0, 0], np.eye(4), np.ones(3)))
+    assert np.isnan(gb.segment_box_penetration([0, 0, 0], [1, np.nan, 0], np.eye(4),
+                                               np.ones(3)))

@@ -200,7 +200,7 @@ def segment_box_distance_local(a0: float, a1: float, a2: float, b0: float, b1: f
     extents. A zero-length segment gives the point's signed distance.
     """
     m = _gmin(a0, a1, a2, b0, b1, b2, h0, h1, h2)
-    if m <= 0.0:
+    if not m > 0.0:  # inside, touching, or NaN from non-finite input
         return m
     best = _outside_distance(a0, a1, a2, b0, b1, b2, h0, h1, h2)
     # Rounding can put the outside minimiser a few ulps inside; the segment misses the box
@@ -237,7 +237,13 @@ def _box_scale(T, half):
 
 @njit(cache=True, inline="always")
 def _pair_penetration(x0, y0, z0, x1, y1, z1, h0, h1, h2, radius, tol):
-    """Penetration depth of the capsule (x0..x1, radius) into the box (box coordinates)."""
+    """Penetration depth of the capsule (x0..x1, radius) into the box (box coordinates).
+
+    NaN when a coordinate is not finite (so that a broken posture is never collision-free).
+    """
+    s = x0 + y0 + z0 + x1 + y1 + z1
+    if s - s != 0.0:
+        return math.nan
     # Cheap exact rejection: a slab of the inflated box separates the segment.
     if (x0 - h0 > radius and x1 - h0 > radius) or (-x0 - h0 > radius and -x1 - h0 > radius):
         return 0.0
