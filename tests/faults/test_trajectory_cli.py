@@ -62,8 +62,8 @@ def test_no_trajectory_still_written_exit_1(tmp_path, capsys):
     ("planar:1,1,1", "repeated-first.csv", "repeated-first.csv:6: .*repeated at the end"),
     ("planar:1,1,1", "open-arc.csv", "open-arc.csv:41: .*an open path"),
     ("planar:1,1,1", "not-a-number.csv", "not-a-number.csv:6: expected a number, got 'abc'"),
-    ("planar:1,1,1", "out-of-reach.csv", r"out-of-reach.csv:2: expected a point within the arm's "
-                                         r"reach 0 <= r <= 3, got r = 3.1"),
+    ("planar:1,1,1", "out-of-reach.csv",
+     r"out-of-reach.csv:2: expected a point within the arm's reach 0 <= r <= 3, got r = 3.1"),
     ("planar:1,1,1", "three-columns.csv", "three-columns.csv:4: expected 2 numbers x,y"),
     ("planar:1,1,1,1", "two-points.csv", "needs one redundant DOF"),
 ])

@@ -481,9 +481,7 @@ def _sigma_2r(a, b, c):
         return 0.0
     T = a * a + 2.0 * b * b + 2.0 * a * b * x
     D = a * a * b * b * (1.0 - x * x)
-    disc = T * T - 4.0 * D
-    if disc < 0.0:
-        disc = 0.0
+    disc = max(T * T - 4.0 * D, 0.0)
     s2 = 0.5 * (T - math.sqrt(disc))
     return math.sqrt(s2) if s2 > 0.0 else 0.0
 
@@ -555,7 +553,6 @@ def newton_project(chain, q, target, space, *, frozen=None, iters: int = 20, tol
     """
     q = np.array(q, dtype=float)
     target = np.asarray(target, dtype=float)
-    n = q.shape[-1]
     mask = np.ones(q.shape)
     if frozen is not None:
         fr = np.asarray(frozen)
@@ -894,8 +891,7 @@ def _edges_kernel(q, valid, wrap_sheet, wrap_shift, W, thr):
                         for k in range(n):
                             x = q[i2, s2, b2, k] - q[i, s, b, k]
                             x = (x + math.pi) % (2.0 * math.pi) - math.pi
-                            if abs(x) > dmax:
-                                dmax = abs(x)
+                            dmax = max(dmax, abs(x))
                         ok[i, s, s2, d, b] = dmax <= thr
     return ok
 
@@ -966,12 +962,12 @@ def _viterbi(acc, ok, node_cost, q, start_col, start, W, wrap_shift, thr):
                     t = _target(i, na, s, s2, d, b, W, nb, wrap_shift)
                     if not acc[i2, t // nb, t % nb]:
                         continue
-                    dmax = 0.0
+                    d2 = 0.0
                     for j in range(n):
                         x = q[i2, t // nb, t % nb, j] - q[i, s, b, j]
                         x = (x + math.pi) % (2.0 * math.pi) - math.pi
-                        dmax += x * x
-                    c = cost[k] + dmax / (thr * thr) + node_cost[i2, t // nb, t % nb]
+                        d2 += x * x
+                    c = cost[k] + d2 / (thr * thr) + node_cost[i2, t // nb, t % nb]
                     if c < c2[t]:
                         c2[t] = c
                         parent[step, t] = k
@@ -1013,7 +1009,7 @@ class CycleSearch:
 
 def find_cycle(acc, pre: Preimage, ok, W, thr, node_cost=None) -> CycleSearch:
     """Search the grid for a cycle of acceptable nodes winding once around the path."""
-    na, S, nb = acc.shape
+    na = acc.shape[0]
     counts = acc.reshape(na, -1).sum(axis=1)
     start_col = int(np.argmin(counts))
     if counts[start_col] == 0:
@@ -1165,16 +1161,15 @@ def fault_tolerant_trajectory(chain: DHChain, path, *, order: int = 1, nb: int =
     else:
         pre = continuation_preimage(chain, path, space, nb, rng=rng)
     acc = acceptability(chain, path, pre, space, sigma_tol, model=model, substeps=substeps)
-    na, S, _ = pre.shape
-    n = chain.dof
+    na = pre.shape[0]
     thr = step_threshold(pre, window)
     ok = _edges_kernel(pre.q, pre.valid, pre.wrap_sheet, pre.wrap_shift, window, thr)
     mmax = float(acc.margin.max()) if acc.margin.size else 0.0
     node_cost = np.where(acc.accept, 1.0 - acc.margin / max(mmax, 1e-300), 0.0)
     res = find_cycle(acc.accept, pre, ok, window, thr, node_cost)
     alpha = np.arange(na) / na
-    base = dict(path=path, alpha=alpha, pre=pre, acc=acc, threshold=thr, window=window,
-                space=space)
+    base = {"path": path, "alpha": alpha, "pre": pre, "acc": acc, "threshold": thr,
+            "window": window, "space": space}
     if res.nodes is None:
         reason, blocking, empty = _explain(acc, pre, ok, window, thr, res)
         return TrajectoryResult(fault_tolerant=False, reason=reason, blocking_joints=blocking,
