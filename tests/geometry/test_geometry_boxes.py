@@ -485,7 +485,7 @@ def test_non_finite_points_give_nan_not_zero():
     pts[2] = [np.inf, 0.0, 1.0]
     assert np.isnan(gb.skeleton_penetration(pts, boxes_T, boxes_half, radius=0.1))
     brk = gb.skeleton_penetration_breakdown(pts, boxes_T, boxes_half)
-    assert np.all(np.isnan(brk[1:3])) and np.all(brk[0] == 0.0)
+    assert np.all(np.isnan(brk))
     assert np.isnan(gb.segment_box_distance([np.nan, 0, 0], [1, 0, 0], np.eye(4), np.ones(3)))
     assert np.isnan(gb.segment_box_penetration([0, 0, 0], [1, np.nan, 0], np.eye(4),
                                                np.ones(3)))

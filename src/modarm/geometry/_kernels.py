@@ -228,6 +228,15 @@ def _absmax3(x, y, z):
 
 
 @njit(cache=True)
+def _all_finite(points):
+    """Whether every coordinate of points (P, 3) is finite."""
+    s = 0.0
+    for k in range(points.shape[0]):
+        s += points[k, 0] + points[k, 1] + points[k, 2]
+    return s - s == 0.0
+
+
+@njit(cache=True)
 def _box_scale(T, half):
     """Largest of |centre|_inf and the half extents: the box's coordinate scale."""
     m = _absmax3(T[0, 3], T[1, 3], T[2, 3])
@@ -239,11 +248,8 @@ def _box_scale(T, half):
 def _pair_penetration(x0, y0, z0, x1, y1, z1, h0, h1, h2, radius, tol):
     """Penetration depth of the capsule (x0..x1, radius) into the box (box coordinates).
 
-    NaN when a coordinate is not finite (so that a broken posture is never collision-free).
+    The callers return NaN for non-finite points before calling this.
     """
-    s = x0 + y0 + z0 + x1 + y1 + z1
-    if s - s != 0.0:
-        return math.nan
     # Cheap exact rejection: a slab of the inflated box separates the segment.
     if (x0 - h0 > radius and x1 - h0 > radius) or (-x0 - h0 > radius and -x1 - h0 > radius):
         return 0.0
@@ -272,6 +278,8 @@ def segment_penetration_world(p0, p1, world_T_box, half, radius, rtol):
     of the box centre's and the end points' coordinates (inf-norm), the half extents and the
     radius.
     """
+    if (p0[0] + p0[1] + p0[2] + p1[0] + p1[1] + p1[2]) * 0.0 != 0.0:
+        return math.nan
     x0, y0, z0 = _to_local(world_T_box, p0[0], p0[1], p0[2])
     x1, y1, z1 = _to_local(world_T_box, p1[0], p1[1], p1[2])
     scale = _box_scale(world_T_box, half)
@@ -308,6 +316,8 @@ def skeleton_penetration_posture(points, boxes_T, boxes_half, radius, rtol):
         each term set to 0 when it is at most ``rtol * scale`` (touching).
     """
     P = points.shape[0]
+    if not _all_finite(points):
+        return math.nan
     total = 0.0
     for b in range(boxes_T.shape[0]):
         T = boxes_T[b]
@@ -331,8 +341,14 @@ def skeleton_penetration_posture(points, boxes_T, boxes_half, radius, rtol):
 
 @njit(cache=True)
 def skeleton_breakdown_posture(points, boxes_T, boxes_half, radius, rtol, out):
-    """Per segment and box penetration depths of one polyline into ``out`` (P-1, B)."""
+    """Per segment and box penetration depths of one polyline into ``out`` (P-1, B).
+
+    All NaN when a point is not finite.
+    """
     P = points.shape[0]
+    if not _all_finite(points):
+        out[:, :] = math.nan
+        return
     for b in range(boxes_T.shape[0]):
         T = boxes_T[b]
         h0 = boxes_half[b, 0]

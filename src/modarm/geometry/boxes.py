@@ -19,7 +19,8 @@ Conventions
   With ``TOUCH_RTOL = 1e-9`` a Fig. 4 face such as ``z = 1.425 - 0.425`` counts as touched,
   while a link entering by 1e-3 (or by anything above ~1e-9 of the scene size) is a
   collision whose exact depth is reported.
-* Non-finite coordinates give NaN (distances, depths and the skeleton sums), never a silent 0.
+* Non-finite coordinates give NaN (distances, depths; a whole skeleton posture, sum and
+  breakdown), never a silent 0.
 
 The public functions run the numba kernels of :mod:`modarm.geometry._kernels`; the ``*_ref``
 functions below are plain NumPy references (a different algorithm: golden-section search on
