@@ -428,6 +428,8 @@ def test_empty_inputs():
     pts = np.zeros((2, 1, 3))
     np.testing.assert_array_equal(gb.skeleton_penetration(pts, boxes_T, boxes_half), [0, 0])
     assert gb.skeleton_penetration_breakdown(pts, boxes_T, boxes_half).shape == (2, 0, 5)
+    np.testing.assert_array_equal(
+        gb.skeleton_penetration(np.zeros((2, 0, 3)), boxes_T, boxes_half), [0, 0])
     pts = np.ones((2, 4, 3))
     none_T, none_half = np.zeros((0, 4, 4)), np.zeros((0, 3))
     np.testing.assert_array_equal(gb.skeleton_penetration(pts, none_T, none_half), [0, 0])
@@ -445,6 +447,10 @@ def test_bad_shapes_raise_value_error():
         gb.segment_box_distance([0, 0], [1, 0, 0], np.eye(4), np.ones(3))
     with pytest.raises(ValueError, match="boxes_half"):
         gb.skeleton_penetration(np.zeros((3, 3)), np.zeros((2, 4, 4)), np.zeros((3, 3)))
+    with pytest.raises(ValueError, match=">= 0"):
+        gb.segment_box_distance([0, 0, 0], [1, 0, 0], np.eye(4), [1.0, -1.0, 1.0])
+    with pytest.raises(ValueError, match=">= 0"):
+        gb.skeleton_penetration(np.zeros((3, 3)), np.eye(4)[None], [[1.0, np.nan, 1.0]])
     with pytest.raises(ValueError, match="points"):
         gb.skeleton_penetration(np.zeros(3), np.zeros((2, 4, 4)), np.zeros((2, 3)))
 

@@ -319,6 +319,8 @@ def skeleton_penetration_posture(points, boxes_T, boxes_half, radius, rtol):
     if not _all_finite(points):
         return math.nan
     total = 0.0
+    if P < 2:
+        return total
     for b in range(boxes_T.shape[0]):
         T = boxes_T[b]
         h0 = boxes_half[b, 0]
@@ -348,6 +350,8 @@ def skeleton_breakdown_posture(points, boxes_T, boxes_half, radius, rtol, out):
     P = points.shape[0]
     if not _all_finite(points):
         out[:, :] = math.nan
+        return
+    if P < 2:
         return
     for b in range(boxes_T.shape[0]):
         T = boxes_T[b]

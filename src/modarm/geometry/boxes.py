@@ -51,6 +51,8 @@ def _box_args(world_T_box, half_extents) -> tuple[np.ndarray, np.ndarray]:
         raise ValueError(f"world_T_box must have shape (4, 4), got {T.shape}")
     if h.shape != (3,):
         raise ValueError(f"half_extents must have shape (3,), got {h.shape}")
+    if not np.all(h >= 0.0):
+        raise ValueError(f"half_extents must be >= 0, got {h}")
     return T, h
 
 
@@ -61,6 +63,8 @@ def _boxes_args(boxes_T, boxes_half) -> tuple[np.ndarray, np.ndarray]:
         raise ValueError(f"boxes_T must have shape (B, 4, 4), got {T.shape}")
     if h.shape != (T.shape[0], 3):
         raise ValueError(f"boxes_half must have shape ({T.shape[0]}, 3), got {h.shape}")
+    if not np.all(h >= 0.0):
+        raise ValueError("boxes_half must be >= 0")
     return T, h
 
 
@@ -74,7 +78,8 @@ def _points3(x, name) -> np.ndarray:
 def _segments(p0, p1):
     p0, p1 = np.broadcast_arrays(_points3(p0, "p0"), _points3(p1, "p1"))
     shape = p0.shape[:-1]
-    return (np.ascontiguousarray(p0.reshape(-1, 3)), np.ascontiguousarray(p1.reshape(-1, 3)),
+    n = int(np.prod(shape, dtype=np.int64))
+    return (np.ascontiguousarray(p0.reshape(n, 3)), np.ascontiguousarray(p1.reshape(n, 3)),
             shape)
 
 
@@ -83,7 +88,8 @@ def _polylines(points):
     if points.ndim < 2 or points.shape[-1] != 3:
         raise ValueError(f"points must have shape (..., P, 3), got {points.shape}")
     shape = points.shape[:-2]
-    return np.ascontiguousarray(points.reshape((-1,) + points.shape[-2:])), shape
+    n = int(np.prod(shape, dtype=np.int64))
+    return np.ascontiguousarray(points.reshape((n,) + points.shape[-2:])), shape
 
 
 # ----------------------------------------------------------------------------- public API
@@ -108,7 +114,7 @@ def box_signed_distance(points, world_T_box, half_extents) -> np.ndarray:
     """
     T, h = _box_args(world_T_box, half_extents)
     pts = _points3(points, "points")
-    flat = np.ascontiguousarray(pts.reshape(-1, 3))
+    flat = np.ascontiguousarray(pts.reshape(int(np.prod(pts.shape[:-1], dtype=np.int64)), 3))
     out = np.empty(flat.shape[0])
     _k.box_sdf_batch(flat, T, h, out)
     return out.reshape(pts.shape[:-1])
