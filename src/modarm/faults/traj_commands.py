@@ -185,6 +185,8 @@ def trajectory_payload(res, robot: dict) -> dict:
         "blocking_joints": [j + 1 for j in res.blocking_joints],
         "empty_sample": res.empty_column,
         "acceptable_fraction": float(res.acc.accept.mean()),
+        "acceptable_fraction_per_joint": res.acc.accept_joint.reshape(
+            res.acc.accept_joint.shape[0], -1).mean(axis=1),
         "sigma_tol": res.acc.sigma_tol,
         "step_bound_deg": float(np.degrees(res.threshold)),
         "theta_deg": [] if res.q is None else np.degrees(res.q),
@@ -193,7 +195,7 @@ def trajectory_payload(res, robot: dict) -> dict:
         out.update({
             "beta_deg": np.degrees(res.beta), "sheet": res.sheet,
             "margin": res.margin, "max_step_deg": float(np.degrees(res.max_step)),
-            "smoothed": res.smoothed,
+            "smoothed": res.smoothed, "rod_sigma": res.rod_sigma,
         })
     return out
 

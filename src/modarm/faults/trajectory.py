@@ -1055,6 +1055,9 @@ class TrajectoryResult:
     pre : Preimage; acc : Acceptability
     threshold : float
         Joint step bound of the search (rad).
+    rod_sigma : ndarray, shape (NA, n) or None
+        For the trajectory: joint j frozen at sample i, the smallest sigma_min of the ROD's
+        Jacobian along the whole repeating path.
     window : int
     smoothed : bool
     """
@@ -1076,6 +1079,7 @@ class TrajectoryResult:
     window: int
     space: str
     smoothed: bool = False
+    rod_sigma: np.ndarray | None = None
     info: dict = field(default_factory=dict)
 
 
@@ -1195,6 +1199,7 @@ def fault_tolerant_trajectory(chain: DHChain, path, *, order: int = 1, nb: int =
     return TrajectoryResult(fault_tolerant=True, reason=None, blocking_joints=[],
                             empty_column=None, q=q_out, beta=pre.beta[b], sheet=sheet,
                             margin=float(sig_grid.min()), max_step=max_step, smoothed=smoothed,
+                            rod_sigma=sig_grid,
                             info={"n_start": res.n_start, "n_on_cycle": res.n_on_cycle,
                                   "start_column": res.start_col}, **base)
 
