@@ -313,7 +313,8 @@ def skeleton_penetration_posture(points, boxes_T, boxes_half, radius, rtol):
     -------
     float
         ``sum over segments k and boxes b of max(0, radius - dist(segment k, box b))``,
-        each term set to 0 when it is at most ``rtol * scale`` (touching).
+        each term set to 0 when it is at most ``rtol * scale`` (touching); NaN when a point
+        is not finite.
     """
     P = points.shape[0]
     if not _all_finite(points):
