@@ -221,8 +221,8 @@ def refine_posture(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, a
 @njit(cache=True)
 def conf_penalty(params, locked, locked_q, base, tool, q_min, q_max, anchor_idx, anchor_local,
                  targets, boxes_T, boxes_half, radius, rtol, tol_pos, tol_rot, char_length,
-                 mi_min, measure, unit_starts, max_iter, ik_tol, n_refine, refine_iter, bound,
-                 out_terms, out_raw, out_q):
+                 mi_min, measure, unit_starts, n_base, close, max_iter, ik_tol, n_refine,
+                 refine_iter, bound, out_terms, out_raw, out_q):
     """P_conf of one assembly: ``sum over points of min over postures of P_post``.
 
     Parameters
@@ -233,6 +233,9 @@ def conf_penalty(params, locked, locked_q, base, tool, q_min, q_max, anchor_idx,
         IK starts in the unit cube, mapped onto each joint's range (``[-pi, pi]`` when
         unlimited); the same for every assembly so that the penalty is a function of the
         assembly alone.
+    n_base, close : the first ``n_base`` starts are always run; the others only at a point
+        whose best posture penalty after them is still positive but below ``close`` (effort
+        where a solution is near).
     max_iter, ik_tol : IK iterations per start and its (tight) tolerance.
     n_refine, refine_iter : how many of the best reached postures per point are refined and
         for how many iterations.
@@ -291,51 +294,58 @@ def conf_penalty(params, locked, locked_q, base, tool, q_min, q_max, anchor_idx,
         Tt = targets[k]
         best = np.inf
         nst = 0
-        for s in range(S):
-            for j in range(n):
-                q0[j] = lo[j] + unit_starts[s, j] * width[j]
-            ik_solve_one(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, Tt, q0,
-                         rows, max_iter, ik_tol, ik_tol, qs[s])
-            p = posture_terms(params, ca, sa, locked, locked_q, base, tool, q_min, q_max,
-                              anchor_idx, anchor_local, Tt, boxes_T, boxes_half, radius, rtol,
-                              tol_pos, tol_rot, char_length, mi_min, measure, qs[s], F, T, J,
-                              Jc, Rerr, e, pts, terms, raw)
-            ps[s] = p
-            reached[s] = terms[REACH] == 0.0
-            nst = s + 1
-            if p < best:
-                best = p
-                for c in range(4):
-                    out_terms[k, c] = terms[c]
-                    out_raw[k, c] = raw[c]
+        s0 = 0
+        s1 = min(n_base, S)
+        while True:
+            for s in range(s0, s1):
                 for j in range(n):
-                    out_q[k, j] = qs[s, j]
-            if p == 0.0:
-                break
-        if best > 0.0 and n_refine > 0:
-            order = np.argsort(ps[:nst])
-            done = 0
-            for oi in range(nst):
-                s = order[oi]
-                if not reached[s]:
-                    continue
-                for j in range(n):
-                    qbest[j] = qs[s, j]
-                p = refine_posture(params, ca, sa, locked, locked_q, base, tool, q_min, q_max,
-                                   anchor_idx, anchor_local, Tt, boxes_T, boxes_half, radius,
-                                   rtol, tol_pos, tol_rot, char_length, mi_min, measure, rows,
-                                   ik_tol, qbest, refine_iter, F, T, J, Jc, Rerr, e, pts,
-                                   terms, raw)
+                    q0[j] = lo[j] + unit_starts[s, j] * width[j]
+                ik_solve_one(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, Tt,
+                             q0, rows, max_iter, ik_tol, ik_tol, qs[s])
+                p = posture_terms(params, ca, sa, locked, locked_q, base, tool, q_min, q_max,
+                                  anchor_idx, anchor_local, Tt, boxes_T, boxes_half, radius,
+                                  rtol, tol_pos, tol_rot, char_length, mi_min, measure, qs[s],
+                                  F, T, J, Jc, Rerr, e, pts, terms, raw)
+                ps[s] = p
+                reached[s] = terms[REACH] == 0.0
+                nst = s + 1
                 if p < best:
                     best = p
                     for c in range(4):
                         out_terms[k, c] = terms[c]
                         out_raw[k, c] = raw[c]
                     for j in range(n):
-                        out_q[k, j] = qbest[j]
-                done += 1
-                if best == 0.0 or done >= n_refine:
+                        out_q[k, j] = qs[s, j]
+                if p == 0.0:
                     break
+            if best > 0.0 and n_refine > 0:
+                order = np.argsort(ps[s0:nst]) + s0
+                done = 0
+                for oi in range(nst - s0):
+                    s = order[oi]
+                    if not reached[s]:
+                        continue
+                    for j in range(n):
+                        qbest[j] = qs[s, j]
+                    p = refine_posture(params, ca, sa, locked, locked_q, base, tool, q_min,
+                                       q_max, anchor_idx, anchor_local, Tt, boxes_T,
+                                       boxes_half, radius, rtol, tol_pos, tol_rot, char_length,
+                                       mi_min, measure, rows, ik_tol, qbest, refine_iter, F, T,
+                                       J, Jc, Rerr, e, pts, terms, raw)
+                    if p < best:
+                        best = p
+                        for c in range(4):
+                            out_terms[k, c] = terms[c]
+                            out_raw[k, c] = raw[c]
+                        for j in range(n):
+                            out_q[k, j] = qbest[j]
+                    done += 1
+                    if best == 0.0 or done >= n_refine:
+                        break
+            if best == 0.0 or best >= close or s1 >= S:
+                break
+            s0 = s1
+            s1 = S
         total += best
         if total >= bound and k + 1 < K:
             return total, False

@@ -111,7 +111,7 @@ def anneal(objective: Callable[[X], float], x0: X, neighbour: Callable[[X, np.ra
            stop_at: float = 0.0, callback: Callable[[dict], bool | None] | None = None,
            patience: int = 100, frozen_fraction: float = 1e-2, restarts: int = 0,
            restart: Callable[[np.random.Generator], X] | None = None, n_t0: int = 8,
-           chi0: float = 0.8, bounded: bool = False) -> AnnealResult:
+           chi0: float = 0.8, bounded: bool = False, reheat: float = 1.0) -> AnnealResult:
     """Minimise ``objective`` over a discrete state space by simulated annealing (Eq. 2).
 
     Parameters
@@ -149,6 +149,8 @@ def anneal(objective: Callable[[X], float], x0: X, neighbour: Callable[[X, np.ra
         Initial acceptance probability of an average uphill move (``t0`` estimate).
     bounded : bool
         Call ``objective(x, bound)`` (early stop allowed, see the module docstring).
+    reheat : float
+        A restart cools again from ``reheat * t0``.
 
     Returns
     -------
@@ -203,8 +205,9 @@ def anneal(objective: Callable[[X], float], x0: X, neighbour: Callable[[X, np.ra
             t_start = spread / math.log(1.0 / chi0)
         k = 0
         rejected = 0
+        t_run = t_start
         while True:
-            T = schedule(t_start, k)
+            T = schedule(t_run, k)
             state["T"] = T
             u = rng.random()
             if T > 0:
@@ -229,7 +232,7 @@ def anneal(objective: Callable[[X], float], x0: X, neighbour: Callable[[X, np.ra
                     "nfev": state["nfev"], "nit": nit, "fun": fx, "best": state["best"],
                     "temperature": T, "x": x, "best_x": state["best_x"]}):
                 raise _Stop(3)
-            if rejected >= patience and T < t_start * frozen_fraction:
+            if rejected >= patience and T < t_run * frozen_fraction:
                 if n_restarts >= restarts:
                     raise _Stop(1)
                 n_restarts += 1
@@ -241,6 +244,7 @@ def anneal(objective: Callable[[X], float], x0: X, neighbour: Callable[[X, np.ra
                     raise _Stop(0)
                 k = 0
                 rejected = 0
+                t_run = t_start * reheat
     except _Stop as stop:
         status = stop.status
     except KeyboardInterrupt:

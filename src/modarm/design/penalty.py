@@ -170,7 +170,8 @@ def posture_terms_ref(chain: DHChain, anchors, problem: Problem, point: int, q) 
     q = np.asarray(q, dtype=float)
     F = fk_frames_ref(chain, q)
     T = F[..., -1, :, :] @ chain.n_T_tool
-    pts = np.einsum("...kij,kj->...ki", F[..., idx, :3, :3], local) + F[..., idx, :3, 3]
+    Fk = np.take(F, idx, axis=-3)  # (..., P, 4, 4)
+    pts = np.einsum("...kij,kj->...ki", Fk[..., :3, :3], local) + Fk[..., :3, 3]
     J = jacobian_ref(chain, q)
     pr = problem
     return np.stack([
@@ -246,9 +247,16 @@ class Breakdown:
 
 @dataclass(frozen=True)
 class Settings:
-    """How hard P_conf searches each point (part of the penalty's definition)."""
+    """How hard P_conf searches each point (part of the penalty's definition).
 
-    starts: int = 24
+    ``starts`` IK starts per point always; ``extra_starts`` more at a point whose best posture
+    penalty is still in ``(0, close)``; the ``n_refine`` best reached postures are refined for
+    ``refine_iter`` iterations; IK runs ``max_iter`` iterations to ``ik_tol``.
+    """
+
+    starts: int = 16
+    extra_starts: int = 48
+    close: float = 0.1
     max_iter: int = 60
     ik_tol: float = 1e-11
     n_refine: int = 3
@@ -276,7 +284,7 @@ class PenaltyModel:
     def _unit_starts(self, n: int) -> np.ndarray:
         if n not in self._units:
             rng = np.random.default_rng([PENALTY_SEED, n])
-            self._units[n] = rng.random((self.settings.starts, n))
+            self._units[n] = rng.random((self.settings.starts + self.settings.extra_starts, n))
         return self._units[n]
 
     def chain(self, assembly) -> DHChain:
@@ -304,7 +312,7 @@ class PenaltyModel:
             np.ascontiguousarray(chain.q_min), np.ascontiguousarray(chain.q_max), idx, local,
             pr.targets, pr.boxes_T, pr.boxes_half, pr.radius, TOUCH_RTOL, pr.tol_pos,
             pr.tol_rot, pr.char_length, pr.mi_min, pr.measure, self._unit_starts(n),
-            st.max_iter, st.ik_tol, st.n_refine, st.refine_iter, bound, terms, raw, q)
+            st.starts, st.close, st.max_iter, st.ik_tol, st.n_refine, st.refine_iter, bound, terms, raw, q)
         self.evaluations += 1
         return float(total), bool(complete), terms, raw, q
 

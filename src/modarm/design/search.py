@@ -45,6 +45,9 @@ class SearchOptions:
     n_t0: int = 6
     chi0: float = 0.5
     tries_unseen: int = 8
+    restarts: int = 0
+    reheat: float = 0.3
+    log_scale: bool = True
     settings: Settings = field(default_factory=Settings)
 
 
@@ -120,19 +123,36 @@ class DesignResult:
 class _Objective:
     """P_conf with a distinct-evaluation budget (cache hits are free)."""
 
-    def __init__(self, model: PenaltyModel, budget: int):
+    def __init__(self, model: PenaltyModel, budget: int, log_eps: float | None):
         self.model = model
         self.budget = budget
+        self.log_eps = log_eps
         self.counts: list[int] = []  # evaluations so far after each call
+        self.values: list[float] = []  # P_conf (or its lower bound) of each call
 
     def __call__(self, a, bound=math.inf):
+        eps = self.log_eps
+        if eps is not None:  # F = log(P + eps); P == 0 -> -inf (the stop)
+            bound = math.inf if bound == math.inf else max(math.exp(bound) - eps, 0.0)
+        f = self._penalty(a, bound)
+        if eps is None:
+            return f
+        return -math.inf if f == 0.0 else math.log(f + eps)
+
+    def _penalty(self, a, bound):
         m = self.model
         if a not in m._cache and not (a in m._bounds and m._bounds[a] >= bound):
             if m.evaluations >= self.budget:
                 raise StopAnnealing()
         f = m(a, bound)
         self.counts.append(m.evaluations)
+        self.values.append(f)
         return f
+
+    def penalty_of(self, a) -> float:
+        """P_conf of an evaluated assembly (its cached exact value or lower bound)."""
+        m = self.model
+        return m._cache[a].total if a in m._cache else m._bounds.get(a, math.nan)
 
     def seen(self, a) -> bool:
         return a in self.model._cache or a in self.model._bounds
@@ -148,7 +168,8 @@ def run_chain(task, seed: int, index: int, budget: int, options: SearchOptions =
     rng = np.random.default_rng([int(seed), int(index)])
     space = MoveSpace.for_task(task)
     model = PenaltyModel(task, options.settings)
-    obj = _Objective(model, budget)
+    obj = _Objective(model, budget,
+                     float(task.options.tolerance_position) if options.log_scale else None)
 
     def neighbour(a, r):
         b = space.neighbour(a, r)
@@ -161,18 +182,33 @@ def run_chain(task, seed: int, index: int, budget: int, options: SearchOptions =
     callback = None
     if progress is not None:
         def callback(info):
-            progress({"chain": index, "evaluations": model.evaluations, "best": info["best"],
-                      "current": info["fun"], "temperature": info["temperature"]})
+            progress({"chain": index, "evaluations": model.evaluations,
+                      "best": obj.penalty_of(info["best_x"]),
+                      "current": obj.penalty_of(info["x"]), "temperature": info["temperature"]})
             return False
 
     res: AnnealResult = anneal(obj, space.random(rng), neighbour, rng=rng,
                                budget=20 * options.chain_budget + 100, schedule=Geometric(options.alpha),
                                patience=options.patience,
                                frozen_fraction=options.frozen_fraction, n_t0=options.n_t0,
-                               chi0=options.chi0, callback=callback, bounded=True)
+                               chi0=options.chi0, callback=callback, bounded=True,
+                               stop_at=-math.inf if options.log_scale else 0.0,
+                               restarts=options.restarts, reheat=options.reheat)
     bd = model.breakdown(res.x)  # a cache hit: the best value is always a full evaluation
-    hist = {"evaluation": list(obj.counts), **{k: list(res.history[k])
-                                               for k in ("fun", "current", "best", "temperature")}}
+    hist = {"evaluation": list(obj.counts), "fun": list(obj.values),
+            "temperature": list(res.history["temperature"])}
+    cur = []
+    best = []
+    b = math.inf
+    for f, c in zip(obj.values, res.history["current"]):
+        b = min(b, f)
+        best.append(b)
+    # current penalty: map the annealer's objective values back through the recorded pairs
+    back = dict(zip(res.history["fun"], obj.values))
+    for c in res.history["current"]:
+        cur.append(back.get(c, math.nan))
+    hist["current"] = cur
+    hist["best"] = best
     return ChainResult(index=index, budget=budget, assembly=res.x, penalty=float(bd.total),
                        breakdown=bd, evaluations=model.evaluations, trials=res.nfev,
                        message=res.message, t0=res.t0, history=hist)
