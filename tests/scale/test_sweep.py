@@ -96,6 +96,9 @@ def test_bad_requests_exit_2(tmp_path, capsys):
     assert main(["sweep", str(TASKS[0]), "--executor", "bogus", "--seeds", "1",
                  "-o", str(tmp_path / "o")]) == 2
     assert "executor" in capsys.readouterr().err
+    assert main(["sweep", str(TASKS[0]), "--workers", "0", "-o", str(tmp_path / "w")]) == 2
+    assert "workers" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists() and not (tmp_path / "w").exists()  # nothing written
 
 
 def test_dask_cluster_gives_the_same_results_as_one_worker(reference, cluster, tmp_path,
@@ -258,3 +261,14 @@ def test_dask_local_spec_starts_and_closes_its_own_cluster():
         assert map_ordered(sleepy_identity, [0, 1, 2, 3], ex) == [0, 1, 2, 3]
         client = ex._client
     assert client.status == "closed"
+
+
+def test_a_sweep_file_is_what_modarm_design_writes_for_that_seed(reference, tmp_path, capsys):
+    pytest.importorskip("modarm.design.commands")
+    out = tmp_path / "d.json"
+    main(["design", str(TASKS[1]), "--seed", "2", "--budget", str(BUDGET), "--quiet",
+          "-o", str(out)])
+    capsys.readouterr()
+    doc = json.loads(out.read_text())
+    assert doc["schema"] == "modarm.design/1"
+    assert result_key(doc) == reference[(TASKS[1].stem, 2)]

@@ -119,6 +119,23 @@ def _check_workers(workers: int) -> int:
     return int(workers)
 
 
+def check_spec(spec: str | cf.Executor | None, workers: int = 1) -> None:
+    """Raise :class:`ExecutorSpecError` for a spec or worker count :func:`get_executor`
+    would refuse, without starting or connecting to anything."""
+    if isinstance(spec, cf.Executor):
+        return
+    _check_workers(workers)
+    spec = resolve_spec(spec)
+    if spec in ("local", "process"):
+        return
+    if spec.startswith("dask://"):
+        _dask_address(spec)
+        return
+    raise ExecutorSpecError(
+        f"executor: expected 'local', 'process', 'dask://HOST:PORT' or 'dask://local', "
+        f"got {spec!r}")
+
+
 def _dask_address(spec: str) -> str:
     address = spec[len("dask://"):]
     if not address:
@@ -220,9 +237,7 @@ def get_executor(spec: str | cf.Executor | None = None,
             if cluster is not None:
                 cluster.close()
         return
-    raise ExecutorSpecError(
-        f"executor: expected 'local', 'process', 'dask://HOST:PORT' or 'dask://local', "
-        f"got {spec!r}")
+    check_spec(spec)  # raises: the spec is unknown
 
 
 def _worker_modarm_version() -> str:

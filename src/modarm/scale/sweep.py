@@ -43,6 +43,7 @@ from typing import Any, TextIO
 from modarm.errors import RequestError
 from modarm.scale.executor import (
     InProcessExecutor,
+    check_spec,
     executor_slots,
     get_executor,
     resolve_spec,
@@ -162,16 +163,19 @@ def design_job(task, seed: int, budget: int | None) -> dict:
 def design_payload(task, result, *, seed: int, budget: int | None) -> dict:
     """The ``modarm.design/1`` document (DESIGN.md) of a :class:`DesignResult`.
 
-    Uses the design command's own builder when it offers one, so that sweep files and
-    ``modarm design`` files are the same.
+    Built by the design command's own :func:`modarm.design.commands.result_payload`, so that
+    sweep files and ``modarm design`` files are the same; its ``inputs`` are those of
+    ``modarm design TASK --seed S --budget N --workers 1``.
     """
+    inputs = {"task": str(getattr(task, "source", "")), "seed": int(seed),
+              "budget": int(budget) if budget is not None else int(result.budget),
+              "workers": 1}
     try:
-        from modarm.design import commands as design_commands
-    except ImportError:
-        design_commands = None
-    builder = getattr(design_commands, "result_payload", None) if design_commands else None
-    if builder is not None:
-        return builder(task, result)
+        from modarm.design.commands import result_payload
+    except ImportError:  # the design command is not built: DESIGN.md's keys
+        result_payload = None
+    if result_payload is not None:
+        return result_payload(result, task, inputs)
     import numpy as np
 
     from modarm.export.results import assembly_to_list, chain_to_dict
@@ -183,10 +187,8 @@ def design_payload(task, result, *, seed: int, budget: int | None) -> dict:
                 for k in range(q.shape[0])]
     return {"schema": DESIGN_SCHEMA, "success": bool(result.success),
             "penalty": float(result.penalty), "evaluations": int(result.evaluations),
-            "seed": int(seed), "wall_s": float(result.wall_s),
-            "message": str(result.message),
-            "inputs": {"task": str(getattr(task, "source", "")), "budget": budget,
-                       "seed": int(seed), "workers": 1},
+            "seed": int(seed), "wall_s": float(result.wall_s), "task": inputs["task"],
+            "inputs": inputs, "stop_reason": str(result.message),
             "assembly": assembly_to_list(result.assembly), **chain_to_dict(result.chain),
             "postures": postures}
 
@@ -348,6 +350,7 @@ def run_sweep(tasks: Sequence[str | os.PathLike], seeds: Sequence[int], out_dir,
         raise RequestError("--seeds: expected at least one seed")
     if not tasks:
         raise RequestError("sweep: expected at least one task file")
+    check_spec(executor, workers)
     loaded = load_tasks(tasks)
     jobs = [SweepJob(stem, path, digest, int(s), budget)
             for stem, (path, digest, _task) in loaded.items() for s in seeds]
