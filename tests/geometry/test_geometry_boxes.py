@@ -495,3 +495,19 @@ def test_non_finite_points_give_nan_not_zero():
     assert np.isnan(gb.segment_box_distance([np.nan, 0, 0], [1, 0, 0], np.eye(4), np.ones(3)))
     assert np.isnan(gb.segment_box_penetration([0, 0, 0], [1, np.nan, 0], np.eye(4),
                                                np.ones(3)))
+
+
+def test_planar_task_rectangles_block_planar_links():
+    """A 2-D obstacle (z size 0 in the model) must still collide with a planar link at z=0."""
+    from modarm.task.model import Box
+
+    class _Task:  # only what boxes_from_task reads
+        dims = 2
+        obstacles = (Box((1.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.4, 0.4, 0.0)),)
+
+    T, half = gb.boxes_from_task(_Task())
+    assert half[0, 2] > 0
+    pts = np.array([[[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]]])  # a link straight through it
+    assert gb.skeleton_penetration(pts, T, half)[0] == pytest.approx(0.2)
+    above = np.array([[[0.0, 0.5, 0.0], [2.0, 0.5, 0.0]]])  # passes beside it in the plane
+    assert gb.skeleton_penetration(above, T, half)[0] == 0.0

@@ -245,14 +245,19 @@ def boxes_from_task(task) -> tuple[np.ndarray, np.ndarray]:
     boxes_T : ndarray, shape (B, 4, 4)
         ``world_T_box`` of each obstacle (centre, rotation ``Rz Ry Rx`` of its angles).
     boxes_half : ndarray, shape (B, 3)
-        Half side lengths.
+        Half side lengths. A 2-D task's obstacle is a rectangle stored with z size 0; it is
+        given a z half extent equal to its larger in-plane half extent, so that a planar
+        skeleton (at z = 0) meets exactly the rectangle.
     """
     obstacles = tuple(task.obstacles)
     boxes_T = np.zeros((len(obstacles), 4, 4))
     boxes_half = np.zeros((len(obstacles), 3))
+    planar = getattr(task, "dims", 3) == 2
     for i, box in enumerate(obstacles):
         boxes_T[i] = box.world_T_box
         boxes_half[i] = box.half_extents
+        if planar:
+            boxes_half[i, 2] = boxes_half[i, :2].max()
     return boxes_T, boxes_half
 
 
