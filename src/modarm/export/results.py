@@ -11,12 +11,11 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from modarm._io import write_text_atomic
 from modarm._version import __version__
 from modarm.errors import RobotFileError
 from modarm.kinematics.dh import DHChain
@@ -55,23 +54,7 @@ def write_json_atomic(path, payload: dict) -> Path:
     path = Path(path)
     data = dict(payload)
     data.setdefault("modarm_version", __version__)
-    text = json.dumps(_jsonable(data), indent=1)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-            f.write("\n")
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return path
+    return write_text_atomic(path, json.dumps(_jsonable(data), indent=1) + "\n")
 
 
 def chain_to_dict(chain: DHChain) -> dict:

@@ -35,6 +35,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+from modarm._io import write_text_atomic
 from modarm.kinematics.dh import DHChain, dh_matrix
 
 #: placeholder joint effort limit (N m) written into every ``<limit>``: not a design value
@@ -257,21 +258,5 @@ def write_urdf(chain: DHChain, path, name: str = "modarm_robot", skeleton=None,
 
     Returns the path written.
     """
-    import os
-    import tempfile
-
-    path = Path(path)
-    text = chain_to_urdf(chain, name=name, skeleton=skeleton, radius=radius)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return path
+    return write_text_atomic(path, chain_to_urdf(chain, name=name, skeleton=skeleton,
+                                                 radius=radius))

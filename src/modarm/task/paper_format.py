@@ -33,6 +33,7 @@ from __future__ import annotations
 import os
 import re
 
+from modarm._io import write_text_atomic
 from modarm.errors import RequestError, TaskFileError
 from modarm.task import validate as v
 from modarm.task.model import (
@@ -304,15 +305,6 @@ def format_paper(task: Task, *, lossy: bool = False) -> str:
         out += _table([[_num(b.center[0]), _num(b.center[1]), _num(b.rotation_deg[2]),
                         _num(b.size[0]), _num(b.size[1])] for b in task.obstacles])
     return "\n".join(out) + "\n"
-
-
-def write_text_atomic(path: str | os.PathLike, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename."""
-    file = os.fspath(path)
-    tmp = f"{file}.tmp{os.getpid()}"
-    with open(tmp, "w", encoding="utf-8", newline="\n") as fh:
-        fh.write(text)
-    os.replace(tmp, file)
 
 
 def write_paper(task: Task, path: str | os.PathLike, *, lossy: bool = False) -> None:

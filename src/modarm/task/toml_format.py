@@ -66,6 +66,7 @@ import tomllib
 from dataclasses import fields as dc_fields
 from typing import Any
 
+from modarm._io import write_text_atomic
 from modarm.errors import TaskFileError
 from modarm.task import validate as v
 from modarm.task.model import (
@@ -78,7 +79,6 @@ from modarm.task.model import (
     TaskPoint,
     WristModule,
 )
-from modarm.task.paper_format import write_text_atomic
 from modarm.task.validate import Where
 
 _HEADER_RE = re.compile(r"\s*(\[\[?)\s*([A-Za-z0-9_\-]+(?:\s*\.\s*[A-Za-z0-9_\-]+)*)\s*\]\]?"
