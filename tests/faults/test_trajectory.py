@@ -288,10 +288,21 @@ def test_requests_outside_the_method():
         T.fault_tolerant_trajectory(planar_chain([1, 1, 1]), path, order=2)
     with pytest.raises(RequestError, match="one redundant DOF"):
         T.fault_tolerant_trajectory(planar_chain([1, 1, 1, 1]), path)
-    th = np.linspace(0, 2 * np.pi, 12, endpoint=False)
-    with pytest.raises(RequestError, match="critical value"):  # crosses r = 1
-        T.fault_tolerant_trajectory(planar_chain([1, 1, 1]), np.c_[1 + 0.3 * np.cos(th),
-                                                                   0.3 * np.sin(th)])
+
+
+def test_path_across_a_critical_radius():
+    """Circle of radius 0.3 about (1, 0) crosses the unit 3R's critical radius r = 1 twice: the
+    self-motion is one loop outside and two loops inside; the search follows the change."""
+    th = np.linspace(0, 2 * np.pi, 120, endpoint=False)
+    path = np.c_[1 + 0.3 * np.cos(th), 0.3 * np.sin(th)]
+    res = T.fault_tolerant_trajectory(planar_chain([1, 1, 1]), path, nb=120)
+    assert set(np.unique(res.pre.case)) == {1, 3}  # one loop (r > 1) and two loops (r < 1)
+    assert not res.pre.aligned.all()
+    assert res.fault_tolerant, res.reason
+    np.testing.assert_allclose(planar_points(res.q)[:, -1], path, atol=1e-6)
+    steps = np.max(np.abs(wrapped(np.roll(res.q, -1, 0) - res.q)), axis=1)
+    assert steps.max() < np.radians(4)
+    assert planar_rod_ok(res.q, path).all()
 
 
 # ---- a spatial chain with one redundancy ------------------------------------------------------

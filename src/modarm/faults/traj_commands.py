@@ -184,9 +184,9 @@ def trajectory_payload(res, robot: dict) -> dict:
         "reason": res.reason,
         "blocking_joints": [j + 1 for j in res.blocking_joints],
         "empty_sample": res.empty_column,
-        "acceptable_fraction": float(res.acc.accept.mean()),
-        "acceptable_fraction_per_joint": res.acc.accept_joint.reshape(
-            res.acc.accept_joint.shape[0], -1).mean(axis=1),
+        "acceptable_fraction": float(res.acc.fraction),
+        "acceptable_fraction_per_joint": [
+            float(a[res.pre.valid].mean()) for a in res.acc.accept_joint],
         "sigma_tol": res.acc.sigma_tol,
         "step_bound_deg": float(np.degrees(res.threshold)),
         "theta_deg": [] if res.q is None else np.degrees(res.q),
@@ -204,7 +204,7 @@ def summary(res) -> str:
     """One or two human-readable lines."""
     na, S, nb = res.pre.shape
     grid = f"{na} x {nb}" + (f" x {S} sheets" if S > 1 else "")
-    acc = f"{100 * res.acc.accept.mean():.1f}% of postures acceptable"
+    acc = f"{100 * res.acc.fraction:.1f}% of postures acceptable"
     if res.fault_tolerant:
         return (f"fault tolerant trajectory found ({grid} grid, {acc}): every ROD keeps "
                 f"sigma_min >= {res.margin:.4g} along the path; largest joint step "

@@ -291,10 +291,12 @@ def _u(phi):
 def planar3r_cases(m: Planar3R, pb) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Self-motion structure at base-frame points ``pb`` (..., 2).
 
-    Returns ``(case, centres (..., 2), half_widths (..., 2))``: case 0 unreachable, 1 one
-    loop (an arc of last-link angles phi, elbow up one way and down the other), 2 two loops
-    (two arcs), 3 two loops (every phi; elbow up and elbow down). For cases 1-2 the arcs are
-    ``phi in centre +- half_width``; for case 3 centre is the angle of p.
+    Returns ``(case, centres (..., 2), half_widths (..., 2))``: case 0 unreachable; 1 one
+    loop (an arc of last-link angles phi about the angle of p, limited by the 2R's outer
+    reach; elbow up one way and down the other); 4 the same about the opposite angle
+    (limited by the inner reach); 2 two loops (two arcs); 3 two loops (every phi; elbow up
+    and elbow down). For cases 1, 2, 4 the arcs are ``phi in centre +- half_width``; for
+    case 3 centre is the angle of p. The case changes exactly at the critical radii.
     """
     l1, l2, l3 = m.l
     r = np.linalg.norm(pb, axis=-1)
@@ -311,7 +313,8 @@ def planar3r_cases(m: Planar3R, pb) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     empty = (x_out > np.minimum(x_in, 1.0)) | (x_in < -1) | (x_out > 1)
     A_out = np.arccos(np.clip(x_out, -1, 1))  # |phi - ang| <= A_out
     A_in = np.arccos(np.clip(x_in, -1, 1))    # |phi - ang| >= A_in
-    case = np.where(empty, 0, np.where(out_act & in_act, 2, np.where(out_act | in_act, 1, 3)))
+    case = np.where(empty, 0, np.where(out_act & in_act, 2, np.where(
+        out_act, 1, np.where(in_act, 4, 3))))
     c0 = np.where(out_act & ~in_act, ang, np.where(~out_act & in_act, ang + np.pi, ang))
     h0 = np.where(out_act & ~in_act, A_out, np.pi - A_in)
     mid, half = (A_in + A_out) / 2, (A_out - A_in) / 2
@@ -351,10 +354,13 @@ class Preimage:
         Node exists (all True unless a sheet vanishes).
     beta : ndarray, shape (NB,)
         ``2 pi b / NB``.
-    wrap_sheet : ndarray of int, shape (S,)
-        Sheet at alpha = 0 that sheet s continues into after one period.
-    wrap_shift : ndarray of int, shape (S,)
-        Beta index shift of that continuation.
+    aligned : ndarray of bool, shape (NA,)
+        Column i and column i + 1 (mod NA) are index-aligned (same parameterisation, so
+        node (s, b) continues into (s, b) nearby); where not (the number of self-motion
+        loops changes, or a traced loop's start after one period), moves go to the nearest
+        postures instead.
+    case : ndarray of int, shape (NA,) or None
+        Planar 3R: the self-motion structure per sample (:func:`planar3r_cases`).
     method : str
         ``"planar-3r"`` or ``"continuation"``.
     """
@@ -362,9 +368,9 @@ class Preimage:
     q: np.ndarray
     valid: np.ndarray
     beta: np.ndarray
-    wrap_sheet: np.ndarray
-    wrap_shift: np.ndarray
+    aligned: np.ndarray
     method: str
+    case: np.ndarray | None = None
 
     @property
     def shape(self) -> tuple[int, int, int]:
@@ -382,13 +388,14 @@ def planar3r_preimage(m: Planar3R, path, nb: int) -> Preimage:
     nb : int
         Number of beta samples per loop.
 
+    Where the path crosses a critical radius the number of self-motion loops changes
+    (one loop <-> two); the grid then has two sheets, the second invalid where there is one
+    loop, and those columns are marked not index-aligned.
+
     Raises
     ------
     PathFileError
         A point out of reach.
-    RequestError
-        The path crosses a critical value of the arm (the number of self-motion loops
-        changes along the path), which this parameterisation does not follow.
     """
     pb = m.to_base(path)
     case, centres, halves = planar3r_cases(m, pb)
@@ -397,29 +404,25 @@ def planar3r_preimage(m: Planar3R, path, nb: int) -> Preimage:
         lo, hi = m.reach()
         raise PathFileError("<path>", None, f"points within the arm's reach {lo:g} <= r <= {hi:g}",
                             f"sample {i} at r = {np.linalg.norm(pb[i]):.6g}")
-    if np.any(case != case[0]):
-        i = int(np.flatnonzero(case != case[0])[0])
-        raise RequestError(
-            f"the path crosses a critical value of the arm near sample {i} (r = "
-            f"{np.linalg.norm(pb[i]):.6g}): the number of self-motion loops changes there; "
-            f"keep the path inside one annulus between critical radii")
     beta = TWO_PI * np.arange(nb) / nb
-    c = int(case[0])
-    S = 1 if c == 1 else 2
+    two = (case == 2) | (case == 3)
+    S = 2 if np.any(two) else 1
     na = len(pb)
-    q = np.empty((na, S, nb, 3))
+    q = np.zeros((na, S, nb, 3))
+    valid = np.ones((na, S, nb), bool)
+    if S == 2:
+        valid[~two, 1] = False
+    arc_el = np.where(np.sin(beta) >= 0, 1.0, -1.0)[None, :]
     for s in range(S):
-        if c == 3:
-            phi = centres[:, None, 0] + beta[None, :]
-            elbow = 1.0 if s == 0 else -1.0
-            el = np.full(phi.shape, elbow)
-        else:
-            phi = centres[:, None, s] + halves[:, None, s] * np.cos(beta)[None, :]
-            el = np.where(np.sin(beta) >= 0, 1.0, -1.0)[None, :] * np.ones((na, 1))
+        full = (case == 3)[:, None]
+        phi_full = centres[:, None, 0] + beta[None, :]
+        phi_arc = centres[:, None, s] + halves[:, None, s] * np.cos(beta)[None, :]
+        phi = np.where(full, phi_full, phi_arc)
+        el = np.where(full, 1.0 if s == 0 else -1.0, arc_el)
         q[:, s] = planar3r_ik(m, pb[:, None, :], phi, el)
-    S_idx = np.arange(S)
-    return Preimage(q=q, valid=np.ones((na, S, nb), bool), beta=beta, wrap_sheet=S_idx,
-                    wrap_shift=np.zeros(S, int), method="planar-3r")
+    q[~valid] = 0.0
+    aligned = case == np.roll(case, -1)
+    return Preimage(q=q, valid=valid, beta=beta, aligned=aligned, method="planar-3r", case=case)
 
 
 # ---- planar ROD acceptability: kernel + NumPy reference ----------------------------------
@@ -726,16 +729,10 @@ def continuation_preimage(chain, path, space, nb: int, *, seeds: int = 64, h: fl
     q = q.reshape(-1, n)
     q, e = newton_project(chain, q, np.repeat(path, S * nb, axis=0), space)
     q = wrap(q).reshape(na, S, nb, n)
-    # after one period: where does each sheet's start continue into?
-    qe, _ = newton_project(chain, starts[-1], np.broadcast_to(path[0], (S, path.shape[1])), space)
-    wrap_sheet = np.empty(S, int)
-    wrap_shift = np.empty(S, int)
-    for s in range(S):
-        d = joint_distance(q[0], qe[s])  # (S, NB)
-        s2, b2 = np.unravel_index(int(np.argmin(d)), d.shape)
-        wrap_sheet[s], wrap_shift[s] = s2, b2
+    aligned = np.ones(na, bool)
+    aligned[-1] = False  # after one period a sheet's start may have moved along its loop
     return Preimage(q=q, valid=np.ones((na, S, nb), bool), beta=TWO_PI * np.arange(nb) / nb,
-                    wrap_sheet=wrap_sheet, wrap_shift=wrap_shift, method="continuation")
+                    aligned=aligned, method="continuation")
 
 
 def track_rods(chain, q_start, i_start, frozen, path, space, *, substeps: int = 2,
@@ -839,6 +836,13 @@ class Acceptability:
     accept_joint: np.ndarray
     margin: np.ndarray
     sigma_tol: float
+    valid: np.ndarray | None = None
+
+    @property
+    def fraction(self) -> float:
+        """Acceptable share of the (valid) grid postures."""
+        v = np.ones(self.accept.shape, bool) if self.valid is None else self.valid
+        return float(self.accept.sum() / max(int(v.sum()), 1))
 
 
 def acceptability(chain, path, pre: Preimage, space, sigma_tol: float = 1e-3, *,
@@ -859,122 +863,176 @@ def acceptability(chain, path, pre: Preimage, space, sigma_tol: float = 1e-3, *,
     rs = rs.reshape(na, S, nb, n)
     aj = np.moveaxis(rs > sigma_tol, -1, 0) & pre.valid[None]
     return Acceptability(rod_sigma=rs, accept=np.all(aj, axis=0), accept_joint=aj,
-                         margin=rs.min(axis=-1), sigma_tol=float(sigma_tol))
+                         margin=rs.min(axis=-1), sigma_tol=float(sigma_tol), valid=pre.valid)
 
 
 # =========================================================================================
 # Graph search on the (alpha, beta) grid
 # =========================================================================================
+@dataclass(frozen=True)
+class Edges:
+    """Allowed moves between consecutive path samples, as a compressed edge list.
+
+    The moves from column i to column i + 1 (mod NA) are ``src[ptr[i]:ptr[i + 1]] ->
+    dst[ptr[i]:ptr[i + 1]]``, flat node indices ``sheet * NB + b``.
+    """
+
+    ptr: np.ndarray
+    src: np.ndarray
+    dst: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return int(self.ptr[-1])
+
+
 @njit(cache=True)
-def _edges_kernel(q, valid, wrap_sheet, wrap_shift, W, thr):
-    """ok[i, s, s2, d, b]: node (i, s, b) -> (i+1, s2, b + d - W (+ shift at the wrap))."""
-    na, S, nb, n = q.shape
-    ok = np.zeros((na, S, S, 2 * W + 1, nb), np.bool_)
+def _wrapped_max(qa, qb):
+    d = 0.0
+    for k in range(qa.shape[0]):
+        x = (qb[k] - qa[k] + math.pi) % (2.0 * math.pi) - math.pi
+        d = max(d, abs(x))
+    return d
+
+
+@njit(cache=True)
+def _edges_window(qa, va, qb, vb, S, nb, W, thr):
+    """Index-aligned columns: u = (s, b) -> (s2, b + d), |d| <= W, joint step <= thr."""
+    K = S * nb
+    src = np.empty(K * S * (2 * W + 1), np.int64)
+    dst = np.empty(K * S * (2 * W + 1), np.int64)
+    e = 0
+    for u in range(K):
+        if not va[u]:
+            continue
+        b = u % nb
+        for s2 in range(S):
+            for d in range(-W, W + 1):
+                t = s2 * nb + (b + d) % nb
+                if vb[t] and _wrapped_max(qa[u], qb[t]) <= thr:
+                    src[e] = u
+                    dst[e] = t
+                    e += 1
+    return src[:e], dst[:e]
+
+
+@njit(cache=True)
+def _edges_nearest(qa, va, qb, vb, kmax, thr):
+    """Columns not index-aligned (topology change, wrap-around of a traced loop): each node
+    to its ``kmax`` nearest nodes of the next column within ``thr``."""
+    K = qa.shape[0]
+    src = np.empty(K * kmax, np.int64)
+    dst = np.empty(K * kmax, np.int64)
+    best_d = np.empty(kmax)
+    best_t = np.empty(kmax, np.int64)
+    e = 0
+    for u in range(K):
+        if not va[u]:
+            continue
+        nbest = 0
+        for t in range(K):
+            if not vb[t]:
+                continue
+            d = _wrapped_max(qa[u], qb[t])
+            if d > thr:
+                continue
+            if nbest < kmax:
+                best_d[nbest] = d
+                best_t[nbest] = t
+                nbest += 1
+            else:
+                worst = 0
+                for k in range(1, kmax):
+                    if best_d[k] > best_d[worst]:
+                        worst = k
+                if d < best_d[worst]:
+                    best_d[worst] = d
+                    best_t[worst] = t
+        for k in range(nbest):
+            src[e] = u
+            dst[e] = best_t[k]
+            e += 1
+    return src[:e], dst[:e]
+
+
+def build_edges(pre: Preimage, window: int, thr: float) -> Edges:
+    """The allowed moves of a trajectory on the grid (bounded beta step, joint step <= thr)."""
+    na, S, nb = pre.shape
+    n = pre.q.shape[-1]
+    qf = np.ascontiguousarray(pre.q.reshape(na, S * nb, n))
+    vf = np.ascontiguousarray(pre.valid.reshape(na, S * nb))
+    srcs, dsts, ptr = [], [], [0]
     for i in range(na):
         i2 = (i + 1) % na
-        for s in range(S):
-            for b in range(nb):
-                if not valid[i, s, b]:
-                    continue
-                for s2 in range(S):
-                    if i == na - 1:
-                        if s2 != wrap_sheet[s]:
-                            continue
-                        sh = wrap_shift[s]
-                    else:
-                        sh = 0
-                    for d in range(2 * W + 1):
-                        b2 = (b + d - W + sh) % nb
-                        if not valid[i2, s2, b2]:
-                            continue
-                        dmax = 0.0
-                        for k in range(n):
-                            x = q[i2, s2, b2, k] - q[i, s, b, k]
-                            x = (x + math.pi) % (2.0 * math.pi) - math.pi
-                            dmax = max(dmax, abs(x))
-                        ok[i, s, s2, d, b] = dmax <= thr
-    return ok
+        if pre.aligned[i]:
+            a, b = _edges_window(qf[i], vf[i], qf[i2], vf[i2], S, nb, window, thr)
+        else:
+            a, b = _edges_nearest(qf[i], vf[i], qf[i2], vf[i2], 2 * window + 1, thr)
+        srcs.append(a)
+        dsts.append(b)
+        ptr.append(ptr[-1] + len(a))
+    return Edges(ptr=np.array(ptr, np.int64), src=np.concatenate(srcs), dst=np.concatenate(dsts))
 
 
 @njit(cache=True)
-def _target(i, na, s, s2, d, b, W, nb, wrap_shift):
-    sh = wrap_shift[s] if i == na - 1 else 0
-    return s2 * nb + (b + d - W + sh) % nb
-
-
-@njit(cache=True)
-def _cycle_starts(acc, ok, start_col, W, wrap_shift):
+def _cycle_starts(accf, ptr, src, dst, start_col):
     """Which acceptable nodes of column ``start_col`` lie on a cycle winding once in alpha."""
-    na, S, nb = acc.shape
-    K = S * nb
-    starts = np.flatnonzero(acc[start_col].ravel())
+    na, K = accf.shape
+    starts = np.flatnonzero(accf[start_col])
     Ks = starts.shape[0]
-    R = np.zeros((Ks, K), np.bool_)
+    R = np.zeros((K, Ks), np.bool_)  # R[node, start]: node reachable from start
     for u in range(Ks):
-        R[u, starts[u]] = True
+        R[starts[u], u] = True
     for step in range(na):
         i = (start_col + step) % na
         i2 = (i + 1) % na
-        R2 = np.zeros((Ks, K), np.bool_)
-        for k in range(K):
-            s = k // nb
-            b = k % nb
-            for s2 in range(S):
-                for d in range(2 * W + 1):
-                    if not ok[i, s, s2, d, b]:
-                        continue
-                    t = _target(i, na, s, s2, d, b, W, nb, wrap_shift)
-                    if not acc[i2, t // nb, t % nb]:
-                        continue
-                    for u in range(Ks):
-                        if R[u, k]:
-                            R2[u, t] = True
+        R2 = np.zeros((K, Ks), np.bool_)
+        for e in range(ptr[i], ptr[i + 1]):
+            u = src[e]
+            t = dst[e]
+            if not accf[i2, t]:
+                continue
+            for w in range(Ks):
+                if R[u, w]:
+                    R2[t, w] = True
         R = R2
     on = np.zeros(Ks, np.bool_)
     for u in range(Ks):
-        on[u] = R[u, starts[u]]
+        on[u] = R[starts[u], u]
     return starts, on
 
 
 @njit(cache=True)
-def _viterbi(acc, ok, node_cost, q, start_col, start, W, wrap_shift, thr):
-    """Cheapest cycle through ``start`` at ``start_col``: returns the node per column (na,)."""
-    na, S, nb = acc.shape
-    K = S * nb
+def _viterbi(accf, ptr, src, dst, node_cost, qf, start_col, start, thr):
+    """Cheapest cycle through ``start`` at ``start_col``: the node per column (na,), or -1s.
+
+    Cost: sum over moves of (joint step / thr)^2 plus the node costs."""
+    na, K = accf.shape
     INF = 1e300
     cost = np.full(K, INF)
     cost[start] = 0.0
     parent = np.full((na, K), -1, np.int64)
-    n = q.shape[-1]
+    n = qf.shape[-1]
     for step in range(na):
         i = (start_col + step) % na
         i2 = (i + 1) % na
         c2 = np.full(K, INF)
-        for k in range(K):
-            if cost[k] >= INF:
+        for e in range(ptr[i], ptr[i + 1]):
+            u = src[e]
+            t = dst[e]
+            if cost[u] >= INF or not accf[i2, t]:
                 continue
-            s = k // nb
-            b = k % nb
-            for s2 in range(S):
-                for d in range(2 * W + 1):
-                    if not ok[i, s, s2, d, b]:
-                        continue
-                    t = _target(i, na, s, s2, d, b, W, nb, wrap_shift)
-                    if not acc[i2, t // nb, t % nb]:
-                        continue
-                    d2 = 0.0
-                    for j in range(n):
-                        x = q[i2, t // nb, t % nb, j] - q[i, s, b, j]
-                        x = (x + math.pi) % (2.0 * math.pi) - math.pi
-                        d2 += x * x
-                    c = cost[k] + d2 / (thr * thr) + node_cost[i2, t // nb, t % nb]
-                    if c < c2[t]:
-                        c2[t] = c
-                        parent[step, t] = k
+            d2 = 0.0
+            for j in range(n):
+                x = (qf[i2, t, j] - qf[i, u, j] + math.pi) % (2.0 * math.pi) - math.pi
+                d2 += x * x
+            c = cost[u] + d2 / (thr * thr) + node_cost[i2, t]
+            if c < c2[t]:
+                c2[t] = c
+                parent[step, t] = u
         cost = c2
-    nodes = np.empty(na, np.int64)
+    nodes = np.full(na, -1, np.int64)
     if cost[start] >= INF:
-        nodes[:] = -1
         return nodes
     k = start
     for step in range(na - 1, -1, -1):
@@ -983,18 +1041,21 @@ def _viterbi(acc, ok, node_cost, q, start_col, start, W, wrap_shift, thr):
     return nodes
 
 
-def step_threshold(pre: Preimage, window: int) -> float:
+def step_threshold(pre: Preimage) -> float:
     """Largest joint step (rad) allowed between consecutive samples of a trajectory.
 
     Twice the sum of the 95th percentiles of the joint step between beta neighbours and of
-    the step between alpha neighbours at the same beta: about one grid cell diagonally, so
-    the search moves like a continuous curve sampled on the grid and cannot jump between
-    far-apart postures (``window`` only bounds the beta index step it tries).
+    the step between alpha neighbours at the same beta (index-aligned columns): about one
+    grid cell diagonally, so a trajectory moves like a continuous curve sampled on the grid
+    and cannot jump between far-apart postures.
     """
-    q = pre.q
-    db = joint_distance(q, np.roll(q, -1, axis=2))
-    da = joint_distance(q[:-1], q[1:]) if q.shape[0] > 1 else np.zeros(1)
-    return float(2.0 * (np.quantile(db, 0.95) + np.quantile(da, 0.95)))
+    q, v = pre.q, pre.valid
+    db = joint_distance(q, np.roll(q, -1, axis=2))[v & np.roll(v, -1, axis=2)]
+    al = pre.aligned[:-1] if q.shape[0] > 1 else np.zeros(0, bool)
+    da = joint_distance(q[:-1], q[1:])[al]
+    va = (v[:-1] & v[1:])[al]
+    da = da[va] if da.size else np.zeros(1)
+    return float(2.0 * (np.quantile(db, 0.95) + np.quantile(da if da.size else [0.0], 0.95)))
 
 
 @dataclass
@@ -1007,22 +1068,28 @@ class CycleSearch:
     n_on_cycle: int
 
 
-def find_cycle(acc, pre: Preimage, ok, W, thr, node_cost=None) -> CycleSearch:
-    """Search the grid for a cycle of acceptable nodes winding once around the path."""
+def find_cycle(acc, pre: Preimage, edges: Edges, thr: float, node_cost=None) -> CycleSearch:
+    """Search the grid for a cycle of acceptable nodes winding once around the path.
+
+    Exhaustive: reachability from every acceptable node of the column with the fewest
+    (a cycle must pass through it) through one whole period; then the cheapest cycle
+    through the best such node (:func:`_viterbi`).
+    """
     na = acc.shape[0]
-    counts = acc.reshape(na, -1).sum(axis=1)
+    accf = np.ascontiguousarray(acc.reshape(na, -1))
+    counts = accf.sum(axis=1)
     start_col = int(np.argmin(counts))
     if counts[start_col] == 0:
         return CycleSearch(None, start_col, 0, 0)
-    starts, on = _cycle_starts(acc, ok, start_col, W, pre.wrap_shift)
+    starts, on = _cycle_starts(accf, edges.ptr, edges.src, edges.dst, start_col)
     if not np.any(on):
         return CycleSearch(None, start_col, len(starts), 0)
-    if node_cost is None:
-        node_cost = np.zeros(acc.shape)
+    nc = np.zeros(accf.shape) if node_cost is None else np.ascontiguousarray(
+        node_cost.reshape(na, -1))
     cand = starts[on]
-    # start at the candidate with the lowest node cost (largest margin)
-    best = cand[np.argmin(node_cost[start_col].ravel()[cand])]
-    nodes = _viterbi(acc, ok, node_cost, pre.q, start_col, best, W, pre.wrap_shift, thr)
+    best = cand[np.argmin(nc[start_col][cand])]  # the candidate with the largest margin
+    qf = np.ascontiguousarray(pre.q.reshape(na, accf.shape[1], -1))
+    nodes = _viterbi(accf, edges.ptr, edges.src, edges.dst, nc, qf, start_col, best, thr)
     return CycleSearch(nodes, start_col, len(starts), int(on.sum()))
 
 
@@ -1166,16 +1233,16 @@ def fault_tolerant_trajectory(chain: DHChain, path, *, order: int = 1, nb: int =
         pre = continuation_preimage(chain, path, space, nb, rng=rng)
     acc = acceptability(chain, path, pre, space, sigma_tol, model=model, substeps=substeps)
     na = pre.shape[0]
-    thr = step_threshold(pre, window)
-    ok = _edges_kernel(pre.q, pre.valid, pre.wrap_sheet, pre.wrap_shift, window, thr)
-    mmax = float(acc.margin.max()) if acc.margin.size else 0.0
+    thr = step_threshold(pre)
+    edges = build_edges(pre, window, thr)
+    mmax = float(acc.margin[acc.accept].max()) if acc.accept.any() else 1.0
     node_cost = np.where(acc.accept, 1.0 - acc.margin / max(mmax, 1e-300), 0.0)
-    res = find_cycle(acc.accept, pre, ok, window, thr, node_cost)
+    res = find_cycle(acc.accept, pre, edges, thr, node_cost)
     alpha = np.arange(na) / na
     base = {"path": path, "alpha": alpha, "pre": pre, "acc": acc, "threshold": thr,
             "window": window, "space": space}
     if res.nodes is None:
-        reason, blocking, empty = _explain(acc, pre, ok, window, thr, res)
+        reason, blocking, empty = _explain(acc, pre, edges, thr)
         return TrajectoryResult(fault_tolerant=False, reason=reason, blocking_joints=blocking,
                                 empty_column=empty, q=None, beta=None, sheet=None, margin=None,
                                 max_step=None, **base)
@@ -1204,15 +1271,15 @@ def fault_tolerant_trajectory(chain: DHChain, path, *, order: int = 1, nb: int =
                                   "start_column": res.start_col}, **base)
 
 
-def _explain(acc: Acceptability, pre: Preimage, ok, W, thr, res: CycleSearch):
+def _explain(acc: Acceptability, pre: Preimage, edges: Edges, thr: float):
     """Why no cycle exists: (message, blocking joints, empty column)."""
-    na, S, nb = pre.shape
+    na = pre.shape[0]
     n = acc.accept_joint.shape[0]
-    frac = acc.accept.mean()
+    frac = acc.fraction
     blocking = []
     for j in range(n):
         aj = acc.accept_joint[j]
-        cj = find_cycle(aj, pre, ok, W, thr)
+        cj = find_cycle(aj, pre, edges, thr)
         if cj.nodes is None:
             blocking.append(j)
     counts = acc.accept.reshape(na, -1).sum(axis=1)
@@ -1229,16 +1296,17 @@ def _explain(acc: Acceptability, pre: Preimage, ok, W, thr, res: CycleSearch):
                 parts.append(f"with joint {j + 1} frozen at any angle it has at sample {i} "
                              f"(alpha = {i / na:.4f}) the remaining arm cannot follow the path")
     elif empty is not None:
-        ruled = [int((~acc.accept_joint[j, empty]).sum()) for j in range(n)]
+        v = pre.valid[empty]
+        ruled = [int((~acc.accept_joint[j, empty] & v).sum()) for j in range(n)]
         who = ", ".join(f"joint {j + 1}'s failure rules out {ruled[j]}" for j in range(n))
         parts.append(f"the failures of different joints together leave no acceptable posture: "
-                     f"of the {S * nb} postures at sample {empty}, {who}")
+                     f"of the {int(v.sum())} postures at sample {empty}, {who}")
     else:
         parts.append("acceptable postures exist at every sample but no continuous periodic "
                      "beta(alpha) connects them")
     if empty is not None:
         parts.append(f"no acceptable posture at sample {empty} (alpha = {empty / na:.4f})")
-    parts.append(f"{100 * frac:.1f}% of the {na} x {S * nb} grid postures are acceptable")
+    parts.append(f"{100 * frac:.1f}% of the {int(pre.valid.sum())} grid postures are acceptable")
     return "; ".join(parts), blocking, empty
 
 

@@ -82,7 +82,7 @@ def figure_preimage(res):
 def figure_acceptable(res):
     """Fig. 11: the acceptable postures alone, in joint space (first three joints)."""
     fig = _figure()
-    ax = _joint_axes(fig, res, f"Acceptable postures ({100 * res.acc.accept.mean():.1f}% of the grid)")
+    ax = _joint_axes(fig, res, f"Acceptable postures ({100 * res.acc.fraction:.1f}% of the grid)")
     q = np.degrees(res.pre.q.reshape(-1, res.pre.q.shape[-1]))
     acc = res.acc.accept.ravel()
     margin = res.acc.margin.ravel()
