@@ -38,10 +38,38 @@ def test_region_corners_and_boundary_distance():
 
 def test_dextrous_ftws_monte_carlo():
     """Sec. 4.5, Table 4: 1-fault tolerant in any orientation at points of Table 3's FTWS
-    (Monte Carlo over points, orientations, failed joint and frozen angle)."""
-    res = dextrous_monte_carlo(n_points=6, n_orientations=2, n_faults=3, rng=0)
-    assert res.trials == 36
+    (Monte Carlo over points, orientations, failed joint and frozen angle) -- for failures of
+    joints 1-6 and 8; joint 7 is the exception below."""
+    res = dextrous_monte_carlo(n_points=8, n_orientations=2, n_faults=3, rng=0,
+                               joints=[0, 1, 2, 3, 4, 5, 7])
+    assert res.trials == 48
     assert res.successes == res.trials, res.failures
+
+
+def test_table4_wrist_pitch_frozen_straight_is_not_dextrous():
+    """A deviation from the paper's Table 4 claim, measured two independent ways: with joint
+    7 (the wrist's middle joint) frozen at 0, joints 6 and 8 are collinear and some poses of
+    the FTWS are out of reach. The IK's verdict agrees with an exhaustive search of the
+    reduced conditions (:func:`wrist_pitch_straight_residual`) both ways."""
+    from modarm.faults.robots import template_8dof
+    from modarm.faults.templates import wrist_pitch_straight_residual
+    from modarm.faults.workspace import random_rotations
+    from modarm.kinematics import ik_best
+
+    rng = np.random.default_rng(1)
+    pts = sample_table3_ftws(40, rng)
+    T = np.tile(np.eye(4), (40, 1, 1))
+    T[:, :3, :3] = random_rotations(40, rng)
+    T[:, :3, 3] = pts
+    rod = template_8dof().lock([6], [0.0])
+    q0 = np.random.default_rng(2).uniform(-np.pi, np.pi, (64, rod.dof))
+    _, ok = ik_best(rod, T, q0, space="pose", limits=False, max_iter=300)
+    misses = np.flatnonzero(~ok)
+    assert 0 < misses.size < 10
+    for i in misses[:2]:
+        assert wrist_pitch_straight_residual(T[i], grid=41) > 1e-2
+    for i in np.flatnonzero(ok)[:2]:
+        assert wrist_pitch_straight_residual(T[i], grid=41) < 1e-6
 
 
 def test_dextrous_monte_carlo_can_fail_outside():

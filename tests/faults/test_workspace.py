@@ -136,3 +136,17 @@ def test_trace_boundary_midpoints():
     inside = np.array([[True, True, False], [True, False, False]])
     b = trace_boundary(u, v, inside)
     assert {tuple(x) for x in b} == {(1.5, 0.0), (0.5, 1.0), (1.0, 0.5)}
+
+
+def test_table3_boundary_along_rays_is_the_analytic_curve():
+    """Radial monotonicity (no holes, Sec. 4.5): bisection along rays from (1, 0, 0) finds the
+    FTWS boundary of Table 3 within 3e-3 of the arcs / line (where it is not a corner)."""
+    from modarm.faults.workspace import ray_boundary
+
+    chain = load_robot("template:5dof")
+    t = np.radians(np.arange(-80, 81, 20))
+    dirs = np.stack([np.cos(t), np.zeros_like(t), np.sin(t)], -1)
+    r = ray_boundary(chain, 1, [1.0, 0.0, 0.0], dirs, 2.5, steps=12, n_angles=72)
+    pts = np.array([1.0, 0, 0]) + r[:, None] * dirs
+    d = table3_boundary_distance(pts[:, 0], pts[:, 2])
+    assert np.all(d < 3e-3), d

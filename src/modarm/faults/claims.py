@@ -141,16 +141,58 @@ def claim_table3():
                   wrong == 0 and dev < 0.11)
 
 
+def claim_table3_rays():
+    """Table 3: the boundary located precisely by bisection along rays (no holes)."""
+    from modarm.faults.robots import template_5dof
+    from modarm.faults.templates import table3_boundary_distance
+    from modarm.faults.workspace import ray_boundary
+
+    t = np.radians(np.arange(-120, 121, 15))
+    dirs = np.stack([np.cos(t), np.zeros_like(t), np.sin(t)], -1)
+    r = ray_boundary(template_5dof(0.3, 0.2), 1, [1.0, 0.0, 0.0], dirs, 3.0, steps=14)
+    p = np.array([1.0, 0.0, 0.0]) + r[:, None] * dirs
+    dev = float(np.max(table3_boundary_distance(np.abs(p[:, 0]), p[:, 2])))
+    return _claim(f"Table 3 boundary by bisection along {len(t)} rays from (1, 0, 0)",
+                  "on the arcs / line x=2", f"max distance {dev:.1e}", dev < 1e-3)
+
+
 def claim_table4():
     """Table 4: 1-fault tolerant in any orientation at points of Table 3's FTWS."""
     from modarm.faults.templates import dextrous_monte_carlo
 
-    res = dextrous_monte_carlo(n_points=6, n_orientations=2, n_faults=3, rng=0)
-    return _claim("Table 4 dextrous FTWS (Monte Carlo: points, orientations, joint, angle)",
+    res = dextrous_monte_carlo(n_points=20, n_orientations=2, n_faults=3, rng=0,
+                               joints=[0, 1, 2, 3, 4, 5, 7])
+    return _claim("Table 4 dextrous FTWS, joints 1-6, 8 failing (Monte Carlo: points, "
+                  "orientations, joint, angle)",
                   "all reachable", f"{res.successes}/{res.trials} trials reachable",
                   res.successes == res.trials)
 
 
+def claim_table4_wrist_pitch():
+    """Table 4 with the wrist's middle joint frozen straight: measured, not assumed."""
+    from modarm.faults.robots import template_8dof
+    from modarm.faults.templates import sample_table3_ftws, wrist_pitch_straight_residual
+    from modarm.faults.workspace import random_rotations
+    from modarm.kinematics import ik_best
+
+    rng = np.random.default_rng(1)
+    n = 40
+    T = np.tile(np.eye(4), (n, 1, 1))
+    T[:, :3, 3] = sample_table3_ftws(n, rng)
+    T[:, :3, :3] = random_rotations(n, rng)
+    rod = template_8dof().lock([6], [0.0])
+    q0 = np.random.default_rng(2).uniform(-np.pi, np.pi, (64, rod.dof))
+    _, ok = ik_best(rod, T, q0, space="pose", limits=False, max_iter=300)
+    miss = np.flatnonzero(~ok)
+    confirmed = [wrist_pitch_straight_residual(T[i], grid=41) for i in miss[:3]]
+    extra = (f"; misses confirmed by exhaustive search (residual >= {min(confirmed):.2g})"
+             if confirmed else "")
+    return _claim("Table 4 dextrous FTWS, joint 7 (wrist pitch) frozen at 0 deg",
+                  "all reachable", f"{int(ok.sum())}/{n} random poses reachable{extra}",
+                  bool(ok.all()))
+
+
 CLAIMS = [claim_unit_3r, claim_unit_4r, claim_4r_short_last, claim_unit_5r, claim_unit_6r_k2,
           claim_annulus_numeric, claim_boundary_critical, claim_eq10, claim_eq11,
-          claim_table3, claim_table4]
+          claim_table3, claim_table3_rays, claim_table4,
+          claim_table4_wrist_pitch]

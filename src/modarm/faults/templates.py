@@ -166,19 +166,28 @@ class MonteCarloResult:
 
 def dextrous_monte_carlo(n_points: int = 6, n_orientations: int = 2, n_faults: int = 3,
                          rng=0, a: float = 0.3, b: float = 0.2, n_starts: int = 16,
-                         max_iter: int = 200) -> MonteCarloResult:
+                         max_iter: int = 200, joints=None, angles=None,
+                         min_margin: float = 0.05) -> MonteCarloResult:
     """Monte Carlo check of Table 4's claim (Sec. 4.5): the 8-DOF template is 1-fault
     tolerant in every orientation at points of Table 3's FTWS.
 
-    Samples points in the FTWS (margin >= 0.05), random orientations, a random failed joint
-    and a random frozen angle; each 7-DOF ROD must reach the pose (multi-start IK).
+    Samples points in the FTWS (at least ``min_margin`` inside), uniform random orientations,
+    a random failed joint (from ``joints``, 0-based; default all 8) and a frozen angle
+    (uniform on the circle, or uniform from the array ``angles``, radians); each 7-DOF ROD
+    must reach the pose (multi-start IK, ``n_starts`` starts).
+
+    Finding (see :func:`wrist_pitch_straight_unreachable`): with the wrist's middle joint
+    (joint 7) frozen near 0 or 180 deg, joints 6 and 8 are (nearly) collinear and some poses
+    of the FTWS are out of reach, so the claim holds for joints 1-6 and 8 but not for every
+    frozen angle of joint 7.
     """
     from modarm.faults.workspace import random_rotations
     from modarm.kinematics import ik_best
 
     rng = np.random.default_rng(rng)
     chain = template_8dof(a, b)
-    pts = sample_table3_ftws(n_points, rng)
+    choices = np.arange(chain.n) if joints is None else np.asarray(joints, dtype=int)
+    pts = sample_table3_ftws(n_points, rng, min_margin=min_margin)
     fails = []
     trials = ok_count = 0
     for p in pts:
@@ -187,8 +196,8 @@ def dextrous_monte_carlo(n_points: int = 6, n_orientations: int = 2, n_faults: i
             T[:3, :3] = R
             T[:3, 3] = p
             for _ in range(n_faults):
-                j = int(rng.integers(chain.n))
-                ang = float(rng.uniform(-np.pi, np.pi))
+                j = int(rng.choice(choices))
+                ang = float(rng.uniform(-np.pi, np.pi) if angles is None else rng.choice(angles))
                 rod = chain.lock([j], [ang])
                 q0 = rng.uniform(-np.pi, np.pi, (n_starts, rod.dof))
                 _, ok, pe, re = ik_best(rod, T, q0, space="pose", limits=False,
@@ -199,3 +208,44 @@ def dextrous_monte_carlo(n_points: int = 6, n_orientations: int = 2, n_faults: i
                 else:
                     fails.append([*p, j, ang, float(np.hypot(pe, re))])
     return MonteCarloResult(trials, ok_count, np.asarray(fails).reshape(-1, 6))
+
+
+def wrist_pitch_straight_residual(pose, a: float = 0.3, b: float = 0.2, grid: int = 61,
+                                  refine: int = 20) -> float:
+    """Exhaustive check, independent of the IK, of one pose for Table 4 with joint 7 frozen
+    at 0 (wrist straight): the least residual of the three conditions it must meet.
+
+    With ``q7 = 0`` the approach is ``-z_5`` and the tool is ``o_5 + z_5``, so the arm must
+    put ``w = p + approach`` at ``o_3 + x_4`` (``x_4`` a unit vector normal to ``z_3``; the
+    offsets a, b cancel) with ``z_3`` normal to the approach: ``|w - o_3| = 1``,
+    ``(w - o_3) . z_3 = 0``, ``z_3 . approach = 0`` in the three angles ``q_1..q_3``
+    (``q_4``, ``q_5``, ``q_6 + q_8`` then follow). Searched on a ``grid^3`` grid, the best
+    ``refine`` cells polished by least squares. Returns the smallest
+    ``sqrt(sum of squared conditions)``: 0 (to ~1e-8) iff the pose is reachable.
+    """
+    from scipy.optimize import least_squares
+
+    from modarm.kinematics import fk_frames
+
+    T = np.asarray(pose, dtype=float)
+    p, appr = T[:3, 3], T[:3, 2]
+    w = p + appr
+    arm = template_8dof(a, b)
+    sub = arm.replace(d=arm.d[:3], a=arm.a[:3], alpha=arm.alpha[:3],
+                      theta_offset=np.zeros(3), q_min=None, q_max=None, locked=None,
+                      locked_q=None)
+    g = np.linspace(-np.pi, np.pi, int(grid), endpoint=False)
+    Q = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
+    F = fk_frames(sub, Q)[:, 3]
+    dv = w - F[:, :3, 3]
+    z3 = F[:, :3, 2]
+    f = (np.sum(dv * dv, 1) - 1) ** 2 + np.sum(dv * z3, 1) ** 2 + (z3 @ appr) ** 2
+
+    def res(x):
+        Fx = fk_frames(sub, x)[3]
+        d = w - Fx[:3, 3]
+        z = Fx[:3, 2]
+        return [d @ d - 1.0, d @ z, z @ appr]
+
+    best = np.argsort(f)[:refine]
+    return float(min(np.sqrt(2 * least_squares(res, Q[i]).cost) for i in best))

@@ -731,3 +731,60 @@ def critical_values(chain: DHChain, space: str | None = None, *, plane: str = "x
     if is_axisymmetric(chain) and plane == "xz":
         return np.stack([np.hypot(p[:, 0], p[:, 1]), p[:, 2]], -1)
     return np.stack([p[:, iu], p[:, iv]], -1)
+
+
+# ------------------------------------------------------------------------------------------
+# radial monotonicity: the boundary along rays by bisection
+
+
+def ray_boundary(chain: DHChain, order: int, centre, directions, r_max: float, *,
+                 steps: int = 14, space: str | None = None, **check_kw) -> np.ndarray:
+    """Distance from ``centre`` to the FTWS boundary along each ray, by bisection.
+
+    Uses the monotonic nature of reach along a ray from an inside point of an FTWS without
+    holes (star-shaped about ``centre``, e.g. Table 3's, Sec. 4.5): each bisection step
+    classifies one point per ray, all rays in one :func:`check_points` call, so ``steps``
+    calls locate every crossing to ``r_max / 2**steps``.
+
+    Parameters
+    ----------
+    chain : DHChain
+    order : int
+    centre : array_like, shape (3,)
+        An inside point (checked).
+    directions : array_like, shape (D, 3)
+        Ray directions (normalised here).
+    r_max : float
+        Search radius; rays still inside at ``r_max`` return ``inf``.
+    steps : int
+    space : str, optional
+        A positional space ("position" or "planar-position").
+    **check_kw
+        Passed to :func:`check_points`.
+
+    Returns
+    -------
+    ndarray, shape (D,)
+    """
+    space = space or robot_space_default(chain)
+    if space not in ("position", "planar-position"):
+        raise RequestError(f"ray_boundary works on positional spaces, got {space!r}")
+    c = np.asarray(centre, dtype=float).reshape(3)
+    d = np.asarray(directions, dtype=float).reshape(-1, 3)
+    d = d / np.linalg.norm(d, axis=1, keepdims=True)
+
+    def inside(p):
+        t = p if space == "position" else p[:, :2]
+        return check_points(chain, t, order, space=space, **check_kw).fault_tolerant
+
+    if not inside(c[None])[0]:
+        raise RequestError(f"ray_boundary: the centre {c.tolist()} is not in the FTWS")
+    lo = np.zeros(d.shape[0])
+    hi = np.full(d.shape[0], float(r_max))
+    out_far = ~inside(c + hi[:, None] * d)
+    for _ in range(int(steps)):
+        mid = 0.5 * (lo + hi)
+        ok = inside(c + mid[:, None] * d)
+        lo = np.where(ok, mid, lo)
+        hi = np.where(ok, hi, mid)
+    return np.where(out_far, 0.5 * (lo + hi), np.inf)
