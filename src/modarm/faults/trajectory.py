@@ -13,10 +13,14 @@ singular value stays above ``sigma_tol``) and without leaving its reach. Accepta
 are in particular locally fault tolerant (:mod:`modarm.faults.local`).
 
 A **fault tolerant trajectory** is a continuous periodic ``beta(alpha)`` through acceptable
-postures (Fig. 12). We search the ``(alpha, beta)`` grid with wrap-around in both: from a node
-one may step to the next alpha column with a bounded beta step, provided the joint angles
-move by at most ``max_step``. Either a cycle winding once around the path is found (then
-smoothed and re-verified), or the search proves, on that grid, that none exists, and says
+postures (Fig. 12). We search the ``(alpha, sheet, beta)`` grid with wrap-around in alpha
+and beta: from a node one may step to the next alpha column with a bounded beta step
+(``window``) provided the joint angles move by at most a step bound (about one grid cell,
+:func:`step_threshold`); where consecutive columns are not parameterised alike (the number
+of self-motion loops changes at a critical value, or a traced loop after one period) the
+moves go to the nearest postures within the bound instead. Either a cycle winding once
+around the path is found (the cheapest one through the best-margin start, then smoothed and
+re-verified), or the exhaustive search proves, on that grid, that none exists, and says
 which joint's failure cuts every path.
 
 Two ways of computing the preimage and the acceptable set:

@@ -49,7 +49,7 @@ def _break_wraps(q):
 
 
 def _joint_axes(fig, res, title):
-    ax = fig.add_subplot(111, projection="3d")
+    ax = fig.add_subplot(111, projection="3d", computed_zorder=False)
     ax.set_xlabel(r"$\theta_1$ (deg)")
     ax.set_ylabel(r"$\theta_2$ (deg)")
     ax.set_zlabel(r"$\theta_3$ (deg)")
@@ -66,15 +66,17 @@ def figure_preimage(res):
     q = np.degrees(res.pre.q.reshape(-1, res.pre.q.shape[-1]))
     acc = res.acc.accept.ravel()
     alpha = np.repeat(res.alpha, res.pre.shape[1] * res.pre.shape[2])
+    v = res.pre.valid.ravel()
+    q, acc, alpha = q[v], acc[v], alpha[v]
     idx = _subsample(len(q))
     q, acc, alpha = q[idx], acc[idx], alpha[idx]
     ax.scatter(q[~acc, 0], q[~acc, 1], q[~acc, 2], s=0.3, c="0.6", alpha=0.35, linewidths=0)
     sc = ax.scatter(q[acc, 0], q[acc, 1], q[acc, 2], s=0.6, c=alpha[acc], cmap="viridis",
                     vmin=0, vmax=1, linewidths=0)
-    fig.colorbar(sc, ax=ax, shrink=0.6, label=r"$\alpha$")
+    fig.colorbar(sc, ax=ax, shrink=0.6, pad=0.12, label=r"$\alpha$")
     if res.q is not None:
         t = _break_wraps(np.vstack([res.q, res.q[:1]]))
-        ax.plot(t[:, 0], t[:, 1], t[:, 2], "r-", lw=2.8, label="fault tolerant trajectory")
+        ax.plot(t[:, 0], t[:, 1], t[:, 2], "r-", lw=2.8, label="fault tolerant trajectory", zorder=10)
         ax.legend(loc="upper left", fontsize=8)
     return fig
 
@@ -91,7 +93,8 @@ def figure_acceptable(res):
     if len(idx):
         sc = ax.scatter(q[idx, 0], q[idx, 1], q[idx, 2], s=0.6, c=margin[idx], cmap="magma",
                         linewidths=0)
-        fig.colorbar(sc, ax=ax, shrink=0.6, label=r"margin: min ROD $\sigma_{min}$")
+        fig.colorbar(sc, ax=ax, shrink=0.6, pad=0.12,
+                     label=r"margin: min ROD $\sigma_{min}$")
     return fig
 
 
@@ -101,7 +104,9 @@ def figure_beta(res):
     ax = fig.add_subplot(111)
     na, S, nb = res.pre.shape
     img = res.acc.accept.transpose(1, 2, 0).reshape(S * nb, na)  # rows: sheet-major beta
-    ax.imshow(np.where(img, 1.0, 0.62), cmap="gray", vmin=0, vmax=1, origin="lower",
+    valid = res.pre.valid.transpose(1, 2, 0).reshape(S * nb, na)
+    shade = np.where(img, 1.0, np.where(valid, 0.62, 0.3))  # dark: the sheet is absent there
+    ax.imshow(shade, cmap="gray", vmin=0, vmax=1, origin="lower",
               aspect="auto", extent=(0, 1, 0, 360 * S), interpolation="nearest")
     for s in range(1, S):
         ax.axhline(360 * s, color="k", lw=0.8)
@@ -128,7 +133,9 @@ def figure_beta(res):
     ax.set_ylabel(r"$\beta$ (deg)" + (" per sheet" if S > 1 else ""))
     title = ("fault tolerant trajectory found" if res.fault_tolerant
              else "no fault tolerant trajectory")
-    ax.set_title(f"Acceptable postures (white) and unacceptable (gray): {title}", fontsize=10)
+    absent = "; dark: no such loop" if not valid.all() else ""
+    ax.set_title(f"Acceptable postures (white), unacceptable (gray){absent}:\n{title}",
+                 fontsize=10)
     return fig
 
 
