@@ -103,3 +103,26 @@ def test_template_scale_and_show_roundtrip(tmp_path, capsys):
     q = np.random.default_rng(0).uniform(-3, 3, (5, 8))
     np.testing.assert_allclose(fk(chain, q), fk(ref, q), atol=1e-12)
     assert main(["template", "scale", "5dof"]) == 2
+
+
+def test_ft_check_poses_8dof_and_planar_pose(tmp_path, capsys):
+    """Pose CSV columns x,y,z,Xrot,Yrot,Zrot (deg); planar poses x,y,heading (deg)."""
+    poses = _points(tmp_path, [[1.0, 0.0, 0.5, 0, 90, 0], [1.2, 0.3, -0.4, 30, 0, 45]],
+                    "poses.csv", header="x,y,z,Xrot,Yrot,Zrot")
+    assert main(["ft-check", "template:8dof", poses, "--angles", "12", "--space", "pose"]) in (0, 1)
+    out = capsys.readouterr().out
+    assert "points fault tolerant (order 1, pose)" in out
+    planar = _points(tmp_path, [[1.0, 0.5, 30], [2.5, 0.0, 0]], "pp.csv", header="x,y,h")
+    assert main(["ft-check", "planar:1,1,1,1,0", planar, "--space", "planar-pose",
+                 "--angles", "36"]) == 1
+    out = capsys.readouterr().out
+    assert "point 1 (1, 0.5, 30): fault tolerant" in out and "point 2 (2.5, 0, 0): NOT" in out
+
+
+def test_ftws_joint_limits_flag_uses_numerics(tmp_path):
+    out = tmp_path / "l.json"
+    assert main(["ftws", "planar:1,1,1,1", "--grid", "7", "--angles", "12", "--joint-limits",
+                 "-o", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["method"] == "numeric" and doc["sampling"]["joint_limits"] is True
+    assert "annulus" not in doc

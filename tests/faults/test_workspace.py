@@ -150,3 +150,24 @@ def test_table3_boundary_along_rays_is_the_analytic_curve():
     pts = np.array([1.0, 0, 0]) + r[:, None] * dirs
     d = table3_boundary_distance(pts[:, 0], pts[:, 2])
     assert np.all(d < 3e-3), d
+
+
+def test_joint_limits_option():
+    """Limits are an option (off for the paper's theory): full-circle limits change nothing,
+    tight limits shrink the FTWS and frozen angles stay within them."""
+    chain = planar_chain([1, 1, 1, 1])
+    pts = np.array([[1.0, 0.0], [0.3, 0.4], [2.5, 0.0], [1.5, 1.0]])
+    free = check_points(chain, pts, 1, space="planar-position", n_angles=24)
+    full = chain.replace(q_min=np.full(4, -np.pi), q_max=np.full(4, np.pi))
+    same = check_points(full, pts, 1, space="planar-position", n_angles=24, joint_limits=True)
+    np.testing.assert_array_equal(free.fault_tolerant, same.fault_tolerant)
+    lim = np.radians(30.0)
+    tight = chain.replace(q_min=np.array([-np.pi, -lim, -lim, -lim]),
+                          q_max=np.array([np.pi, lim, lim, lim]))
+    ignored = check_points(tight, pts, 1, space="planar-position", n_angles=24)
+    np.testing.assert_array_equal(ignored.fault_tolerant, free.fault_tolerant)
+    res = check_points(tight, pts, 1, space="planar-position", n_angles=24, joint_limits=True)
+    assert free.fault_tolerant[0] and not res.fault_tolerant[0]  # r = 1 needs a folded arm
+    bad = ~res.fault_tolerant
+    j, a = res.failing_joints[bad, 0], res.failing_angles[bad, 0]
+    assert np.all((a >= tight.q_min[j] - 1e-12) & (a <= tight.q_max[j] + 1e-12))
