@@ -171,3 +171,27 @@ def test_joint_limits_option():
     bad = ~res.fault_tolerant
     j, a = res.failing_joints[bad, 0], res.failing_angles[bad, 0]
     assert np.all((a >= tight.q_min[j] - 1e-12) & (a <= tight.q_max[j] + 1e-12))
+
+
+def test_symmetry_about_the_first_axis():
+    """A frozen first joint only rotates the workspace (Sec. 4.5): rotated copies of a point
+    get the same verdict, solved once, and a reported joint-1 failure, shifted by the
+    rotation, is a real miss of that ROD."""
+    from modarm.kinematics import ik_best
+
+    chain = load_robot("template:5dof")
+    base = np.array([[1.0, 0.0, 0.5], [2.4, 0.0, 0.3], [0.3, 0.0, 1.9], [1.5, 0.0, -1.0]])
+    psi = np.radians([0.0, 75.0, -140.0])
+    pts = np.concatenate([np.stack([b[0] * np.cos(psi), b[0] * np.sin(psi),
+                                    np.full(3, b[2])], -1) for b in base])
+    res = check_points(chain, pts, 1, n_angles=36)
+    assert res.settings["distinct_targets"] == 4
+    np.testing.assert_array_equal(res.fault_tolerant, np.repeat(in_table3_ftws(base), 3))
+    plain = check_points(chain, pts, 1, n_angles=36, symmetry=False)
+    np.testing.assert_array_equal(res.fault_tolerant, plain.fault_tolerant)
+    for p, j, a in zip(pts[~res.fault_tolerant], res.failing_joints[~res.fault_tolerant],
+                       res.failing_angles[~res.fault_tolerant]):
+        rod = chain.lock(j, a)
+        q0 = np.random.default_rng(0).uniform(-np.pi, np.pi, (64, rod.dof))
+        _, ok = ik_best(rod, p, q0, space="position", limits=False, max_iter=200)
+        assert not ok

@@ -172,7 +172,7 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
                  joint_limits: bool = False, n_angles: int | None = None, n_starts: int = 8,
                  max_iter: int = 60, tol_pos: float = 1e-6, tol_rot: float = 1e-5,
                  refine: bool = True, workers: int | None = 1, parallel: bool = False,
-                 continuation: bool = True,
+                 continuation: bool = True, symmetry: bool = True,
                  rng: np.random.Generator | int | None = 0) -> FaultCheck:
     """Decide k-th order general-purpose fault tolerance of targets, numerically.
 
@@ -210,6 +210,13 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
     continuation : bool
         Start each angle's IK from the previous angle's solution (off: random starts only;
         the benchmark's baseline).
+    symmetry : bool
+        For positions and a chain whose first joint turns about the base z axis without
+        limit (:func:`is_axisymmetric`), rotate each target about that axis into the
+        half-plane ``y = 0, x >= 0`` and solve each distinct ``(r, z)`` once: with joint 1
+        free a ROD reaches ``p`` iff it reaches the rotated point, and with joint 1 frozen at
+        ``phi`` iff the ROD frozen at ``phi - psi`` does, so reported joint-1 angles are
+        shifted back by the rotation ``psi``.
     rng : Generator, int or None
         Seed of the random starts (same seed, same result).
 
@@ -224,6 +231,13 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
     n_angles = int(n_angles or default_n_angles(k))
     if n_angles < 1 or n_starts < 1:
         raise RequestError(f"need n_angles >= 1 and n_starts >= 1, got {n_angles}, {n_starts}")
+    if symmetry and space == "position" and is_axisymmetric(chain, joint_limits) \
+            and not chain.locked[0]:
+        return _check_symmetric(chain, Tt, k, space=space, joint_limits=joint_limits,
+                                n_angles=n_angles, n_starts=n_starts, max_iter=max_iter,
+                                tol_pos=tol_pos, tol_rot=tol_rot, refine=refine,
+                                workers=workers, parallel=parallel,
+                                continuation=continuation, rng=rng)
     base = chain if joint_limits else chain.without_limits()
     plan = []
     for joints in fault_sets(base, k):
@@ -269,6 +283,26 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
                 "max_iter": max_iter, "joint_limits": bool(joint_limits), "refine": refine,
                 "tol_pos": tol_pos, "tol_rot": tol_rot}
     return FaultCheck(ft, fj, fa, miss, settings)
+
+
+def _check_symmetric(chain, Tt, k, **kw) -> FaultCheck:
+    """:func:`check_points` on targets rotated into the x-z half-plane (see ``symmetry``)."""
+    p = Tt[:, :3, 3]
+    psi = np.arctan2(p[:, 1], p[:, 0])
+    r = np.hypot(p[:, 0], p[:, 1])
+    key = np.round(np.stack([r, p[:, 2]], -1), 12)
+    uniq, inv = np.unique(key, axis=0, return_inverse=True)
+    inv = np.asarray(inv).reshape(-1)
+    U = np.stack([uniq[:, 0], np.zeros(uniq.shape[0]), uniq[:, 1]], -1)
+    res = check_points(chain, U, k, symmetry=False, **kw)
+    fj = res.failing_joints[inv]
+    fa = res.failing_angles[inv].copy()
+    first = chain.free[0]
+    shift = np.where(fj == first, psi[:, None], 0.0)
+    fa = np.where(np.isnan(fa), fa, (fa + shift + np.pi) % (2 * np.pi) - np.pi)
+    settings = {**res.settings, "symmetry": "about the first joint axis",
+                "distinct_targets": int(uniq.shape[0])}
+    return FaultCheck(res.fault_tolerant[inv], fj, fa, res.miss[inv], settings)
 
 
 def _blocks(n: int, workers: int | None) -> list[tuple[int, int]]:
