@@ -91,7 +91,7 @@ def ftws_block(targets: np.ndarray, *, chain) -> tuple:
     return r.fault_tolerant, r.failing_joints, r.failing_angles
 
 
-def bench_ftws(grid: int, block: int, configs, repeat: int) -> tuple[list[tuple], int, float]:
+def bench_ftws(grid: int, block: int, configs, repeat: int) -> tuple[list, int, float, str]:
     from modarm.faults.robots import template_5dof
     from modarm.faults.templates import in_table3_ftws
     from modarm.faults.workspace import check_points
@@ -103,8 +103,9 @@ def bench_ftws(grid: int, block: int, configs, repeat: int) -> tuple[list[tuple]
     fn = functools.partial(ftws_block, chain=chain)
     fn(pts[:4])  # warm the baseline's numba caches
     native = "executor" in inspect.signature(check_points).parameters
+    label = f"in blocks of {block}"
     if native:  # the FTWS check takes an executor itself: benchmark that
-        print("(FTWS: check_points(..., executor=...) blocks the grid itself)")
+        label = "through check_points(..., executor=ex), its own blocks"
     rows = []
     base = None
     for name, spec, workers in configs:
@@ -132,7 +133,7 @@ def bench_ftws(grid: int, block: int, configs, repeat: int) -> tuple[list[tuple]
     inside = base[1]
     analytic = in_table3_ftws(pts)
     agree = float(np.mean(analytic == inside))
-    return rows, len(pts), agree
+    return rows, len(pts), agree, label
 
 
 def table(title: str, header: list[str], rows: list[list[str]]) -> str:
@@ -171,9 +172,9 @@ def main(argv=None) -> int:
                 f"(best of {args.repeat})", head + ["sum of job s", "jobs done"],
                 [[n, f"{w - c:.1f}", f"{c:.1f}", f"{s:.2f}x", "yes" if ok else "NO",
                   f"{j:.1f}", str(d)] for n, w, c, s, ok, j, d in srows]))
-    frows, npts, agree = bench_ftws(args.grid, args.block, configs, args.repeat)
+    frows, npts, agree, label = bench_ftws(args.grid, args.block, configs, args.repeat)
     print(table(f"\nFTWS, Table 3 template, order 1: {args.grid} x {args.grid} = {npts} "
-                f"samples in blocks of {args.block} (best of {args.repeat})",
+                f"samples {label} (best of {args.repeat})",
                 head + ["points/s"],
                 [[n, f"{w - c:.1f}", f"{c:.1f}", f"{s:.2f}x", "yes" if ok else "NO",
                   f"{p:.0f}"] for n, w, c, s, ok, p in frows]))
