@@ -272,3 +272,34 @@ def test_a_sweep_file_is_what_modarm_design_writes_for_that_seed(reference, tmp_
     doc = json.loads(out.read_text())
     assert doc["schema"] == "modarm.design/1"
     assert result_key(doc) == reference[(TASKS[1].stem, 2)]
+
+
+def test_ctrl_c_stops_the_pool_at_once_and_keeps_what_finished(tmp_path):
+    """SIGINT: exit status 130, the summary lists what finished, no worker process is left."""
+    psutil = pytest.importorskip("psutil")
+    out = tmp_path / "out"
+    task = HERE.parent / "data" / "scale" / "fig4-near.task"  # jobs of a few seconds
+    # (Ctrl-C handling on even if this test runs where SIGINT is ignored, e.g. in background)
+    cli = ("import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+           "from modarm.cli import main; sys.exit(main(sys.argv[1:]))")
+    proc = subprocess.Popen(
+        [sys.executable, "-c", cli, "sweep", str(task), "--seeds", "1-6", "--budget", "400",
+         "--workers", "2", "-q", "-o", str(out)], stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while not list(out.glob("*/seed-*.json")) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        children = psutil.Process(proc.pid).children(recursive=True)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert "interrupted" in err
+    summary = json.loads((out / "summary.json").read_text())
+    done = {(r["task"], r["seed"]) for r in summary["rows"] if r["status"] == "done"}
+    assert done == {("fig4-near", int(p.stem.split("-")[1])) for p in out.glob("*/seed-*.json")}
+    assert 1 <= summary["counts"]["done"] < 6 and summary["counts"]["pending"] >= 1
+    _, alive = psutil.wait_procs(children, timeout=5)  # terminated, not left to finish
+    assert not alive, f"worker processes left running: {alive}"
