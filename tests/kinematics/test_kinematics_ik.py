@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from kin_helpers import planar_chain, random_chain, table2_chain
 from scipy.spatial.transform import Rotation
 
@@ -273,3 +275,24 @@ def test_random_q_ranges_and_seed():
     assert np.all(q.min(0) < lo + 0.02 * (hi - lo)) and np.all(q.max(0) > hi - 0.02 * (hi - lo))
     np.testing.assert_array_equal(random_q(chain, 3, 9), random_q(chain, 3, 9))
     assert random_q(chain, (), 0).shape == (7,)
+
+
+@settings(max_examples=300, deadline=None)
+@given(x=st.floats(-50, 50), lo=st.floats(-10, 10), width=st.floats(0, 15))
+def test_project_angle_properties(x, lo, width):
+    """The projection always lands in [lo, hi]; inside it is the identity; when some 2 pi
+    shift of x lies in the range the result is such a shift (same joint pose)."""
+    hi = lo + width
+    y = K.project_angle(x, lo, hi)
+    assert lo <= y <= hi
+    if lo <= x <= hi:
+        assert y == x
+        return
+    shifts = x + 2 * np.pi * np.arange(-12, 13)
+    inside = (shifts >= lo + 1e-9) & (shifts <= hi - 1e-9)
+    if inside.any():
+        assert np.min(np.abs(shifts[inside] - y)) < 1e-9
+    else:  # no shift fits: the angularly nearest bound
+        assert y in (lo, hi)
+        d = lambda b: np.abs((x - b + np.pi) % (2 * np.pi) - np.pi)
+        assert d(y) <= d(hi if y == lo else lo) + 1e-9
