@@ -1,0 +1,39 @@
+"""Design search (paper Sec. 2): the penalty of Eqs. 3-5, simulated annealing (Eq. 2) and the
+search over assemblies that wires them together.
+
+- :func:`anneal` (generic, knows nothing of robots) -> :class:`AnnealResult`
+- :class:`PenaltyModel` / :func:`assembly_penalty` -> :class:`Breakdown` (per point and requirement)
+- :class:`MoveSpace` (valid random starts and one-field neighbour moves)
+- :func:`design` -> :class:`DesignResult`
+
+The names are loaded lazily, so that ``modarm --help`` (which imports
+:mod:`modarm.design.commands`) does not import numba.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+_NAMES = {
+    "AnnealResult": "annealing", "Geometric": "annealing", "StopAnnealing": "annealing",
+    "anneal": "annealing",
+    "MoveSpace": "moves",
+    "REQUIREMENTS": "penalty", "Breakdown": "penalty", "PenaltyModel": "penalty",
+    "Settings": "penalty", "isotropy_measure": "penalty", "isotropy_penalty": "penalty",
+    "limit_penalty": "penalty", "obstacle_penalty": "penalty", "assembly_penalty": "penalty",
+    "reach_penalty": "penalty",
+    "DesignResult": "search", "SearchOptions": "search", "design": "search",
+    "run_chain": "search",
+}
+
+__all__ = sorted(_NAMES)
+
+
+def __getattr__(name):
+    if name in _NAMES:
+        return getattr(importlib.import_module(f"modarm.design.{_NAMES[name]}"), name)
+    raise AttributeError(f"module 'modarm.design' has no attribute {name!r}")
+
+
+def __dir__():
+    return __all__

@@ -345,6 +345,6 @@ class PenaltyModel:
         return total
 
 
-def penalty(task, assembly, settings: Settings | None = None) -> Breakdown:
+def assembly_penalty(task, assembly, settings: Settings | None = None) -> Breakdown:
     """P_conf of one assembly for a task, with its breakdown (no cache kept)."""
     return PenaltyModel(task, settings or Settings()).breakdown(assembly)

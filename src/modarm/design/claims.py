@@ -1,0 +1,31 @@
+"""Paper claim reproduced by the design search: Sec. 2.4, the Fig. 4 task solved."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from modarm.reproduce import Claim
+
+#: seeds of the claim (the full 20-seed run is benchmarks/design.py)
+CLAIM_SEEDS = (1, 2, 3, 4, 5)
+PAPER_EVALUATIONS = 2700
+
+
+def claim_fig4_solved() -> Claim:
+    from modarm.data import paper_fig4_path
+    from modarm.design.search import design
+    from modarm.task import load_task
+
+    task = load_task(paper_fig4_path())
+    results = [design(task, seed=s, budget=20_000) for s in CLAIM_SEEDS]
+    solved = sum(r.success for r in results)
+    ev = [r.evaluations for r in results]
+    med = float(np.median(ev))
+    return Claim("Sec. 2.4: Fig. 4 task solved; evaluations to a solution (median over seeds)",
+                 f"solved, about {PAPER_EVALUATIONS} evaluations on average",
+                 f"{solved}/{len(results)} seeds {CLAIM_SEEDS[0]}-{CLAIM_SEEDS[-1]} solved, "
+                 f"median {med:.0f} evaluations (range {min(ev)}-{max(ev)})",
+                 solved == len(results) and med < PAPER_EVALUATIONS)
+
+
+CLAIMS = [claim_fig4_solved]
