@@ -344,3 +344,30 @@ def test_spatial_4r_fault_tolerant_trajectory():
                     assert np.linalg.norm(tgt - dh_fk(rows, qq)) < 1e-9
                 assert abs(np.linalg.det(jac(qq, keep))) > 1e-4, (i, j, t)
             np.testing.assert_allclose(wrapped(qq - q[i]), 0, atol=1e-6)  # back at the start
+
+
+def test_rod_tracking_kernel_equals_numpy_reference():
+    chain = load_robot(str(PATHS / "spatial4.robot.json"))
+    path = read("spatial4-circle-ok.csv", 12)
+    pre = T.continuation_preimage(chain, path, "position", 12, rng=1)
+    flat = pre.q.reshape(-1, 4)
+    N = len(flat)
+    args = (chain, np.tile(flat, (4, 1)),
+            np.tile(np.repeat(np.arange(12), pre.shape[1] * 12), 4), np.repeat(np.arange(4), N),
+            path, "position")
+    ref = T.track_rods(*args)
+    fast = T.track_rods_fast(*args)
+    assert (ref > 0).any() and (ref == 0).any()  # both outcomes occur
+    np.testing.assert_allclose(fast, ref, atol=1e-9)
+
+
+def test_sigma_min_small_equals_svd():
+    rng = np.random.default_rng(3)
+    for m in (1, 2, 3, 4):
+        for _ in range(200):
+            M = rng.normal(size=(m, m))
+            if rng.random() < 0.3:  # near-singular
+                M[:, -1] = M[:, 0] * rng.normal() + 1e-7 * rng.normal(size=m)
+            sv = np.linalg.svd(M)[1]
+            # via M^T M: absolute accuracy about sqrt(eps) sigma_max (ample against sigma_tol)
+            assert T._sigma_min_small(M) == pytest.approx(sv[-1], rel=1e-8, abs=1e-6 * sv[0])

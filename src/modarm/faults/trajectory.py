@@ -814,6 +814,217 @@ def track_rods(chain, q_start, i_start, frozen, path, space, *, substeps: int = 
     return (out, traj) if return_path else out
 
 
+@njit(cache=True)
+def _fk_task_into(params, base, tool, q, rows, T, A, Z, O, p_out, J_out):
+    """Task point p_out (m,) and task Jacobian J_out (m, n) of a D-H chain at q (n,)."""
+    n = q.shape[0]
+    for r in range(4):
+        for c in range(4):
+            T[r, c] = base[r, c]
+    for i in range(n):
+        for r in range(3):
+            Z[i, r] = T[r, 2]
+            O[i, r] = T[r, 3]
+        th = q[i] + params[i, 3]
+        d, a, al = params[i, 0], params[i, 1], params[i, 2]
+        ct, st, ca, sa = math.cos(th), math.sin(th), math.cos(al), math.sin(al)
+        # T <- T @ [[ct, -st ca, st sa, a ct], [st, ct ca, -ct sa, a st], [0, sa, ca, d]]
+        for r in range(3):
+            t0, t1, t2, t3 = T[r, 0], T[r, 1], T[r, 2], T[r, 3]
+            A[r, 0] = t0 * ct + t1 * st
+            A[r, 1] = -t0 * st * ca + t1 * ct * ca + t2 * sa
+            A[r, 2] = t0 * st * sa - t1 * ct * sa + t2 * ca
+            A[r, 3] = t0 * a * ct + t1 * a * st + t2 * d + t3
+        for r in range(3):
+            for c in range(4):
+                T[r, c] = A[r, c]
+    p = np.empty(3)
+    for r in range(3):
+        p[r] = T[r, 0] * tool[0, 3] + T[r, 1] * tool[1, 3] + T[r, 2] * tool[2, 3] + T[r, 3]
+    for k in range(rows.shape[0]):
+        p_out[k] = p[rows[k]]
+    for j in range(n):
+        dx, dy, dz = p[0] - O[j, 0], p[1] - O[j, 1], p[2] - O[j, 2]
+        v0 = Z[j, 1] * dz - Z[j, 2] * dy
+        v1 = Z[j, 2] * dx - Z[j, 0] * dz
+        v2 = Z[j, 0] * dy - Z[j, 1] * dx
+        for k in range(rows.shape[0]):
+            J_out[k, j] = v0 if rows[k] == 0 else (v1 if rows[k] == 1 else v2)
+
+
+@njit(cache=True)
+def _solve_small(M, r, x):
+    """Gaussian elimination with partial pivoting on a copy; False when (nearly) singular."""
+    m = M.shape[0]
+    A = M.copy()
+    b = r.copy()
+    scale = 0.0
+    for i in range(m):
+        for j in range(m):
+            scale = max(scale, abs(A[i, j]))
+    if scale == 0.0:
+        return False
+    for c in range(m):
+        piv = c
+        for i in range(c + 1, m):
+            if abs(A[i, c]) > abs(A[piv, c]):
+                piv = i
+        if abs(A[piv, c]) <= 1e-14 * scale:
+            return False
+        if piv != c:
+            for j in range(m):
+                A[c, j], A[piv, j] = A[piv, j], A[c, j]
+            b[c], b[piv] = b[piv], b[c]
+        for i in range(c + 1, m):
+            f = A[i, c] / A[c, c]
+            for j in range(c, m):
+                A[i, j] -= f * A[c, j]
+            b[i] -= f * b[c]
+    for i in range(m - 1, -1, -1):
+        acc = b[i]
+        for j in range(i + 1, m):
+            acc -= A[i, j] * x[j]
+        x[i] = acc / A[i, i]
+    return True
+
+
+@njit(cache=True)
+def _sigma_min_small(M):
+    """Smallest singular value of a square M (m x m): closed form for m = 2, 3 (eigenvalues
+    of the symmetric M^T M, trigonometric method; absolute accuracy about sqrt(eps) times
+    sigma_max, ample for comparing with ``sigma_tol``), SVD otherwise."""
+    m = M.shape[0]
+    if m > 3:
+        return np.linalg.svd(M)[1][m - 1]
+    G = M.T @ M
+    if m == 1:
+        return math.sqrt(max(G[0, 0], 0.0))
+    if m == 2:
+        tr = G[0, 0] + G[1, 1]
+        det = G[0, 0] * G[1, 1] - G[0, 1] * G[1, 0]
+        disc = math.sqrt(max(tr * tr / 4.0 - det, 0.0))
+        return math.sqrt(max(tr / 2.0 - disc, 0.0))
+    p1 = G[0, 1] ** 2 + G[0, 2] ** 2 + G[1, 2] ** 2
+    q = (G[0, 0] + G[1, 1] + G[2, 2]) / 3.0
+    p2 = (G[0, 0] - q) ** 2 + (G[1, 1] - q) ** 2 + (G[2, 2] - q) ** 2 + 2.0 * p1
+    if p2 <= 1e-300:
+        return math.sqrt(max(q, 0.0))
+    pp = math.sqrt(p2 / 6.0)
+    B = (G - q * np.eye(3)) / pp
+    r = (B[0, 0] * (B[1, 1] * B[2, 2] - B[1, 2] * B[2, 1])
+         - B[0, 1] * (B[1, 0] * B[2, 2] - B[1, 2] * B[2, 0])
+         + B[0, 2] * (B[1, 0] * B[2, 1] - B[1, 1] * B[2, 0])) / 2.0
+    r = min(1.0, max(-1.0, r))
+    phi = math.acos(r) / 3.0
+    lam_min = q + 2.0 * pp * math.cos(phi + 2.0 * math.pi / 3.0)
+    return math.sqrt(max(lam_min, 0.0))
+
+
+@njit(cache=True, parallel=True)
+def _track_rods_kernel(params, base, tool, rows, q_start, i_start, frozen, path, substeps,
+                       periods):
+    """numba twin of :func:`track_rods` (without the trajectory output)."""
+    N, n = q_start.shape
+    na, m = path.shape
+    out = np.zeros(N)
+    for k in prange(N):
+        T = np.empty((4, 4))
+        A = np.empty((3, 4))
+        Z = np.empty((n, 3))
+        O = np.empty((n, 3))
+        p = np.empty(m)
+        J = np.empty((m, n))
+        Jr = np.empty((m, m))
+        dq = np.empty(m)
+        r = np.empty(m)
+        q = q_start[k].copy()
+        j0 = frozen[k]
+        keep = np.empty(m, np.int64)
+        c = 0
+        for j in range(n):
+            if j != j0:
+                keep[c] = j
+                c += 1
+        _fk_task_into(params, base, tool, q, rows, T, A, Z, O, p, J)
+        for a_ in range(m):
+            for b_ in range(m):
+                Jr[a_, b_] = J[a_, keep[b_]]
+        min_sig = _sigma_min_small(Jr)
+        alive = True
+        back = False
+        for period in range(periods):
+            for t in range(1, na + 1):
+                ia = (i_start[k] + t - 1) % na
+                ib = (i_start[k] + t) % na
+                for u in range(1, substeps + 1):
+                    f = u / substeps
+                    q_prev = q.copy()
+                    err = np.inf
+                    for it in range(11):
+                        _fk_task_into(params, base, tool, q, rows, T, A, Z, O, p, J)
+                        err2 = 0.0
+                        for a_ in range(m):
+                            r[a_] = path[ia, a_] + (path[ib, a_] - path[ia, a_]) * f - p[a_]
+                            err2 += r[a_] * r[a_]
+                        err = math.sqrt(err2)
+                        if err <= 1e-11 or it == 10:
+                            break
+                        for a_ in range(m):
+                            for b_ in range(m):
+                                Jr[a_, b_] = J[a_, keep[b_]]
+                        if not _solve_small(Jr, r, dq):
+                            err = np.inf
+                            break
+                        big = 0.0
+                        for b_ in range(m):
+                            big = max(big, abs(dq[b_]))
+                        sc = min(1.0, 0.5 / big) if big > 0 else 1.0
+                        for b_ in range(m):
+                            q[keep[b_]] += sc * dq[b_]
+                    jump = 0.0
+                    for j in range(n):
+                        x = (q[j] - q_prev[j] + math.pi) % (2.0 * math.pi) - math.pi
+                        jump = max(jump, abs(x))
+                    if err > 1e-8 or jump > 0.5:
+                        alive = False
+                        break
+                if not alive:
+                    break
+                _fk_task_into(params, base, tool, q, rows, T, A, Z, O, p, J)
+                for a_ in range(m):
+                    for b_ in range(m):
+                        Jr[a_, b_] = J[a_, keep[b_]]
+                min_sig = min(min_sig, _sigma_min_small(Jr))
+            if not alive:
+                break
+            d = 0.0
+            for j in range(n):
+                x = (q[j] - q_start[k, j] + math.pi) % (2.0 * math.pi) - math.pi
+                d = max(d, abs(x))
+            if d < 1e-6:
+                back = True
+                break
+        out[k] = min_sig if (alive and back) else 0.0
+    return out
+
+
+def track_rods_fast(chain, q_start, i_start, frozen, path, space, *, substeps: int = 2,
+                    periods: int = 3) -> np.ndarray:
+    """As :func:`track_rods` (``min_sigma`` only), one numba kernel over all postures.
+
+    Chains with locked joints go to :func:`track_rods`.
+    """
+    if np.any(chain.locked):
+        return track_rods(chain, q_start, i_start, frozen, path, space, substeps=substeps,
+                          periods=periods)
+    return _track_rods_kernel(
+        chain.params(), np.ascontiguousarray(chain.world_T_base, dtype=float),
+        np.ascontiguousarray(chain.n_T_tool, dtype=float), _rows(space).astype(np.int64),
+        np.ascontiguousarray(q_start, dtype=float), np.ascontiguousarray(i_start, np.int64),
+        np.ascontiguousarray(frozen, np.int64), np.ascontiguousarray(path, dtype=float),
+        int(substeps), int(periods))
+
+
 # =========================================================================================
 # Acceptability
 # =========================================================================================
@@ -861,8 +1072,8 @@ def acceptability(chain, path, pre: Preimage, space, sigma_tol: float = 1e-3, *,
         N = len(flat)
         i_start = np.repeat(np.arange(na), S * nb)
         # every (node, frozen joint) pair in one batch
-        rs = track_rods(chain, np.tile(flat, (n, 1)), np.tile(i_start, n),
-                        np.repeat(np.arange(n), N), path, space, substeps=substeps)
+        rs = track_rods_fast(chain, np.tile(flat, (n, 1)), np.tile(i_start, n),
+                             np.repeat(np.arange(n), N), path, space, substeps=substeps)
         rs = rs.reshape(n, N).T
     rs = rs.reshape(na, S, nb, n)
     aj = np.moveaxis(rs > sigma_tol, -1, 0) & pre.valid[None]
@@ -1159,8 +1370,8 @@ def _rod_sigma_along(chain, q_traj, path, space, model, substeps):
     na, n = q_traj.shape
     if model is not None:
         return planar3r_rod_sigma(model, q_traj, model.to_base(path))
-    out = track_rods(chain, np.tile(q_traj, (n, 1)), np.tile(np.arange(na), n),
-                     np.repeat(np.arange(n), na), path, space, substeps=substeps)
+    out = track_rods_fast(chain, np.tile(q_traj, (n, 1)), np.tile(np.arange(na), n),
+                          np.repeat(np.arange(n), na), path, space, substeps=substeps)
     return out.reshape(n, na).T
 
 
