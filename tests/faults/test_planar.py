@@ -180,3 +180,13 @@ def test_annulus_and_errors():
     assert P.ftws_annulus((1, 1, 1, 1), 1) == (0.0, 2.0)
     with pytest.raises(RequestError):
         P.ftws_radii((1, 1), 2)
+
+
+def test_eq11_second_order_numerically():
+    """Eq. 11 for k = 2: (2k+3) = 7 DOF, six links l and a zero last link: |p| <= 2l in
+    every heading (IK over every 2-ROD on a 16 x 16 frozen-angle grid)."""
+    chain = planar_chain((1,) * 6 + (0,))
+    poses = np.array([[r * np.cos(0.5), r * np.sin(0.5), h]
+                      for r in (0.4, 1.85, 2.2) for h in np.radians([0, 130])])
+    res = check_points(chain, poses, 2, space="planar-pose", n_angles=16, rng=0)
+    np.testing.assert_array_equal(res.fault_tolerant, np.hypot(poses[:, 0], poses[:, 1]) < 2)

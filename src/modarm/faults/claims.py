@@ -122,6 +122,22 @@ def claim_eq11():
                   f"{len(want)} poses agree", ok)
 
 
+def claim_eq11_k2():
+    """Eq. 11 for k = 2: the 7-DOF (l, l, l, l, l, l, 0) chain, numerically."""
+    from modarm.faults.robots import planar_chain
+    from modarm.faults.workspace import check_points
+
+    poses = np.array([[r * np.cos(0.5), r * np.sin(0.5), h]
+                      for r in (0.4, 1.85, 2.2) for h in np.radians([0, 130])])
+    res = check_points(planar_chain((1,) * 6 + (0,)), poses, 2, space="planar-pose",
+                       n_angles=16)
+    want = np.hypot(poses[:, 0], poses[:, 1]) < 2
+    agree = int(np.sum(res.fault_tolerant == want))
+    return _claim("Eq. 11 planar (2k+3) DOF with orientation, k=2 (IK on every 2-ROD)",
+                  "|p| <= 2l, any heading", f"{agree}/{len(want)} poses agree",
+                  agree == len(want))
+
+
 def claim_table3():
     """Table 3 / Fig. 8: the cross-section is two arcs of radius 2 about (1, 0) and x = 2."""
     from modarm.faults.robots import template_5dof
@@ -193,6 +209,6 @@ def claim_table4_wrist_pitch():
 
 
 CLAIMS = [claim_unit_3r, claim_unit_4r, claim_4r_short_last, claim_unit_5r, claim_unit_6r_k2,
-          claim_annulus_numeric, claim_boundary_critical, claim_eq10, claim_eq11,
+          claim_annulus_numeric, claim_boundary_critical, claim_eq10, claim_eq11, claim_eq11_k2,
           claim_table3, claim_table3_rays, claim_table4,
           claim_table4_wrist_pitch]
