@@ -33,6 +33,9 @@ def test_kernels_match_reference(seed, n, lock_p):
     T, J = fk_jacobian(chain, q)
     np.testing.assert_array_equal(T, fk(chain, q))
     np.testing.assert_array_equal(J, jacobian(chain, q))
+    Tp, Jp = fk_jacobian(chain, q, parallel=True)
+    np.testing.assert_array_equal(Tp, T)
+    np.testing.assert_array_equal(Jp, J)
 
 
 def test_batch_equals_loop_and_shapes():

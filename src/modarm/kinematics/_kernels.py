@@ -164,6 +164,21 @@ def fk_jac_into(params, locked, locked_q, base, tool, q, T_out, J_out):
         jacobian_into(F, locked, T_out[b], J_out[b])
 
 
+@njit(cache=True, parallel=True)
+def fk_jac_into_parallel(params, locked, locked_q, base, tool, q, T_out, J_out):
+    """:func:`fk_jac_into` on numba's threads (chunks of 256 postures); same results."""
+    N = q.shape[0]
+    n = params.shape[0]
+    ca, sa = alpha_trig(params)
+    chunk = 256
+    for c in prange((N + chunk - 1) // chunk):
+        F = np.empty((n + 1, 4, 4))
+        for b in range(c * chunk, min(N, (c + 1) * chunk)):
+            frames_into(params, ca, sa, locked, locked_q, base, q[b], F)
+            tool_into(F[n], tool, T_out[b])
+            jacobian_into(F, locked, T_out[b], J_out[b])
+
+
 @njit(cache=True)
 def fk_jac_flat(params, locked, locked_q, base, tool, q):
     """Tool poses (N, 4, 4) and Jacobians (N, 6, dof) for q (N, dof)."""

@@ -27,13 +27,15 @@ def space_rows(space: str) -> np.ndarray:
                            f"{', '.join(SPACE_ROWS)}") from None
 
 
-def fk_jacobian(chain: DHChain, q) -> tuple[np.ndarray, np.ndarray]:
+def fk_jacobian(chain: DHChain, q, *, parallel: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Tool pose and geometric Jacobian in one pass.
 
     Parameters
     ----------
     chain : DHChain
     q : array_like, shape (..., dof)
+    parallel : bool
+        Spread the postures over numba's threads (same results).
 
     Returns
     -------
@@ -44,11 +46,14 @@ def fk_jacobian(chain: DHChain, q) -> tuple[np.ndarray, np.ndarray]:
     """
     qf, batch = as_flat_q(chain, q)
     params, locked, locked_q, base, tool = chain_arrays(chain)
-    T, J = K.fk_jac_flat(params, locked, locked_q, base, tool, qf)
+    T = np.empty((qf.shape[0], 4, 4))
+    J = np.empty((qf.shape[0], 6, chain.dof))
+    kern = K.fk_jac_into_parallel if parallel else K.fk_jac_into
+    kern(params, locked, locked_q, base, tool, qf, T, J)
     return T.reshape(batch + (4, 4)), J.reshape(batch + (6, chain.dof))
 
 
-def jacobian(chain: DHChain, q) -> np.ndarray:
+def jacobian(chain: DHChain, q, *, parallel: bool = False) -> np.ndarray:
     """Geometric Jacobian at the tool point, world axes, rows ``[v; w]``, free joints only.
 
     Column j (free joint j, about ``z`` of its frame, origin ``o``): ``[z x (p_tool - o); z]``.
@@ -57,12 +62,14 @@ def jacobian(chain: DHChain, q) -> np.ndarray:
     ----------
     chain : DHChain
     q : array_like, shape (..., dof)
+    parallel : bool
+        Spread the postures over numba's threads (same results).
 
     Returns
     -------
     J : ndarray, shape (..., 6, dof)
     """
-    return fk_jacobian(chain, q)[1]
+    return fk_jacobian(chain, q, parallel=parallel)[1]
 
 
 def task_jacobian(chain: DHChain, q, space: str = "pose", char_length: float = 1.0) -> np.ndarray:
