@@ -1391,8 +1391,8 @@ def _smooth(chain, q_traj, path, space, passes: int = 3):
 
 def fault_tolerant_trajectory(chain: DHChain, path, *, order: int = 1, nb: int = 360,
                               sigma_tol: float = 1e-3, window: int = 3, smooth: bool = True,
-                              substeps: int = 2, rng=0, closed_form: bool = True
-                              ) -> TrajectoryResult:
+                              substeps: int = 2, rng=0, closed_form: bool = True,
+                              maximin: bool = True) -> TrajectoryResult:
     """Find a first order fault tolerant joint trajectory for a closed path, or prove none.
 
     Parameters
@@ -1415,6 +1415,10 @@ def fault_tolerant_trajectory(chain: DHChain, path, *, order: int = 1, nb: int =
         Smooth the grid trajectory (kept only if it stays acceptable and continuous).
     closed_form : bool
         Use the planar 3R closed forms when the chain is one.
+    maximin : bool
+        Choose, among the grid's fault tolerant trajectories, one whose smallest margin
+        (ROD sigma_min over every joint, failure sample and path point) is largest, to the
+        resolution of 64 quantile levels; else any, cheapest in joint motion.
     rng : seed for the numerical preimage's IK starts.
 
     Returns
@@ -1453,6 +1457,21 @@ def fault_tolerant_trajectory(chain: DHChain, path, *, order: int = 1, nb: int =
     mmax = float(acc.margin[acc.accept].max()) if acc.accept.any() else 1.0
     node_cost = np.where(acc.accept, 1.0 - acc.margin / max(mmax, 1e-300), 0.0)
     res = find_cycle(acc.accept, pre, edges, thr, node_cost)
+    floor = float(sigma_tol)
+    if res.nodes is not None and maximin:
+        # the largest margin level t such that a cycle exists through nodes with margin >= t
+        # (bisection over quantiles of the acceptable margins; each test is exhaustive)
+        levels = np.unique(np.quantile(acc.margin[acc.accept], np.linspace(0, 1, 65)))
+        lo, hi = 0, len(levels) - 1  # a cycle exists at levels[lo]
+        best = res
+        while lo < hi:
+            mid = (lo + hi + 1) // 2
+            r = find_cycle(acc.accept & (acc.margin >= levels[mid]), pre, edges, thr, node_cost)
+            if r.nodes is not None:
+                lo, best = mid, r
+            else:
+                hi = mid - 1
+        res, floor = best, float(levels[lo])
     alpha = np.arange(na) / na
     base = {"path": path, "alpha": alpha, "pre": pre, "acc": acc, "threshold": thr,
             "window": window, "space": space}
@@ -1473,7 +1492,7 @@ def fault_tolerant_trajectory(chain: DHChain, path, *, order: int = 1, nb: int =
         # keep it only if it is a small, smoother change (Newton stayed on the same branch)
         if np.all(err < 1e-9) and step_s <= step_g and moved <= step_g:
             sig_s = _rod_sigma_along(chain, qs, path, space, model, substeps)
-            if np.all(sig_s > sigma_tol):
+            if np.all(sig_s > sigma_tol) and sig_s.min() >= 0.99 * floor:
                 q_out, smoothed, sig_grid = qs, True, sig_s
     if sig_grid is None:
         sig_grid = _rod_sigma_along(chain, q_out, path, space, model, substeps)
