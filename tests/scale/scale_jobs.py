@@ -31,8 +31,8 @@ class LoggedJob:
 
     Markers (in ``log_dir``): ``kill-<stem>-<seed>`` makes the job kill its own process
     (``os._exit``) every time; ``raise-<stem>-<seed>`` makes it raise once (the marker is
-    removed); ``raise-always-<stem>-<seed>`` makes it raise every time. ``sleep`` seconds are
-    added to each job.
+    removed); ``raise-always-<stem>-<seed>`` makes it raise every time;
+    ``sleep-<stem>-<seed>`` makes it sleep 2 minutes. ``sleep`` seconds are added to each job.
     """
 
     log_dir: str
@@ -64,6 +64,8 @@ class LoggedJob:
             raise RuntimeError(f"planned failure of {stem} seed {seed}")
         if self.sleep:
             time.sleep(self.sleep)
+        if (log / f"sleep-{stem}-{seed}").exists():
+            time.sleep(120)
         return design_job(task, seed, budget)
 
 

@@ -7,6 +7,7 @@ The jobs are real design searches (:func:`modarm.scale.sweep.design_job`) on two
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -274,32 +275,47 @@ def test_a_sweep_file_is_what_modarm_design_writes_for_that_seed(reference, tmp_
     assert result_key(doc) == reference[(TASKS[1].stem, 2)]
 
 
+CTRL_C = """
+import signal, sys
+signal.signal(signal.SIGINT, signal.default_int_handler)  # even where SIGINT is ignored
+sys.path.insert(0, {here!r})
+from scale_jobs import BUDGET, TASKS, LoggedJob
+from modarm.scale.sweep import run_sweep
+try:
+    run_sweep(TASKS[:1], [1, 2, 3], {out!r}, budget=BUDGET, workers=2,
+              job=LoggedJob({log!r}), progress=sys.stderr)
+except KeyboardInterrupt:
+    sys.exit(130)
+"""
+
+
 def test_ctrl_c_stops_the_pool_at_once_and_keeps_what_finished(tmp_path):
-    """SIGINT: exit status 130, the summary lists what finished, no worker process is left."""
+    """SIGINT: the running jobs are stopped, not waited for; the summary keeps what finished."""
     psutil = pytest.importorskip("psutil")
-    out = tmp_path / "out"
-    task = HERE.parent / "data" / "scale" / "fig4-near.task"  # jobs of a few seconds
-    # (Ctrl-C handling on even if this test runs where SIGINT is ignored, e.g. in background)
-    cli = ("import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
-           "from modarm.cli import main; sys.exit(main(sys.argv[1:]))")
-    proc = subprocess.Popen(
-        [sys.executable, "-c", cli, "sweep", str(task), "--seeds", "1-6", "--budget", "400",
-         "--workers", "2", "-q", "-o", str(out)], stderr=subprocess.PIPE, text=True)
+    out, log = tmp_path / "out", tmp_path / "log"
+    log.mkdir()
+    (log / "sleep-reach4-2").touch()  # a job still running (2 minutes) when Ctrl-C comes
+    code = CTRL_C.format(here=str(HERE), out=str(out), log=str(log))
+    proc = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True)
+    children = []
     try:
         deadline = time.monotonic() + 60
-        while not list(out.glob("*/seed-*.json")) and time.monotonic() < deadline:
+        while len(mtimes(out)) < 2 and time.monotonic() < deadline:
             time.sleep(0.05)
         children = psutil.Process(proc.pid).children(recursive=True)
         proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=60)
+        _, err = proc.communicate(timeout=30)  # far less than the sleeping job's 2 minutes
+        _, alive = psutil.wait_procs(children, timeout=5)
     finally:
         if proc.poll() is None:
             proc.kill()
+        for child in children:  # whatever happened, leave no process behind
+            with contextlib.suppress(psutil.Error):
+                child.kill()
     assert proc.returncode == 130, err
-    assert "interrupted" in err
-    summary = json.loads((out / "summary.json").read_text())
-    done = {(r["task"], r["seed"]) for r in summary["rows"] if r["status"] == "done"}
-    assert done == {("fig4-near", int(p.stem.split("-")[1])) for p in out.glob("*/seed-*.json")}
-    assert 1 <= summary["counts"]["done"] < 6 and summary["counts"]["pending"] >= 1
-    _, alive = psutil.wait_procs(children, timeout=5)  # terminated, not left to finish
     assert not alive, f"worker processes left running: {alive}"
+    assert "interrupted: 2 of 3 jobs done" in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["counts"] == {"jobs": 3, "done": 2, "failed": 0, "pending": 1}
+    assert {(r["task"], r["seed"]) for r in summary["rows"] if r["status"] == "pending"} == \
+        {("reach4", 2)}
