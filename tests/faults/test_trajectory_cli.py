@@ -102,3 +102,20 @@ def test_pictures(tmp_path, capsys):
         png = tmp_path / "png" / f"{name}.png"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert f"{name}.png" in stdout
+
+
+def test_spatial_example_paths(tmp_path, capsys):
+    """The spatial 4R (one redundant DOF for positions): radius 0.2 has a fault tolerant
+    trajectory, radius 0.3 has none on the grid."""
+    robot = PATHS / "spatial4.robot.json"
+    rc, _, _ = run(capsys, robot, PATHS / "spatial4-circle-ok.csv", "--grid", "24,24",
+                   "-o", tmp_path / "ok.json")
+    assert rc == 0
+    doc = json.loads((tmp_path / "ok.json").read_text())
+    assert doc["space"] == "position" and doc["preimage"] == "continuation"
+    assert np.array(doc["theta_deg"]).shape == (24, 4)
+    assert np.array(doc["rod_sigma"]).min() > doc["sigma_tol"]
+    rc, _, _ = run(capsys, robot, PATHS / "spatial4-circle-impossible.csv", "--grid", "24,24",
+                   "-o", tmp_path / "none.json")
+    assert rc == 1
+    assert json.loads((tmp_path / "none.json").read_text())["fault_tolerant"] is False
