@@ -76,3 +76,12 @@ def test_needs_k_redundant_dofs():
         local_fault_tolerance(np.ones((3, 2, 3)), k=2)
     with pytest.raises(RequestError):
         frozen_sets(3, 3)
+
+
+def test_posture_fault_tolerance_uses_the_chain_task_space():
+    from modarm.faults.local import posture_fault_tolerance
+    chain = planar_chain([1.0, 1.0, 1.0])
+    q = np.array([[0.3, 0.8, 0.0], [0.3, 0.8, 0.9]])
+    res = posture_fault_tolerance(chain, q)
+    ref = local_fault_tolerance(_planar_jacobian(q, np.ones(3)))
+    np.testing.assert_allclose(res.margin, ref.margin, atol=1e-12)

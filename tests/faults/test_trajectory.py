@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from modarm.errors import RequestError
 from modarm.faults import trajectory as T
@@ -371,3 +373,14 @@ def test_sigma_min_small_equals_svd():
             sv = np.linalg.svd(M)[1]
             # via M^T M: absolute accuracy about sqrt(eps) sigma_max (ample against sigma_tol)
             assert T._sigma_min_small(M) == pytest.approx(sv[-1], rel=1e-8, abs=1e-6 * sv[0])
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.floats(-1e3, 1e3), st.floats(-1e3, 1e3)), min_size=1, max_size=30),
+       st.booleans())
+def test_read_path_round_trip(tmp_path_factory, points, header):
+    f = tmp_path_factory.mktemp("p") / "p.csv"
+    f.write_text(("x,y\n" if header else "") + "".join(f"{x!r},{y!r}\n" for x, y in points))
+    pts, lines = T.read_path_csv(f, dim=2)
+    np.testing.assert_array_equal(pts, np.array(points, dtype=float))
+    np.testing.assert_array_equal(lines, np.arange(len(points)) + 1 + header)

@@ -113,3 +113,28 @@ def local_fault_tolerance(J, k: int = 1, tol: float = 1e-9) -> LocalFaultToleran
     margin = np.take_along_axis(sigma, idx[..., None], -1)[..., 0]
     return LocalFaultTolerance(ok=margin > tol, margin=margin, worst=frozen[idx],
                                sigma=sigma, frozen=frozen)
+
+
+def posture_fault_tolerance(chain, q, k: int = 1, space: str | None = None,
+                            tol: float = 1e-9) -> LocalFaultTolerance:
+    """Local k-fault tolerance of postures of a chain (its task Jacobian, batched).
+
+    Parameters
+    ----------
+    chain : DHChain
+    q : array_like, shape (..., dof)
+    k : int
+    space : str, optional
+        Task space (default: ``"planar-position"`` for a planar chain, ``"position"`` for a
+        spatial chain with fewer than 6 DOF, ``"pose"`` otherwise).
+    tol : float
+
+    Returns
+    -------
+    LocalFaultTolerance
+    """
+    from modarm.faults.robots import robot_space_default
+    from modarm.kinematics import task_jacobian
+
+    space = robot_space_default(chain) if space is None else space
+    return local_fault_tolerance(task_jacobian(chain, q, space), k=k, tol=tol)
