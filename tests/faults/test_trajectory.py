@@ -32,13 +32,18 @@ def planar_points(q, lengths=(1.0, 1.0, 1.0)):
 
 
 def dh_fk(rows, q):
-    """Tool position of a standard D-H chain, rows (d, a, alpha): (n,) -> (3,)."""
-    T_ = np.eye(4)
-    for (d, a, al), th in zip(rows, q):
-        ct, st, ca, sa = np.cos(th), np.sin(th), np.cos(al), np.sin(al)
-        T_ = T_ @ np.array([[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st],
-                            [0, sa, ca, d], [0, 0, 0, 1.0]])
-    return T_[:3, 3]
+    """Tool position of a standard D-H chain, rows (d, a, alpha): (..., n) -> (..., 3)."""
+    q = np.asarray(q, dtype=float)
+    T_ = np.broadcast_to(np.eye(4), q.shape[:-1] + (4, 4))
+    for k, (d, a, al) in enumerate(rows):
+        ct, st = np.cos(q[..., k]), np.sin(q[..., k])
+        ca, sa = np.cos(al), np.sin(al)
+        A = np.zeros(q.shape[:-1] + (4, 4))
+        A[..., 0, :] = np.stack([ct, -st * ca, st * sa, a * ct], -1)
+        A[..., 1, :] = np.stack([st, ct * ca, -ct * sa, a * st], -1)
+        A[..., 2, 1], A[..., 2, 2], A[..., 2, 3], A[..., 3, 3] = sa, ca, d, 1.0
+        T_ = T_ @ A
+    return T_[..., :3, 3]
 
 
 def wrapped(x):
@@ -310,42 +315,49 @@ def test_path_across_a_critical_radius():
 # ---- a spatial chain with one redundancy ------------------------------------------------------
 def test_spatial_4r_fault_tolerant_trajectory():
     """examples/paths/spatial4.robot.json (positional 4R, m = 3, n = 4) on a circle of radius 0.2:
-    re-verified with our own D-H FK, finite-difference Jacobians and Newton tracking."""
+    re-verified with our own D-H FK, finite-difference Jacobians and Newton tracking, for
+    every joint frozen at every sample."""
     chain = load_robot(str(PATHS / "spatial4.robot.json"))
     rows = list(zip(chain.d, chain.a, chain.alpha))
     path = read("spatial4-circle-ok.csv", 24)
     res = T.fault_tolerant_trajectory(chain, path, nb=24)
     assert res.fault_tolerant, res.reason
     q = res.q
-    tool = np.array([dh_fk(rows, qi) for qi in q])
-    np.testing.assert_allclose(tool, path, atol=1e-6)
+    np.testing.assert_allclose(dh_fk(rows, q), path, atol=1e-6)
     steps = np.max(np.abs(wrapped(np.roll(q, -1, 0) - q)), axis=1)
     assert steps.max() < 0.3
 
-    def jac(qq, keep):
-        J = np.empty((3, len(keep)))
-        for c, k in enumerate(keep):
-            e = np.zeros(4)
-            e[k] = 1e-6
-            J[:, c] = (dh_fk(rows, qq + e) - dh_fk(rows, qq - e)) / 2e-6
+    # every joint j frozen at every sample i: our own Newton continuation of the 3-joint ROD
+    # with central-difference Jacobians follows the whole path, non-singular, and comes back
+    ii, jj = np.meshgrid(np.arange(24), np.arange(4), indexing="ij")
+    ii, jj = ii.ravel(), jj.ravel()
+    keep = np.array([[k for k in range(4) if k != j] for j in jj])  # (96, 3)
+    qq = q[ii].copy()
+    rows_ = np.arange(len(ii))[:, None]
+
+    def jac(x):
+        J = np.empty((len(x), 3, 3))
+        for c in range(3):
+            e = np.zeros_like(x)
+            e[rows_[:, 0], keep[:, c]] = 1e-6
+            J[:, :, c] = (dh_fk(rows, x + e) - dh_fk(rows, x - e)) / 2e-6
         return J
 
-    for i in range(0, 24, 3):  # every third failure sample keeps the test fast
-        for j in range(4):
-            keep = [k for k in range(4) if k != j]
-            qq = q[i].copy()
-            for t in range(1, 25):
-                a, b = path[(i + t - 1) % 24], path[(i + t) % 24]
-                for u in (0.5, 1.0):
-                    tgt = a + u * (b - a)
-                    for _ in range(30):
-                        r = tgt - dh_fk(rows, qq)
-                        if np.linalg.norm(r) < 1e-11:
-                            break
-                        qq[keep] += np.linalg.solve(jac(qq, keep), r)
-                    assert np.linalg.norm(tgt - dh_fk(rows, qq)) < 1e-9
-                assert abs(np.linalg.det(jac(qq, keep))) > 1e-4, (i, j, t)
-            np.testing.assert_allclose(wrapped(qq - q[i]), 0, atol=1e-6)  # back at the start
+    min_det = np.inf
+    for t in range(1, 25):
+        a, b = path[(ii + t - 1) % 24], path[(ii + t) % 24]
+        for u in (0.5, 1.0):
+            tgt = a + u * (b - a)
+            for _ in range(30):
+                r = tgt - dh_fk(rows, qq)
+                if np.abs(r).max() < 1e-11:
+                    break
+                qq[rows_, keep] += np.linalg.solve(jac(qq), r[..., None])[..., 0]
+            assert np.abs(tgt - dh_fk(rows, qq)).max() < 1e-9
+        min_det = min(min_det, np.abs(np.linalg.det(jac(qq))).min())
+    assert min_det > 1e-4
+    np.testing.assert_allclose(wrapped(qq - q[ii]), 0, atol=1e-6)  # back at the start
+    np.testing.assert_allclose(qq[rows_[:, 0], jj], q[ii, jj])  # the frozen joint stayed
 
 
 def test_rod_tracking_kernel_equals_numpy_reference():
