@@ -8,7 +8,7 @@ from modarm.errors import RequestError
 from modarm.faults import planar as P
 from modarm.faults.robots import planar_chain
 from modarm.faults.rod import fault_sets, frozen_angle_grid
-from modarm.faults.workspace import DHChainLike, check_points, planar_rod_reaches
+from modarm.faults.workspace import check_points, planar_rod_reaches
 from modarm.kinematics import fk, task_jacobian
 
 
@@ -40,7 +40,7 @@ def brute_force_radii(lengths, k, radii, n_angles=90, n_circle=45):
     lengths = np.asarray(lengths, float)
     pts = np.stack([radii * np.cos(0.3), radii * np.sin(0.3)], -1)
     ok = np.ones(len(radii), bool)
-    fake = DHChainLike(len(lengths))
+    fake = planar_chain(lengths)
     for joints in fault_sets(fake, k):
         grid = frozen_angle_grid(fake, joints, n_angles)
         if 0 in joints:

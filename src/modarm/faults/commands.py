@@ -117,6 +117,7 @@ def read_points(path, space: str):
     except OSError as exc:
         raise RequestError(f"{path}: cannot read points ({exc.strerror})") from None
     rows = []
+    first = True
     for no, line in enumerate(lines, 1):
         text = line.split("#", 1)[0].strip()
         if not text:
@@ -125,10 +126,11 @@ def read_points(path, space: str):
         try:
             vals = [float(x) for x in fields]
         except ValueError:
-            if not rows and no == next(i for i, ln in enumerate(lines, 1)
-                                       if ln.split("#", 1)[0].strip()):
-                continue  # header line
+            if first:  # a header line
+                first = False
+                continue
             raise RequestError(f"{path}:{no}: expected numbers {what}, got {text!r}") from None
+        first = False
         if len(vals) not in want or not all(np.isfinite(vals)):
             raise RequestError(f"{path}:{no}: expected {what}, got {len(vals)} value(s) {text!r}")
         rows.append(vals)
@@ -235,8 +237,7 @@ def run_ftws(args) -> int:
 
         overlay = None
         if args.robot.startswith("template:") and plane == "xz" and space in ("position", "pose"):
-            from modarm.faults.robots import load_robot as _lr
-            overlay = ("table3", float(_lr(args.robot).a[0]))
+            overlay = ("table3", float(chain.a[0]))  # the template's scale: a_1 = scale
         render_ftws(g, args.png, critical=crit, overlay=overlay,
                     title=f"{args.robot}  order {args.order}  ({space})")
         print(f"  wrote {args.png}")

@@ -36,7 +36,7 @@ import numpy as np
 
 from modarm.errors import RequestError
 from modarm.faults import planar as P
-from modarm.faults.robots import is_planar, robot_space_default
+from modarm.faults.robots import is_planar, planar_chain, robot_space_default
 from modarm.faults.rod import check_order, fault_sets, frozen_angle_grid
 from modarm.geometry.rotations import rot_xyz
 from modarm.kinematics import _kernels as K
@@ -683,11 +683,11 @@ def planar_failing(lengths, order, points, inside, n_angles: int | None = None):
     if order == 0:
         return fj, fa
     todo = np.flatnonzero(~inside)
-    n = len(lengths)
-    for joints in fault_sets(DHChainLike(n), order):
+    chain = planar_chain(lengths)
+    for joints in fault_sets(chain, order):
         if todo.size == 0:
             break
-        grid = frozen_angle_grid(DHChainLike(n), joints, n_angles or default_n_angles(order))
+        grid = frozen_angle_grid(chain, joints, n_angles or default_n_angles(order))
         reach = planar_rod_reaches(lengths, joints, grid, points[todo])  # (A, T)
         miss = ~reach
         hit = miss.any(axis=0)
@@ -696,16 +696,6 @@ def planar_failing(lengths, order, points, inside, n_angles: int | None = None):
         fa[todo[hit]] = grid[first[hit]]
         todo = todo[~hit]
     return fj, fa
-
-
-class DHChainLike:
-    """Minimal stand-in for :func:`fault_sets`/:func:`frozen_angle_grid` on planar lengths."""
-
-    def __init__(self, n):
-        self.n = n
-        self.free = np.arange(n)
-        self.q_min = np.full(n, -np.inf)
-        self.q_max = np.full(n, np.inf)
 
 
 # ------------------------------------------------------------------------------------------
