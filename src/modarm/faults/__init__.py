@@ -11,7 +11,8 @@ first use.
 - :func:`check_points` ``(chain, targets, order=1, *, space=None, joint_limits=False, ...)
   -> FaultCheck``: k-fault tolerance of points/poses, with the failing (joints, angles).
 - :func:`ftws_grid` ``(chain, order=1, *, plane="xz", grid=101, ...) -> FTWSGrid``: a
-  classified cross-section, its traced boundary and margins; :func:`critical_values`.
+  classified cross-section, its traced boundary and margins; :func:`critical_values`;
+  :func:`ray_boundary` (the boundary along rays by bisection, for FTWS without holes).
 - :func:`ftws_radii`, :func:`ftws_annulus`, :func:`pose_wrist_radii`, :func:`in_pose_ftws`,
   :func:`critical_radii`: planar closed forms (Secs. 4.2-4.4).
 - :func:`template_5dof`, :func:`template_8dof`, :func:`in_table3_ftws`,
@@ -27,11 +28,13 @@ _WHERE = {
     "frozen_angle_grid": "rod", "check_order": "rod",
     "FaultCheck": "workspace", "FTWSGrid": "workspace", "check_points": "workspace",
     "ftws_grid": "workspace", "critical_values": "workspace", "trace_boundary": "workspace",
+    "ray_boundary": "workspace", "targets_4x4": "workspace",
     "ftws_radii": "planar", "ftws_annulus": "planar", "rod_radii": "planar",
     "pose_wrist_radii": "planar", "in_pose_ftws": "planar", "critical_radii": "planar",
     "annulus": "planar",
     "in_table3_ftws": "templates", "table3_scale": "templates", "template_scale": "templates",
     "dextrous_monte_carlo": "templates", "table3_boundary_distance": "templates",
+    "wrist_pitch_straight_residual": "templates",
 }
 
 __all__ = list(_WHERE)
