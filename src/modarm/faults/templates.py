@@ -18,9 +18,13 @@ corner; ``A`` contains the origin and is convex in the half-plane, so the FTWS h
 or central void and is star-shaped about the base: scaling the robot by ``lambda > 1``
 scales ``A`` and contains it. Tests check ``A`` against :func:`modarm.faults.workspace.ftws_grid`.
 
-**Table 4** (8 DOF): Table 3 with a zero-length 3-roll wrist; its dextrous FTWS (1-fault
-tolerant in *every* orientation) is the same region, checked by Monte Carlo in
-:func:`dextrous_monte_carlo`.
+**Table 4** (8 DOF): Table 3's robot with a zero-length 3-roll wrist. The paper finds by
+Monte Carlo that it is 1-fault tolerant in *every* orientation at the points of Table 3's
+FTWS (the *dextrous* FTWS). :func:`dextrous_monte_carlo` confirms this for failures of joints
+1-6 and 8, but not for the wrist's middle joint: frozen at (or near) 0 or 180 deg it makes
+joints 6 and 8 collinear, the approach must then lie along the last link, and about one
+random pose in ten of the FTWS is out of reach; :func:`wrist_pitch_straight_residual`
+confirms each such miss by an exhaustive search that does not use the IK.
 """
 
 from __future__ import annotations
