@@ -44,7 +44,9 @@ def register(subparsers) -> None:
     p.add_argument("--plane", default=None,
                    help="cross-section plane: xz (default for spatial), xy (planar), yz")
     p.add_argument("--offset", type=float, default=0.0, help="third coordinate of the plane")
-    p.add_argument("--grid", type=int, default=101, help="samples per axis (default 101)")
+    p.add_argument("--grid", type=int, default=None,
+                   help="samples per axis (default 101 for positions, 25 for poses: every "
+                        "sample is checked in --orientations orientations)")
     p.add_argument("--bounds", type=float, nargs=4, metavar=("U0", "U1", "V0", "V1"),
                    default=None, help="plane ranges (default: the reach)")
     p.add_argument("--orientations", type=int, default=8,
@@ -188,11 +190,12 @@ def run_ftws(args) -> int:
         if not (u1 > u0 and v1 > v0):
             raise RequestError(f"--bounds: expected U0 < U1 and V0 < V1, got {args.bounds}")
         bounds = ((u0, u1), (v0, v1))
+    grid = args.grid or (25 if space in ("pose", "planar-pose") else 101)
     t0 = time.perf_counter()
     kw = {"n_starts": args.starts, "workers": args.workers}
     if args.angles is not None:
         kw["n_angles"] = args.angles
-    g = ftws_grid(chain, args.order, plane=plane, grid=args.grid, bounds=bounds,
+    g = ftws_grid(chain, args.order, plane=plane, grid=grid, bounds=bounds,
                   offset=args.offset, space=space, joint_limits=args.joint_limits,
                   method=args.method, n_orientations=args.orientations, rng=args.seed, **kw)
     wall = time.perf_counter() - t0
@@ -217,7 +220,7 @@ def run_ftws(args) -> int:
             "order": int(args.order),
             "space": space,
             "seed": args.seed,
-            "sampling": {**g.settings, "grid": args.grid, "plane": plane},
+            "sampling": {**g.settings, "grid": grid, "plane": plane},
             "method": g.method,
             "axisymmetric": g.axisymmetric,
             "wall_s": wall,
