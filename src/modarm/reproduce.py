@@ -22,12 +22,25 @@ CLAIM_MODULES = (
 
 @dataclass(frozen=True)
 class Claim:
-    """One row: what the paper says, what modarm measures now, and whether they agree."""
+    """One row: what the paper says, what modarm measures now, and whether they agree.
+
+    ``deviation`` is set only for a claim that modarm has measured to be *false as the paper
+    states it*, and says why (documented in the README). Such a row prints ``DEVIATES``
+    when the measurement still disagrees with the paper, and does not fail the run. A
+    claim without it that disagrees is a ``FAIL`` and the run exits 1.
+    """
 
     name: str
     paper: str
     measured: str
     ok: bool
+    deviation: str = ""
+
+    @property
+    def status(self) -> str:
+        if self.ok:
+            return "PASS"
+        return "DEVIATES" if self.deviation else "FAIL"
 
 
 def collect(modules=CLAIM_MODULES):
@@ -71,8 +84,13 @@ def run(args) -> int:
     wp = max(len(c.paper) for c, _ in rows)
     print(f"{'claim':<{w}}  {'paper':<{wp}}  measured")
     for c, dt in rows:
-        print(f"{c.name:<{w}}  {c.paper:<{wp}}  {c.measured}  [{'PASS' if c.ok else 'FAIL'}]"
-              f"  ({dt:.1f} s)")
-    failed = sum(not c.ok for c, _ in rows)
-    print(f"\n{len(rows) - failed} passed, {failed} failed")
+        print(f"{c.name:<{w}}  {c.paper:<{wp}}  {c.measured}  [{c.status}]  ({dt:.1f} s)")
+    for c, _ in rows:
+        if c.status == "DEVIATES":
+            print(f"\nDEVIATES: {c.name}: {c.deviation}")
+    failed = sum(c.status == "FAIL" for c, _ in rows)
+    deviates = sum(c.status == "DEVIATES" for c, _ in rows)
+    passed = len(rows) - failed - deviates
+    tail = f", {deviates} deviate from the paper (measured, documented)" if deviates else ""
+    print(f"\n{passed} passed, {failed} failed{tail}")
     return 1 if failed else 0

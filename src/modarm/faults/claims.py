@@ -6,6 +6,8 @@ runs in a few seconds at most.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 
@@ -203,9 +205,14 @@ def claim_table4_wrist_pitch():
     confirmed = [wrist_pitch_straight_residual(T[i], grid=41) for i in miss[:3]]
     extra = (f"; misses confirmed by exhaustive search (residual >= {min(confirmed):.2g})"
              if confirmed else "")
-    return _claim("Table 4 dextrous FTWS, joint 7 (wrist pitch) frozen at 0 deg",
-                  "all reachable", f"{int(ok.sum())}/{n} random poses reachable{extra}",
-                  bool(ok.all()))
+    c = _claim("Table 4 dextrous FTWS, joint 7 (wrist pitch) frozen at 0 deg",
+               "all reachable", f"{int(ok.sum())}/{n} random poses reachable{extra}",
+               bool(ok.all()))
+    return replace(c, deviation=(
+        "with the wrist's middle joint frozen straight, joints 6 and 8 are collinear and "
+        "the approach axis must lie along the last link; the 5-DOF arm cannot point it in "
+        "every direction at every FTWS point, so Sec. 4.5's 'in any direction' fails for "
+        "some poses (confirmed without IK by an exhaustive search)"))
 
 
 CLAIMS = [claim_unit_3r, claim_unit_4r, claim_4r_short_last, claim_unit_5r, claim_unit_6r_k2,

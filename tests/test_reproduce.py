@@ -1,0 +1,35 @@
+"""``modarm reproduce``: every row computed now; a FAIL exits 1, a documented DEVIATES does not."""
+
+import types
+
+from modarm import reproduce
+from modarm.reproduce import Claim
+
+
+def _run(monkeypatch, capsys, claims):
+    monkeypatch.setattr(reproduce, "collect", lambda modules=None: claims)
+    code = reproduce.run(types.SimpleNamespace(match=None))
+    return code, capsys.readouterr().out
+
+
+def test_pass_fail_and_deviation_statuses(monkeypatch, capsys):
+    ok = lambda: Claim("a", "1", "1", True)  # noqa: E731
+    dev = lambda: Claim("b", "2", "3", False, deviation="measured otherwise")  # noqa: E731
+    bad = lambda: Claim("c", "4", "5", False)  # noqa: E731
+    boom = lambda: 1 / 0  # noqa: E731
+    code, out = _run(monkeypatch, capsys, [ok, dev])
+    assert code == 0 and "[PASS]" in out and "[DEVIATES]" in out and "measured otherwise" in out
+    assert "1 passed, 0 failed, 1 deviate" in out
+    code, out = _run(monkeypatch, capsys, [ok, bad])
+    assert code == 1 and "[FAIL]" in out
+    code, out = _run(monkeypatch, capsys, [boom])  # a crashing claim is a failure, not a skip
+    assert code == 1 and "ZeroDivisionError" in out
+
+
+def test_foundation_claims_pass():
+    """Eq. 6 and Table 2 rows, computed by the real code."""
+    from modarm.assembly.claims import CLAIMS
+
+    rows = [fn() for fn in CLAIMS]
+    assert [c.status for c in rows] == ["PASS", "PASS"]
+    assert "4,398,046,511,104" in rows[0].measured
