@@ -1,0 +1,152 @@
+"""The fifth penalty term (fault tolerance inside the design search; paper Secs. 3-5)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from modarm.design.ft_penalty import (FTSettings, fault_joint_sets, frozen_angles, ft_penalty,
+                                      rod_score_ref)
+from modarm.design.penalty import Problem
+from modarm.errors import RequestError
+from modarm.faults.robots import template_8dof
+from modarm.kinematics.dh import DHChain
+from modarm.kinematics.reference import fk_ref
+
+TOL_P, TOL_R = 1e-3, math.radians(0.5)
+
+
+def _problem(targets, boxes_T=None, boxes_half=None):
+    bT = np.zeros((0, 4, 4)) if boxes_T is None else np.asarray(boxes_T, float).reshape(-1, 4, 4)
+    bh = np.zeros((0, 3)) if boxes_half is None else np.asarray(boxes_half, float).reshape(-1, 3)
+    return Problem(targets=np.ascontiguousarray(targets, dtype=float), boxes_T=bT,
+                   boxes_half=bh, radius=0.0, tol_pos=TOL_P, tol_rot=TOL_R, char_length=1.0,
+                   mi_min=0.0, measure=0, world_T_base=np.eye(4))
+
+
+def _origins(chain):
+    """Skeleton = the D-H frame origins (enough for the kernel's obstacle term)."""
+    return np.arange(chain.n + 1, dtype=np.int64), np.zeros((chain.n + 1, 3))
+
+
+def _reached_targets(chain, rng, n):
+    q = rng.uniform(-1.2, 1.2, (n, chain.dof))
+    return fk_ref(chain, q), q
+
+
+def test_fault_sets_are_the_k_subsets():
+    assert fault_joint_sets(8, 1).tolist() == [[j] for j in range(8)]
+    s2 = fault_joint_sets(5, 2)
+    assert s2.shape == (math.comb(5, 2), 2)
+    assert len({tuple(r) for r in s2}) == s2.shape[0]
+    with pytest.raises(RequestError):
+        fault_joint_sets(3, 3)
+
+
+def test_general_angles_span_the_range_and_task_angles_the_posture_hull():
+    """General mode: any angle in [q_min, q_max] (ends included); task mode (Sec. 5): the
+    hull of the angles the chosen postures take (a connected joint-space path through them)."""
+    ch = DHChain(d=[0, 0, 0], a=[1, 1, 1], alpha=[0, 0, 0], theta_offset=[0, 0, 0],
+                 q_min=np.radians([-150, -90, -30]), q_max=np.radians([150, 90, 30]))
+    sets = fault_joint_sets(3, 1)
+    g = frozen_angles(ch, sets, 5, "general")
+    assert g.shape == (3, 5, 1)
+    np.testing.assert_allclose(g[1, :, 0], np.radians([-90, -45, 0, 45, 90]))
+    post = np.radians([[10, -20, 5], [40, 30, -5], [25, 0, 0]])
+    t = frozen_angles(ch, sets, 4, "task", post)
+    for j in range(3):
+        assert t[j, 0, 0] == pytest.approx(post[:, j].min())
+        assert t[j, -1, 0] == pytest.approx(post[:, j].max())
+    # unlimited joint in general mode: the whole circle, each angle once
+    free = DHChain(d=[0, 0], a=[1, 1], alpha=[0, 0], theta_offset=[0, 0])
+    c = frozen_angles(free, fault_joint_sets(2, 1), 8, "general")[0, :, 0]
+    np.testing.assert_allclose(np.diff(c), 2 * np.pi / 8)
+    k2 = frozen_angles(ch, fault_joint_sets(3, 2), 3, "general")
+    assert k2.shape == (3, 9, 2)
+
+
+def test_kernel_score_matches_numpy_reference():
+    """The worst failure the kernel reports, re-scored by the NumPy reference, gives the
+    kernel's score (reach + obstacles of that ROD posture)."""
+    chain = template_8dof().replace(q_min=np.full(8, -np.pi), q_max=np.full(8, np.pi))
+    rng = np.random.default_rng(3)
+    T, q = _reached_targets(chain, rng, 3)
+    T[2, :3, 3] += [3.0, 0, 0]  # out of reach by any ROD: a positive score
+    boxT = np.eye(4)
+    boxT[:3, 3] = [0.5, 0.0, 0.0]
+    pr = _problem(T, boxT, [0.2, 0.2, 0.2])
+    anchors = _origins(chain)
+    res = ft_penalty(chain, anchors, pr, q, np.ones(3, bool), 1, "general",
+                     FTSettings(n_angles=5, n_starts=4), detail=True)
+    assert res.complete
+    for p in range(3):
+        joints = res.worst_joints[p]
+        ref, reach, obs = rod_score_ref(chain, anchors, T[p], joints, res.worst_angles[p],
+                                        res.worst_q[p], TOL_P, TOL_R, 1.0, pr.boxes_T,
+                                        pr.boxes_half)
+        assert min(ref, 1.0) == pytest.approx(res.worst_score[p], abs=1e-9)
+    assert res.point[2] > 0.5  # every failure misses the far point by more than the cap/2
+
+
+def test_zero_exactly_when_ft_check_agrees_table4():
+    """Per point, P_ft == 0 on a 72-angle grid without limits exactly when ft-check's
+    machinery (check_points, same grid, no refinement) finds every failure survived, for the
+    Table 4 robot (paper Sec. 4.5) at poses in and out of its dextrous FTWS (some miss with
+    the wrist's middle joint frozen straight)."""
+    from modarm.faults.templates import sample_table3_ftws
+    from modarm.faults.workspace import check_points, random_rotations
+
+    chain = template_8dof()
+    rng = np.random.default_rng(5)
+    n = 6
+    T = np.tile(np.eye(4), (n, 1, 1))
+    T[:, :3, :3] = random_rotations(n, rng)
+    T[:, :3, 3] = sample_table3_ftws(n, rng, min_margin=0.15)
+    T[-1, :3, 3] = [0.0, 2.6, 0.0]  # outside the positional FTWS (x = 2.6 > 2)
+    from modarm.kinematics import ik_best
+
+    q0 = np.random.default_rng(1).uniform(-np.pi, np.pi, (32, 8))
+    q_ff, ok = ik_best(chain, T, q0, space="pose", limits=False, max_iter=200)
+    assert ok.all()
+    res = ft_penalty(chain, _origins(chain), _problem(T), q_ff, ok, 1, "general",
+                     FTSettings(n_angles=72, n_starts=16))
+    fc = check_points(chain, T, 1, space="pose", n_angles=72, refine=False,
+                      tol_pos=0.1 * TOL_P, tol_rot=0.1 * TOL_R)
+    assert not fc.fault_tolerant[-1] and res.point[-1] > 0
+    np.testing.assert_array_equal(res.point == 0.0, fc.fault_tolerant)
+
+
+def test_obstacle_term_counts_in_every_failure():
+    """A segment fixed in the base frame (it never moves) runs through the middle of a box of
+    half size 0.1: every ROD posture penetrates by exactly 0.1, so with the cap out of the way
+    each point scores exactly 0.1 more than without the box."""
+    chain = template_8dof()
+    rng = np.random.default_rng(2)
+    T, q = _reached_targets(chain, rng, 2)
+    anchors = (np.array([0, 0], dtype=np.int64), np.array([[0.0, 0, -1.0], [0.0, 0, -0.5]]))
+    boxT = np.eye(4)
+    boxT[:3, 3] = [0.0, 0.0, -0.75]
+    st = FTSettings(n_angles=3, n_starts=2, cap=100.0)
+    free = ft_penalty(chain, anchors, _problem(T), q, np.ones(2, bool), 1, "general", st)
+    res = ft_penalty(chain, anchors, _problem(T, boxT, [0.1, 0.1, 0.1]), q, np.ones(2, bool),
+                     1, "general", st)
+    np.testing.assert_allclose(res.point, free.point + 0.1, atol=1e-12)
+
+
+def test_unreached_point_scores_the_cap_and_bound_stops_early():
+    chain = template_8dof()
+    rng = np.random.default_rng(4)
+    T, q = _reached_targets(chain, rng, 3)
+    T[:, :3, 3] += [5.0, 0, 0]  # nothing reaches
+    pr = _problem(T)
+    st = FTSettings(n_angles=4, n_starts=2, cap=1.0)
+    reached = np.array([False, True, True])
+    full = ft_penalty(chain, _origins(chain), pr, q, reached, 1, "general", st)
+    assert full.complete and full.point[0] == 1.0
+    np.testing.assert_allclose(full.point, 1.0)  # every failure misses by more than the cap
+    part = ft_penalty(chain, _origins(chain), pr, q, reached, 1, "general", st, bound=1.5)
+    assert not part.complete
+    assert 1.5 <= part.total <= full.total
+    assert np.isnan(part.point[2])
