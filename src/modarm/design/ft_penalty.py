@@ -753,3 +753,63 @@ class FTPenaltyModel:
         chain, anchors = self.compiled(assembly)
         return ft_penalty(chain, anchors, self.problem, bd.q, breakdown_reached(bd),
                           self.order, self.mode, self.ft_settings, detail=detail)
+
+
+def failure_postures(chain: DHChain, anchors, problem, postures, joints, angles,
+                     n_starts: int = 24, max_iter: int = 60):
+    """The best ROD posture at every task point for one failure (for pictures and reports).
+
+    Parameters
+    ----------
+    chain : DHChain
+        Fault-free chain.
+    anchors, problem : as :func:`ft_penalty`.
+    postures : ndarray, shape (K, n)
+        Fault-free postures (the continuation starts).
+    joints : sequence of int, length k
+        Frozen joints, 0-based.
+    angles : sequence of float, length k
+        Their angles, radians.
+
+    Returns
+    -------
+    q : ndarray, shape (K, n)
+        Full postures (the frozen joints at their angles).
+    score : ndarray, shape (K,)
+        Reach + obstacle score of each (0: the failure is survived there; capped at 1e6).
+    """
+    n = chain.n
+    joints = [int(j) for j in np.atleast_1d(joints)]
+    angles = np.asarray(angles, dtype=float).reshape(len(joints))
+    if not joints or len(set(joints)) != len(joints) or min(joints) < 0 or max(joints) >= n:
+        raise RequestError(f"failure: expected distinct joints in 1..{n}, got "
+                           f"{[j + 1 for j in joints]}")
+    sets = np.array([joints], dtype=np.int64)
+    ang = angles.reshape(1, 1, -1).copy()
+    Kp = problem.targets.shape[0]
+    k = len(joints)
+    post = np.ascontiguousarray(postures, dtype=float).reshape(Kp, n)
+    reached = np.all(np.isfinite(post), axis=1)
+    post = np.where(np.isfinite(post), post, 0.0)
+    out_point = np.empty(Kp)
+    ws = np.empty(Kp, dtype=np.int64)
+    wa = np.empty((Kp, k))
+    wsc = np.empty(Kp)
+    mg = np.empty(Kp)
+    wq = np.empty((Kp, n - k))
+    idx, local = anchors
+    pr = problem
+    ft_kernel(chain.params(), np.ascontiguousarray(chain.q_min, dtype=float),
+              np.ascontiguousarray(chain.q_max, dtype=float),
+              np.ascontiguousarray(chain.world_T_base, dtype=float),
+              np.ascontiguousarray(chain.n_T_tool, dtype=float),
+              np.ascontiguousarray(idx, dtype=np.int64), np.ascontiguousarray(local, dtype=float),
+              pr.targets, pr.boxes_T, pr.boxes_half, pr.radius, TOUCH_RTOL, pr.tol_pos,
+              pr.tol_rot, pr.char_length, post, np.ones(Kp, dtype=np.bool_), sets, ang,
+              _unit_starts(n, n_starts), int(max_iter), 1e6, math.inf, False, out_point, ws,
+              wa, wsc, mg, wq)
+    free = [i for i in range(n) if i not in joints]
+    q = np.empty((Kp, n))
+    q[:, joints] = angles
+    q[:, free] = wq
+    return q, out_point

@@ -22,6 +22,9 @@ def register(subparsers) -> None:
     p.add_argument("-o", "--output", required=True, metavar="FIG",
                    help="image file to write (.png, .pdf, .svg)")
     p.add_argument("--dpi", type=int, default=110, help="resolution (default 110)")
+    p.add_argument("--failure", default=None, metavar="J:ANGLE",
+                   help="draw the reduced order postures with joint J (1-based) frozen at "
+                        "ANGLE degrees (several: J:A,J:A), e.g. a design's worst failure")
     p.set_defaults(run=run)
 
 
@@ -30,7 +33,8 @@ def run(args: argparse.Namespace) -> int:
     import sys
 
     from modarm.errors import RequestError
-    from modarm.render.robot import check_result, load_result, render_design, resolve_task
+    from modarm.render.robot import (check_result, load_result, parse_failure, render_design,
+                                     resolve_task)
 
     if args.point is not None and args.point < 1:
         raise RequestError(f"--point: expected a task point number >= 1, got {args.point}")
@@ -42,6 +46,10 @@ def run(args: argparse.Namespace) -> int:
               "points are not drawn", file=sys.stderr)
     elif args.point is not None and args.point > len(task.points):
         raise RequestError(f"--point: expected 1..{len(task.points)}, got {args.point}")
-    out = render_design(args.result, args.output, point=args.point, task=task, dpi=args.dpi)
+    failure = parse_failure(args.failure) if args.failure else None
+    if failure is not None and task is None:
+        raise RequestError("--failure needs the task file (give --task)")
+    out = render_design(args.result, args.output, point=args.point, task=task, dpi=args.dpi,
+                        failure=failure)
     print(f"wrote {out}")
     return 0

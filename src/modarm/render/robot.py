@@ -141,6 +141,73 @@ def posture_q(doc: dict, chain, point: int) -> tuple[np.ndarray, dict]:
     raise RobotFileError(f"no posture for task point {point} (the result has points {have})")
 
 
+def parse_failure(text: str) -> tuple[list[int], list[float]]:
+    """``"J:ANGLE[,J:ANGLE...]"`` (joints 1-based, degrees) -> (0-based joints, radians)."""
+    from modarm.errors import RequestError
+
+    joints, angles = [], []
+    for part in str(text).split(","):
+        j, sep, a = part.partition(":")
+        try:
+            if not sep:
+                raise ValueError
+            joints.append(int(j) - 1)
+            angles.append(math.radians(float(a)))
+        except ValueError:
+            raise RequestError(f"--failure: expected J:ANGLE (joint number, degrees), got "
+                               f"{part!r}") from None
+        if not math.isfinite(angles[-1]):
+            raise RequestError(f"--failure: angle must be finite, got {a!r}")
+    return joints, angles
+
+
+def failure_result(doc: dict, task, joints, angles, source: str = "<result>") -> dict:
+    """A copy of a design result whose postures are the ROD postures for one failure.
+
+    The ``joints`` (0-based) are frozen at ``angles`` (radians); at every task point the best
+    reduced-order posture is searched from the design's own posture (reach and obstacles,
+    :func:`modarm.design.ft_penalty.failure_postures`). Each posture entry's ``penalty`` is that
+    posture's reach + obstacle score (0: the failure is survived there); ``"failure"`` records
+    the failure for the title.
+    """
+    from modarm.assembly import skeleton_anchors
+    from modarm.design.ft_penalty import failure_postures
+    from modarm.design.penalty import make_problem
+    from modarm.errors import RequestError
+
+    if task is None:
+        raise RequestError("--failure needs the task file (give --task)")
+    chain = result_chain(doc, source)
+    if chain.locked.any():
+        raise RequestError(f"{source}: --failure needs a design without locked joints")
+    for j in joints:
+        if not 0 <= j < chain.n:
+            raise RequestError(f"--failure: joint {j + 1} out of range 1..{chain.n}")
+    for j, a in zip(joints, angles):
+        lo, hi = chain.q_min[j], chain.q_max[j]
+        if not lo - 1e-9 <= a <= hi + 1e-9:
+            raise RequestError(f"--failure: joint {j + 1} cannot freeze at "
+                               f"{math.degrees(a):.4g} deg, outside its range "
+                               f"[{math.degrees(lo):.4g}, {math.degrees(hi):.4g}]")
+    assembly = result_assembly(doc, source)
+    if assembly is not None:
+        idx, local = skeleton_anchors(assembly, task.catalog, chain.world_T_base, chain=chain)
+    else:
+        idx, local = np.arange(chain.n + 1), np.zeros((chain.n + 1, 3))
+    q0 = np.full((len(task.points), chain.n), np.nan)
+    for e in posture_entries(doc):
+        if 1 <= e["point"] <= len(task.points):
+            q0[e["point"] - 1] = posture_q(doc, chain, e["point"])[0]
+    q, score = failure_postures(chain, (idx, local), make_problem(task), q0, joints, angles)
+    out = dict(doc)
+    out["postures"] = [{"point": p + 1, "theta_deg": np.degrees(q[p]).tolist(),
+                        "penalty": float(score[p])} for p in range(len(task.points))]
+    out["failure"] = {"joints": [j + 1 for j in joints],
+                      "angles_deg": [math.degrees(a) for a in angles],
+                      "survived": [bool(s == 0.0) for s in score]}
+    return out
+
+
 # --------------------------------------------------------------------------------------
 # geometry (NumPy only)
 # --------------------------------------------------------------------------------------
@@ -376,7 +443,15 @@ def _title(doc, assembly) -> str:
         bits.append(f"{doc['evaluations']:,} evaluations")
     if "seed" in doc:
         bits.append(f"seed {doc['seed']}")
-    return head + (" (" + ", ".join(bits) + ")" if bits else "")
+    out = head + (" (" + ", ".join(bits) + ")" if bits else "")
+    fail = doc.get("failure")
+    if isinstance(fail, dict) and "joints" in fail:
+        what = ", ".join(f"joint {j} frozen at {a:.4g} deg"
+                         for j, a in zip(fail["joints"], fail.get("angles_deg", [])))
+        ok = fail.get("survived", [])
+        out += (f"\nROD postures, {what}: survived at {sum(ok)} of {len(ok)} task points"
+                if ok else f"\nROD postures, {what}")
+    return out
 
 
 def draw_design(result: dict, task=None, point: int = 1, ax=None, *, elev: float = 18.0,
@@ -477,7 +552,7 @@ def figure_design(result: dict, task=None, point: int | None = None):
 
 
 def render_design(result_path, out_png, point: int | None = None, task=None,
-                  dpi: int = 110) -> Path:
+                  dpi: int = 110, failure=None) -> Path:
     """Read a result file and write its picture as PNG.
 
     Parameters
@@ -491,6 +566,9 @@ def render_design(result_path, out_png, point: int | None = None, task=None,
     task : path or Task, optional
         Default: the result's ``inputs.task``.
     dpi : int
+    failure : (joints, angles) or None
+        Draw the ROD postures for this failure (0-based joints, radians; see
+        :func:`failure_result`) instead of the design's own postures.
 
     Returns
     -------
@@ -499,6 +577,8 @@ def render_design(result_path, out_png, point: int | None = None, task=None,
     doc = load_result(result_path)
     check_result(doc, str(result_path))
     t = resolve_task(doc, result_path, task)
+    if failure is not None:
+        doc = failure_result(doc, t, failure[0], failure[1], str(result_path))
     fig = figure_design(doc, t, point)
     out = Path(out_png)
     out.parent.mkdir(parents=True, exist_ok=True)

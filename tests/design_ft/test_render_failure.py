@@ -1,0 +1,80 @@
+"""``modarm render --failure J:ANGLE``: the ROD postures of a design for one failure."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from modarm.assembly import parse_assembly, to_dh
+from modarm.cli import main
+from modarm.errors import RequestError
+from modarm.export.results import assembly_to_list, chain_to_dict, write_json_atomic
+from modarm.kinematics.reference import fk_ref
+from modarm.render.robot import failure_result, parse_failure
+from modarm.task import load_task
+
+ROOT = Path(__file__).resolve().parents[2]
+TASK = ROOT / "examples" / "ft-task.toml"
+#: an 8-DOF design of the example task (found by modarm design --fault-tolerance 1)
+FT_DESIGN = "12/0/1 8/4/1 1/6/3 4/1/3 6/4/3 9/6/W"
+
+
+@pytest.fixture(scope="module")
+def task():
+    return load_task(TASK)
+
+
+def _result(task, spec):
+    from modarm.design.penalty import PenaltyModel
+
+    a = parse_assembly(spec)
+    bd = PenaltyModel(task).breakdown(a)
+    chain = to_dh(a, task.catalog, task.options.world_T_base)
+    post = [{"point": k + 1, "theta_deg": np.degrees(bd.q[k]).tolist(), "penalty": 0.0}
+            for k in range(len(task.points))]
+    return {"schema": "modarm.design/1", "success": bool(bd.total == 0), "penalty": bd.total,
+            "inputs": {"task": str(TASK)}, "assembly": assembly_to_list(a),
+            **chain_to_dict(chain), "postures": post}
+
+
+def test_parse_failure():
+    j, a = parse_failure("2:30,7:-150")
+    assert j == [1, 6]
+    np.testing.assert_allclose(a, np.radians([30, -150]))
+    for bad in ("2", "x:3", "2:nan"):
+        with pytest.raises(RequestError):
+            parse_failure(bad)
+
+
+def test_failure_postures_freeze_the_joint_and_reach(task):
+    """Every ROD posture keeps the frozen joint at its angle; where survived it reaches the
+    task pose (independent NumPy FK) within the task's tolerances."""
+    doc = _result(task, FT_DESIGN)
+    out = failure_result(doc, task, [6], [math.radians(150.0)])
+    chain = to_dh(parse_assembly(FT_DESIGN), task.catalog, task.options.world_T_base)
+    assert out["failure"]["joints"] == [7]
+    for e, tp, ok in zip(out["postures"], task.points, out["failure"]["survived"]):
+        q = np.radians(e["theta_deg"])
+        assert q[6] == pytest.approx(math.radians(150.0))
+        T = fk_ref(chain, q)
+        if ok:
+            assert np.linalg.norm(T[:3, 3] - tp.world_T_point[:3, 3]) < 1e-3
+    assert all(out["failure"]["survived"])  # the design is 1-fault tolerant
+
+
+def test_failure_outside_range_is_refused(task):
+    doc = _result(task, FT_DESIGN)
+    with pytest.raises(RequestError, match="outside its range"):
+        failure_result(doc, task, [0], [math.radians(170.0)])
+
+
+def test_cli_render_failure(tmp_path, task, capsys):
+    res = tmp_path / "r.json"
+    write_json_atomic(res, _result(task, FT_DESIGN))
+    png = tmp_path / "f.png"
+    assert main(["render", str(res), "--failure", "1:150", "-o", str(png)]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["render", str(res), "--failure", "1", "-o", str(png)]) == 2
