@@ -99,31 +99,34 @@ def module_skeleton(doc, catalog, world_T_base, q_deg):
     return np.array(pts), M
 
 
-def box_sdf(p, center, angles_deg, size):
-    B = _pose(center, angles_deg)
-    x = (np.linalg.inv(B) @ np.append(p, 1.0))[:3]
-    d = np.abs(x) - 0.5 * np.asarray(size)
-    return np.linalg.norm(np.maximum(d, 0)) + min(d.max(), 0.0)
+def box_sdf(p, box):
+    """Signed distance of points p (..., 3) to a task box (own implementation)."""
+    B = _pose(box.center, box.rotation_deg)
+    R, c = B[:3, :3], B[:3, 3]
+    x = (np.asarray(p) - c) @ R  # box coordinates
+    d = np.abs(x) - 0.5 * np.asarray(box.size)
+    return np.linalg.norm(np.maximum(d, 0), axis=-1) + np.minimum(d.max(-1), 0.0)
 
 
 def max_penetration(points, obstacles):
     """Deepest point of the polyline inside any box (dense sampling, then golden section)."""
     worst = 0.0
+    ts = np.linspace(0, 1, 401)
+    g = (math.sqrt(5) - 1) / 2
     for p0, p1 in zip(points[:-1], points[1:]):
         for b in obstacles:
-            f = lambda t: box_sdf(p0 + t * (p1 - p0), b.center, b.rotation_deg, b.size)  # noqa
-            ts = np.linspace(0, 1, 401)
-            vals = [f(t) for t in ts]
+            vals = box_sdf(p0 + ts[:, None] * (p1 - p0), b)
             i = int(np.argmin(vals))
             lo, hi = ts[max(i - 1, 0)], ts[min(i + 1, len(ts) - 1)]
-            g = (math.sqrt(5) - 1) / 2
             for _ in range(60):
                 a, c = hi - g * (hi - lo), lo + g * (hi - lo)
-                if f(a) < f(c):
+                fa, fc = box_sdf(p0 + a * (p1 - p0), b), box_sdf(p0 + c * (p1 - p0), b)
+                if fa < fc:
                     hi = c
                 else:
                     lo = a
-            worst = max(worst, -min(vals[i], f(0.5 * (lo + hi))))
+            t = 0.5 * (lo + hi)
+            worst = max(worst, -min(vals[i], box_sdf(p0 + t * (p1 - p0), b)))
     return worst
 
 

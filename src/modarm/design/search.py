@@ -1,11 +1,12 @@
 """Design search: simulated annealing over assemblies guided by the penalty (paper Sec. 2).
 
-The search is a sequence of independent annealing **chains** (restarts). Chain ``i`` starts from
-a random valid assembly drawn from ``np.random.default_rng([seed, i])``, anneals with the
-neighbour moves of :mod:`modarm.design.moves` on P_conf (:mod:`modarm.design.penalty`) and
-ends at zero penalty, when frozen, or after its share of the budget (``chain_budget``). The
-next chain starts when one ends without a solution, until one succeeds or the total budget is
-spent. The answer is the **lowest-index chain that succeeds** (else the best design seen) and
+The search is a sequence of independent annealing **chains**. Chain ``i`` starts from a random
+valid assembly drawn from ``np.random.default_rng([seed, i])``, anneals with the neighbour
+moves of :mod:`modarm.design.moves` on the log of P_conf (:mod:`modarm.design.penalty`),
+restarts from its best assembly plus a small random kick whenever it freezes, and ends at zero
+penalty, with no restarts left, or after its share of the budget (``chain_budget``); see
+:class:`SearchOptions`. The next chain starts when one ends without a solution, until one
+succeeds or the total budget is spent. The answer is the **lowest-index chain that succeeds** (else the best design seen) and
 the evaluations are those of chains ``0..i`` as if run one after another, so the result for a
 seed is the same whatever ``workers``: with ``workers > 1`` later chains merely run
 speculatively in other processes (and a chain whose true share turns out smaller than the one it
@@ -36,17 +37,31 @@ from modarm.errors import RequestError
 
 @dataclass(frozen=True)
 class SearchOptions:
-    """Tuning of the annealing chains (defaults chosen on the Fig. 4 task)."""
+    """Tuning of the annealing chains (defaults chosen on the paper's Fig. 4 task).
 
-    chain_budget: int = 1500
+    The annealer works on ``F = log(P_conf + tol_pos)`` (``log_scale``), so that the
+    temperature means the same at every scale of the penalty: at ``T = 1`` a trial that
+    doubles a small penalty is accepted with probability about 1/2, at ``T = 0.1`` about 0.1%.
+    A chain cools geometrically (``alpha`` per trial) from ``t0`` (``None``: estimated from the
+    initial spread of penalties, ``chi0``, ``n_t0``); when frozen (``patience`` rejections in a
+    row below ``frozen_fraction * t0``) it restarts, up to ``restarts`` times, from its best
+    assembly kicked by ``kick`` random moves (iterated local search; ``kick=0``: from the best
+    itself), reheated to ``reheat * t0``. A chain ends at zero penalty, after ``chain_budget``
+    evaluations, or frozen with no restarts left; then the next chain starts afresh.
+    ``tries_unseen`` neighbour draws are made to find an assembly the chain has not evaluated.
+    """
+
+    chain_budget: int = 4000
     alpha: float = 0.995
-    patience: int = 60
-    frozen_fraction: float = 0.05
+    t0: float | None = 1.0
+    patience: int = 30
+    frozen_fraction: float = 0.1
+    restarts: int = 20
+    kick: int = 3
+    reheat: float = 0.5
     n_t0: int = 6
     chi0: float = 0.5
     tries_unseen: int = 8
-    restarts: int = 0
-    reheat: float = 0.3
     log_scale: bool = True
     settings: Settings = field(default_factory=Settings)
 
@@ -179,21 +194,31 @@ def run_chain(task, seed: int, index: int, budget: int, options: SearchOptions =
             b = space.neighbour(a, r)
         return b
 
-    callback = None
-    if progress is not None:
-        def callback(info):
+    best_x = []
+
+    def callback(info):
+        best_x[:] = [info["best_x"]]
+        if progress is not None:
             progress({"chain": index, "evaluations": model.evaluations,
                       "best": obj.penalty_of(info["best_x"]),
                       "current": obj.penalty_of(info["x"]), "temperature": info["temperature"]})
-            return False
+        return False
+
+    def restart(r):
+        """Iterated local search: the best so far, kicked by ``options.kick`` random moves."""
+        a = best_x[0]
+        for _ in range(options.kick):
+            a = space.neighbour(a, r)
+        return a
 
     res: AnnealResult = anneal(obj, space.random(rng), neighbour, rng=rng,
                                budget=20 * options.chain_budget + 100, schedule=Geometric(options.alpha),
-                               patience=options.patience,
+                               patience=options.patience, t0=options.t0,
                                frozen_fraction=options.frozen_fraction, n_t0=options.n_t0,
                                chi0=options.chi0, callback=callback, bounded=True,
                                stop_at=-math.inf if options.log_scale else 0.0,
-                               restarts=options.restarts, reheat=options.reheat)
+                               restarts=options.restarts, reheat=options.reheat,
+                               restart=restart if options.kick > 0 else None)
     bd = model.breakdown(res.x)  # a cache hit: the best value is always a full evaluation
     hist = {"evaluation": list(obj.counts), "fun": list(obj.values),
             "temperature": list(res.history["temperature"])}
