@@ -31,8 +31,8 @@ failure is survived.
 
 Speed: one numba call per assembly solves every ROD and frozen angle of every point. The
 angles of a joint are swept outwards from the fault-free posture's angle, each ROD IK starting
-from the neighbouring angle's solution (continuation); only when that fails do ``n_starts``
-fixed starts run. With a finite ``bound`` the sweep stops as soon as the partial sum reaches it
+from the neighbouring angle's solution (continuation); only when that fails do the fault-free posture and then
+``n_starts`` fixed starts run. With a finite ``bound`` the sweep stops as soon as the partial sum reaches it
 (the annealer's early rejection).
 
 Confirmation: a zero ``P_ft`` on the search grid is necessary, not sufficient;
@@ -368,12 +368,14 @@ def ft_kernel(params, q_min, q_max, base, tool, anchor_idx, anchor_local, target
                 best = _score(params, ca, sa, locked, locked_q, base, tool, anchor_idx,
                               anchor_local, Tt, boxes_T, boxes_half, radius, rtol, tol_pos,
                               tol_rot, char_length, qb, F, T, Rerr, e, pts, raw)
-                s = 0
+                s = -1 if (w >= 0 and okA[w]) else 0
                 while best > 0.0 and s < S:
                     m = 0
                     for i in range(n):
                         if not locked[i]:
-                            if math.isinf(lo[m]) or math.isinf(hi[m]):
+                            if s < 0:  # the continuation failed: the fault-free posture
+                                q0[m] = postures[p, i]
+                            elif math.isinf(lo[m]) or math.isinf(hi[m]):
                                 q0[m] = -math.pi + 2.0 * math.pi * unit_starts[s, i]
                             else:
                                 q0[m] = lo[m] + (hi[m] - lo[m]) * unit_starts[s, i]
