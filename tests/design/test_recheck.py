@@ -14,7 +14,7 @@ import pytest
 
 from modarm.cli import main
 
-SEEDS = (1, 7)
+SEEDS = (1, 2, 3)  # not chosen for speed: the first three seeds
 
 
 def _rx(a):

@@ -11,13 +11,21 @@ CLAIM_SEEDS = (1, 2, 3, 4, 5)
 PAPER_EVALUATIONS = 2700
 
 
-def claim_fig4_solved() -> Claim:
-    from modarm.data import paper_fig4_path
+def _design(task, seed):
     from modarm.design.search import design
+
+    return design(task, seed=seed, budget=20_000)
+
+
+def claim_fig4_solved() -> Claim:
+    from concurrent.futures import ProcessPoolExecutor
+
+    from modarm.data import paper_fig4_path
     from modarm.task import load_task
 
     task = load_task(paper_fig4_path())
-    results = [design(task, seed=s, budget=20_000) for s in CLAIM_SEEDS]
+    with ProcessPoolExecutor(2) as ex:  # independent seeds, two at a time (~30 s)
+        results = list(ex.map(_design, [task] * len(CLAIM_SEEDS), CLAIM_SEEDS))
     solved = sum(r.success for r in results)
     ev = [r.evaluations for r in results]
     med = float(np.median(ev))
