@@ -69,13 +69,13 @@ def main() -> None:
             results = ex.map(_one, work)
             for r in results:
                 rows.append(r)
-                print(f"{r[0]:>4}  {str(r[1]):>6}  {r[2]:>6}  {r[3]:>6}  {r[4]:>6}  {r[5]:>7.1f}  "
+                print(f"{r[0]:>4}  {r[1]!s:>6}  {r[2]:>6}  {r[3]:>6}  {r[4]:>6}  {r[5]:>7.1f}  "
                       f"{r[6]}", flush=True)
     else:
         for w in work:
             r = _one(w)
             rows.append(r)
-            print(f"{r[0]:>4}  {str(r[1]):>6}  {r[2]:>6}  {r[3]:>6}  {r[4]:>6}  {r[5]:>7.1f}  "
+            print(f"{r[0]:>4}  {r[1]!s:>6}  {r[2]:>6}  {r[3]:>6}  {r[4]:>6}  {r[5]:>7.1f}  "
                   f"{r[6]}", flush=True)
     total_wall = time.perf_counter() - t_all
     solved = [r for r in rows if r[1]]

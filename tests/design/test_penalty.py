@@ -7,9 +7,17 @@ import pytest
 
 from modarm.assembly import parse_assembly
 from modarm.design import _kernels as K
-from modarm.design.penalty import (PenaltyModel, Settings, isotropy_measure, isotropy_penalty,
-                                   limit_penalty, make_problem, obstacle_penalty,
-                                   posture_terms_ref, reach_penalty)
+from modarm.design.penalty import (
+    PenaltyModel,
+    Settings,
+    isotropy_measure,
+    isotropy_penalty,
+    limit_penalty,
+    make_problem,
+    obstacle_penalty,
+    posture_terms_ref,
+    reach_penalty,
+)
 from modarm.geometry.boxes import TOUCH_RTOL
 from modarm.geometry.rotations import pose_matrix
 

@@ -6,6 +6,7 @@ the task's catalog), its own box signed distance and its own Jacobian and isotro
 The full 20-seed run is ``benchmarks/design.py``.
 """
 
+import itertools
 import json
 import math
 
@@ -113,7 +114,7 @@ def max_penetration(points, obstacles):
     worst = 0.0
     ts = np.linspace(0, 1, 401)
     g = (math.sqrt(5) - 1) / 2
-    for p0, p1 in zip(points[:-1], points[1:]):
+    for p0, p1 in itertools.pairwise(points):
         for b in obstacles:
             vals = box_sdf(p0 + ts[:, None] * (p1 - p0), b)
             i = int(np.argmin(vals))

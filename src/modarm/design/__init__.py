@@ -26,7 +26,27 @@ _NAMES = {
     "run_chain": "search",
 }
 
-__all__ = sorted(_NAMES)
+__all__ = [
+    "REQUIREMENTS",
+    "AnnealResult",
+    "Breakdown",
+    "DesignResult",
+    "Geometric",
+    "MoveSpace",
+    "PenaltyModel",
+    "SearchOptions",
+    "Settings",
+    "StopAnnealing",
+    "anneal",
+    "assembly_penalty",
+    "design",
+    "isotropy_measure",
+    "isotropy_penalty",
+    "limit_penalty",
+    "obstacle_penalty",
+    "reach_penalty",
+    "run_chain",
+]
 
 
 def __getattr__(name):

@@ -22,9 +22,15 @@ import numpy as np
 from numba import njit
 
 from modarm.geometry._kernels import skeleton_penetration_posture
-from modarm.kinematics._kernels import (frames_into, ik_solve_one, isotropy_one,
-                                        jacobian_into, pose_error_into, project_angle,
-                                        tool_into)
+from modarm.kinematics._kernels import (
+    frames_into,
+    ik_solve_one,
+    isotropy_one,
+    jacobian_into,
+    pose_error_into,
+    project_angle,
+    tool_into,
+)
 
 #: indices of the four requirement terms in a breakdown row
 REACH, LIMITS, OBSTACLES, ISOTROPY = 0, 1, 2, 3

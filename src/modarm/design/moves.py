@@ -41,7 +41,7 @@ class MoveSpace:
     joints: tuple[tuple[int, ...], ...]
 
     @classmethod
-    def for_task(cls, task) -> "MoveSpace":
+    def for_task(cls, task) -> MoveSpace:
         cat = task.catalog
         if task.dims != 3 or not cat.wrists:
             raise RequestError(f"{task.source}: design search needs a 3-D task with a wrist module")

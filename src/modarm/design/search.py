@@ -147,18 +147,23 @@ class _Objective:
 
     def __call__(self, a, bound=math.inf):
         eps = self.log_eps
-        if eps is not None:  # F = log(P + eps); P == 0 -> -inf (the stop)
-            bound = math.inf if bound == math.inf else max(math.exp(bound) - eps, 0.0)
-        f = self._penalty(a, bound)
         if eps is None:
-            return f
-        return -math.inf if f == 0.0 else math.log(f + eps)
+            return self._penalty(a, bound)
+        # F = log(P + eps); P == 0 -> -inf (the stop)
+        p_bound = math.inf if bound == math.inf else max(math.exp(bound) - eps, 0.0)
+        f = self._penalty(a, p_bound)
+        if f == 0.0:
+            return -math.inf
+        F = math.log(f + eps)
+        if a not in self.model._cache:  # a lower bound: keep it >= bound despite rounding
+            F = max(F, bound)
+        return F
 
     def _penalty(self, a, bound):
         m = self.model
-        if a not in m._cache and not (a in m._bounds and m._bounds[a] >= bound):
-            if m.evaluations >= self.budget:
-                raise StopAnnealing()
+        known = a in m._cache or (a in m._bounds and m._bounds[a] >= bound)
+        if not known and m.evaluations >= self.budget:
+            raise StopAnnealing()
         f = m(a, bound)
         self.counts.append(m.evaluations)
         self.values.append(f)
