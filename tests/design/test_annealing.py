@@ -122,3 +122,17 @@ def test_callback_interrupts():
     res = anneal(lambda x: 1.0 + quadratic(x), (0, 0, 0, 0, 0), step, rng=0, budget=1000,
                  callback=lambda info: info["nit"] >= 5)
     assert res.message == "interrupted" and res.nit == 5 and STATUS[res.status] == res.message
+
+
+def test_ctrl_c_in_the_objective_keeps_the_best():
+    calls = {"n": 0}
+
+    def f(x):
+        calls["n"] += 1
+        if calls["n"] == 40:
+            raise KeyboardInterrupt
+        return 1.0 + quadratic(x)
+
+    res = anneal(f, (9, 9, 9, 9, 9), step, rng=0, budget=1000)
+    assert res.message == "interrupted" and not res.success
+    assert res.nfev == 39 and res.fun == min(res.history["fun"])

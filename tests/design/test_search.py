@@ -103,3 +103,20 @@ def test_cli_unreachable_task_fails_with_a_reason(unreachable_path, tmp_path, ca
 def test_bad_budget_is_a_user_error(fig4_path, capsys):
     assert main(["design", str(fig4_path), "--budget", "0", "--quiet"]) == 2
     assert "budget" in capsys.readouterr().err
+
+
+def test_progress_line_without_a_terminal():
+    import io
+
+    from modarm.design.commands import Progress
+
+    buf = io.StringIO()
+    p = Progress(100, stream=buf, interval=3600.0)
+    info = {"evaluations": 5, "best": 0.25, "temperature": 0.5, "chain": 0}
+    p(info)
+    p({**info, "evaluations": 6})  # within the interval: no new line
+    p.close()
+    lines = buf.getvalue().splitlines()
+    assert len(lines) == 1 and "\r" not in buf.getvalue()
+    assert "evaluations      5/100" in lines[0] and "best penalty 0.25" in lines[0]
+    assert "temperature 0.5" in lines[0]

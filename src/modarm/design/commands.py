@@ -124,6 +124,8 @@ def result_payload(result, task, inputs: dict) -> dict:
                       "angle_deg": task.options.tolerance_angle_deg},
         "breakdown": per_point,
         "failures": bd.failures(),
+        "annealing": {"objective": result.objective,
+                      "temperature": "of the objective (history.temperature)"},
         "history": {"evaluation": h["evaluation"], "current": h["current"],
                     "best": h["best"], "temperature": h["temperature"], "chain": h["chain"]},
     }

@@ -112,6 +112,8 @@ class DesignResult:
         Per evaluation over the counted chains: ``"evaluation"`` (running count), ``"fun"``,
         ``"current"``, ``"best"`` (over all chains so far), ``"temperature"``, ``"chain"``.
     wall_s : float
+    objective : str
+        What the annealer minimised (its temperatures refer to it).
     """
 
     success: bool
@@ -128,6 +130,7 @@ class DesignResult:
     history: dict
     wall_s: float
     workers: int = 1
+    objective: str = "log(P_conf + tolerance_position)"
 
     @property
     def postures(self) -> np.ndarray:
@@ -310,7 +313,8 @@ def design(task, *, seed: int = 0, budget: int = 20_000, workers: int = 1,
     except KeyboardInterrupt:
         interrupted = True
     wall = time.perf_counter() - t_start
-    return _assemble(task, seed, budget, done, interrupted, wall, workers)
+    res = _assemble(task, seed, budget, done, interrupted, wall, workers)
+    return res if options.log_scale else replace(res, objective="P_conf")
 
 
 def _best_so_far(done) -> float:
