@@ -17,7 +17,7 @@ results identical to the baseline; the script says so. Target: speed-up >= 1.7 o
 
 Usage::
 
-    python benchmarks/scale.py [--seeds 8] [--budget 400] [--grid 61] [--block 64] [--repeat 1]
+    python benchmarks/scale.py [--seeds 8] [--budget 400] [--grid 101] [--block 64] [--repeat 1]
 """
 
 from __future__ import annotations
@@ -148,11 +148,13 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", type=int, default=8, help="seeds per task (default 8)")
     ap.add_argument("--budget", type=int, default=400, help="evaluations per job (400)")
-    ap.add_argument("--grid", type=int, default=61, help="FTWS samples per axis (61)")
+    ap.add_argument("--grid", type=int, default=101, help="FTWS samples per axis (101)")
     ap.add_argument("--block", type=int, default=64, help="FTWS samples per block (64)")
     ap.add_argument("--repeat", type=int, default=1,
                     help="runs per configuration, the fastest counts (default 1)")
     ap.add_argument("--no-dask", action="store_true", help="skip the Dask configuration")
+    ap.add_argument("--only", choices=("sweep", "ftws"), default=None,
+                    help="run one of the two benchmarks only")
     args = ap.parse_args(argv)
     configs = CONFIGS
     if args.no_dask:
@@ -166,19 +168,22 @@ def main(argv=None) -> int:
             configs = CONFIGS[:2]
     print(f"cores: {os.cpu_count()}, load average before: {load()}")
     seeds = list(range(1, args.seeds + 1))
-    srows = bench_sweep(seeds, args.budget, configs, args.repeat)
     head = ["executor", "start-up s", "compute s", "speed-up", "same results"]
-    print(table(f"\nDesign sweep: 2 tasks x {args.seeds} seeds, budget {args.budget} "
+    srows = frows = []
+    if args.only != "ftws":
+        srows = bench_sweep(seeds, args.budget, configs, args.repeat)
+        print(table(f"\nDesign sweep: 2 tasks x {args.seeds} seeds, budget {args.budget} "
                 f"(best of {args.repeat})", head + ["sum of job s", "jobs done"],
                 [[n, f"{w - c:.1f}", f"{c:.1f}", f"{s:.2f}x", "yes" if ok else "NO",
                   f"{j:.1f}", str(d)] for n, w, c, s, ok, j, d in srows]))
-    frows, npts, agree, label = bench_ftws(args.grid, args.block, configs, args.repeat)
-    print(table(f"\nFTWS, Table 3 template, order 1: {args.grid} x {args.grid} = {npts} "
-                f"samples {label} (best of {args.repeat})",
-                head + ["points/s"],
-                [[n, f"{w - c:.1f}", f"{c:.1f}", f"{s:.2f}x", "yes" if ok else "NO",
-                  f"{p:.0f}"] for n, w, c, s, ok, p in frows]))
-    print(f"(FTWS samples agreeing with the analytic Table 3 region: {100 * agree:.1f}%)")
+    if args.only != "sweep":
+        frows, npts, agree, label = bench_ftws(args.grid, args.block, configs, args.repeat)
+        print(table(f"\nFTWS, Table 3 template, order 1: {args.grid} x {args.grid} = {npts} "
+                    f"samples {label} (best of {args.repeat})",
+                    head + ["points/s"],
+                    [[n, f"{w - c:.1f}", f"{c:.1f}", f"{s:.2f}x", "yes" if ok else "NO",
+                      f"{p:.0f}"] for n, w, c, s, ok, p in frows]))
+        print(f"(FTWS samples agreeing with the analytic Table 3 region: {100 * agree:.1f}%)")
     print(f"\nload average after: {load()}; target speed-up >= 1.70x on 2 cores")
     ok = all(r[3] for r in srows + frows)
     return 0 if ok else 1
