@@ -23,6 +23,9 @@ full evaluation; such a rejected trial's penalty is never reported as a penalty.
 from __future__ import annotations
 
 import math
+import os
+import shutil
+import tempfile
 import time
 from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
@@ -182,11 +185,12 @@ class _Objective:
 
 
 def run_chain(task, seed: int, index: int, budget: int, options: SearchOptions = SearchOptions(),
-              progress=None) -> ChainResult:
+              progress=None, stop_file: str | None = None) -> ChainResult:
     """Run annealing chain ``index`` of the search for ``seed`` with ``budget`` evaluations.
 
     Picklable entry point for worker processes; deterministic in ``(task, seed, index, budget,
-    options)``.
+    options)``. When the file ``stop_file`` appears the chain stops ("interrupted"): the search
+    creates it once an earlier chain has succeeded, so that speculative chains end early.
     """
     rng = np.random.default_rng([int(seed), int(index)])
     space = MoveSpace.for_task(task)
@@ -206,6 +210,8 @@ def run_chain(task, seed: int, index: int, budget: int, options: SearchOptions =
 
     def callback(info):
         best_x[:] = [info["best_x"]]
+        if stop_file is not None and info["nit"] % 10 == 0 and os.path.exists(stop_file):
+            return True
         if progress is not None:
             progress({"chain": index, "evaluations": model.evaluations,
                       "best": obj.penalty_of(info["best_x"]),
@@ -324,6 +330,8 @@ def _best_so_far(done) -> float:
 def _run_parallel(task, seed, budget, options, workers, executor, progress):
     """Speculative parallel chains with sequential accounting (see the module docstring)."""
     own = executor is None
+    stop_dir = tempfile.mkdtemp(prefix="modarm-design-")
+    stop_file = os.path.join(stop_dir, "stop")
     ex = executor or ProcessPoolExecutor(max_workers=workers)
     futures = {}
     done: list[ChainResult] = []
@@ -334,7 +342,7 @@ def _run_parallel(task, seed, budget, options, workers, executor, progress):
         while used < budget:
             while len(futures) < workers:
                 futures[next_index] = ex.submit(run_chain, task, seed, next_index,
-                                                options.chain_budget, options)
+                                                options.chain_budget, options, None, stop_file)
                 next_index += 1
             i = len(done)
             r = futures.pop(i).result()
@@ -354,10 +362,13 @@ def _run_parallel(task, seed, budget, options, workers, executor, progress):
     except KeyboardInterrupt:
         interrupted = True
     finally:
+        with open(stop_file, "w"):  # speculative chains still running: stop them
+            pass
         for f in futures.values():
             f.cancel()
         if own:
             ex.shutdown(wait=not interrupted, cancel_futures=True)
+        shutil.rmtree(stop_dir, ignore_errors=True)
     return done, interrupted
 
 
