@@ -33,3 +33,20 @@ def test_foundation_claims_pass():
     rows = [fn() for fn in CLAIMS]
     assert [c.status for c in rows] == ["PASS", "PASS"]
     assert "4,398,046,511,104" in rows[0].measured
+
+
+def test_k_filter_skips_claims_that_cannot_match(monkeypatch, capsys):
+    calls = []
+
+    def claim_table2():
+        """Table 1 -> Table 2."""
+        calls.append("t2")
+        return Claim("Table 1 -> Table 2", "x", "x", True)
+
+    def claim_slow():
+        calls.append("slow")
+        return Claim("Sec. 2.4 slow", "x", "x", True)
+
+    monkeypatch.setattr(reproduce, "collect", lambda modules=None: [claim_table2, claim_slow])
+    assert reproduce.run(types.SimpleNamespace(match="table 2")) == 0
+    assert calls == ["t2"] and "Table 1 -> Table 2" in capsys.readouterr().out

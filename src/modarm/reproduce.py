@@ -57,18 +57,28 @@ def collect(modules=CLAIM_MODULES):
     return fns
 
 
+def _may_match(fn, text: str) -> bool:
+    """Whether a claim function could produce a row matching ``text`` (name, docstring, module)."""
+    hay = " ".join(str(x) for x in (getattr(fn, "__name__", ""), getattr(fn, "__doc__", ""),
+                                    getattr(fn, "__module__", "")))
+    squash = lambda t: "".join(c for c in t.lower() if c.isalnum())  # noqa: E731
+    return squash(text) in squash(hay)
+
+
 def register(sub) -> None:
     p = sub.add_parser("reproduce", help="check the paper's claims now (exit 1 if any fails)",
                        description="Measure each of the paper's claims that modarm reproduces "
                                    "and print paper value, measured value and pass/fail.")
     p.add_argument("-k", dest="match", default=None,
-                   help="only claims whose name contains this text")
+                   help="only claims whose name (or function, docstring) contains this text")
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
     rows = []
     for fn in collect():
+        if args.match and not _may_match(fn, args.match):
+            continue  # do not pay for a claim that cannot match
         t0 = time.perf_counter()
         try:
             claim = fn()

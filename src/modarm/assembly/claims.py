@@ -15,6 +15,7 @@ def _fig4_task():
 
 
 def claim_eq6() -> Claim:
+    """Eq. 6: the Fig. 4 task's assembly space has 16^5 4^3 2 1 8^5 members."""
     from modarm.assembly.space import eq6_configurations
 
     n = eq6_configurations(_fig4_task()).total
@@ -23,6 +24,7 @@ def claim_eq6() -> Claim:
 
 
 def claim_table2() -> Claim:
+    """Table 1 -> Table 2: the 7-DOF design's D-H parameters."""
     from modarm.assembly import parse_assembly, to_dh
 
     chain = to_dh(parse_assembly("10/4/1 14/4/3 3/3/0 12/6/3 14/0/W"), _fig4_task().catalog)
