@@ -7,8 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from modarm.design.ft_penalty import (FTSettings, fault_joint_sets, frozen_angles, ft_penalty,
-                                      rod_score_ref)
+from modarm.design.ft_penalty import (
+    FTSettings,
+    fault_joint_sets,
+    frozen_angles,
+    ft_penalty,
+    rod_score_ref,
+)
 from modarm.design.penalty import Problem
 from modarm.errors import RequestError
 from modarm.faults.robots import template_8dof
@@ -83,7 +88,7 @@ def test_kernel_score_matches_numpy_reference():
     assert res.complete
     for p in range(3):
         joints = res.worst_joints[p]
-        ref, reach, obs = rod_score_ref(chain, anchors, T[p], joints, res.worst_angles[p],
+        ref, _, _ = rod_score_ref(chain, anchors, T[p], joints, res.worst_angles[p],
                                         res.worst_q[p], TOL_P, TOL_R, 1.0, pr.boxes_T,
                                         pr.boxes_half)
         assert min(ref, 1.0) == pytest.approx(res.worst_score[p], abs=1e-9)

@@ -32,6 +32,16 @@ def register(sub) -> None:
     p.add_argument("-o", "--output", default=DEFAULT_OUTPUT,
                    help=f"result file, modarm.design/1 JSON (default {DEFAULT_OUTPUT})")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--fault-tolerance", type=int, default=None, metavar="K",
+                   help="require k-fault tolerance at every task point: any K joints frozen, "
+                        "the rest still meet the task (default: the task's option, else 0)")
+    p.add_argument("--ft-mode", choices=("general", "task"), default=None,
+                   help="general: frozen at any angle in the joint's range (paper Secs. 3-4); "
+                        "task: at any angle the fault-free motion through the task points "
+                        "passes through (Sec. 5) (default: the task's option, else general)")
+    p.add_argument("--max-dof", type=int, default=None, metavar="N",
+                   help="let the DOF grow up to N (default with fault tolerance: dof + 2K "
+                        "general, dof + K task; without: the task's dof)")
     p.set_defaults(run=run)
 
 
@@ -123,7 +133,8 @@ def result_payload(result, task, inputs: dict) -> dict:
         "tolerance": {"position": task.options.tolerance_position,
                       "angle_deg": task.options.tolerance_angle_deg},
         "breakdown": per_point,
-        "failures": bd.failures(),
+        "failures": bd.failures() + ft_failures(getattr(result, "fault_tolerance", None)),
+        "fault_tolerance": getattr(result, "fault_tolerance", None),
         "annealing": {"objective": result.objective,
                       "temperature": "of the objective (history.temperature)"},
         "history": {"evaluation": h["evaluation"], "current": h["current"],
@@ -131,22 +142,79 @@ def result_payload(result, task, inputs: dict) -> dict:
     }
 
 
+def ft_failures(summary: dict | None) -> list[str]:
+    """One phrase per task point that a design's fault tolerance record marks as failing."""
+    out = []
+    for p in (summary or {}).get("points", []):
+        if p["fault_tolerant"]:
+            continue
+        wf = p.get("worst_failure")
+        what = ("; ".join(f"joint {j} frozen at {a:.1f} deg"
+                          for j, a in zip(wf["joints"], wf["angles_deg"]))
+                if wf else "the fault-free posture does not reach the point")
+        out.append(f"point {p['point']}: fault tolerance ({what}; score {p['score']:.3g})")
+    if summary and not out and not summary.get("confirmed"):
+        out.append("fault tolerance: not confirmed by the dense check")
+    return out
+
+
+def ft_table(summary: dict) -> str:
+    """Per task point: fault tolerant or not, the worst failure, its score and margin."""
+    lines = [f"{'point':>5}  {'tolerant':>8}  {'worst failure':>28}  {'score':>9}  {'margin':>8}"]
+    for p in summary["points"]:
+        wf = p.get("worst_failure")
+        what = (", ".join(f"joint {j} at {a:.1f} deg" for j, a in zip(wf["joints"],
+                                                                       wf["angles_deg"]))
+                if wf else "-")
+        sc = "-" if p["score"] is None else f"{p['score']:.3g}"
+        mg = "-" if p["margin"] is None else f"{p['margin']:.3g}"
+        lines.append(f"{p['point']:>5}  {'yes' if p['fault_tolerant'] else 'NO':>8}  "
+                     f"{what:>28}  {sc:>9}  {mg:>8}")
+    return "\n".join(lines)
+
+
+def task_with_fault_tolerance(task, order, mode):
+    """The task with the command line's fault tolerance options applied (validated)."""
+    import dataclasses
+
+    from modarm.errors import RequestError
+
+    o = task.options
+    k = o.fault_tolerance if order is None else int(order)
+    if k < 0:
+        raise RequestError(f"--fault-tolerance: expected an order k >= 0, got {k}")
+    m = mode or o.fault_tolerance_mode
+    if (k, m) == (o.fault_tolerance, o.fault_tolerance_mode):
+        return task
+    return dataclasses.replace(task, options=dataclasses.replace(
+        o, fault_tolerance=k, fault_tolerance_mode=m))
+
+
 def run(args) -> int:
     from modarm.assembly.tables import format_assembly_table, format_dh_table
-    from modarm.design.search import design
+    from modarm.design.search import SearchOptions, design, max_dof_for
+    from modarm.errors import RequestError
     from modarm.export.results import write_json_atomic
     from modarm.task import load_task
 
-    task = load_task(args.task)
+    task = task_with_fault_tolerance(load_task(args.task), args.fault_tolerance, args.ft_mode)
+    if args.max_dof is not None and args.max_dof < task.dof:
+        raise RequestError(f"--max-dof: expected at least the task's dof {task.dof}, "
+                           f"got {args.max_dof}")
+    options = SearchOptions(max_dof=args.max_dof)
+    max_dof = max_dof_for(task, options)
     progress = None if args.quiet else Progress(args.budget)
     try:
         result = design(task, seed=args.seed, budget=args.budget, workers=args.workers,
-                        progress=progress)
+                        progress=progress, options=options)
     finally:
         if progress is not None:
             progress.close()
     inputs = {"task": str(args.task), "seed": args.seed, "budget": args.budget,
               "workers": args.workers}
+    if task.options.fault_tolerance > 0 or args.max_dof is not None:
+        inputs.update({"fault_tolerance": int(task.options.fault_tolerance),
+                       "ft_mode": task.options.fault_tolerance_mode, "max_dof": max_dof})
     path = write_json_atomic(args.output, result_payload(result, task, inputs))
     status = "solution" if result.success else "no solution"
     print(f"{status}: assembly {result.assembly}  penalty {result.penalty:.4g}  "
@@ -158,9 +226,15 @@ def run(args) -> int:
     print(format_dh_table(result.chain))
     print("\nPenalty per task point")
     print(breakdown_table(result.breakdown))
+    ft = result.fault_tolerance
+    if ft is not None:
+        print(f"\nFault tolerance ({ft['mode']}, order {ft['order']}): achieved order "
+              f"{ft['achieved']} ({'confirmed by the dense check' if ft['confirmed'] else 'not confirmed'}; "
+              f"{ft['n_angles']} frozen angles per joint)")
+        print(ft_table(ft))
     print(f"\nwrote {path}")
     if result.success:
         return 0
-    fails = result.breakdown.failures()
+    fails = result.breakdown.failures() + ft_failures(ft)
     print("not a solution: " + "; ".join(fails), file=sys.stderr)
     return 130 if result.message == "interrupted" else 1

@@ -56,8 +56,14 @@ from modarm.errors import RequestError
 from modarm.geometry._kernels import skeleton_penetration_posture
 from modarm.geometry.boxes import TOUCH_RTOL, skeleton_penetration
 from modarm.geometry.rotations import rotation_error
-from modarm.kinematics._kernels import (alpha_trig, frames_into, ik_solve_one, jacobian_into,
-                                        pose_error_into, tool_into)
+from modarm.kinematics._kernels import (
+    alpha_trig,
+    frames_into,
+    ik_solve_one,
+    jacobian_into,
+    pose_error_into,
+    tool_into,
+)
 from modarm.kinematics.dh import DHChain
 from modarm.kinematics.reference import fk_frames_ref
 
@@ -211,7 +217,7 @@ def _score(params, ca, sa, locked, locked_q, base, tool, anchor_idx, anchor_loca
             for r in range(3):
                 pts[k, r] = Fk[r, 0] * x + Fk[r, 1] * y + Fk[r, 2] * z + Fk[r, 3]
         pen = skeleton_penetration_posture(pts, boxes_T, boxes_half, radius, rtol)
-        if pen != pen:
+        if math.isnan(pen):
             pen = 1e3
     raw[0] = pe
     raw[1] = re
@@ -697,10 +703,11 @@ class FTPenaltyModel:
         from dataclasses import replace as dc_replace
 
         b = self.base
-        if assembly in b._cache:
+        if assembly in b._cache:  # only the fifth term is (re)computed: still an evaluation
             bd = b._cache[assembly]
             done = True
             total = bd.total
+            b.evaluations += 1
         else:
             total = b(assembly, bound)
             done = assembly in b._cache
@@ -742,7 +749,7 @@ class FTPenaltyModel:
     def breakdown(self, assembly):
         """The :class:`~modarm.design.penalty.Breakdown` with ``total`` = P_conf + P_ft."""
         if assembly not in self._cache:
-            tot, _, bd = self._full(assembly, math.inf)
+            _, _, bd = self._full(assembly, math.inf)
             self._cache[assembly] = bd
         return self._cache[assembly]
 
@@ -791,7 +798,6 @@ def failure_postures(chain: DHChain, anchors, problem, postures, joints, angles,
     Kp = problem.targets.shape[0]
     k = len(joints)
     post = np.ascontiguousarray(postures, dtype=float).reshape(Kp, n)
-    reached = np.all(np.isfinite(post), axis=1)
     post = np.where(np.isfinite(post), post, 0.0)
     out_point = np.empty(Kp)
     ws = np.empty(Kp, dtype=np.int64)
@@ -815,3 +821,37 @@ def failure_postures(chain: DHChain, anchors, problem, postures, joints, angles,
     q[:, joints] = angles
     q[:, free] = wq
     return q, out_point
+
+
+def ft_summary(term: FTTerm, confirmed: bool) -> dict:
+    """The design result's ``fault_tolerance`` record (JSON-ready; joints 1-based, degrees).
+
+    ``achieved`` is the order asked when every sampled failure is survived and the dense
+    checks confirmed it (``confirmed``), else 0; per point: ``fault_tolerant``, the term's
+    ``penalty``, the ``worst_failure`` (``joints``, ``angles_deg``) with its ``score`` and the
+    ``margin`` (sigma_min of the worst survived ROD's Jacobian, or minus the worst score).
+    """
+    ok = bool(confirmed and term.complete and term.total == 0.0)
+    points = []
+    for p in range(term.point.shape[0]):
+        js = term.worst_joints[p]
+        ang = term.worst_angles[p]
+        valid = bool(js.size and js[0] >= 0)
+        points.append({
+            "point": p + 1,
+            "fault_tolerant": bool(term.point[p] == 0.0),
+            "penalty": _f(term.point[p]),
+            "worst_failure": ({"joints": [int(j) + 1 for j in js],
+                               "angles_deg": [_f(math.degrees(a)) for a in ang]}
+                              if valid else None),
+            "score": _f(term.worst_score[p]),
+            "margin": _f(term.margin[p]),
+        })
+    return {"order": int(term.order), "mode": term.mode, "achieved": int(term.order) if ok else 0,
+            "confirmed": ok, "n_angles": int(term.n_angles), "penalty": _f(term.total),
+            "points": points}
+
+
+def _f(x) -> float | None:
+    x = float(x)
+    return x if math.isfinite(x) else None

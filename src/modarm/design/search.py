@@ -52,6 +52,13 @@ class SearchOptions:
     itself), reheated to ``reheat * t0``. A chain ends at zero penalty, after ``chain_budget``
     evaluations, or frozen with no restarts left; then the next chain starts afresh.
     ``tries_unseen`` neighbour draws are made to find an assembly the chain has not evaluated.
+
+    Fault tolerance (``task.options.fault_tolerance = k > 0``): the penalty is
+    :class:`modarm.design.ft_penalty.FTPenaltyModel` (P_conf plus the fifth term, zero only
+    after the dense confirmation) with ``ft_settings`` (``None``: its defaults), and the DOF may
+    grow from ``task.dof`` to ``max_dof`` (``None``: ``task.dof + 2k`` in general mode, the
+    paper's two redundant DOFs per order, ``task.dof + k`` in task mode). Without fault
+    tolerance ``max_dof`` also lets the DOF grow; ``None`` keeps it at ``task.dof``.
     """
 
     chain_budget: int = 4000
@@ -67,6 +74,8 @@ class SearchOptions:
     tries_unseen: int = 8
     log_scale: bool = True
     settings: Settings = field(default_factory=Settings)
+    max_dof: int | None = None
+    ft_settings: object = None
 
 
 @dataclass(frozen=True)
@@ -83,6 +92,31 @@ class ChainResult:
     message: str
     t0: float
     history: dict
+    ft: object = None
+
+
+def max_dof_for(task, options: SearchOptions) -> int:
+    """The DOF bound of the search (see :class:`SearchOptions`)."""
+    if options.max_dof is not None:
+        return int(options.max_dof)
+    k = int(task.options.fault_tolerance)
+    if k <= 0:
+        return int(task.dof)
+    return int(task.dof) + (2 * k if task.options.fault_tolerance_mode == "general" else k)
+
+
+def move_space(task, options: SearchOptions) -> MoveSpace:
+    """The neighbour moves of the search (DOF growth up to :func:`max_dof_for`)."""
+    return MoveSpace.for_task(task, max_dof=max_dof_for(task, options))
+
+
+def penalty_model(task, options: SearchOptions):
+    """P_conf of the search: with the fifth term when the task asks for fault tolerance."""
+    if task.options.fault_tolerance > 0:
+        from modarm.design.ft_penalty import FTPenaltyModel
+
+        return FTPenaltyModel(task, options.settings, options.ft_settings)
+    return PenaltyModel(task, options.settings)
 
 
 @dataclass(frozen=True)
@@ -117,6 +151,10 @@ class DesignResult:
     wall_s : float
     objective : str
         What the annealer minimised (its temperatures refer to it).
+    fault_tolerance : dict or None
+        When the task asks for fault tolerance: the order and mode asked, the order achieved
+        (confirmed by the dense checks), and per point the worst failure (1-based joints,
+        degrees), its score and margin (:func:`modarm.design.ft_penalty.ft_summary`).
     """
 
     success: bool
@@ -134,6 +172,7 @@ class DesignResult:
     wall_s: float
     workers: int = 1
     objective: str = "log(P_conf + tolerance_position)"
+    fault_tolerance: dict | None = None
 
     @property
     def postures(self) -> np.ndarray:
@@ -193,8 +232,8 @@ def run_chain(task, seed: int, index: int, budget: int, options: SearchOptions =
     creates it once an earlier chain has succeeded, so that speculative chains end early.
     """
     rng = np.random.default_rng([int(seed), int(index)])
-    space = MoveSpace.for_task(task)
-    model = PenaltyModel(task, options.settings)
+    space = move_space(task, options)
+    model = penalty_model(task, options)
     obj = _Objective(model, budget,
                      float(task.options.tolerance_position) if options.log_scale else None)
 
@@ -248,9 +287,10 @@ def run_chain(task, seed: int, index: int, budget: int, options: SearchOptions =
         cur.append(back.get(c, math.nan))
     hist["current"] = cur
     hist["best"] = best
+    ft = model.ft_term(res.x) if hasattr(model, "ft_term") else None
     return ChainResult(index=index, budget=budget, assembly=res.x, penalty=float(bd.total),
                        breakdown=bd, evaluations=model.evaluations, trials=res.nfev,
-                       message=res.message, t0=res.t0, history=hist)
+                       message=res.message, t0=res.t0, history=hist, ft=ft)
 
 
 def _chain_budget(budget: int, used: int, options: SearchOptions) -> int:
@@ -289,7 +329,14 @@ def design(task, *, seed: int = 0, budget: int = 20_000, workers: int = 1,
     if workers < 1:
         raise RequestError(f"workers: expected at least 1, got {workers}")
     options = options or SearchOptions()
-    MoveSpace.for_task(task)  # validate before any work
+    move_space(task, options)  # validate before any work
+    if task.options.fault_tolerance > 0:
+        from modarm.design.ft_penalty import check_mode
+
+        check_mode(task.options.fault_tolerance_mode)
+        if task.options.fault_tolerance >= max_dof_for(task, options):
+            raise RequestError(f"fault tolerance order {task.options.fault_tolerance} needs "
+                               f"more than {max_dof_for(task, options)} DOF (raise --max-dof)")
     t_start = time.perf_counter()
     done: list[ChainResult] = []
     interrupted = False
@@ -402,8 +449,14 @@ def _assemble(task, seed, budget, done, interrupted, wall, workers) -> DesignRes
     else:
         message = done[-1].message
     model = PenaltyModel(task)
+    ft = None
+    if task.options.fault_tolerance > 0 and best.ft is not None:
+        from modarm.design.ft_penalty import ft_summary
+
+        ft = ft_summary(best.ft, confirmed=win is not None)
     return DesignResult(success=win is not None, assembly=best.assembly,
                         chain=model.chain(best.assembly), penalty=best.penalty,
                         breakdown=best.breakdown, evaluations=offset,
                         trials=sum(r.trials for r in done), message=message, chains=len(done),
-                        seed=seed, budget=budget, history=hist, wall_s=wall, workers=workers)
+                        seed=seed, budget=budget, history=hist, wall_s=wall, workers=workers,
+                        fault_tolerance=ft)

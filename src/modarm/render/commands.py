@@ -33,8 +33,13 @@ def run(args: argparse.Namespace) -> int:
     import sys
 
     from modarm.errors import RequestError
-    from modarm.render.robot import (check_result, load_result, parse_failure, render_design,
-                                     resolve_task)
+    from modarm.render.robot import (
+        check_result,
+        load_result,
+        parse_failure,
+        render_design,
+        resolve_task,
+    )
 
     if args.point is not None and args.point < 1:
         raise RequestError(f"--point: expected a task point number >= 1, got {args.point}")

@@ -1,0 +1,151 @@
+"""Fault tolerance as a design requirement inside the annealing search (issue 6).
+
+The acceptance run of 10 seeds is benchmarks/ftdesign.py; here one seed end to end, checked
+by the independent dense check (``modarm ft-check``'s machinery), the fault-free design of the
+same task shown NOT fault tolerant, the DOF growth moves, and the CLI and JSON contract.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from modarm.cli import main
+from modarm.design.moves import MoveSpace
+from modarm.task import load_task
+
+ROOT = Path(__file__).resolve().parents[2]
+TASK = ROOT / "examples" / "ft-task.toml"
+POINTS = ROOT / "examples" / "ft-task.points.csv"
+SEED = 1
+
+
+@pytest.fixture(scope="module")
+def task():
+    return load_task(TASK)
+
+
+def _ft(task, k=1, mode="general"):
+    return dataclasses.replace(task, options=dataclasses.replace(
+        task.options, fault_tolerance=k, fault_tolerance_mode=mode))
+
+
+def test_points_csv_is_the_task(task):
+    """The ft-check points file holds exactly the task's poses (no drift between the two)."""
+    from modarm.faults.commands import read_points
+
+    T, _ = read_points(POINTS, "pose")
+    np.testing.assert_allclose(T, np.stack([p.world_T_point for p in task.points]), atol=1e-12)
+
+
+def test_dof_growth_moves_stay_valid_and_in_range(task):
+    """Insert/remove moves keep ``task.dof <= dof <= max_dof``, the wrist last, the first joint
+    of type 0 or 1 (paper Sec. 2.1), and reach every row count in the range."""
+    from modarm.assembly.assembly import validate_for_task
+
+    space = MoveSpace.for_task(task, max_dof=task.dof + 2)
+    rng = np.random.default_rng(0)
+    a = space.random(rng)
+    seen = set()
+    first_types = {m.number for m in task.catalog.joints if m.type in (0, 1)}
+    for _ in range(2000):
+        a = space.neighbour(a, rng)
+        dof = a.dof if isinstance(a.dof, int) else a.dof()
+        assert task.dof <= dof <= task.dof + 2
+        seen.add(dof)
+        assert a.rows[-1].is_wrist and not any(r.is_wrist for r in a.rows[:-1])
+        assert a.rows[0].joint in first_types
+        validate_for_task(a, dataclasses.replace(task, dof=dof))
+    assert seen == {task.dof, task.dof + 1, task.dof + 2}
+
+
+def test_without_growth_the_moves_are_unchanged(task):
+    """``max_dof = task.dof`` is the fixed-size move space: same seed, same moves."""
+    s0 = MoveSpace.for_task(task)
+    s1 = MoveSpace.for_task(task, max_dof=task.dof)
+    r0, r1 = np.random.default_rng(7), np.random.default_rng(7)
+    a0, a1 = s0.random(r0), s1.random(r1)
+    for _ in range(300):
+        a0, a1 = s0.neighbour(a0, r0), s1.neighbour(a1, r1)
+        assert a0 == a1
+
+
+@pytest.fixture(scope="module")
+def ft_result(task):
+    from modarm.design.search import SearchOptions, design
+
+    return design(_ft(task), seed=SEED, budget=20_000,
+                  options=SearchOptions(max_dof=task.dof + 2))
+
+
+def test_ft_design_is_confirmed_by_ft_check(task, ft_result):
+    """``--fault-tolerance 1`` returns a design that the independent dense check (ft-check's
+    check_points: every joint, 144 frozen angles within its range, 16 starts, refinement)
+    confirms 1-fault tolerant at every task point; it has at least the paper's two redundant
+    DOFs for general-purpose fault tolerance (Sec. 4.4)."""
+    from modarm.faults.workspace import check_points
+
+    r = ft_result
+    assert r.success
+    assert r.chain.n >= task.dof + 2
+    targets = np.stack([p.world_T_point for p in task.points])
+    fc = check_points(r.chain, targets, 1, space="pose", joint_limits=True, n_angles=144,
+                      n_starts=16, rng=11)
+    assert fc.fault_tolerant.all()
+    ft = r.fault_tolerance
+    assert ft["order"] == 1 and ft["achieved"] == 1 and ft["mode"] == "general"
+    assert len(ft["points"]) == len(task.points)
+    for p in ft["points"]:
+        assert p["fault_tolerant"] and p["margin"] > 0
+
+
+def test_fault_free_design_is_not_fault_tolerant(task):
+    """The same task without the option: a solution that ft-check shows NOT 1-fault tolerant
+    (6 DOF for a 6-D pose: a frozen joint leaves too few)."""
+    from modarm.design.search import design
+    from modarm.faults.workspace import check_points
+
+    r = design(task, seed=SEED, budget=20_000)
+    assert r.success and r.fault_tolerance is None
+    targets = np.stack([p.world_T_point for p in task.points])
+    fc = check_points(r.chain, targets, 1, space="pose", joint_limits=True)
+    assert not fc.fault_tolerant.any()
+
+
+def test_cli_design_then_ft_check(tmp_path, task, capsys):
+    out = tmp_path / "ft.json"
+    code = main(["design", str(TASK), "--fault-tolerance", "1", "--seed", str(SEED),
+                 "--quiet", "-o", str(out)])
+    text = capsys.readouterr().out
+    assert code == 0
+    assert "fault tolerance" in text.lower()
+    doc = json.loads(out.read_text())
+    assert doc["success"] and doc["fault_tolerance"]["achieved"] == 1
+    assert doc["inputs"]["fault_tolerance"] == 1 and doc["inputs"]["max_dof"] == task.dof + 2
+    for p in doc["fault_tolerance"]["points"]:
+        wf = p["worst_failure"]
+        assert len(wf["joints"]) == 1 and 1 <= wf["joints"][0] <= len(doc["dh"]["rows"])
+        assert math.isfinite(wf["angles_deg"][0])
+    assert main(["ft-check", str(out), str(POINTS), "--order", "1", "--joint-limits"]) == 0
+    capsys.readouterr()
+    # the picture of the worst failure of point 1
+    wf = doc["fault_tolerance"]["points"][0]["worst_failure"]
+    png = tmp_path / "f.png"
+    assert main(["render", str(out), "--failure", f"{wf['joints'][0]}:{wf['angles_deg'][0]}",
+                 "-o", str(png)]) == 0
+
+
+def test_cli_bad_requests(tmp_path, capsys):
+    out = tmp_path / "x.json"
+    assert main(["design", str(TASK), "--fault-tolerance", "-1", "-o", str(out)]) == 2
+    assert main(["design", str(TASK), "--fault-tolerance", "1", "--max-dof", "5",
+                 "-o", str(out)]) == 2
+    with pytest.raises(SystemExit) as exc:
+        main(["design", str(TASK), "--ft-mode", "sometimes", "-o", str(out)])
+    assert exc.value.code == 2
+    assert not out.exists()
