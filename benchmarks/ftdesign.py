@@ -1,0 +1,134 @@
+"""Benchmark: fault tolerant design of the example task (issue 6), seeds 1..10.
+
+For each seed, ``modarm design examples/ft-task.toml --fault-tolerance 1`` (general purpose,
+DOF free to grow from the task's 6 to 8, the paper's two redundant DOFs per order), then the
+independent dense check of ``modarm ft-check`` (:func:`modarm.faults.workspace.check_points`,
+pose space, joint limits, 144 frozen angles per joint (2.5 degrees), 16 starts, refinement near
+failures) on the design found. Prints per seed evaluations and wall time to a solution, the
+DOF found and the ft-check verdict; then the median and quartiles. The baseline measured in the
+same run is the same task **without** the option (the fault-free search): its evaluations and
+wall time, and its designs' ft-check verdict (expected: not fault tolerant), with the ratio of
+the medians. Target: every seed solved and confirmed, median wall under 5 minutes on 2 cores.
+
+    python benchmarks/ftdesign.py [--seeds 1-10] [--budget 20000] [--jobs 1] [--mode general]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+TASK = Path(__file__).resolve().parents[1] / "examples" / "ft-task.toml"
+
+
+def _seeds(text: str) -> list[int]:
+    out = []
+    for part in text.split(","):
+        if "-" in part:
+            a, b = part.split("-")
+            out += list(range(int(a), int(b) + 1))
+        else:
+            out.append(int(part))
+    return out
+
+
+def _one(args):
+    seed, budget, order, mode = args
+    import dataclasses
+
+    from modarm.design.penalty import PenaltyModel
+    from modarm.design.search import SearchOptions, design
+    from modarm.faults.workspace import check_points
+    from modarm.task import load_task
+
+    task = load_task(TASK)
+    if order:
+        task = dataclasses.replace(task, options=dataclasses.replace(
+            task.options, fault_tolerance=order, fault_tolerance_mode=mode))
+    extra = (2 if mode == "general" else 1) * order
+    t = time.perf_counter()
+    r = design(task, seed=seed, budget=budget,
+               options=SearchOptions(max_dof=task.dof + extra) if order else None)
+    wall = time.perf_counter() - t
+    ok = None
+    if r.success:
+        fc = check_points(PenaltyModel(task).chain(r.assembly),
+                          np.stack([p.world_T_point for p in task.points]), 1, space="pose",
+                          joint_limits=True, n_angles=144, n_starts=16)
+        ok = bool(fc.fault_tolerant.all())
+    return seed, r.success, r.evaluations, r.chains, wall, r.chain.n, ok, str(r.assembly)
+
+
+def _run(work, jobs):
+    rows = []
+    head = (f"{'seed':>4}  {'solved':>6}  {'evals':>6}  {'chains':>6}  {'wall s':>7}  "
+            f"{'dof':>3}  {'ft-check':>8}  assembly")
+    print(head)
+
+    def show(r):
+        rows.append(r)
+        v = "-" if r[6] is None else ("FT" if r[6] else "not FT")
+        print(f"{r[0]:>4}  {r[1]!s:>6}  {r[2]:>6}  {r[3]:>6}  {r[4]:>7.1f}  {r[5]:>3}  "
+              f"{v:>8}  {r[7]}", flush=True)
+
+    if jobs > 1:
+        with ProcessPoolExecutor(jobs) as ex:
+            for r in ex.map(_one, work):
+                show(r)
+    else:
+        for w in work:
+            show(_one(w))
+    return rows
+
+
+def _summary(rows, label):
+    ev = np.array([r[2] for r in rows if r[1]])
+    wall = np.array([r[4] for r in rows if r[1]])
+    solved = sum(r[1] for r in rows)
+    if not ev.size:
+        print(f"{label}: 0/{len(rows)} solved")
+        return math_nan(), math_nan()
+    q1, med, q3 = np.percentile(ev, [25, 50, 75])
+    print(f"{label}: {solved}/{len(rows)} solved; evaluations median {med:.0f} "
+          f"(quartiles {q1:.0f}-{q3:.0f}); wall median {np.median(wall):.1f} s "
+          f"(max {wall.max():.1f} s)")
+    return med, float(np.median(wall))
+
+
+def math_nan():
+    return float("nan")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", default="1-10")
+    ap.add_argument("--budget", type=int, default=20_000)
+    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--mode", choices=("general", "task"), default="general")
+    args = ap.parse_args()
+    seeds = _seeds(args.seeds)
+    _one((0, 1, 1, args.mode))  # compile the kernels before timing
+    print(f"task {TASK.name}; load average before: {os.getloadavg()[0]:.2f}; "
+          f"{os.cpu_count()} CPUs; jobs {args.jobs}")
+    print("\nbaseline: no fault tolerance asked (task DOF)")
+    base = _run([(s, args.budget, 0, args.mode) for s in seeds], args.jobs)
+    print(f"\n--fault-tolerance 1 --ft-mode {args.mode}")
+    ft = _run([(s, args.budget, 1, args.mode) for s in seeds], args.jobs)
+    print()
+    bm, bw = _summary(base, "baseline (no FT)")
+    nft = sum(1 for r in base if r[6] is False)
+    print(f"  baseline designs ft-check shows NOT 1-fault tolerant: {nft}/{len(base)}")
+    fm, fw = _summary(ft, "fault tolerant")
+    conf = sum(1 for r in ft if r[6])
+    print(f"  fault tolerant designs confirmed by ft-check: {conf}/{len(ft)}")
+    print(f"ratio FT / baseline: evaluations {fm / bm:.1f}x, wall {fw / bw:.1f}x; "
+          f"target median wall < 300 s: {'met' if fw < 300 else 'NOT met'}")
+
+
+if __name__ == "__main__":
+    main()
