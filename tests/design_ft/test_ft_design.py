@@ -149,3 +149,28 @@ def test_cli_bad_requests(tmp_path, capsys):
         main(["design", str(TASK), "--ft-mode", "sometimes", "-o", str(out)])
     assert exc.value.code == 2
     assert not out.exists()
+
+
+def test_general_implies_task_specific(task, ft_result):
+    """Task-specific angles (Sec. 5: those the fault-free motion passes through) lie within
+    the joints' ranges, so a design confirmed general-purpose 1-fault tolerant also has a zero
+    task-mode term, here on a dense 31-angle grid."""
+    from modarm.design.ft_penalty import FTSettings, task_ft_penalty
+
+    term = task_ft_penalty(_ft(task, 1, "task"), ft_result.assembly,
+                           settings=FTSettings(n_starts=16), n_angles=31)
+    assert term.complete and term.total == 0.0
+
+
+def test_ft_model_counts_one_evaluation_per_assembly(task, ft_result):
+    """An evaluation is one P_conf (the fifth term included) of one assembly; a cache hit is
+    free (the Sec. 2.4 accounting of the fault-free search, unchanged)."""
+    from modarm.design.ft_penalty import FTPenaltyModel
+
+    m = FTPenaltyModel(_ft(task))
+    a = ft_result.assembly
+    assert m(a) == 0.0 and m.evaluations == 1
+    assert m(a) == 0.0 and m.evaluations == 1
+    assert m.breakdown(a).total == 0.0 and m.evaluations == 1
+    term = m.ft_term(a)  # the dense confirmation's term, with margins
+    assert term.n_angles == m.ft_settings.dense_angles and np.all(term.margin > 0)
