@@ -9,8 +9,8 @@ Measured in one run, on the same work:
    each block classified by :func:`modarm.faults.workspace.check_points` (single-threaded),
    mapped with :func:`modarm.scale.executor.map_ordered`.
 
-Start-up (starting the executor: processes, a LocalCluster) is shown apart; the speed-up is
-on compute time, from a started executor to the last result (fresh workers still load
+Start-up (starting the executor and its worker processes, or a LocalCluster) is shown
+apart; the speed-up is on compute time, from a started executor to the last result (fresh workers still load
 numba's caches on their first job; the baseline is warmed first, so speed-ups are
 conservative). Every configuration must give
 results identical to the baseline; the script says so. Target: speed-up >= 1.7 on 2 cores.
@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from modarm.scale.executor import blocks, get_executor, map_ordered
+from modarm.scale.executor import blocks, executor_slots, get_executor, map_ordered
 from modarm.scale.sweep import run_sweep
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -48,6 +48,16 @@ CONFIGS = [("1 worker (in-process)", "local", 1),
 def load() -> str:
     """The 1, 5 and 15 minute load averages."""
     return " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def _noop(x):
+    return x
+
+
+def started(ex) -> None:
+    """Start the executor's worker processes (counted as start-up, not compute)."""
+    n = executor_slots(ex)
+    map_ordered(_noop, range(2 * n), ex)
 
 
 def sweep_keys(out: Path) -> dict:
@@ -68,6 +78,7 @@ def bench_sweep(seeds: list[int], budget: int, configs, repeat: int) -> list[tup
             with tempfile.TemporaryDirectory() as tmp:
                 t = time.perf_counter()
                 with get_executor(spec, workers) as ex:
+                    started(ex)
                     t_in = time.perf_counter()
                     res = run_sweep(TASKS, seeds, tmp, budget=budget, executor=ex,
                                     progress=None)
@@ -113,6 +124,7 @@ def bench_ftws(grid: int, block: int, configs, repeat: int) -> tuple[list, int, 
         for _ in range(repeat):
             t = time.perf_counter()
             with get_executor(spec, workers) as ex:
+                started(ex)
                 t_in = time.perf_counter()
                 if native:
                     r = check_points(chain, pts, 1, space="position", rng=0, executor=ex)
