@@ -8,7 +8,7 @@ from modarm.reproduce import Claim
 
 def _run(monkeypatch, capsys, claims):
     monkeypatch.setattr(reproduce, "collect", lambda modules=None: claims)
-    code = reproduce.run(types.SimpleNamespace(match=None))
+    code = reproduce.run(types.SimpleNamespace(match=None, markdown=False))
     return code, capsys.readouterr().out
 
 
@@ -50,3 +50,11 @@ def test_k_filter_skips_claims_that_cannot_match(monkeypatch, capsys):
     monkeypatch.setattr(reproduce, "collect", lambda modules=None: [claim_table2, claim_slow])
     assert reproduce.run(types.SimpleNamespace(match="table 2")) == 0
     assert calls == ["t2"] and "Table 1 -> Table 2" in capsys.readouterr().out
+
+
+def test_markdown_table(monkeypatch, capsys):
+    monkeypatch.setattr(reproduce, "collect",
+                        lambda modules=None: [lambda: Claim("a|b", "1", "1", True)])
+    assert reproduce.run(types.SimpleNamespace(match=None, markdown=True)) == 0
+    out = capsys.readouterr().out
+    assert "| claim | paper |" in out and "| a\\|b | 1 | 1 | PASS |" in out

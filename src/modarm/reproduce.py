@@ -71,6 +71,8 @@ def register(sub) -> None:
                                    "and print paper value, measured value and pass/fail.")
     p.add_argument("-k", dest="match", default=None,
                    help="only claims whose name (or function, docstring) contains this text")
+    p.add_argument("--markdown", action="store_true",
+                   help="print the table as Markdown (as in the README)")
     p.set_defaults(run=run)
 
 
@@ -90,11 +92,19 @@ def run(args) -> int:
     if not rows:
         print("no claims")
         return 1
-    w = max(len(c.name) for c, _ in rows)
-    wp = max(len(c.paper) for c, _ in rows)
-    print(f"{'claim':<{w}}  {'paper':<{wp}}  measured")
-    for c, dt in rows:
-        print(f"{c.name:<{w}}  {c.paper:<{wp}}  {c.measured}  [{c.status}]  ({dt:.1f} s)")
+    if getattr(args, "markdown", False):
+        cell = lambda t: str(t).replace("|", "\\|")  # noqa: E731
+        print("| claim | paper | modarm, measured now | status | time |")
+        print("|---|---|---|---|---|")
+        for c, dt in rows:
+            print(f"| {cell(c.name)} | {cell(c.paper)} | {cell(c.measured)} | {c.status} | "
+                  f"{dt:.1f} s |")
+    else:
+        w = max(len(c.name) for c, _ in rows)
+        wp = max(len(c.paper) for c, _ in rows)
+        print(f"{'claim':<{w}}  {'paper':<{wp}}  measured")
+        for c, dt in rows:
+            print(f"{c.name:<{w}}  {c.paper:<{wp}}  {c.measured}  [{c.status}]  ({dt:.1f} s)")
     for c, _ in rows:
         if c.status == "DEVIATES":
             print(f"\nDEVIATES: {c.name}: {c.deviation}")
