@@ -58,3 +58,14 @@ def test_markdown_table(monkeypatch, capsys):
     assert reproduce.run(types.SimpleNamespace(match=None, markdown=True)) == 0
     out = capsys.readouterr().out
     assert "| claim | paper |" in out and "| a\\|b | 1 | 1 | PASS |" in out
+
+
+def test_shipped_example_tasks_equal_the_examples_folder():
+    """The package data copies (used by claims when installed) are the examples' files."""
+    from pathlib import Path
+
+    from modarm.data import ft_task_path, paper_fig4_path
+
+    ex = Path(__file__).resolve().parents[1] / "examples"
+    assert paper_fig4_path().read_text() == (ex / "paper-fig4.task").read_text()
+    assert ft_task_path().read_text() == (ex / "ft-task.toml").read_text()

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 CLAIM_MODULES = (
     "modarm.assembly.claims",
     "modarm.design.claims",
+    "modarm.design.ft_claims",
     "modarm.faults.claims",
     "modarm.faults.traj_claims",
 )

@@ -21,15 +21,10 @@ CLAIM_SEEDS = (1, 2)
 
 
 def _example_task():
-    from pathlib import Path
-
+    from modarm.data import ft_task_path
     from modarm.task import load_task
 
-    for base in (Path(__file__).resolve().parents[3] / "examples",):
-        path = base / "ft-task.toml"
-        if path.is_file():
-            return load_task(path)
-    return None
+    return load_task(ft_task_path())
 
 
 def claim_ft_design() -> Claim:
@@ -41,9 +36,6 @@ def claim_ft_design() -> Claim:
             "the designs found have two redundant DOFs")
     paper = "two redundant DOFs per order (general purpose); design of FT manipulators: future work"
     task = _example_task()
-    if task is None:
-        return Claim(name, paper, "examples/ft-task.toml not found (source checkout needed)",
-                     False)
     ft_task = dataclasses.replace(task, options=dataclasses.replace(
         task.options, fault_tolerance=1, fault_tolerance_mode="general"))
     targets = np.stack([p.world_T_point for p in task.points])
