@@ -58,10 +58,11 @@ def collect(modules=CLAIM_MODULES):
     return fns
 
 
-def _may_match(fn, text: str) -> bool:
-    """Whether a claim function could produce a row matching ``text`` (name, docstring, module)."""
+def _may_match(fn, text: str, name: str = "") -> bool:
+    """Whether ``text`` is in the claim's function name, docstring, module or row name
+    (case, spaces and punctuation ignored)."""
     hay = " ".join(str(x) for x in (getattr(fn, "__name__", ""), getattr(fn, "__doc__", ""),
-                                    getattr(fn, "__module__", "")))
+                                    getattr(fn, "__module__", ""), name))
     squash = lambda t: "".join(c for c in t.lower() if c.isalnum())  # noqa: E731
     return squash(text) in squash(hay)
 
@@ -87,7 +88,7 @@ def run(args) -> int:
             claim = fn()
         except Exception as exc:  # a crashing claim is a failed claim, reported as such
             claim = Claim(getattr(fn, "__name__", "?"), "-", f"error: {exc!r}", False)
-        if args.match and args.match.lower() not in claim.name.lower():
+        if args.match and not _may_match(fn, args.match, claim.name):
             continue
         rows.append((claim, time.perf_counter() - t0))
     if not rows:
