@@ -17,7 +17,7 @@ results identical to the baseline; the script says so. Target: speed-up >= 1.7 o
 
 Usage::
 
-    python benchmarks/scale.py [--seeds 8] [--budget 400] [--grid 101] [--block 64] [--repeat 1]
+    python benchmarks/scale.py [--seeds 8] [--budget 400] [--grid 101] [--block 256] [--repeat 1]
 """
 
 from __future__ import annotations
@@ -161,7 +161,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=8, help="seeds per task (default 8)")
     ap.add_argument("--budget", type=int, default=400, help="evaluations per job (400)")
     ap.add_argument("--grid", type=int, default=101, help="FTWS samples per axis (101)")
-    ap.add_argument("--block", type=int, default=64, help="FTWS samples per block (64)")
+    ap.add_argument("--block", type=int, default=256, help="FTWS samples per block (256)")
     ap.add_argument("--repeat", type=int, default=1,
                     help="runs per configuration, the fastest counts (default 1)")
     ap.add_argument("--no-dask", action="store_true", help="skip the Dask configuration")
