@@ -31,6 +31,9 @@ def register(sub) -> None:
                    help="processes running annealing chains (same result for any number)")
     p.add_argument("-o", "--output", default=DEFAULT_OUTPUT,
                    help=f"result file, modarm.design/1 JSON (default {DEFAULT_OUTPUT})")
+    p.add_argument("--executor", default=None, metavar="SPEC",
+                   help="where chains run: local (default), process, dask://HOST:PORT or "
+                        "dask://local; default $MODARM_EXECUTOR or local")
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.add_argument("--fault-tolerance", type=int, default=None, metavar="K",
                    help="require k-fault tolerance at every task point: any K joints frozen, "
@@ -195,6 +198,7 @@ def run(args) -> int:
     from modarm.design.search import SearchOptions, design, max_dof_for
     from modarm.errors import RequestError
     from modarm.export.results import write_json_atomic
+    from modarm.scale.executor import cli_spec, get_executor
     from modarm.task import load_task
 
     task = task_with_fault_tolerance(load_task(args.task), args.fault_tolerance, args.ft_mode)
@@ -205,8 +209,12 @@ def run(args) -> int:
     max_dof = max_dof_for(task, options)
     progress = None if args.quiet else Progress(args.budget)
     try:
-        result = design(task, seed=args.seed, budget=args.budget, workers=args.workers,
-                        progress=progress, options=options)
+        spec = cli_spec(args.executor)
+        with get_executor(spec, args.workers) as ex:
+            own = spec is None and args.workers == 1  # sequential chains, live progress
+            result = design(task, seed=args.seed, budget=args.budget, workers=args.workers,
+                            progress=progress, options=options,
+                            executor=None if own else ex)
     finally:
         if progress is not None:
             progress.close()

@@ -27,7 +27,7 @@ import os
 import shutil
 import tempfile
 import time
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -36,6 +36,7 @@ from modarm.design.annealing import AnnealResult, Geometric, StopAnnealing, anne
 from modarm.design.moves import MoveSpace
 from modarm.design.penalty import Breakdown, PenaltyModel, Settings
 from modarm.errors import RequestError
+from modarm.scale.executor import executor_slots, process_pool
 
 
 @dataclass(frozen=True)
@@ -379,7 +380,8 @@ def _run_parallel(task, seed, budget, options, workers, executor, progress):
     own = executor is None
     stop_dir = tempfile.mkdtemp(prefix="modarm-design-")
     stop_file = os.path.join(stop_dir, "stop")
-    ex = executor or ProcessPoolExecutor(max_workers=workers)
+    ex = executor or process_pool(workers)
+    slots = workers if own else executor_slots(ex)  # chains in flight
     futures = {}
     done: list[ChainResult] = []
     used = 0
@@ -387,7 +389,7 @@ def _run_parallel(task, seed, budget, options, workers, executor, progress):
     next_index = 0
     try:
         while used < budget:
-            while len(futures) < workers:
+            while len(futures) < slots:
                 futures[next_index] = ex.submit(run_chain, task, seed, next_index,
                                                 options.chain_budget, options, None, stop_file)
                 next_index += 1

@@ -28,8 +28,24 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--workers", type=int, default=None,
                    help="processes (default: one per core for large grids; same result)")
+    p.add_argument("--executor", default=None, metavar="SPEC",
+                   help="where sample blocks run: local, process, dask://HOST:PORT or "
+                        "dask://local (default $MODARM_EXECUTOR, else --workers processes)")
     p.add_argument("--method", choices=("auto", "numeric", "closed-form"), default="auto",
                    help="closed form for planar positional chains without limits (auto)")
+
+
+def _executor(args):
+    """``--executor`` (or $MODARM_EXECUTOR) as a context manager giving an Executor, or a
+    null context giving None (then ``--workers`` local processes are used)."""
+    import contextlib
+
+    from modarm.scale.executor import cli_spec, get_executor
+
+    spec = cli_spec(getattr(args, "executor", None))
+    if spec is None:
+        return contextlib.nullcontext()
+    return get_executor(spec, args.workers or 1)
 
 
 def register(subparsers) -> None:
@@ -195,9 +211,11 @@ def run_ftws(args) -> int:
     kw = {"n_starts": args.starts, "workers": args.workers}
     if args.angles is not None:
         kw["n_angles"] = args.angles
-    g = ftws_grid(chain, args.order, plane=plane, grid=grid, bounds=bounds,
-                  offset=args.offset, space=space, joint_limits=args.joint_limits,
-                  method=args.method, n_orientations=args.orientations, rng=args.seed, **kw)
+    with _executor(args) as ex:
+        g = ftws_grid(chain, args.order, plane=plane, grid=grid, bounds=bounds,
+                      offset=args.offset, space=space, joint_limits=args.joint_limits,
+                      method=args.method, n_orientations=args.orientations, rng=args.seed,
+                      executor=ex, **kw)
     wall = time.perf_counter() - t0
     n_in = int(g.fault_tolerant.sum())
     n_all = int(g.fault_tolerant.size)
@@ -283,8 +301,9 @@ def run_ft_check(args) -> int:
         kw = {"n_starts": args.starts, "workers": args.workers}
         if args.angles is not None:
             kw["n_angles"] = args.angles
-        res = check_points(chain, targets, k, space=space, joint_limits=args.joint_limits,
-                           rng=args.seed, **kw)
+        with _executor(args) as ex:
+            res = check_points(chain, targets, k, space=space, joint_limits=args.joint_limits,
+                               rng=args.seed, executor=ex, **kw)
         ft, fj, fa, miss = res.fault_tolerant, res.failing_joints, res.failing_angles, res.miss
     for i, row in enumerate(rows):
         where = ", ".join(f"{v:g}" for v in row)

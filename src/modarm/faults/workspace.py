@@ -29,6 +29,7 @@ one is intersected over all its angles), so an x-z cross-section with x >= 0 det
 
 from __future__ import annotations
 
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from itertools import pairwise
 
@@ -44,6 +45,7 @@ from modarm.kinematics.dh import DHChain
 from modarm.kinematics.fk import chain_arrays
 from modarm.kinematics.ik import random_q
 from modarm.kinematics.jacobian import space_rows
+from modarm.scale.executor import executor_slots, map_ordered, process_pool
 
 SPACES = ("position", "pose", "planar-position", "planar-pose")
 PLANES = {"xz": (0, 2, 1), "xy": (0, 1, 2), "yz": (1, 2, 0)}
@@ -173,7 +175,8 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
                  max_iter: int = 60, tol_pos: float = 1e-6, tol_rot: float = 1e-5,
                  refine: bool = True, workers: int | None = 1, parallel: bool = False,
                  continuation: bool = True, symmetry: bool = True,
-                 rng: np.random.Generator | int | None = 0) -> FaultCheck:
+                 rng: np.random.Generator | int | None = 0,
+                 executor: Executor | None = None) -> FaultCheck:
     """Decide k-th order general-purpose fault tolerance of targets, numerically.
 
     Parameters
@@ -219,6 +222,9 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
         shifted back by the rotation ``psi``.
     rng : Generator, int or None
         Seed of the random starts (same seed, same result).
+    executor : concurrent.futures.Executor or None
+        Run the target blocks on this executor (:mod:`modarm.scale.executor`; 4 blocks per
+        slot, for balance) instead of ``workers`` local processes. Same result.
 
     Returns
     -------
@@ -248,9 +254,10 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
                      random_q(template, (4 * n_starts,), rng)))
     cfg = (space, max_iter, tol_pos, tol_rot, parallel, joint_limits, continuation)
     Pn = Tt.shape[0]
-    blocks = _blocks(Pn, workers)
+    n_blocks = workers if executor is None else 4 * executor_slots(executor)
+    blocks = _blocks(Pn, n_blocks)
     jobs = [(base, Tt[b0:b1], k, plan, cfg) for b0, b1 in blocks]
-    parts = _map(_sweep_block, jobs, len(blocks))
+    parts = _map(_sweep_block, jobs, len(blocks), executor)
     ft = np.concatenate([p[0] for p in parts])
     fj = np.concatenate([p[1] for p in parts])
     fa = np.concatenate([p[2] for p in parts])
@@ -271,9 +278,9 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
             extra_plan.append((joints, extra, sa, sb))
         alive = np.flatnonzero(ft)
         if extra_plan and alive.size:
-            blocks = _blocks(alive.size, workers)
+            blocks = _blocks(alive.size, n_blocks)
             jobs = [(base, Tt[alive[b0:b1]], k, extra_plan, cfg) for b0, b1 in blocks]
-            parts = _map(_refine_block, jobs, len(blocks))
+            parts = _map(_refine_block, jobs, len(blocks), executor)
             ft2 = np.concatenate([p[0] for p in parts])
             fj[alive] = np.concatenate([p[1] for p in parts])
             fa[alive] = np.concatenate([p[2] for p in parts])
@@ -319,14 +326,14 @@ def _blocks(n: int, workers: int | None) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in pairwise(edges)]
 
 
-def _map(fn, jobs, n):
+def _map(fn, jobs, n, executor=None):
+    """``[fn(j) for j in jobs]`` on ``executor``, else on ``n`` local processes (in order)."""
+    if executor is not None:
+        return map_ordered(fn, jobs, executor)
     if n <= 1:
         return [fn(j) for j in jobs]
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
-
-    with ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("fork")) as pool:
-        return list(pool.map(fn, jobs))
+    with process_pool(n) as pool:
+        return map_ordered(fn, jobs, pool)
 
 
 def _sweep_block(job):
