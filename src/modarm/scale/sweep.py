@@ -402,7 +402,7 @@ def run_sweep(tasks: Sequence[str | os.PathLike], seeds: Sequence[int], out_dir,
         from modarm.export.results import write_json_atomic
 
         write_json_atomic(out / "summary.json", summary)
-        from modarm.task.paper_format import write_text_atomic
+        from modarm._io import write_text_atomic
 
         write_text_atomic(out / "summary.md", summary_markdown(summary))
         result.summary = summary
