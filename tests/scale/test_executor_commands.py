@@ -54,3 +54,37 @@ def cluster():
         yield lc.scheduler_address.replace("tcp://", "dask://")
     finally:
         lc.close()
+
+
+class _CountingExecutor:
+    """An in-process Executor that counts what is submitted to it."""
+
+    def __init__(self):
+        from modarm.scale.executor import InProcessExecutor
+
+        self.inner = InProcessExecutor()
+        self.calls = 0
+
+    def submit(self, fn, *a, **k):
+        self.calls += 1
+        return self.inner.submit(fn, *a, **k)
+
+    def map(self, fn, *its, **k):  # pragma: no cover - map_ordered uses submit
+        return self.inner.map(fn, *its, **k)
+
+    def shutdown(self, *a, **k):
+        self.inner.shutdown(*a, **k)
+
+
+def test_check_points_uses_the_executor_for_axisymmetric_chains_too():
+    """The symmetric shortcut (Table 3 turns about its first axis) must not drop the executor."""
+    from modarm.faults.robots import load_robot
+    from modarm.faults.workspace import check_points
+
+    chain = load_robot("template:5dof")
+    pts = np.array([[1.0, 0.2, 0.3], [1.5, -0.4, 0.0], [0.5, 0.0, 1.0], [2.5, 0.0, 0.0]])
+    ex = _CountingExecutor()
+    got = check_points(chain, pts, 1, space="position", rng=0, executor=ex)
+    assert ex.calls > 0, "the work did not go to the executor"
+    ref = check_points(chain, pts, 1, space="position", rng=0)
+    assert np.array_equal(got.fault_tolerant, ref.fault_tolerant)

@@ -243,7 +243,7 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
                                 n_angles=n_angles, n_starts=n_starts, max_iter=max_iter,
                                 tol_pos=tol_pos, tol_rot=tol_rot, refine=refine,
                                 workers=workers, parallel=parallel,
-                                continuation=continuation, rng=rng)
+                                continuation=continuation, rng=rng, executor=executor)
     base = chain if joint_limits else chain.without_limits()
     plan = []
     for joints in fault_sets(base, k):
