@@ -34,7 +34,7 @@ def test_import_has_no_side_effects(tmp_path):
     home.mkdir()
     work = tmp_path / "work"
     work.mkdir()
-    r = subprocess.run([sys.executable, "-c", CHECK], capture_output=True, text=True,
+    r = subprocess.run([sys.executable, "-c", CHECK], capture_output=True, text=True, check=False,
                        cwd=work, env={"PATH": "", "HOME": str(home), "MPLBACKEND": ""})
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "clean"
@@ -55,7 +55,8 @@ def test_every_module_imports_and_layers_hold():
         parts = name.split(".")
         if len(parts) < 2:
             continue
-        src = open(importlib.import_module(name).__file__).read()
+        with open(importlib.import_module(name).__file__) as f:
+            src = f.read()
         if parts[1] == "kinematics":
             for banned in ("modarm.task", "modarm.assembly", "modarm.design", "modarm.faults"):
                 assert banned not in src, f"{name} imports {banned}"

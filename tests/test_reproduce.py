@@ -13,10 +13,10 @@ def _run(monkeypatch, capsys, claims):
 
 
 def test_pass_fail_and_deviation_statuses(monkeypatch, capsys):
-    ok = lambda: Claim("a", "1", "1", True)  # noqa: E731
-    dev = lambda: Claim("b", "2", "3", False, deviation="measured otherwise")  # noqa: E731
-    bad = lambda: Claim("c", "4", "5", False)  # noqa: E731
-    boom = lambda: 1 / 0  # noqa: E731
+    ok = lambda: Claim("a", "1", "1", True)
+    dev = lambda: Claim("b", "2", "3", False, deviation="measured otherwise")
+    bad = lambda: Claim("c", "4", "5", False)
+    boom = lambda: 1 / 0
     code, out = _run(monkeypatch, capsys, [ok, dev])
     assert code == 0 and "[PASS]" in out and "[DEVIATES]" in out and "measured otherwise" in out
     assert "1 passed, 0 failed, 1 deviate" in out

@@ -10,11 +10,11 @@ from modarm.errors import AssemblyError, ModarmError, RequestError, RobotFileErr
 from modarm.kinematics.dh import DHChain
 
 __all__ = [
-    "__version__",
     "AssemblyError",
     "DHChain",
     "ModarmError",
     "RequestError",
     "RobotFileError",
     "TaskFileError",
+    "__version__",
 ]

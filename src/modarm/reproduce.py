@@ -63,7 +63,7 @@ def _may_match(fn, text: str, name: str = "") -> bool:
     (case, spaces and punctuation ignored)."""
     hay = " ".join(str(x) for x in (getattr(fn, "__name__", ""), getattr(fn, "__doc__", ""),
                                     getattr(fn, "__module__", ""), name))
-    squash = lambda t: "".join(c for c in t.lower() if c.isalnum())  # noqa: E731
+    squash = lambda t: "".join(c for c in t.lower() if c.isalnum())
     return squash(text) in squash(hay)
 
 
@@ -86,7 +86,7 @@ def run(args) -> int:
         t0 = time.perf_counter()
         try:
             claim = fn()
-        except Exception as exc:  # a crashing claim is a failed claim, reported as such
+        except Exception as exc:  # noqa: BLE001 - a crashing claim is a FAIL row, not a crash
             claim = Claim(getattr(fn, "__name__", "?"), "-", f"error: {exc!r}", False)
         if args.match and not _may_match(fn, args.match, claim.name):
             continue
@@ -95,7 +95,7 @@ def run(args) -> int:
         print("no claims")
         return 1
     if getattr(args, "markdown", False):
-        cell = lambda t: str(t).replace("|", "\\|")  # noqa: E731
+        cell = lambda t: str(t).replace("|", "\\|")
         print("| claim | paper | modarm, measured now | status | time |")
         print("|---|---|---|---|---|")
         for c, dt in rows:

@@ -44,7 +44,7 @@ class Assembly:
         """Degrees of freedom: one per joint module, three per wrist."""
         return sum(3 if r.is_wrist else 1 for r in self.rows)
 
-    def replace_row(self, index: int, **changes) -> "Assembly":
+    def replace_row(self, index: int, **changes) -> Assembly:
         """A copy with row ``index`` changed (pure)."""
         rows = list(self.rows)
         old = rows[index]

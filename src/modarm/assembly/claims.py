@@ -33,7 +33,7 @@ def claim_table2() -> Claim:
     alpha = [180, 90, 90, 90, 90, 90]
     ok = (np.allclose(chain.d, d, atol=1e-12) and np.allclose(chain.a, a, atol=1e-12)
           and np.allclose(np.abs(np.degrees(chain.alpha[:6])), alpha, atol=1e-9))
-    fmt = lambda v: ", ".join(f"{x:g}" for x in v)  # noqa: E731
+    fmt = lambda v: ", ".join(f"{x:g}" for x in v)
     return Claim("Table 1 -> Table 2: D-H of the 7-DOF design",
                  "d=1.1,.1,1.8,.1,1.6,0,.05 a=1.6,0.. |alpha|=180,90x5",
                  f"d={fmt(chain.d)} a={fmt(chain.a)} |alpha|={fmt(np.abs(np.degrees(chain.alpha[:6])))}",

@@ -111,7 +111,7 @@ class DHChain:
         return out
 
     # -- variants (pure) -----------------------------------------------------------------
-    def lock(self, joints, angles) -> "DHChain":
+    def lock(self, joints, angles) -> DHChain:
         """A reduced-order chain with ``joints`` (indices into all n) frozen at ``angles``.
 
         Joints already locked stay locked. Angles are module joint angles in radians.
@@ -126,7 +126,7 @@ class DHChain:
         locked_q[joints] = angles
         return self.replace(locked=locked, locked_q=locked_q)
 
-    def replace(self, **changes) -> "DHChain":
+    def replace(self, **changes) -> DHChain:
         """A copy with some fields changed."""
         kw = {k: getattr(self, k) for k in ("d", "a", "alpha", "theta_offset", "q_min", "q_max",
                                             "world_T_base", "n_T_tool", "locked", "locked_q",
@@ -134,7 +134,7 @@ class DHChain:
         kw.update(changes)
         return DHChain(**kw)
 
-    def without_limits(self) -> "DHChain":
+    def without_limits(self) -> DHChain:
         """The same chain with no joint limits (the paper's fault tolerance theory)."""
         return self.replace(q_min=np.full(self.n, -np.inf), q_max=np.full(self.n, np.inf))
 
