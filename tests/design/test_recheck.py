@@ -9,13 +9,21 @@ The full 20-seed run is ``benchmarks/design.py``.
 import itertools
 import json
 import math
+import os
 
 import numpy as np
 import pytest
 
 from modarm.cli import main
 
-SEEDS = (1, 2, 3)  # not chosen for speed: the first three seeds
+# CI rechecks a few seeds; the full acceptance (every seed 1..20) is run by hand with
+# MODARM_RECHECK_SEEDS=1-20 (about 2 minutes on 2 cores).
+_spec = os.environ.get("MODARM_RECHECK_SEEDS", "")
+if _spec:
+    _lo, _, _hi = _spec.partition("-")
+    SEEDS = list(range(int(_lo), int(_hi or _lo) + 1))
+else:
+    SEEDS = (1, 2, 3)  # not chosen for speed: the first three seeds
 
 
 def _rx(a):
