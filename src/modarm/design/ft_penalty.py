@@ -548,6 +548,23 @@ def ft_penalty(chain: DHChain, anchors, problem, postures, reached, order: int,
     angles = np.ascontiguousarray(frozen_angles(chain, sets, A, mode,
                                                 postures[reached] if mode == "task" else None))
     S = int(st.n_starts if n_starts is None else n_starts)
+    total, complete, out_point, ws, wa, wsc, mg, wq = _run_ft_kernel(
+        chain, anchors, problem, postures, reached, sets, angles, S, st.max_iter, st.cap,
+        bound, detail)
+    wj = np.where(ws[:, None] >= 0, sets[np.maximum(ws, 0)], -1)
+    return FTTerm(total=float(total), complete=bool(complete), point=out_point,
+                  worst_joints=wj, worst_angles=wa, worst_score=wsc, margin=mg, worst_q=wq,
+                  order=int(order), mode=mode, n_angles=A)
+
+
+def _run_ft_kernel(chain, anchors, problem, postures, reached, sets, angles, n_starts,
+                   max_iter, cap, bound, detail):
+    """Call :func:`ft_kernel` for one chain and problem with fresh output buffers.
+
+    Returns ``(total, complete, point, worst_set, worst_angles, worst_score, margin,
+    worst_q)``, the outputs sized (K,), (K,), (K, k), (K,), (K,), (K, n - k).
+    """
+    n = chain.n
     k = sets.shape[1]
     Kp = problem.targets.shape[0]
     out_point = np.empty(Kp)
@@ -565,12 +582,9 @@ def ft_penalty(chain: DHChain, anchors, problem, postures, reached, order: int,
         np.ascontiguousarray(chain.n_T_tool, dtype=float),
         np.ascontiguousarray(idx, dtype=np.int64), np.ascontiguousarray(local, dtype=float),
         pr.targets, pr.boxes_T, pr.boxes_half, pr.radius, TOUCH_RTOL, pr.tol_pos, pr.tol_rot,
-        pr.char_length, postures, reached, sets, angles, _unit_starts(n, S), int(st.max_iter),
-        float(st.cap), float(bound), bool(detail), out_point, ws, wa, wsc, mg, wq)
-    wj = np.where(ws[:, None] >= 0, sets[np.maximum(ws, 0)], -1)
-    return FTTerm(total=float(total), complete=bool(complete), point=out_point,
-                  worst_joints=wj, worst_angles=wa, worst_score=wsc, margin=mg, worst_q=wq,
-                  order=int(order), mode=mode, n_angles=A)
+        pr.char_length, postures, reached, sets, angles, _unit_starts(n, n_starts),
+        int(max_iter), float(cap), float(bound), bool(detail), out_point, ws, wa, wsc, mg, wq)
+    return total, complete, out_point, ws, wa, wsc, mg, wq
 
 
 def breakdown_reached(breakdown) -> np.ndarray:
@@ -796,26 +810,11 @@ def failure_postures(chain: DHChain, anchors, problem, postures, joints, angles,
     sets = np.array([joints], dtype=np.int64)
     ang = angles.reshape(1, 1, -1).copy()
     Kp = problem.targets.shape[0]
-    k = len(joints)
     post = np.ascontiguousarray(postures, dtype=float).reshape(Kp, n)
     post = np.where(np.isfinite(post), post, 0.0)
-    out_point = np.empty(Kp)
-    ws = np.empty(Kp, dtype=np.int64)
-    wa = np.empty((Kp, k))
-    wsc = np.empty(Kp)
-    mg = np.empty(Kp)
-    wq = np.empty((Kp, n - k))
-    idx, local = anchors
-    pr = problem
-    ft_kernel(chain.params(), np.ascontiguousarray(chain.q_min, dtype=float),
-              np.ascontiguousarray(chain.q_max, dtype=float),
-              np.ascontiguousarray(chain.world_T_base, dtype=float),
-              np.ascontiguousarray(chain.n_T_tool, dtype=float),
-              np.ascontiguousarray(idx, dtype=np.int64), np.ascontiguousarray(local, dtype=float),
-              pr.targets, pr.boxes_T, pr.boxes_half, pr.radius, TOUCH_RTOL, pr.tol_pos,
-              pr.tol_rot, pr.char_length, post, np.ones(Kp, dtype=np.bool_), sets, ang,
-              _unit_starts(n, n_starts), int(max_iter), 1e6, math.inf, False, out_point, ws,
-              wa, wsc, mg, wq)
+    _, _, out_point, _, _, _, _, wq = _run_ft_kernel(
+        chain, anchors, problem, post, np.ones(Kp, dtype=np.bool_), sets, ang, n_starts,
+        max_iter, 1e6, math.inf, False)
     free = [i for i in range(n) if i not in joints]
     q = np.empty((Kp, n))
     q[:, joints] = angles
