@@ -31,7 +31,6 @@ from __future__ import annotations
 
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
-from itertools import pairwise
 
 import numpy as np
 
@@ -255,13 +254,15 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
     cfg = (space, max_iter, tol_pos, tol_rot, parallel, joint_limits, continuation)
     Pn = Tt.shape[0]
     n_blocks = workers if executor is None else 4 * executor_slots(executor)
-    blocks = _blocks(Pn, n_blocks)
-    jobs = [(base, Tt[b0:b1], k, plan, cfg) for b0, b1 in blocks]
-    parts = _map(_sweep_block, jobs, len(blocks), executor)
-    ft = np.concatenate([p[0] for p in parts])
-    fj = np.concatenate([p[1] for p in parts])
-    fa = np.concatenate([p[2] for p in parts])
-    miss = np.concatenate([p[3] for p in parts])
+    groups = _groups(Pn, n_blocks)
+    jobs = [(base, Tt[g], k, plan, cfg) for g in groups]
+    parts = _map(_sweep_block, jobs, len(groups), executor)
+    ft = np.empty(Pn, bool)
+    fj = np.empty((Pn, k), dtype=int)
+    fa = np.empty((Pn, k))
+    miss = np.empty(Pn)
+    for g, p in zip(groups, parts):
+        ft[g], fj[g], fa[g], miss[g] = p[:4]
     if refine and k:
         step = 2 * np.pi / n_angles
         extra_plan = []
@@ -278,14 +279,11 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
             extra_plan.append((joints, extra, sa, sb))
         alive = np.flatnonzero(ft)
         if extra_plan and alive.size:
-            blocks = _blocks(alive.size, n_blocks)
-            jobs = [(base, Tt[alive[b0:b1]], k, extra_plan, cfg) for b0, b1 in blocks]
-            parts = _map(_refine_block, jobs, len(blocks), executor)
-            ft2 = np.concatenate([p[0] for p in parts])
-            fj[alive] = np.concatenate([p[1] for p in parts])
-            fa[alive] = np.concatenate([p[2] for p in parts])
-            miss[alive] = np.concatenate([p[3] for p in parts])
-            ft[alive] = ft2
+            groups = [alive[g] for g in _groups(alive.size, n_blocks)]
+            jobs = [(base, Tt[g], k, extra_plan, cfg) for g in groups]
+            parts = _map(_refine_block, jobs, len(groups), executor)
+            for g, p in zip(groups, parts):
+                ft[g], fj[g], fa[g], miss[g] = p[:4]
     settings = {"order": k, "space": space, "n_angles": n_angles, "n_starts": n_starts,
                 "max_iter": max_iter, "joint_limits": bool(joint_limits), "refine": refine,
                 "tol_pos": tol_pos, "tol_rot": tol_rot}
@@ -312,8 +310,15 @@ def _check_symmetric(chain, Tt, k, **kw) -> FaultCheck:
     return FaultCheck(res.fault_tolerant[inv], fj, fa, res.miss[inv], settings)
 
 
-def _blocks(n: int, workers: int | None) -> list[tuple[int, int]]:
-    """Contiguous target blocks: one per worker (None: per usable core, if n >= 2000)."""
+def _groups(n: int, workers: int | None) -> list[np.ndarray]:
+    """Target index groups, one per block: block ``i`` of ``b`` takes targets ``i, i + b, ...``.
+
+    ``b`` is ``workers`` (None: one per usable core, if n >= 2000). Interleaved rather than
+    contiguous, so that every block samples the whole target set alike: the cost of a
+    target varies a lot over a grid (outside the workspace every start runs to its
+    iteration limit), and contiguous blocks of a grid left one worker idle while another
+    finished the expensive rows. No target's result depends on its block.
+    """
     if workers is None:
         try:
             import os
@@ -322,8 +327,7 @@ def _blocks(n: int, workers: int | None) -> list[tuple[int, int]]:
             cores = 1
         workers = cores if n >= 2000 else 1
     w = max(1, min(int(workers), max(n, 1)))
-    edges = np.linspace(0, n, w + 1).round().astype(int)
-    return [(int(a), int(b)) for a, b in pairwise(edges)]
+    return [np.arange(i, n, w) for i in range(w)]
 
 
 def _map(fn, jobs, n, executor=None):
