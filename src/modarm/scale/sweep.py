@@ -457,9 +457,12 @@ def run_sweep(tasks: Sequence[str | os.PathLike], seeds: Sequence[int], out_dir,
     ex = cm.__enter__()
     try:
         slots = executor_slots(ex)
-        # local pools get exactly one job per process, so that a pool that breaks takes down
-        # only the jobs really running; a Dask scheduler gets a small queue per thread
-        window = 2 * slots if hasattr(ex, "_client") else slots
+        # one job in flight per slot: a local pool that breaks takes down only the jobs
+        # really running, and a Dask worker never holds a queued job while another worker
+        # idles at the end of the sweep (Dask's default worker-saturation hands each
+        # one-thread worker two tasks; measured: up to 3 s of one 13 s sweep left on one
+        # worker). The cost is one scheduler round trip per job, milliseconds.
+        window = slots
         while pending or in_flight:
             broken = False
             while pending and len(in_flight) < window:
