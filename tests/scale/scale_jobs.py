@@ -94,3 +94,13 @@ def fail_on_two(x):
     if x == 2:
         raise ValueError("two")
     return x
+
+
+def worker_setup() -> tuple[bool, bool]:
+    """Run on a worker: (modarm's preload module was imported, the Dask profiler is on)."""
+    import sys
+
+    import dask
+
+    return ("modarm.scale.preload" in sys.modules,
+            bool(dask.config.get("distributed.worker.profile.enabled")))

@@ -253,15 +253,21 @@ def test_workers_with_another_modarm_version_are_refused(cluster, monkeypatch):
 
 def test_dask_local_spec_starts_and_closes_its_own_cluster():
     pytest.importorskip("dask.distributed")
-    from scale_jobs import sleepy_identity
+    import dask
+    from scale_jobs import sleepy_identity, worker_setup
 
     from modarm.scale.executor import executor_slots, get_executor, map_ordered
 
+    profile = dask.config.get("distributed.worker.profile.enabled")
     with get_executor("dask://local", 2) as ex:
         assert executor_slots(ex) == 2
         assert map_ordered(sleepy_identity, [0, 1, 2, 3], ex) == [0, 1, 2, 3]
         client = ex._client
+        # every worker started with modarm imported and without the statistical profiler
+        assert list(client.run(worker_setup).values()) == [(True, False)] * 2
     assert client.status == "closed"
+    # the cluster's settings did not leak into this process's configuration
+    assert dask.config.get("distributed.worker.profile.enabled") == profile
 
 
 def test_a_sweep_file_is_what_modarm_design_writes_for_that_seed(reference, tmp_path, capsys):

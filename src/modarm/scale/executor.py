@@ -60,10 +60,24 @@ ENV_VAR = "MODARM_EXECUTOR"
 #: start method of local process pools (see the module docstring and benchmarks/scale.py)
 START_METHOD = "forkserver"
 
-#: modules the forkserver imports once, so that each worker starts warm (a name that does
-#: not import is skipped by multiprocessing; these are names, not imports of this module)
-FORKSERVER_PRELOAD = ["numpy", "modarm.kinematics", "modarm.task", "modarm.design.search",
-                      "modarm.faults"]
+#: the module that local pools' forkserver and ``dask://local`` workers import at start,
+#: so that each worker starts warm (:mod:`modarm.scale.preload`; a name, not an import)
+PRELOAD = "modarm.scale.preload"
+
+
+#: Dask settings of the ``dask://local`` cluster modarm starts (measured on 2 cores by
+#: benchmarks/scale.py): modarm's jobs are CPU-bound numba code, and on a machine whose
+#: every core runs a worker, the worker's statistical profiler (a stack sample every 10 ms,
+#: taking the GIL from the job), the 20 ms event-loop tick and the 100-500 ms monitors of
+#: the nannies and workers take CPU from the jobs themselves. The profile page of the
+#: dashboard is lost; everything else works as with Dask's defaults. A cluster started by
+#: hand can be given the same settings (README, "Running on a cluster").
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
 
 
 class ExecutorSpecError(ModarmError, ValueError):
@@ -157,7 +171,7 @@ def process_pool(workers: int) -> cf.ProcessPoolExecutor:
     """A process pool of ``workers`` processes with modarm's start method."""
     ctx = multiprocessing.get_context(START_METHOD)
     if START_METHOD == "forkserver":
-        ctx.set_forkserver_preload(FORKSERVER_PRELOAD)
+        ctx.set_forkserver_preload([PRELOAD])
     return cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
 
 
@@ -208,9 +222,13 @@ def get_executor(spec: str | cf.Executor | None = None,
         cluster = None
         try:
             if address == "local":
-                cluster = distributed.LocalCluster(
-                    n_workers=workers, threads_per_worker=1, processes=True,
-                    dashboard_address=":0")
+                import dask
+
+                # the nannies hand this configuration to the worker processes they start
+                with dask.config.set(LOCAL_CLUSTER_CONFIG):
+                    cluster = distributed.LocalCluster(
+                        n_workers=workers, threads_per_worker=1, processes=True,
+                        dashboard_address=":0", preload=[PRELOAD])
                 client = distributed.Client(cluster)
             else:
                 client = distributed.Client(address, timeout="10s")
