@@ -5,19 +5,23 @@ Measured in one run, on the same work:
 1. a design sweep of 2 tasks x 8 seeds (``run_sweep``; the tasks are the Fig. 4 task of the
    paper's Sec. 2.4 cut to its task points 1-4 and 5-8, tests/data/scale/fig4-*.task);
 2. a fine FTWS cross-section of the Table 3 template (Sec. 4.5; x in [0, 3], z in [-3, 3],
-   ``--grid`` x ``--grid`` samples, order 1), split into fixed blocks of ``--block`` samples,
-   each block classified by :func:`modarm.faults.workspace.check_points` (single-threaded),
-   mapped with :func:`modarm.scale.executor.map_ordered`.
+   ``--grid`` x ``--grid`` samples, order 1), classified by
+   :func:`modarm.faults.workspace.check_points` with ``executor=``: its own interleaved
+   target blocks (4 per worker), each single-threaded. (``--block`` is used only by a
+   ``check_points`` without an ``executor`` argument, mapped here in blocks.)
 
 Start-up (starting the executor and its worker processes, or a LocalCluster) is shown
-apart; the speed-up is on compute time, from a started executor to the last result (fresh workers still load
-numba's caches on their first job; the baseline is warmed first, so speed-ups are
-conservative). Every configuration must give
-results identical to the baseline; the script says so. Target: speed-up >= 1.7 on 2 cores.
+apart; the speed-up is on compute time, from a started executor to the last result (fresh
+workers still load numba's caches on their first job; the baseline is warmed first, so
+speed-ups are conservative). The configurations run in ``--repeat`` rounds, one run of each
+per round, so that a slow spell of this shared machine (two busy vCPUs here run each job
+5-25 % slower than one, from run to run) hits all of them; each one's fastest run counts,
+and every run's time is printed. Every configuration must give results identical to the
+baseline; the script says so. Target: speed-up >= 1.7 on 2 cores.
 
 Usage::
 
-    python benchmarks/scale.py [--seeds 8] [--budget 400] [--grid 101] [--block 256] [--repeat 1]
+    python benchmarks/scale.py [--seeds 8] [--budget 400] [--grid 101] [--block 256] [--repeat 3]
 """
 
 from __future__ import annotations
@@ -69,12 +73,21 @@ def sweep_keys(out: Path) -> dict:
     return keys
 
 
+def _best(runs: dict, name: str, run: tuple) -> None:
+    """Keep the fastest run (by compute time, element 1) of a configuration and every time."""
+    best, times = runs.get(name, (None, []))
+    times.append(run[1])
+    runs[name] = (run if best is None or run[1] < best[1] else best, times)
+
+
+def _spread(times: list[float]) -> str:
+    return f"{min(times):.1f}-{max(times):.1f}" if len(times) > 1 else f"{times[0]:.1f}"
+
+
 def bench_sweep(seeds: list[int], budget: int, configs, repeat: int) -> list[tuple]:
-    rows = []
-    base = None
-    for name, spec, workers in configs:
-        best = None
-        for _ in range(repeat):
+    runs: dict = {}
+    for _ in range(repeat):  # rounds over the configurations: a slow spell hits them all
+        for name, spec, workers in configs:
             with tempfile.TemporaryDirectory() as tmp:
                 t = time.perf_counter()
                 with get_executor(spec, workers) as ex:
@@ -86,11 +99,14 @@ def bench_sweep(seeds: list[int], budget: int, configs, repeat: int) -> list[tup
                 wall = time.perf_counter() - t
                 keys = sweep_keys(Path(tmp))
                 job_s = sum(r["wall_s"] or 0.0 for r in res.summary["rows"])
-            if best is None or compute < best[1]:
-                best = (wall, compute, keys, job_s, res.summary["counts"]["done"])
-        wall, compute, keys, job_s, done = best
+            _best(runs, name, (wall, compute, keys, job_s, res.summary["counts"]["done"]))
+    rows = []
+    base = None
+    for name, _, _ in configs:
+        (wall, compute, keys, job_s, done), times = runs[name]
         base = base or (compute, keys)
-        rows.append((name, wall, compute, base[0] / compute, keys == base[1], job_s, done))
+        rows.append((name, wall, compute, base[0] / compute, keys == base[1], job_s, done,
+                     _spread(times)))
     return rows
 
 
@@ -117,11 +133,9 @@ def bench_ftws(grid: int, block: int, configs, repeat: int) -> tuple[list, int, 
     label = f"in blocks of {block}"
     if native:  # the FTWS check takes an executor itself: benchmark that
         label = "through check_points(..., executor=ex), its own blocks"
-    rows = []
-    base = None
-    for name, spec, workers in configs:
-        best = None
-        for _ in range(repeat):
+    runs: dict = {}
+    for _ in range(repeat):  # rounds over the configurations, as in bench_sweep
+        for name, spec, workers in configs:
             t = time.perf_counter()
             with get_executor(spec, workers) as ex:
                 started(ex)
@@ -133,15 +147,18 @@ def bench_ftws(grid: int, block: int, configs, repeat: int) -> tuple[list, int, 
                     out = map_ordered(fn, parts, ex)
                 compute = time.perf_counter() - t_in
             wall = time.perf_counter() - t
-            if best is None or compute < best[1]:
-                best = (wall, compute, np.concatenate([o[0] for o in out]),
-                        np.concatenate([o[2] for o in out]))
-        wall, compute, ft, fa = best
+            _best(runs, name, (wall, compute, np.concatenate([o[0] for o in out]),
+                               np.concatenate([o[2] for o in out])))
+    rows = []
+    base = None
+    for name, _, _ in configs:
+        (wall, compute, ft, fa), times = runs[name]
         same = base is None or (np.array_equal(ft, base[1])
                                 and np.array_equal(fa, base[2], equal_nan=True))
         if base is None:
             base = (compute, ft, fa)
-        rows.append((name, wall, compute, base[0] / compute, same, len(pts) / compute))
+        rows.append((name, wall, compute, base[0] / compute, same, len(pts) / compute,
+                     _spread(times)))
     inside = base[1]
     analytic = in_table3_ftws(pts)
     agree = float(np.mean(analytic == inside))
@@ -162,8 +179,9 @@ def main(argv=None) -> int:
     ap.add_argument("--budget", type=int, default=400, help="evaluations per job (400)")
     ap.add_argument("--grid", type=int, default=101, help="FTWS samples per axis (101)")
     ap.add_argument("--block", type=int, default=256, help="FTWS samples per block (256)")
-    ap.add_argument("--repeat", type=int, default=1,
-                    help="runs per configuration, the fastest counts (default 1)")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="rounds over the configurations; each one's fastest run counts "
+                         "(default 3)")
     ap.add_argument("--no-dask", action="store_true", help="skip the Dask configuration")
     ap.add_argument("--only", choices=("sweep", "ftws"), default=None,
                     help="run one of the two benchmarks only")
@@ -185,16 +203,16 @@ def main(argv=None) -> int:
     if args.only != "ftws":
         srows = bench_sweep(seeds, args.budget, configs, args.repeat)
         print(table(f"\nDesign sweep: 2 tasks x {args.seeds} seeds, budget {args.budget} "
-                f"(best of {args.repeat})", head + ["sum of job s", "jobs done"],
+                f"(best of {args.repeat})", head + ["sum of job s", "jobs done", "all runs s"],
                 [[n, f"{w - c:.1f}", f"{c:.1f}", f"{s:.2f}x", "yes" if ok else "NO",
-                  f"{j:.1f}", str(d)] for n, w, c, s, ok, j, d in srows]))
+                  f"{j:.1f}", str(d), sp] for n, w, c, s, ok, j, d, sp in srows]))
     if args.only != "sweep":
         frows, npts, agree, label = bench_ftws(args.grid, args.block, configs, args.repeat)
         print(table(f"\nFTWS, Table 3 template, order 1: {args.grid} x {args.grid} = {npts} "
                     f"samples {label} (best of {args.repeat})",
-                    head + ["points/s"],
+                    head + ["points/s", "all runs s"],
                     [[n, f"{w - c:.1f}", f"{c:.1f}", f"{s:.2f}x", "yes" if ok else "NO",
-                      f"{p:.0f}"] for n, w, c, s, ok, p in frows]))
+                      f"{p:.0f}", sp] for n, w, c, s, ok, p, sp in frows]))
         print(f"(FTWS samples agreeing with the analytic Table 3 region: {100 * agree:.1f}%)")
     print(f"\nload average after: {load()}; target speed-up >= 1.70x on 2 cores")
     ok = all(r[3] for r in srows + frows)
