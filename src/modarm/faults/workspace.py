@@ -29,6 +29,7 @@ one is intersected over all its angles), so an x-z cross-section with x >= 0 det
 
 from __future__ import annotations
 
+import contextlib
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
 
@@ -255,35 +256,36 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
     Pn = Tt.shape[0]
     n_blocks = workers if executor is None else 4 * executor_slots(executor)
     groups = _groups(Pn, n_blocks)
-    jobs = [(base, Tt[g], k, plan, cfg) for g in groups]
-    parts = _map(_sweep_block, jobs, len(groups), executor)
-    ft = np.empty(Pn, bool)
-    fj = np.empty((Pn, k), dtype=int)
-    fa = np.empty((Pn, k))
-    miss = np.empty(Pn)
-    for g, p in zip(groups, parts):
-        ft[g], fj[g], fa[g], miss[g] = p[:4]
-    if refine and k:
-        step = 2 * np.pi / n_angles
-        extra_plan = []
-        for s_, (joints, grid, sa, sb) in enumerate(plan):
-            bad = sorted(set().union(*[p[4][s_] for p in parts]))
-            if not bad:
-                continue
-            extra = np.unique(np.concatenate([grid[bad] + h * step / 2 for h in (-1.0, 1.0)]),
-                              axis=0)
-            if joint_limits:
-                keep = np.all((extra >= base.q_min[list(joints)])
-                              & (extra <= base.q_max[list(joints)]), axis=1)
-                extra = extra[keep]
-            extra_plan.append((joints, extra, sa, sb))
-        alive = np.flatnonzero(ft)
-        if extra_plan and alive.size:
-            groups = [alive[g] for g in _groups(alive.size, n_blocks)]
-            jobs = [(base, Tt[g], k, extra_plan, cfg) for g in groups]
-            parts = _map(_refine_block, jobs, len(groups), executor)
-            for g, p in zip(groups, parts):
-                ft[g], fj[g], fa[g], miss[g] = p[:4]
+    with _pool(executor, len(groups)) as ex:  # one local pool serves both phases
+        jobs = [(base, Tt[g], k, plan, cfg) for g in groups]
+        parts = map_ordered(_sweep_block, jobs, ex)
+        ft = np.empty(Pn, bool)
+        fj = np.empty((Pn, k), dtype=int)
+        fa = np.empty((Pn, k))
+        miss = np.empty(Pn)
+        for g, p in zip(groups, parts):
+            ft[g], fj[g], fa[g], miss[g] = p[:4]
+        if refine and k:
+            step = 2 * np.pi / n_angles
+            extra_plan = []
+            for s_, (joints, grid, sa, sb) in enumerate(plan):
+                bad = sorted(set().union(*[p[4][s_] for p in parts]))
+                if not bad:
+                    continue
+                extra = np.unique(np.concatenate([grid[bad] + h * step / 2 for h in (-1.0, 1.0)]),
+                                  axis=0)
+                if joint_limits:
+                    keep = np.all((extra >= base.q_min[list(joints)])
+                                  & (extra <= base.q_max[list(joints)]), axis=1)
+                    extra = extra[keep]
+                extra_plan.append((joints, extra, sa, sb))
+            alive = np.flatnonzero(ft)
+            if extra_plan and alive.size:
+                groups = [alive[g] for g in _groups(alive.size, n_blocks)]
+                jobs = [(base, Tt[g], k, extra_plan, cfg) for g in groups]
+                parts = map_ordered(_refine_block, jobs, ex)
+                for g, p in zip(groups, parts):
+                    ft[g], fj[g], fa[g], miss[g] = p[:4]
     settings = {"order": k, "space": space, "n_angles": n_angles, "n_starts": n_starts,
                 "max_iter": max_iter, "joint_limits": bool(joint_limits), "refine": refine,
                 "tol_pos": tol_pos, "tol_rot": tol_rot}
@@ -330,14 +332,14 @@ def _groups(n: int, workers: int | None) -> list[np.ndarray]:
     return [np.arange(i, n, w) for i in range(w)]
 
 
-def _map(fn, jobs, n, executor=None):
-    """``[fn(j) for j in jobs]`` on ``executor``, else on ``n`` local processes (in order)."""
-    if executor is not None:
-        return map_ordered(fn, jobs, executor)
-    if n <= 1:
-        return [fn(j) for j in jobs]
+@contextlib.contextmanager
+def _pool(executor: Executor | None, n: int):
+    """``executor`` if given; else ``n`` local processes (None, this process, if n <= 1)."""
+    if executor is not None or n <= 1:
+        yield executor
+        return
     with process_pool(n) as pool:
-        return map_ordered(fn, jobs, pool)
+        yield pool
 
 
 def _sweep_block(job):
