@@ -184,7 +184,10 @@ def test_fig4_design_passes_independent_recheck(seed, fig4_path, fig4_task, tmp_
     doc = json.loads(out.read_text())
     assert doc["schema"] == "modarm.design/1" and doc["success"] is True
     assert doc["penalty"] == 0.0 and doc["seed"] == seed
-    assert 1 <= doc["evaluations"] <= 20_000
+    # it stopped because the penalty reached zero, within the budget, and the history agrees
+    assert doc["stop_reason"] == "zero penalty"
+    assert doc["history"]["evaluation"][-1] == doc["evaluations"] <= 20_000
+    assert doc["history"]["best"][-1] == 0.0
     recheck(doc, fig4_task)
     printed = capsys.readouterr().out
     assert "Table 1" in printed and "Table 2" in printed

@@ -153,5 +153,8 @@ def test_unreached_point_scores_the_cap_and_bound_stops_early():
     np.testing.assert_allclose(full.point, 1.0)  # every failure misses by more than the cap
     part = ft_penalty(chain, _origins(chain), pr, q, reached, 1, "general", st, bound=1.5)
     assert not part.complete
-    assert 1.5 <= part.total <= full.total
+    # point 0 scores the cap; point 1 stops at the first of its 8 x 4 failure samples (each
+    # scoring the cap) that brings the sum to the bound: the 16th
+    assert part.point[0] == 1.0 and part.point[1] == 16 / 32
+    assert part.total == 1.5 < full.total
     assert np.isnan(part.point[2])
