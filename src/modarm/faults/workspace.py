@@ -342,15 +342,19 @@ def _pool(executor: Executor | None, n: int):
         yield pool
 
 
-def _sweep_block(job):
-    """Phase 1 for a block of targets: every joint set, every grid angle, in order."""
+def _block_start(job):
+    """A block job's solver and its empty answers: all fault tolerant, nothing failing yet."""
     base, Tt, k, plan, (space, max_iter, tol_pos, tol_rot, parallel, limits, cont) = job
     solver = _Solver(space_rows(space), max_iter, tol_pos, tol_rot, parallel, limits)
     Pn = Tt.shape[0]
-    ft = np.ones(Pn, bool)
-    fj = np.full((Pn, k), -1, dtype=int)
-    fa = np.full((Pn, k), np.nan)
-    miss = np.full(Pn, np.nan)
+    answers = (np.ones(Pn, bool), np.full((Pn, k), -1, dtype=int), np.full((Pn, k), np.nan),
+               np.full(Pn, np.nan))
+    return base, Tt, k, plan, solver, max_iter, cont, answers
+
+
+def _sweep_block(job):
+    """Phase 1 for a block of targets: every joint set, every grid angle, in order."""
+    base, Tt, k, plan, solver, max_iter, cont, (ft, fj, fa, miss) = _block_start(job)
     bad_sets = []
     for joints, grid, starts_a, starts_b in plan:
         alive = np.flatnonzero(ft)
@@ -376,13 +380,7 @@ def _sweep_block(job):
 
 def _refine_block(job):
     """Phase 2 for a block of surviving targets: the extra angles of each joint set."""
-    base, Tt, k, plan, (space, max_iter, tol_pos, tol_rot, parallel, limits, _) = job
-    solver = _Solver(space_rows(space), max_iter, tol_pos, tol_rot, parallel, limits)
-    Pn = Tt.shape[0]
-    ft = np.ones(Pn, bool)
-    fj = np.full((Pn, k), -1, dtype=int)
-    fa = np.full((Pn, k), np.nan)
-    miss = np.full(Pn, np.nan)
+    base, Tt, _k, plan, solver, max_iter, _cont, (ft, fj, fa, miss) = _block_start(job)
     for joints, extra, starts_a, starts_b in plan:
         for angles in extra:
             alive = np.flatnonzero(ft)
