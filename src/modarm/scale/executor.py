@@ -116,10 +116,20 @@ class InProcessExecutor(cf.Executor):
 
 
 def cli_spec(value: str | None) -> str | None:
-    """A command's ``--executor`` value, defaulting to ``$MODARM_EXECUTOR`` (None if unset)."""
+    """A command's ``--executor`` value, defaulting to ``$MODARM_EXECUTOR`` (None if unset).
+
+    A malformed value of the variable is refused here, naming the variable (a user who gave
+    no ``--executor`` would not look for the cause elsewhere).
+    """
     if value:
         return value
-    return os.environ.get(ENV_VAR) or None
+    env = os.environ.get(ENV_VAR) or None
+    if env is not None:
+        try:
+            check_spec(env)
+        except ExecutorSpecError as exc:
+            raise ExecutorSpecError(f"${ENV_VAR}: {exc}") from None
+    return env
 
 
 def resolve_spec(spec: str | None) -> str:
@@ -151,11 +161,34 @@ def check_spec(spec: str | cf.Executor | None, workers: int = 1) -> None:
 
 
 def _dask_address(spec: str) -> str:
+    """``"local"`` or ``"HOST:PORT"`` of a ``dask://`` spec (PORT a number 1-65535)."""
     address = spec[len("dask://"):]
-    if not address:
+    if address == "local":
+        return address
+    host, _, port = address.rpartition(":")
+    if not host or not port.isdigit() or not 1 <= int(port) <= 65535:
         raise ExecutorSpecError(
-            f"executor {spec!r}: expected dask://HOST:PORT or dask://local")
+            f"executor {spec!r}: expected dask://HOST:PORT (PORT a number 1-65535) "
+            "or dask://local")
     return address
+
+
+def _probe_scheduler(address: str, spec: str) -> None:
+    """Fail at once, in one line, when nothing listens at ``HOST:PORT``.
+
+    ``dask.distributed.Client`` retries a refused connection until its timeout; a plain TCP
+    connect tells a refused port or an unknown host straight away.
+    """
+    import socket
+
+    host, _, port = address.rpartition(":")
+    host = host.strip("[]")  # [IPv6]:PORT
+    try:
+        socket.create_connection((host, int(port)), timeout=10).close()
+    except OSError as exc:
+        reason = exc.strerror or str(exc) or type(exc).__name__
+        raise ExecutorSpecError(
+            f"executor {spec!r}: cannot reach the Dask scheduler ({reason})") from None
 
 
 def _import_distributed():
@@ -219,6 +252,8 @@ def get_executor(spec: str | cf.Executor | None = None,
     if spec.startswith("dask://"):
         address = _dask_address(spec)
         distributed = _import_distributed()
+        if address != "local":
+            _probe_scheduler(address, spec)
         cluster = None
         try:
             if address == "local":
@@ -232,7 +267,7 @@ def get_executor(spec: str | cf.Executor | None = None,
                 client = distributed.Client(cluster)
             else:
                 client = distributed.Client(address, timeout="10s")
-        except OSError as exc:
+        except (OSError, ValueError, TypeError) as exc:
             if cluster is not None:
                 cluster.close()
             raise ExecutorSpecError(
@@ -269,12 +304,16 @@ def _check_workers_versions(client, spec: str) -> None:
     """Every connected Dask worker imports this modarm version (else a one-line error)."""
     from modarm._version import __version__
 
-    try:
-        versions = client.run(_worker_modarm_version)
-    except ImportError as exc:
+    # errors come back as values: a worker without modarm cannot even unpickle the probe,
+    # and Dask then re-raises a bare Exception holding the worker's ImportError text
+    versions = client.run(_worker_modarm_version, on_error="return")
+    broken = {w: v for w, v in versions.items() if isinstance(v, BaseException)}
+    if broken:
+        w, exc = min(broken.items())
+        text = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise ExecutorSpecError(
-            f"executor {spec!r}: a Dask worker cannot import modarm ({exc}); install "
-            f"modarm=={__version__} with the dask extra on every worker") from None
+            f"executor {spec!r}: Dask worker {w} cannot import modarm ({text}); install "
+            f"modarm=={__version__} with the dask extra on every worker")
     wrong = {w: v for w, v in versions.items() if v != __version__}
     if wrong:
         w, v = min(wrong.items())

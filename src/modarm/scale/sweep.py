@@ -356,7 +356,6 @@ def run_sweep(tasks: Sequence[str | os.PathLike], seeds: Sequence[int], out_dir,
             for stem, (path, digest, _task) in loaded.items() for s in seeds]
     if out.exists() and not out.is_dir():
         raise RequestError(f"-o {out}: expected a directory, got a file")
-    out.mkdir(parents=True, exist_ok=True)
 
     if isinstance(executor, cf.Executor):
         desc = type(executor).__name__
@@ -407,13 +406,26 @@ def run_sweep(tasks: Sequence[str | os.PathLike], seeds: Sequence[int], out_dir,
         write_text_atomic(out / "summary.md", summary_markdown(summary))
         result.summary = summary
 
-    say(f"{len(jobs)} jobs ({len(loaded)} tasks x {len(seeds)} seeds), "
-        f"{len(jobs) - len(todo)} already done, {len(todo)} to run on {desc}")
-    write_summary()
+    plan = (f"{len(jobs)} jobs ({len(loaded)} tasks x {len(seeds)} seeds), "
+            f"{len(jobs) - len(todo)} already done, {len(todo)} to run")
     if not todo:
+        out.mkdir(parents=True, exist_ok=True)
+        say(plan)
         write_summary(final=True)
         say("nothing to run: every job is done")
         return result
+    # start (or reach) the executor before anything is written: a scheduler that cannot be
+    # reached is a one-line error that leaves no sweep directory behind
+    cm = get_executor(executor, workers)
+    ex = cm.__enter__()
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        say(f"{plan} on {desc}")
+        write_summary()
+    except BaseException:
+        with _quiet():
+            cm.__exit__(*sys.exc_info())
+        raise
 
     order = {j: i for i, j in enumerate(jobs)}
     pending: deque[SweepJob] = deque(todo)
@@ -453,8 +465,6 @@ def run_sweep(tasks: Sequence[str | os.PathLike], seeds: Sequence[int], out_dir,
             result.failed.append((j.stem, j.seed))
             write_summary()
 
-    cm = get_executor(executor, workers)
-    ex = cm.__enter__()
     try:
         slots = executor_slots(ex)
         # one job in flight per slot: a local pool that breaks takes down only the jobs
