@@ -42,6 +42,19 @@ def test_atomic_write_leaves_no_temp_files(tmp_path):
     assert json.loads((tmp_path / "a.json").read_text())["schema"] == "y"
 
 
+def test_atomic_write_gives_the_mode_of_a_plain_open(tmp_path):
+    """Not mkstemp's 0o600: others may read results as they may any file this user writes."""
+    from modarm._io import _file_mode
+
+    mask = os.umask(0o022)  # read the umask (only setting it tells) and put it back
+    os.umask(mask)
+    p = write_json_atomic(tmp_path / "a.json", {"schema": "x"})
+    with open(tmp_path / "plain.txt", "w") as f:
+        f.write("x")
+    assert p.stat().st_mode & 0o777 == (tmp_path / "plain.txt").stat().st_mode & 0o777
+    assert _file_mode() == 0o666 & ~mask
+
+
 @pytest.mark.parametrize("text, msg", [
     ("{", "expected JSON"),
     ('{"schema": "modarm.ftws/1", "dh": {}}', "schema"),
