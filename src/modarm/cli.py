@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import sys
 
 from modarm._version import __version__
@@ -50,12 +51,22 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _no_traceback(record: logging.LogRecord) -> bool:
+    """Drop a Dask client's log record that carries a traceback (keep one-line ones)."""
+    return not record.exc_info
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "run", None):
         parser.print_help()
         return 2
+    # a Dask client that loses its scheduler logs the retries' tracebacks; modarm says what
+    # happened in one line itself (the library leaves logging as the caller set it)
+    client_log = logging.getLogger("distributed.client")
+    if _no_traceback not in client_log.filters:
+        client_log.addFilter(_no_traceback)
     try:
         return int(args.run(args) or 0)
     except ModarmError as exc:

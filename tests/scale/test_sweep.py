@@ -325,3 +325,81 @@ def test_ctrl_c_stops_the_pool_at_once_and_keeps_what_finished(tmp_path):
     assert summary["counts"] == {"jobs": 3, "done": 2, "failed": 0, "pending": 1}
     assert {(r["task"], r["seed"]) for r in summary["rows"] if r["status"] == "pending"} == \
         {("reach4", 2)}
+
+
+class _CancellingExecutor:
+    """A Dask-like executor whose client lost its scheduler: every job comes back cancelled."""
+
+    class _Client:
+        def nthreads(self):
+            return {"tcp://w:1": 1}
+
+    def __init__(self):
+        import concurrent.futures as cf
+
+        self._cf = cf
+        self._client = self._Client()
+        self.submitted = 0
+
+    def submit(self, fn, *args, **kwargs):
+        self.submitted += 1
+        f = self._cf.Future()
+        f.cancel()
+        f.set_running_or_notify_cancel()  # as Dask's executor does: now done for wait()
+        return f
+
+    def shutdown(self, wait=True, *, cancel_futures=False):
+        pass
+
+
+def test_a_lost_scheduler_spends_no_attempt_and_ends_in_one_line(tmp_path, monkeypatch,
+                                                                  capsys):
+    import modarm.scale.sweep as sw
+    from modarm.scale.executor import ExecutorSpecError
+
+    fake = _CancellingExecutor()
+    calls = []
+
+    @contextlib.contextmanager
+    def executor_once(spec, workers=1):
+        calls.append(spec)
+        if len(calls) > 1:  # connecting again finds no scheduler
+            raise ExecutorSpecError(f"executor {spec!r}: cannot reach the Dask scheduler")
+        yield fake
+
+    monkeypatch.setattr(sw, "get_executor", executor_once)
+    out = tmp_path / "sweep"
+    rc = main(["sweep", str(TASKS[0]), "--seeds", "1-2", "--budget", str(BUDGET),
+               "--executor", "dask://h:1", "-o", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 2 and calls == ["dask://h:1", "dask://h:1"] and fake.submitted == 1
+    assert "lost the Dask scheduler: connecting again" in err
+    assert err.strip().splitlines()[-1] == ("modarm sweep: error: executor 'dask://h:1': "
+                                           "cannot reach the Dask scheduler")
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["counts"] == {"jobs": 2, "done": 0, "failed": 0, "pending": 2}
+    assert summary["failed"] == []  # a lost connection is not a failed job
+
+
+def test_a_file_of_other_inputs_is_named_before_it_is_replaced(reference, tmp_path, capsys):
+    out = tmp_path / "sweep"
+    assert main(["sweep", str(TASKS[0]), "--seeds", "1", "--budget", str(BUDGET),
+                 "-o", str(out), "-q"]) == 0
+    assert main(["sweep", str(TASKS[0]), "--seeds", "1", "--budget", str(BUDGET + 1),
+                 "-o", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "1 existing files hold results of other inputs" in err
+    assert f"{TASKS[0].stem}/seed-1.json" in err
+    doc = json.loads((out / TASKS[0].stem / "seed-1.json").read_text())
+    assert doc["sweep"]["budget"] == BUDGET + 1
+
+
+def test_a_worker_of_another_version_refuses_the_job():
+    """A Dask worker that joined after the connect-time version check runs no job."""
+    from modarm.scale.sweep import _run_job
+
+    def never(task, seed, budget):
+        raise AssertionError("the job must not run")
+
+    with pytest.raises(RuntimeError, match="this worker runs modarm .*, the sweep modarm 0.0.0-x"):
+        _run_job(never, None, 1, 10, "0.0.0-x")

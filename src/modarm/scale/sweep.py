@@ -193,8 +193,19 @@ def design_payload(task, result, *, seed: int, budget: int | None) -> dict:
             "postures": postures}
 
 
-def _run_job(job_fn: JobFn, task, seed: int, budget: int | None) -> dict:
-    """Worker side of a job: run it and time it."""
+def _run_job(job_fn: JobFn, task, seed: int, budget: int | None,
+             version: str | None = None) -> dict:
+    """Worker side of a job: run it and time it.
+
+    ``version`` is the sweep's modarm version: a Dask worker that joined after the version
+    check of :func:`~modarm.scale.executor.get_executor` and runs another one refuses the job.
+    """
+    if version is not None:
+        from modarm._version import __version__
+
+        if __version__ != version:
+            raise RuntimeError(f"this worker runs modarm {__version__}, the sweep modarm "
+                               f"{version}; install the same version on every worker")
     t0 = time.perf_counter()
     payload = job_fn(task, seed, budget)
     if not isinstance(payload, dict):
@@ -368,10 +379,13 @@ def run_sweep(tasks: Sequence[str | os.PathLike], seeds: Sequence[int], out_dir,
     attempts: dict[SweepJob, int] = {}
     result = SweepResult(summary={})
     todo: list[SweepJob] = []
+    stale: list[SweepJob] = []  # a file is there, but not a result of this job's inputs
     for j in jobs:
         doc = read_done(out / j.relpath(), j)
         if doc is None:
             todo.append(j)
+            if (out / j.relpath()).exists():
+                stale.append(j)
         else:
             state[j] = doc
             result.skipped.append((j.stem, j.seed))
@@ -421,6 +435,12 @@ def run_sweep(tasks: Sequence[str | os.PathLike], seeds: Sequence[int], out_dir,
     try:
         out.mkdir(parents=True, exist_ok=True)
         say(f"{plan} on {desc}")
+        if stale:
+            names = ", ".join(str(j.relpath()) for j in stale[:3])
+            more = f" and {len(stale) - 3} more" if len(stale) > 3 else ""
+            say(f"{len(stale)} existing files hold results of other inputs (task content, "
+                f"seed or budget) or do not parse; their jobs run again and replace them: "
+                f"{names}{more}")
         write_summary()
     except BaseException:
         with _quiet():
@@ -465,16 +485,26 @@ def run_sweep(tasks: Sequence[str | os.PathLike], seeds: Sequence[int], out_dir,
             result.failed.append((j.stem, j.seed))
             write_summary()
 
+    from modarm._version import __version__
+
+    waiting = False  # said that no Dask worker is connected
     try:
-        slots = executor_slots(ex)
-        # one job in flight per slot: a local pool that breaks takes down only the jobs
-        # really running, and a Dask worker never holds a queued job while another worker
-        # idles at the end of the sweep (Dask's default worker-saturation hands each
-        # one-thread worker two tasks; measured: up to 3 s of one 13 s sweep left on one
-        # worker). The cost is one scheduler round trip per job, milliseconds.
-        window = slots
         while pending or in_flight:
-            broken = False
+            # one job in flight per slot: a local pool that breaks takes down only the jobs
+            # really running, and a Dask worker never holds a queued job while another
+            # worker idles at the end of the sweep (Dask's default worker-saturation hands
+            # each one-thread worker two tasks; measured: up to 3 s of one 13 s sweep left
+            # on one worker). The cost is one scheduler round trip per job, milliseconds.
+            # A Dask cluster's slots are counted again at every turn: workers come and go.
+            threads = _dask_threads(ex)
+            window = executor_slots(ex) if threads is None else max(1, threads)
+            if threads == 0 and not waiting:
+                say("no Dask worker is connected to the scheduler: waiting for one "
+                    "(Ctrl-C stops; rerunning the same command resumes)")
+            elif threads and waiting:
+                say(f"{threads} Dask worker threads connected: going on")
+            waiting = threads == 0
+            broken = lost = False
             while pending and len(in_flight) < window:
                 nxt = pending[0]
                 if nxt in solo and in_flight:
@@ -482,7 +512,8 @@ def run_sweep(tasks: Sequence[str | os.PathLike], seeds: Sequence[int], out_dir,
                 pending.popleft()
                 attempts[nxt] = attempts.get(nxt, 0) + 1
                 try:
-                    fut = ex.submit(_run_job, job, loaded[nxt.stem][2], nxt.seed, nxt.budget)
+                    fut = ex.submit(_run_job, job, loaded[nxt.stem][2], nxt.seed, nxt.budget,
+                                    __version__)
                 except cf.BrokenExecutor:
                     attempts[nxt] -= 1
                     pending.appendleft(nxt)
@@ -492,9 +523,16 @@ def run_sweep(tasks: Sequence[str | os.PathLike], seeds: Sequence[int], out_dir,
                 if nxt in solo:
                     break
             if not broken:
-                done, _ = cf.wait(list(in_flight), return_when=cf.FIRST_COMPLETED)
+                # a Dask sweep looks up every few seconds, to see workers that came or went
+                done, _ = cf.wait(list(in_flight), return_when=cf.FIRST_COMPLETED,
+                                  timeout=None if threads is None else 5.0)
                 for fut in sorted(done, key=lambda f: order[in_flight[f]]):
                     j = in_flight.pop(fut)
+                    if fut.cancelled():  # only a client that lost its scheduler does this
+                        attempts[j] -= 1
+                        pending.appendleft(j)
+                        lost = True
+                        continue
                     exc = fut.exception()
                     if exc is None:
                         try:
@@ -504,6 +542,24 @@ def run_sweep(tasks: Sequence[str | os.PathLike], seeds: Sequence[int], out_dir,
                             exc = bad
                     broken = broken or isinstance(exc, cf.BrokenExecutor)
                     fail(j, exc)
+            if lost:
+                # the Dask client gave up on its scheduler and cancelled every job: no job
+                # failed, so none spends an attempt; connect again (or stop in one line)
+                for fut, j in sorted(in_flight.items(), key=lambda fj: -order[fj[1]]):
+                    attempts[j] -= 1
+                    pending.appendleft(j)
+                in_flight.clear()
+                with _quiet():
+                    cm.__exit__(None, None, None)
+                if not can_rebuild:
+                    cm = get_executor(InProcessExecutor(), workers)  # for the exit below
+                    ex = cm.__enter__()
+                    raise RequestError("the executor given by the caller lost its jobs "
+                                       "(a Dask client without its scheduler?)")
+                say("lost the Dask scheduler: connecting again")
+                cm = get_executor(executor, workers)
+                ex = cm.__enter__()
+                continue
             if broken:
                 # shutting the broken pool down settles every future it still held
                 with _quiet():
@@ -540,6 +596,17 @@ def run_sweep(tasks: Sequence[str | os.PathLike], seeds: Sequence[int], out_dir,
         f"{len(result.skipped)} before), {c['failed']} failed, "
         f"{time.perf_counter() - t_start:.1f} s")
     return result
+
+
+def _dask_threads(ex: cf.Executor) -> int | None:
+    """Worker threads of a Dask executor's cluster now (0 if it cannot tell); None if not Dask."""
+    client = getattr(ex, "_client", None)
+    if client is None:
+        return None
+    try:
+        return int(sum(client.nthreads().values()))
+    except Exception:  # noqa: BLE001 (a scheduler that cannot answer now: no worker known)
+        return 0
 
 
 class _quiet:
