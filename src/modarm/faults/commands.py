@@ -27,7 +27,8 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--starts", type=int, default=8, help="random IK starts (default 8)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--workers", type=int, default=None,
-                   help="processes (default: one per core for large grids; same result)")
+                   help="processes, or workers of a dask://local cluster (default: one per "
+                        "core, for large grids and for dask://local; same result)")
     p.add_argument("--executor", default=None, metavar="SPEC",
                    help="where sample blocks run: local, process, dask://HOST:PORT or "
                         "dask://local (default $MODARM_EXECUTOR, else --workers processes)")
@@ -45,7 +46,12 @@ def _executor(args):
     spec = cli_spec(getattr(args, "executor", None))
     if spec is None:
         return contextlib.nullcontext()
-    return get_executor(spec, args.workers or 1)
+    workers = args.workers
+    if workers is None:  # one per usable core for a cluster started here, as without one
+        import os
+
+        workers = len(os.sched_getaffinity(0)) if spec.strip() == "dask://local" else 1
+    return get_executor(spec, workers)
 
 
 def register(subparsers) -> None:

@@ -23,7 +23,8 @@ def register(subparsers) -> None:
                    help="where jobs run: local (default), process, dask://HOST:PORT or "
                         "dask://local; default $MODARM_EXECUTOR or local")
     p.add_argument("--workers", type=int, default=1,
-                   help="local worker processes (default 1: in this process)")
+                   help="local worker processes, or workers of a dask://local cluster "
+                        "(default 1: in this process, or a 1-worker cluster)")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="sweep directory")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(run=run)
