@@ -10,10 +10,11 @@ Measured in one run, on the same work:
    target blocks (4 per worker), each single-threaded. (``--block`` is used only by a
    ``check_points`` without an ``executor`` argument, mapped here in blocks.)
 
-Start-up (starting the executor and its worker processes, or a LocalCluster) is shown
-apart; the speed-up is on compute time, from a started executor to the last result (fresh
-workers still load numba's caches on their first job; the baseline is warmed first, so
-speed-ups are conservative). The configurations run in ``--repeat`` rounds, one run of each
+Start-up (starting the executor and its worker processes, or a LocalCluster, whose workers
+import modarm and load its numba kernels at start: :mod:`modarm.scale.preload`) is shown
+apart; the speed-up is on compute time, from a started executor to the last result (the
+baseline is warmed first likewise). A process pool's forkserver lives as long as this
+process: the first pool pays its start-up, later ones start warm. The configurations run in ``--repeat`` rounds, one run of each
 per round, so that a slow spell of this shared machine (two busy vCPUs here run each job
 5-25 % slower than one, from run to run) hits all of them; each one's fastest run counts,
 and every run's time is printed. Every configuration must give results identical to the
