@@ -21,18 +21,9 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
+from modarm.scale.sweep import parse_seeds
+
 PAPER_EVALUATIONS = 2700
-
-
-def _seeds(text: str) -> list[int]:
-    out = []
-    for part in text.split(","):
-        if "-" in part:
-            a, b = part.split("-")
-            out += list(range(int(a), int(b) + 1))
-        else:
-            out.append(int(part))
-    return out
 
 
 def _one(args):
@@ -54,7 +45,7 @@ def main() -> None:
     ap.add_argument("--budget", type=int, default=20_000)
     ap.add_argument("--jobs", type=int, default=1)
     args = ap.parse_args()
-    seeds = _seeds(args.seeds)
+    seeds = parse_seeds(args.seeds)
     # compile the kernels once before timing
     _one((0, 1))
     print(f"load average before: {os.getloadavg()[0]:.2f}; {os.cpu_count()} CPUs; "

@@ -23,18 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
+from modarm.scale.sweep import parse_seeds
+
 TASK = Path(__file__).resolve().parents[1] / "examples" / "ft-task.toml"
-
-
-def _seeds(text: str) -> list[int]:
-    out = []
-    for part in text.split(","):
-        if "-" in part:
-            a, b = part.split("-")
-            out += list(range(int(a), int(b) + 1))
-        else:
-            out.append(int(part))
-    return out
 
 
 def _one(args):
@@ -111,7 +102,7 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--mode", choices=("general", "task"), default="general")
     args = ap.parse_args()
-    seeds = _seeds(args.seeds)
+    seeds = parse_seeds(args.seeds)
     _one((0, 1, 1, args.mode))  # compile the kernels before timing
     print(f"task {TASK.name}; load average before: {os.getloadavg()[0]:.2f}; "
           f"{os.cpu_count()} CPUs; jobs {args.jobs}")

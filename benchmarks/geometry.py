@@ -18,10 +18,10 @@ import os
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")  # before numba is imported: one core
 
 import argparse
-import time
 from pathlib import Path
 
 import numpy as np
+from _timing import best_time  # benchmarks/_timing.py, beside this script
 
 from modarm.assembly import parse_assembly, skeleton_anchors, to_dh
 from modarm.assembly.to_dh import skeleton_from_frames
@@ -30,16 +30,6 @@ from modarm.kinematics import fk_frames, random_q
 from modarm.task import load_task
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def best_time(fn, repeat: int) -> float:
-    """Best wall time of ``repeat`` calls (seconds)."""
-    best = np.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def main(argv=None) -> int:

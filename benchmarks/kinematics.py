@@ -26,6 +26,7 @@ import argparse
 import time
 
 import numpy as np
+from _timing import best_time  # benchmarks/_timing.py, beside this script
 
 from modarm.kinematics import DHChain, fk, fk_frames_ref, random_q
 from modarm.kinematics import _kernels as K
@@ -39,16 +40,6 @@ def table2_chain() -> DHChain:
                    alpha=np.radians([180, 90, -90, 90, 90, -90, 0]), theta_offset=np.zeros(7),
                    q_min=np.radians([-150, -150, -150, -150, -100, -150, -266]),
                    q_max=np.radians([150, 150, 150, 150, 100, 150, 266]))
-
-
-def best_time(fn, repeat: int) -> float:
-    """Best wall time of ``repeat`` calls (seconds)."""
-    best = np.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def numpy_fk_jac(chain: DHChain, q: np.ndarray):
