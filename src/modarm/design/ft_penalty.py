@@ -52,6 +52,7 @@ from itertools import combinations, product
 import numpy as np
 from numba import njit
 
+from modarm.design.penalty import memo_bounded
 from modarm.errors import RequestError
 from modarm.geometry._kernels import skeleton_penetration_posture
 from modarm.geometry.boxes import TOUCH_RTOL, skeleton_penetration
@@ -714,6 +715,8 @@ class FTPenaltyModel:
         return self._compiled[assembly]
 
     def _full(self, assembly, bound: float):
+        """(P_conf + P_ft or a lower bound >= ``bound``, its Breakdown or None if stopped
+        early): the ``evaluate`` of :func:`~modarm.design.penalty.memo_bounded`."""
         from dataclasses import replace as dc_replace
 
         b = self.base
@@ -727,16 +730,16 @@ class FTPenaltyModel:
             done = assembly in b._cache
             bd = b._cache.get(assembly)
         if not done:
-            return total, False, None
+            return total, None
         chain, anchors = self.compiled(assembly)
         if self.order >= chain.n:
-            return total + self.ft_settings.cap * self.problem.targets.shape[0], True, \
-                dc_replace(bd, total=bd.total + self.ft_settings.cap * self.problem.targets.shape[0])
+            tot = total + self.ft_settings.cap * self.problem.targets.shape[0]
+            return tot, dc_replace(bd, total=tot)
         ft = ft_penalty(chain, anchors, self.problem, bd.q, breakdown_reached(bd), self.order,
                         self.mode, self.ft_settings, bound=bound - total, detail=False)
         tot = total + ft.total
         if not ft.complete:
-            return tot, False, None
+            return tot, None
         if tot == 0.0 and self.confirm_solutions:
             c = confirm(self.task, assembly, bd, self.ft_settings)
             self._confirmed[assembly] = c
@@ -744,27 +747,15 @@ class FTPenaltyModel:
             if not c.fault_tolerant:
                 tot = ft.total if ft.total > 0.0 else float(self.task.options.tolerance_position)
         self._ft[assembly] = ft
-        return tot, True, dc_replace(bd, total=tot)
+        return tot, dc_replace(bd, total=tot)
 
     def __call__(self, assembly, bound: float = math.inf) -> float:
-        if assembly in self._cache:
-            return self._cache[assembly].total
-        lb = self._bounds.get(assembly)
-        if lb is not None and lb >= bound:
-            return lb
-        tot, complete, bd = self._full(assembly, bound)
-        if complete:
-            self._bounds.pop(assembly, None)
-            self._cache[assembly] = bd
-        else:
-            self._bounds[assembly] = tot
-        return tot
+        return memo_bounded(self, assembly, bound, self._full)
 
     def breakdown(self, assembly):
         """The :class:`~modarm.design.penalty.Breakdown` with ``total`` = P_conf + P_ft."""
         if assembly not in self._cache:
-            _, _, bd = self._full(assembly, math.inf)
-            self._cache[assembly] = bd
+            _, self._cache[assembly] = self._full(assembly, math.inf)
         return self._cache[assembly]
 
     def ft_term(self, assembly, detail: bool = True) -> FTTerm:

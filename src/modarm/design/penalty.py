@@ -316,33 +316,46 @@ class PenaltyModel:
         self.evaluations += 1
         return float(total), bool(complete), terms, raw, q
 
+    def _evaluate(self, assembly, bound: float) -> tuple[float, Breakdown | None]:
+        """(P_conf or a lower bound >= ``bound``, its Breakdown or None if stopped early)."""
+        total, complete, terms, raw, q = self._run(assembly, bound)
+        if not complete:
+            return total, None
+        return total, Breakdown(total=total, terms=terms, q=q, pos_err=raw[:, 0],
+                                rot_err=raw[:, 1], isotropy=raw[:, 2], penetration=raw[:, 3])
+
     def breakdown(self, assembly) -> Breakdown:
         """The full P_conf with its breakdown (cached)."""
-        key = assembly
-        if key not in self._cache:
-            total, _, terms, raw, q = self._run(assembly, math.inf)
-            self._bounds.pop(key, None)
-            self._cache[key] = Breakdown(total=total, terms=terms, q=q, pos_err=raw[:, 0],
-                                         rot_err=raw[:, 1], isotropy=raw[:, 2],
-                                         penetration=raw[:, 3])
-        return self._cache[key]
+        if assembly not in self._cache:
+            _, self._cache[assembly] = self._evaluate(assembly, math.inf)
+            self._bounds.pop(assembly, None)
+        return self._cache[assembly]
 
     def __call__(self, assembly, bound: float = math.inf) -> float:
         """P_conf, or any value ``>= bound`` when P_conf ``>= bound`` (early stop)."""
-        if assembly in self._cache:
-            return self._cache[assembly].total
-        lb = self._bounds.get(assembly)
-        if lb is not None and lb >= bound:
-            return lb
-        total, complete, terms, raw, q = self._run(assembly, bound)
-        if complete:
-            self._bounds.pop(assembly, None)
-            self._cache[assembly] = Breakdown(total=total, terms=terms, q=q, pos_err=raw[:, 0],
-                                              rot_err=raw[:, 1], isotropy=raw[:, 2],
-                                              penetration=raw[:, 3])
-        else:
-            self._bounds[assembly] = total
-        return total
+        return memo_bounded(self, assembly, bound, self._evaluate)
+
+
+def memo_bounded(model, assembly, bound: float, evaluate) -> float:
+    """The penalty models' call protocol, with the annealer's early stop.
+
+    ``model._cache`` maps an assembly to its complete :class:`Breakdown`, ``model._bounds``
+    to the lower bound an early-stopped evaluation left. A cached value is returned as is, a
+    known bound ``>= bound`` without evaluating; else ``evaluate(assembly, bound) -> (total,
+    Breakdown or None)`` runs and its answer is kept in one of the two.
+    """
+    if assembly in model._cache:
+        return model._cache[assembly].total
+    lb = model._bounds.get(assembly)
+    if lb is not None and lb >= bound:
+        return lb
+    total, bd = evaluate(assembly, bound)
+    if bd is not None:
+        model._bounds.pop(assembly, None)
+        model._cache[assembly] = bd
+    else:
+        model._bounds[assembly] = total
+    return total
 
 
 def assembly_penalty(task, assembly, settings: Settings | None = None) -> Breakdown:
