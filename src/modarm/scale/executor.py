@@ -165,12 +165,18 @@ def _dask_address(spec: str) -> str:
     address = spec[len("dask://"):]
     if address == "local":
         return address
+    _host_port(address, spec)
+    return address
+
+
+def _host_port(address: str, spec: str) -> tuple[str, int]:
+    """(HOST, PORT) of ``HOST:PORT`` (``[IPv6]:PORT`` too), else a one-line error."""
     host, _, port = address.rpartition(":")
     if not host or not port.isdigit() or not 1 <= int(port) <= 65535:
         raise ExecutorSpecError(
             f"executor {spec!r}: expected dask://HOST:PORT (PORT a number 1-65535) "
             "or dask://local")
-    return address
+    return host.strip("[]"), int(port)
 
 
 def _probe_scheduler(address: str, spec: str) -> None:
@@ -181,10 +187,8 @@ def _probe_scheduler(address: str, spec: str) -> None:
     """
     import socket
 
-    host, _, port = address.rpartition(":")
-    host = host.strip("[]")  # [IPv6]:PORT
     try:
-        socket.create_connection((host, int(port)), timeout=10).close()
+        socket.create_connection(_host_port(address, spec), timeout=10).close()
     except OSError as exc:
         reason = exc.strerror or str(exc) or type(exc).__name__
         raise ExecutorSpecError(
@@ -331,6 +335,18 @@ def _stop_now(ex: cf.Executor) -> None:
             proc.terminate()
 
 
+def dask_threads(executor: cf.Executor) -> int | None:
+    """Worker threads of a Dask executor's cluster now (0 if the scheduler cannot tell);
+    None for an executor that is not Dask's."""
+    client = getattr(executor, "_client", None)
+    if client is None:
+        return None
+    try:
+        return int(sum(client.nthreads().values()))
+    except Exception:  # noqa: BLE001 (a scheduler that cannot answer now: no worker known)
+        return 0
+
+
 def executor_slots(executor: cf.Executor) -> int:
     """How many calls ``executor`` runs at once (1 when it cannot tell).
 
@@ -341,13 +357,7 @@ def executor_slots(executor: cf.Executor) -> int:
     n = getattr(executor, "_max_workers", None)
     if isinstance(n, int) and n > 0:
         return n
-    client = getattr(executor, "_client", None)
-    if client is not None:
-        try:
-            return max(1, sum(client.nthreads().values()))
-        except Exception:  # noqa: BLE001 (a scheduler that cannot answer: be conservative)
-            return 1
-    return 1
+    return max(1, dask_threads(executor) or 0)
 
 
 def map_ordered(fn: Callable[[T], R], items: Iterable[T],

@@ -44,6 +44,7 @@ from modarm.errors import RequestError
 from modarm.scale.executor import (
     InProcessExecutor,
     check_spec,
+    dask_threads,
     executor_slots,
     get_executor,
     resolve_spec,
@@ -496,7 +497,7 @@ def run_sweep(tasks: Sequence[str | os.PathLike], seeds: Sequence[int], out_dir,
             # each one-thread worker two tasks; measured: up to 3 s of one 13 s sweep left
             # on one worker). The cost is one scheduler round trip per job, milliseconds.
             # A Dask cluster's slots are counted again at every turn: workers come and go.
-            threads = _dask_threads(ex)
+            threads = dask_threads(ex)
             window = executor_slots(ex) if threads is None else max(1, threads)
             if threads == 0 and not waiting:
                 say("no Dask worker is connected to the scheduler: waiting for one "
@@ -552,8 +553,6 @@ def run_sweep(tasks: Sequence[str | os.PathLike], seeds: Sequence[int], out_dir,
                 with _quiet():
                     cm.__exit__(None, None, None)
                 if not can_rebuild:
-                    cm = get_executor(InProcessExecutor(), workers)  # for the exit below
-                    ex = cm.__enter__()
                     raise RequestError("the executor given by the caller lost its jobs "
                                        "(a Dask client without its scheduler?)")
                 say("lost the Dask scheduler: connecting again")
@@ -596,17 +595,6 @@ def run_sweep(tasks: Sequence[str | os.PathLike], seeds: Sequence[int], out_dir,
         f"{len(result.skipped)} before), {c['failed']} failed, "
         f"{time.perf_counter() - t_start:.1f} s")
     return result
-
-
-def _dask_threads(ex: cf.Executor) -> int | None:
-    """Worker threads of a Dask executor's cluster now (0 if it cannot tell); None if not Dask."""
-    client = getattr(ex, "_client", None)
-    if client is None:
-        return None
-    try:
-        return int(sum(client.nthreads().values()))
-    except Exception:  # noqa: BLE001 (a scheduler that cannot answer now: no worker known)
-        return 0
 
 
 class _quiet:
