@@ -45,7 +45,7 @@ from modarm.kinematics.dh import DHChain
 from modarm.kinematics.fk import chain_arrays
 from modarm.kinematics.ik import random_q
 from modarm.kinematics.jacobian import space_rows
-from modarm.scale.executor import executor_slots, map_ordered, process_pool
+from modarm.scale.executor import executor_slots, get_executor, map_ordered
 
 SPACES = ("position", "pose", "planar-position", "planar-pose")
 PLANES = {"xz": (0, 2, 1), "xy": (0, 1, 2), "yz": (1, 2, 0)}
@@ -256,7 +256,10 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
     Pn = Tt.shape[0]
     n_blocks = workers if executor is None else 4 * executor_slots(executor)
     groups = _groups(Pn, n_blocks)
-    with _pool(executor, len(groups)) as ex:  # one local pool serves both phases
+    # the caller's executor (any object with submit), else this process (one block) or
+    # one local pool for both phases
+    with (contextlib.nullcontext(executor) if executor is not None
+          else get_executor(None, len(groups))) as ex:
         jobs = [(base, Tt[g], k, plan, cfg) for g in groups]
         parts = map_ordered(_sweep_block, jobs, ex)
         ft = np.empty(Pn, bool)
@@ -330,16 +333,6 @@ def _groups(n: int, workers: int | None) -> list[np.ndarray]:
         workers = cores if n >= 2000 else 1
     w = max(1, min(int(workers), max(n, 1)))
     return [np.arange(i, n, w) for i in range(w)]
-
-
-@contextlib.contextmanager
-def _pool(executor: Executor | None, n: int):
-    """``executor`` if given; else ``n`` local processes (None, this process, if n <= 1)."""
-    if executor is not None or n <= 1:
-        yield executor
-        return
-    with process_pool(n) as pool:
-        yield pool
 
 
 def _block_start(job):
