@@ -16,7 +16,8 @@ collisions (:func:`module_skeleton`, :func:`skeleton_anchors`) and the standard 
 (:func:`to_dh`). The D-H frames are placed on the joint axes found at q = 0: the common
 normal of consecutive axes, or, for parallel axes, the normal through the next joint's
 physical point (which gives the paper's d1 = 1.1 in Table 2); frame n sits at the foot of
-the tool point on the last axis (d7 = 0.05 in Table 2).
+the tool point on the last axis (d7 = 0.05 in Table 2); see
+:mod:`modarm.kinematics.dh_extract`, which does this for any serial chain.
 """
 
 from __future__ import annotations
@@ -28,11 +29,10 @@ import numpy as np
 from modarm.assembly.assembly import Assembly
 from modarm.geometry.rotations import hom_rot_z, trans_z
 from modarm.kinematics.dh import DHChain
+from modarm.kinematics.dh_extract import dh_from_axes
 
 #: The swap S of DESIGN.md as a 4x4 transform (a rotation: S S = I).
 S4 = np.array([[0.0, 0, 1, 0], [0, -1, 0, 0], [1, 0, 0, 0], [0, 0, 0, 1]])
-
-_EPS = 1e-9
 
 
 def module_ops(assembly: Assembly, catalog) -> list[tuple]:
@@ -137,98 +137,25 @@ def module_skeleton(assembly: Assembly, catalog, q, world_T_base=None) -> np.nda
     return np.stack(pts, axis=-2)
 
 
-def _clean(x: float) -> float:
-    """Drop floating dust: round to 12 decimals (|x| < 1e-12 -> 0).
-
-    Sums of catalog lengths such as 0.1 + 0.3 + 0.1 + 1.2 + 0.1 carry ~1e-16 of rounding;
-    this keeps D-H tables equal to the paper's decimals (a change below 5e-13).
-    """
-    return 0.0 if abs(x) < 1e-12 else round(float(x), 12)
-
-
 def to_dh(assembly: Assembly, catalog, world_T_base=None) -> DHChain:
     """The standard D-H chain of an assembly (DESIGN.md's convention), with joint limits.
 
     The chain's forward kinematics equals :func:`module_fk` for every q (tested), and the
-    tool frame of the chain is the module chain's final interface frame.
+    tool frame of the chain is the module chain's final interface frame. The frames are placed
+    by :func:`modarm.kinematics.dh_extract.dh_from_axes` on the joint axes at q = 0.
     """
     base = np.eye(4) if world_T_base is None else np.asarray(world_T_base, dtype=float)
-    ops = module_ops(assembly, catalog)
     axes = []  # (point, direction) of each joint axis at q = 0, world frame
     T_end = base
-    for op, T in _walk(ops, base):
+    for op, T in _walk(module_ops(assembly, catalog), base):
         if op[0] == "J":
             axes.append((T[:3, 3].copy(), T[:3, 2].copy()))
         T_end = T
-    n = len(axes)
-    if n == 0:
+    if not axes:
         raise ValueError("assembly has no joints")
-
-    # frame 0: z along axis 1, origin at the foot of the base origin, x from the base x
-    p1, z = axes[0]
-    b = base[:3, 3]
-    O = p1 + np.dot(b - p1, z) * z
-    x = base[:3, 0] - np.dot(base[:3, 0], z) * z
-    if np.linalg.norm(x) < 1e-6:
-        x = base[:3, 1] - np.dot(base[:3, 1], z) * z
-    x = x / np.linalg.norm(x)
-    F = [_frame(x, z, O)]
-    d, a, alpha, off = [], [], [], []
-    for i in range(n):
-        if i + 1 < n:
-            p, zn = axes[i + 1]
-            cr = np.cross(z, zn)
-            if np.linalg.norm(cr) < _EPS:  # parallel: normal through the next joint's point
-                c_next = p
-                c = O + np.dot(p - O, z) * z
-            else:  # closest points of the two axis lines
-                w0 = O - p
-                bb = np.dot(z, zn)
-                dd, ee = np.dot(z, w0), np.dot(zn, w0)
-                den = 1.0 - bb * bb
-                c = O + ((bb * ee - dd) / den) * z
-                c_next = p + ((ee - bb * dd) / den) * zn
-        else:  # last frame: at the foot of the tool point on the last axis
-            zn = z
-            cr = np.zeros(3)
-            c_next = T_end[:3, 3]
-            c = O + np.dot(c_next - O, z) * z
-        v = c_next - c
-        ai = np.linalg.norm(v)
-        if ai > _EPS:
-            xn = v / ai
-        elif np.linalg.norm(cr) > _EPS:
-            xn = cr / np.linalg.norm(cr)
-        else:
-            xn = x
-            ai = 0.0
-        al = math.atan2(np.dot(np.cross(z, zn), xn), np.dot(z, zn))
-        if abs(abs(al) - math.pi) < 1e-12:
-            al = math.pi
-        th = math.atan2(np.dot(np.cross(x, xn), z), np.dot(x, xn))
-        d.append(_clean(np.dot(c - O, z)))
-        a.append(_clean(ai))
-        alpha.append(_clean(al))
-        off.append(_clean(th))
-        # the frame origin sits exactly c + a x (== c_next up to rounding)
-        O = c + ai * xn
-        x, z = xn, zn
-        F.append(_frame(x, z, O))
-    n_T_tool = np.linalg.inv(F[-1]) @ T_end
-    n_T_tool[np.abs(n_T_tool) < 1e-12] = 0.0
-    F0 = F[0]
     q_min, q_max = joint_limits(assembly, catalog)
-    return DHChain(d=d, a=a, alpha=alpha, theta_offset=off, q_min=q_min, q_max=q_max,
-                   world_T_base=F0, n_T_tool=n_T_tool, name=str(assembly))
-
-
-def _frame(x, z, o):
-    T = np.eye(4)
-    T[:3, 0] = x
-    T[:3, 1] = np.cross(z, x)
-    T[:3, 2] = z
-    T[:3, 3] = o
-    return T
+    chain, _ = dh_from_axes(base, axes, T_end, q_min=q_min, q_max=q_max, name=str(assembly))
+    return chain
 
 
 def skeleton_anchors(assembly: Assembly, catalog, world_T_base=None, chain: DHChain | None = None):

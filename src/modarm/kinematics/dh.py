@@ -1,11 +1,15 @@
-"""The D-H chain: one immutable value for every serial revolute manipulator in modarm.
+"""The D-H chain: one immutable value for every serial manipulator in modarm.
 
 Convention (standard, distal Denavit-Hartenberg, as in the paper's Tables 2-4)::
 
-    A_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i),   theta_i = q_i + theta_offset_i
+    A_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)
+    revolute joint i:   theta_i = q_i + theta_offset_i,  d_i fixed
+    prismatic joint i:  theta_i = theta_offset_i,        d_i + q_i
     world_T_tool(q) = world_T_base @ A_1 @ ... @ A_n @ n_T_tool
 
-``q_i`` is the module joint angle (radians here), bounded by ``q_min..q_max``.
+``q_i`` is the module joint value (an angle in radians for a revolute joint, a length in the
+task's unit for a prismatic one), bounded by ``q_min..q_max``. Joint i (0-based) turns about,
+or slides along, the z axis of frame i (frame 0 is ``world_T_base``).
 
 Locked joints (a k-reduced order derivative, paper Sec. 3) are part of the value: a locked
 joint keeps its frozen angle ``locked_q`` and is not a degree of freedom. Every kinematic
@@ -30,7 +34,7 @@ def _ro(x, shape=None, dtype=float):
 
 @dataclass(frozen=True, eq=False)
 class DHChain:
-    """A serial revolute chain in standard D-H parameters.
+    """A serial chain of revolute and prismatic joints in standard D-H parameters.
 
     Parameters
     ----------
@@ -45,7 +49,9 @@ class DHChain:
     locked : array_like of bool, shape (n,)
         Joints frozen at ``locked_q`` (not degrees of freedom).
     locked_q : array_like, shape (n,)
-        Frozen angles (ignored where not locked).
+        Frozen joint values (ignored where not locked).
+    prismatic : array_like of bool, shape (n,)
+        Prismatic joints (q adds to ``d``); the others are revolute (q adds to theta).
     """
 
     d: np.ndarray
@@ -58,6 +64,7 @@ class DHChain:
     n_T_tool: np.ndarray = None
     locked: np.ndarray = None
     locked_q: np.ndarray = None
+    prismatic: np.ndarray = None
     name: str = field(default="", compare=False)
 
     def __post_init__(self):
@@ -74,6 +81,8 @@ class DHChain:
         set_(self, "locked", _ro(np.zeros(n, bool) if self.locked is None else self.locked,
                                  (n,), bool))
         set_(self, "locked_q", _ro(np.zeros(n) if self.locked_q is None else self.locked_q, (n,)))
+        set_(self, "prismatic", _ro(np.zeros(n, bool) if self.prismatic is None
+                                    else self.prismatic, (n,), bool))
 
     # -- sizes ---------------------------------------------------------------------------
     @property
@@ -128,11 +137,14 @@ class DHChain:
 
     def replace(self, **changes) -> DHChain:
         """A copy with some fields changed."""
-        kw = {k: getattr(self, k) for k in ("d", "a", "alpha", "theta_offset", "q_min", "q_max",
-                                            "world_T_base", "n_T_tool", "locked", "locked_q",
-                                            "name")}
+        kw = {k: getattr(self, k) for k in _FIELDS + ("name",)}
         kw.update(changes)
         return DHChain(**kw)
+
+    @property
+    def has_prismatic(self) -> bool:
+        """Any joint is prismatic."""
+        return bool(self.prismatic.any())
 
     def without_limits(self) -> DHChain:
         """The same chain with no joint limits (the paper's fault tolerance theory)."""
@@ -145,15 +157,19 @@ class DHChain:
     def __eq__(self, other):
         if not isinstance(other, DHChain):
             return NotImplemented
-        keys = ("d", "a", "alpha", "theta_offset", "q_min", "q_max", "world_T_base",
-                "n_T_tool", "locked", "locked_q")
-        return all(np.array_equal(getattr(self, k), getattr(other, k)) for k in keys)
+        return all(np.array_equal(getattr(self, k), getattr(other, k)) for k in _FIELDS)
 
     __hash__ = None
 
     def __repr__(self):
-        return (f"DHChain(n={self.n}, dof={self.dof}, d={self.d.tolist()}, a={self.a.tolist()}, "
-                f"alpha_deg={np.degrees(self.alpha).round(6).tolist()})")
+        kinds = "".join("P" if p else "R" for p in self.prismatic)
+        return (f"DHChain(n={self.n}, dof={self.dof}, joints={kinds}, d={self.d.tolist()}, "
+                f"a={self.a.tolist()}, alpha_deg={np.degrees(self.alpha).round(6).tolist()})")
+
+
+#: the value fields of a DHChain (``name`` is a label, not part of the value)
+_FIELDS = ("d", "a", "alpha", "theta_offset", "q_min", "q_max", "world_T_base", "n_T_tool",
+           "locked", "locked_q", "prismatic")
 
 
 def dh_matrix(theta, d, a, alpha):

@@ -16,6 +16,9 @@ from modarm.kinematics.dh import DHChain
 
 def chain_arrays(chain: DHChain):
     """The chain as kernel arrays: ``params (n, 4), locked (n,), locked_q (n,), base, tool``."""
+    if chain.has_prismatic:
+        raise RequestError("prismatic joints: the numba kernels do not support them yet "
+                           "(use modarm.kinematics.reference)")
     return (chain.params(), np.ascontiguousarray(chain.locked, dtype=np.bool_),
             np.ascontiguousarray(chain.locked_q, dtype=float),
             np.ascontiguousarray(chain.world_T_base, dtype=float),

@@ -17,8 +17,10 @@ def fk_frames_ref(chain: DHChain, q) -> np.ndarray:
     Frame 0 is ``world_T_base``; frame i is ``world_T_base A_1 ... A_i``.
     """
     qf = chain.full_q(q)
-    theta = qf + chain.theta_offset
-    A = dh_matrix(theta, chain.d, chain.a, chain.alpha)  # (..., n, 4, 4)
+    pr = chain.prismatic
+    theta = np.where(pr, 0.0, qf) + chain.theta_offset
+    d = np.where(pr, qf, 0.0) + chain.d
+    A = dh_matrix(theta, d, chain.a, chain.alpha)  # (..., n, 4, 4)
     batch = qf.shape[:-1]
     out = np.empty(batch + (chain.n + 1, 4, 4))
     T = np.broadcast_to(chain.world_T_base, batch + (4, 4))
@@ -37,7 +39,8 @@ def fk_ref(chain: DHChain, q) -> np.ndarray:
 def jacobian_ref(chain: DHChain, q) -> np.ndarray:
     """Geometric Jacobian at the tool point in world axes, rows ``[v; w]``: (..., 6, dof).
 
-    Column j (free joint j, about axis z_{j-1}): ``[z x (p_tool - o), z]``.
+    Column j (free joint j, about or along the z axis of its frame, origin o):
+    ``[z x (p_tool - o), z]`` for a revolute joint, ``[z, 0]`` for a prismatic one.
     """
     F = fk_frames_ref(chain, q)
     p_tool = (F[..., -1, :, :] @ chain.n_T_tool)[..., :3, 3]
@@ -46,5 +49,6 @@ def jacobian_ref(chain: DHChain, q) -> np.ndarray:
     z = Fj[..., :3, 2]
     o = Fj[..., :3, 3]
     v = np.cross(z, p_tool[..., None, :] - o)
-    J = np.concatenate([v, z], axis=-1)  # (..., dof, 6)
+    pr = chain.prismatic[idx][:, None]
+    J = np.concatenate([np.where(pr, z, v), np.where(pr, 0.0, z)], axis=-1)  # (..., dof, 6)
     return np.swapaxes(J, -1, -2)
