@@ -95,6 +95,36 @@ class Catalog:
         return _by_number(self.wrists, number, "wrist")
 
 
+@dataclass(frozen=True)
+class ModuleCatalog:
+    """A module database (CoBRA/timor module JSON) as the task's kit of modules.
+
+    The task refers to the database by file; two catalogs are equal when the file content
+    (``digest``, SHA-256) and the choices below are (the path itself is kept for messages and
+    loading, not compared). The design layer loads the database (:mod:`modarm.modules`).
+
+    base, end_effector
+        Module IDs of the base and of the end effector (None: the unique module of that kind
+        in the database).
+    symmetry
+        ``(connector type, R)`` pairs: connectors of that type can be mounted in R
+        orientations 360/R degrees apart (CoBRA has no such field: R = 1 unless given here).
+    max_modules
+        Most modules in a chain, base and end effector included (None: from the DOF bound).
+    """
+
+    file: str = field(compare=False)
+    digest: str
+    base: str | None = None
+    end_effector: str | None = None
+    symmetry: tuple[tuple[str, int], ...] = ()
+    max_modules: int | None = None
+
+    def symmetry_of(self, connector_type: str) -> int:
+        """R of a connector type (1 unless given)."""
+        return dict(self.symmetry).get(connector_type, 1)
+
+
 def _by_number(modules, number, kind):
     for m in modules:
         if m.number == number:
@@ -186,12 +216,20 @@ class TaskOptions:
 class Task:
     """Everything a design search needs: catalog, requirements, environment and options.
 
-    ``source`` (the file it came from) is kept for messages and ignored by ``==``.
+    ``catalog`` is the paper's kind of catalog (:class:`Catalog`: links, joint types, wrists)
+    or a module database (:class:`ModuleCatalog`). ``source`` (the file it came from) is kept
+    for messages and ignored by ``==``.
     """
+
+    @property
+    def uses_module_db(self) -> bool:
+        """The catalog is a module database, not the paper's kind of catalog."""
+        return isinstance(self.catalog, ModuleCatalog)
+
 
     dof: int
     dims: int
-    catalog: Catalog
+    catalog: Catalog | ModuleCatalog
     mi_min: float
     points: tuple[TaskPoint, ...]
     obstacles: tuple[Box, ...]
