@@ -237,7 +237,7 @@ def wrist_pitch_straight_residual(pose, a: float = 0.3, b: float = 0.2, grid: in
     arm = template_8dof(a, b)
     sub = arm.replace(d=arm.d[:3], a=arm.a[:3], alpha=arm.alpha[:3],
                       theta_offset=np.zeros(3), q_min=None, q_max=None, locked=None,
-                      locked_q=None)
+                      locked_q=None, prismatic=None)
     g = np.linspace(-np.pi, np.pi, int(grid), endpoint=False)
     Q = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
     F = fk_frames(sub, Q)[:, 3]
