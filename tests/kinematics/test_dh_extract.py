@@ -119,3 +119,23 @@ def test_rigid_anchors_follow_their_frame():
 def test_rejects_non_unit_axis():
     with pytest.raises(ValueError, match="unit direction"):
         dh_from_axes(np.eye(4), [(np.zeros(3), np.array([0, 0, 2.0]))], np.eye(4))
+
+
+def test_exact_rounding_keeps_arbitrary_values_and_snaps_decimal_dust():
+    from modarm.kinematics.dh_extract import clean, clean_paper
+
+    assert clean(0.1 + 0.2) == 0.3          # catalog decimals: dust dropped
+    assert clean(np.pi) == np.pi            # an arbitrary value: kept exactly
+    assert clean(1e-17) == 0.0 and clean(3e-13) == 3e-13
+    assert clean_paper(np.pi) == 3.14159265359  # the paper catalog's historical rounding
+
+
+def test_random_chains_are_exact_to_1e_13():
+    rng = np.random.default_rng(21)
+    worst = 0.0
+    for _ in range(40):
+        c = _random_chain(rng, 7, False)
+        chain, _ = _extract(c)
+        q = rng.uniform(-np.pi, np.pi, 7)
+        worst = max(worst, np.abs(fk_ref(chain, q) - _compose(c, q)[1]).max())
+    assert worst < 1e-13

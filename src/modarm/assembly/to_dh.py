@@ -29,7 +29,7 @@ import numpy as np
 from modarm.assembly.assembly import Assembly
 from modarm.geometry.rotations import hom_rot_z, trans_z
 from modarm.kinematics.dh import DHChain
-from modarm.kinematics.dh_extract import dh_from_axes
+from modarm.kinematics.dh_extract import clean_paper, dh_from_axes
 
 #: The swap S of DESIGN.md as a 4x4 transform (a rotation: S S = I).
 S4 = np.array([[0.0, 0, 1, 0], [0, -1, 0, 0], [1, 0, 0, 0], [0, 0, 0, 1]])
@@ -154,7 +154,8 @@ def to_dh(assembly: Assembly, catalog, world_T_base=None) -> DHChain:
     if not axes:
         raise ValueError("assembly has no joints")
     q_min, q_max = joint_limits(assembly, catalog)
-    chain, _ = dh_from_axes(base, axes, T_end, q_min=q_min, q_max=q_max, name=str(assembly))
+    chain, _ = dh_from_axes(base, axes, T_end, q_min=q_min, q_max=q_max, name=str(assembly),
+                            rounding=clean_paper)
     return chain
 
 

@@ -16,8 +16,9 @@ Frame placement:
   Table 2); x along the normal, or along ``z_i x z_{i+1}`` when the axes intersect;
 * frame n: at the foot of the tool point on the last axis; the rest is ``n_T_tool``.
 
-Lengths and angles are rounded to 12 decimals (:func:`clean`) so that tables equal the
-catalog's decimals; the change is below 5e-13.
+Lengths and angles within 1e-14 of a 12-decimal number are snapped to it (:func:`clean`), so
+that tables equal the catalog's decimals; other values are kept exactly. The paper catalog
+keeps its historical rounding of every value to 12 decimals (:func:`clean_paper`).
 
 :func:`rigid_anchors` expresses rigid bodies that move with the chain in the D-H frame they
 move with, for collision geometry, skeletons and masses.
@@ -35,11 +36,28 @@ from modarm.kinematics.dh import DHChain
 PARALLEL_EPS = 1e-9
 
 
+#: a value this close to a number of 12 decimals is taken to be that number
+SNAP = 1e-14
+
+
 def clean(x: float) -> float:
-    """Drop floating dust: round to 12 decimals (|x| < 1e-12 -> 0).
+    """Drop floating dust: a value within :data:`SNAP` of a 12-decimal number becomes it.
 
     Sums of catalog lengths such as 0.1 + 0.3 + 0.1 + 1.2 + 0.1 carry ~1e-16 of rounding;
-    this keeps D-H tables equal to the paper's decimals (a change below 5e-13).
+    this keeps D-H tables equal to a kit's decimals, while any other value (an arbitrary
+    pose, a twist of pi) is kept exactly, so the chain is exact to ~1e-14.
+    """
+    x = float(x)
+    r = round(x, 12)
+    return (0.0 if r == 0.0 else r) if abs(r - x) < SNAP else x
+
+
+def clean_paper(x: float) -> float:
+    """The paper catalog's rounding: every value to 12 decimals (|x| < 1e-12 -> 0).
+
+    This is what modarm's paper-catalog tables (Table 2) and every published paper-task
+    result were computed with; it moves a twist of pi by 2e-13 rad, so it is kept for the
+    paper catalog only (bit-identical results), and :func:`clean` serves every other chain.
     """
     return 0.0 if abs(x) < 1e-12 else round(float(x), 12)
 
@@ -55,7 +73,7 @@ def frame_from(x, z, o) -> np.ndarray:
 
 
 def dh_from_axes(world_T_base, axes, world_T_tool, *, prismatic=None, q_min=None, q_max=None,
-                 name: str = "") -> tuple[DHChain, np.ndarray]:
+                 name: str = "", rounding=clean) -> tuple[DHChain, np.ndarray]:
     """The D-H chain of a serial chain given by its joint axes at ``q = 0``.
 
     Parameters
@@ -73,6 +91,8 @@ def dh_from_axes(world_T_base, axes, world_T_tool, *, prismatic=None, q_min=None
         Joint limits, carried into the chain.
     name : str
         Label of the chain.
+    rounding : callable
+        Applied to every D-H parameter: :func:`clean` (default) or :func:`clean_paper`.
 
     Returns
     -------
@@ -133,10 +153,10 @@ def dh_from_axes(world_T_base, axes, world_T_tool, *, prismatic=None, q_min=None
         if abs(abs(al) - math.pi) < 1e-12:
             al = math.pi
         th = math.atan2(np.dot(np.cross(x, xn), z), np.dot(x, xn))
-        d.append(clean(np.dot(c - O, z)))
-        a.append(clean(ai))
-        alpha.append(clean(al))
-        off.append(clean(th))
+        d.append(rounding(np.dot(c - O, z)))
+        a.append(rounding(ai))
+        alpha.append(rounding(al))
+        off.append(rounding(th))
         # the frame origin sits exactly c + a x (== c_next up to rounding)
         O = c + ai * xn
         x, z = xn, zn
