@@ -258,6 +258,11 @@ def _brute_force(db, max_modules, lo, hi):
                     counts[(n, d)] += 1
         if n == max_modules:
             return
+        if n:  # only a valid beginning of a chain can be continued
+            try:
+                validate_chain(Chain(tuple(prefix)), db, prefix=True)
+            except ChainError:
+                return
         for mid, cin, cout in opts:
             if n == 0 and cin is not None:
                 continue
@@ -271,19 +276,17 @@ def _brute_force(db, max_modules, lo, hi):
                     continue
                 R = max(a.symmetry, b.symmetry)
             for k in range(R):
-                el = ChainElement(mid, cin, cout, k, R)
-                # prune: the prefix up to here must be valid as a chain but for its end
-                extend(prefix + [el])
+                extend(prefix + [ChainElement(mid, cin, cout, k, R)])
 
     extend([])
     return counts
 
 
-@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("seed", range(8))
 def test_count_equals_brute_force_enumeration(seed):
     rng = np.random.default_rng(100 + seed)
-    db = db_from_json(random_db_json(rng, n_mid=2), symmetry={"t1": 2, "t2": 1 + seed % 3})
-    lo, hi = 0, 3
+    db = db_from_json(random_db_json(rng, n_mid=3), symmetry={"t1": 2, "t2": 1 + seed % 3})
+    lo, hi = seed % 2, 3
     space = count_chains(db, max_modules=4, min_dof=lo, max_dof=hi)
     brute = _brute_force(db, 4, lo, hi)
     assert space.by_size == dict(sorted(brute.items()))

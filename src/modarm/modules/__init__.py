@@ -5,6 +5,9 @@
 * :mod:`~modarm.modules.cobra_db`: read and write CoBRA/timor ``modules.json``.
 * :mod:`~modarm.modules.chain`: serial chains (base, modules, end effector), their validation,
   text form, direct kinematics, and the size of the space of chains.
+* :mod:`~modarm.modules.compile`: a chain compiled to a :class:`ChainModel` (D-H chain, bodies
+  and skeleton anchored to D-H frames).
+* :mod:`~modarm.modules.paper`: the paper's catalog as a module DB.
 """
 
 from modarm.modules._errors import ChainError, ModuleDBError
@@ -23,6 +26,7 @@ from modarm.modules.chain import (
     validate_chain,
 )
 from modarm.modules.cobra_db import db_from_json, db_to_json, read_db, sample_db_path, write_db
+from modarm.modules.compile import ChainModel, compile_chain
 from modarm.modules.model import (
     Body,
     Connector,
@@ -32,12 +36,14 @@ from modarm.modules.model import (
     ModuleDB,
     ModuleHeader,
 )
+from modarm.modules.paper import paper_chain, paper_db
 
 __all__ = [
     "Body",
     "Chain",
     "ChainElement",
     "ChainError",
+    "ChainModel",
     "ChainSpace",
     "Connector",
     "Geometry",
@@ -49,11 +55,14 @@ __all__ = [
     "assembly_problem",
     "chain_fk",
     "chain_from_json",
+    "compile_chain",
     "count_chains",
     "db_from_json",
     "db_to_json",
     "format_chain",
     "make_chain",
+    "paper_chain",
+    "paper_db",
     "parse_chain",
     "random_chain",
     "read_db",
