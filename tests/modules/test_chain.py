@@ -3,6 +3,7 @@ parent, the size of the space (checked by brute force) and uniform random chains
 
 import collections
 import itertools
+import json
 import math
 
 import numpy as np
@@ -120,6 +121,25 @@ def test_improv_chain_and_unique_inference(improv):
     assert c[1] == ChainElement("21", "21_proximal_connector", "21_distal_connector")
     assert sum(improv[m].dof for m in c.modules) == 6
     assert format_chain(c, improv) == "1 21 4 22 5 23 12"
+
+
+def test_design_assembly_contract_round_trips(geo):
+    from modarm.modules import assembly_from_json, assembly_to_json
+
+    c = parse_chain("base J2 l_30 J1 eef", geo)
+    T = np.eye(4)
+    T[:3, 3] = [0.5, -1, 0.25]
+    d = assembly_to_json(c, "kits/geo/modules.json", T)
+    assert set(d) == {"catalog", "modules_file", "base_pose", "chain"}
+    back, path, pose = assembly_from_json(json.loads(json.dumps(d)))
+    assert back == c and path == "kits/geo/modules.json" and np.array_equal(pose, T)
+    bad = dict(d, base_pose=[[2, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
+    with pytest.raises(ChainError, match=r"^assembly\.base_pose: expected an orthonormal"):
+        assembly_from_json(bad)
+    with pytest.raises(ChainError, match=r'^assembly\.catalog: expected "modules", got \'paper\''):
+        assembly_from_json(dict(d, catalog="paper"))
+    with pytest.raises(ChainError, match=r"^assembly\.chain\[2\]\.module: expected a module ID"):
+        assembly_from_json(dict(d, chain=d["chain"][:2] + [{"module": 3}]))
 
 
 def test_json_form_round_trips_and_checks_types(geo):

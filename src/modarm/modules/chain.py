@@ -162,6 +162,43 @@ def chain_from_json(items, where: str = "chain") -> Chain:
     return Chain(tuple(out))
 
 
+def assembly_to_json(chain: Chain, modules_file, base_pose=None) -> dict:
+    """The ``assembly`` object of a ``modarm.design/1`` result for a module DB::
+
+        {"catalog": "modules", "modules_file": PATH, "base_pose": 4x4, "chain": [...]}
+    """
+    T = np.eye(4) if base_pose is None else np.asarray(base_pose, dtype=float)
+    return {"catalog": "modules", "modules_file": str(modules_file),
+            "base_pose": [[float(x) for x in row] for row in T], "chain": chain.to_json()}
+
+
+def assembly_from_json(d, where: str = "assembly") -> tuple[Chain, str, np.ndarray]:
+    """``(chain, modules_file, base_pose)`` from :func:`assembly_to_json`'s object; errors name
+    the JSON path under ``where`` (validate the chain against its DB with
+    :func:`validate_chain`)."""
+    from modarm.modules._errors import FieldError
+    from modarm.modules.model import as_pose
+
+    if not isinstance(d, dict):
+        raise ChainError(f"{where}: expected an object, got {d!r}")
+    for key in ("catalog", "modules_file", "base_pose", "chain"):
+        if key not in d:
+            raise ChainError(f"{where}: missing key {key!r}")
+    unknown = set(d) - {"catalog", "modules_file", "base_pose", "chain"}
+    if unknown:
+        raise ChainError(f"{where}.{min(unknown)}: unknown key (expected catalog, modules_file, "
+                         "base_pose, chain)")
+    if d["catalog"] != "modules":
+        raise ChainError(f"{where}.catalog: expected \"modules\", got {d['catalog']!r}")
+    if not isinstance(d["modules_file"], str) or not d["modules_file"]:
+        raise ChainError(f"{where}.modules_file: expected a path, got {d['modules_file']!r}")
+    try:
+        base = as_pose(d["base_pose"], "base_pose")
+    except FieldError as e:
+        raise ChainError(f"{where}.base_pose: {e.message}") from None
+    return chain_from_json(d["chain"], f"{where}.chain"), d["modules_file"], base
+
+
 # -- passing through a module ----------------------------------------------------------------
 @dataclass(frozen=True, eq=False)
 class Passage:
