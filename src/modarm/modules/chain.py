@@ -779,7 +779,6 @@ class ChainSpace:
 
     def lines(self) -> list[str]:
         """The count and its breakdown as printed by ``modarm count``."""
-        dofs = sorted({d for _, d in self.by_size})
         if self.min_dof == self.max_dof:
             what = f"{self.min_dof} DOF"
         elif self.max_dof is None:
@@ -794,8 +793,8 @@ class ChainSpace:
         elif terms:
             out.append(f"  = {terms[0]}")
         out.append(f"  (base {', '.join(self.bases)}; end effector "
-                   f"{', '.join(self.end_effectors)}; modules counted with base and end "
-                   f"effector, every mounting orientation counted; {len(dofs)} DOF value(s))")
+                   f"{', '.join(self.end_effectors)}; the module counts include both; every "
+                   "mounting orientation counts as a chain of its own)")
         return out
 
 
