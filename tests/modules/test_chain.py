@@ -325,6 +325,40 @@ def test_count_of_the_geometric_set_small_bounds_by_hand(geo):
         count_chains(geo)
 
 
+def test_count_names_its_bases_and_end_effectors(geo):
+    assert count_chains(geo, max_modules=3, bases=["base"], end_effectors=["eef"]).total == 9
+    with pytest.raises(ChainError, match=r"^module 'J2' is not an end effector$"):
+        count_chains(geo, max_modules=3, end_effectors=["J2"])
+    with pytest.raises(ChainError, match=r"^no module 'nope' in "):
+        random_chain(geo, 0, max_modules=3, bases=["nope"])
+    with pytest.raises(ChainError, match=r"^expected a list of base module IDs, got the string"):
+        count_chains(geo, max_modules=3, bases="base")
+
+
+def test_any_text_parses_or_raises_chain_error(geo):
+    """Hypothesis: any text built from module IDs, connector IDs and the syntax characters
+    either parses to a valid chain or raises ChainError."""
+    hypothesis = pytest.importorskip("hypothesis")
+    st = hypothesis.strategies
+    words = list(geo.ids) + ["J2_proximal", "J2_distal", "8-0", "8-1", "base2robot",
+                             "robot2eef", "end-effector", "x"]
+    piece = st.sampled_from(words + ["[", "]", ">", "@", "@0", "@1", " ", "  "])
+
+    @hypothesis.settings(max_examples=300, deadline=None, derandomize=True)
+    @hypothesis.given(st.lists(piece, max_size=14))
+    def check(pieces):
+        text = "".join(pieces)
+        try:
+            c = parse_chain(text, geo)
+        except ChainError as e:
+            assert "\n" not in str(e)
+        else:
+            validate_chain(c, geo)
+            assert parse_chain(format_chain(c, geo), geo) == c
+
+    check()
+
+
 def test_random_chains_are_uniform_and_reproducible():
     rng = np.random.default_rng(5)
     db = db_from_json(random_db_json(rng, n_mid=2), symmetry={"t1": 2, "t2": 3})

@@ -798,6 +798,30 @@ class ChainSpace:
         return out
 
 
+def _selected_usages(db: ModuleDB, bases, end_effectors):
+    """:func:`usages`, keeping only the named bases and end effectors (checked)."""
+    b_use, m_use, e_use, w_use = usages(db)
+    for names, what, test in ((bases, "base", "is_base"), (end_effectors, "end effector", "is_eef")):
+        if names is None:
+            continue
+        if isinstance(names, str):
+            raise ChainError(f"expected a list of {what} module IDs, got the string {names!r}")
+        for mid in names:
+            if mid not in db:
+                raise ChainError(f"no module {mid!r} in {db.source}")
+            if not getattr(db[mid], test):
+                raise ChainError(f"module {mid!r} is not {'a base' if what == 'base' else 'an end effector'}")
+    if bases is not None:
+        keep = set(bases)
+        b_use = [u for u in b_use if u.module in keep]
+        w_use = [u for u in w_use if u.module in keep]
+    if end_effectors is not None:
+        keep = set(end_effectors)
+        e_use = [u for u in e_use if u.module in keep]
+        w_use = [u for u in w_use if u.module in keep]
+    return b_use, m_use, e_use, w_use
+
+
 def count_chains(db: ModuleDB, *, max_modules: int | None = None, dof: int | None = None,
                  min_dof: int = 0, max_dof: int | None = None, bases=None,
                  end_effectors=None) -> ChainSpace:
@@ -821,15 +845,7 @@ def count_chains(db: ModuleDB, *, max_modules: int | None = None, dof: int | Non
     """
     if dof is not None:
         min_dof = max_dof = int(dof)
-    b_use, m_use, e_use, w_use = usages(db)
-    if bases is not None:
-        keep = set(bases)
-        b_use = [u for u in b_use if u.module in keep]
-        w_use = [u for u in w_use if u.module in keep]
-    if end_effectors is not None:
-        keep = set(end_effectors)
-        e_use = [u for u in e_use if u.module in keep]
-        w_use = [u for u in w_use if u.module in keep]
+    b_use, m_use, e_use, w_use = _selected_usages(db, bases, end_effectors)
     hi = math.inf if max_dof is None else max_dof
     if max_modules is None:
         max_modules = _module_bound(b_use, m_use, e_use, max_dof)
@@ -1026,13 +1042,7 @@ def random_chain(db: ModuleDB, rng=None, *, max_modules: int, dof: int | None = 
     if dof is not None:
         min_dof = max_dof = int(dof)
     hi = math.inf if max_dof is None else max_dof
-    b_use, m_use, e_use, w_use = usages(db)
-    if bases is not None:
-        b_use = [u for u in b_use if u.module in set(bases)]
-        w_use = [u for u in w_use if u.module in set(bases)]
-    if end_effectors is not None:
-        e_use = [u for u in e_use if u.module in set(end_effectors)]
-        w_use = [u for u in w_use if u.module in set(end_effectors)]
+    b_use, m_use, e_use, w_use = _selected_usages(db, bases, end_effectors)
     memo: dict = {}
 
     def completions(c_open: Connector, r: int, d: int) -> int:
