@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import GEOMETRIC, IMPROV, random_db_json
+from kit_data import GEOMETRIC, IMPROV, random_db_json
 
 from modarm.modules import (
     Body,
@@ -170,7 +170,7 @@ def test_text_form_round_trips_on_random_chains(seed, geo, improv, tmp_path):
 def _hh_db(kind="revolute"):
     """A base, a two-body module with hermaphroditic connectors at both ends, a tool."""
     rng = np.random.default_rng(7)
-    from conftest import random_pose
+    from kit_data import random_pose
 
     base = Module(ModuleHeader("base"), (Body("b", connectors=(
         Connector("world", FLIP, "f", "base"), Connector("out", random_pose(rng), "h", "x"))),))

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import GEOMETRIC, IMPROV, SETS, random_db_json, write_json
+from kit_data import GEOMETRIC, IMPROV, SETS, random_db_json, write_json
 
 from modarm.errors import ModarmError
 from modarm.modules import ModuleDBError, db_from_json, db_to_json, read_db, write_db

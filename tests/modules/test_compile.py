@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import GEOMETRIC, IMPROV, random_db_json, random_pose, write_json
+from kit_data import GEOMETRIC, IMPROV, random_db_json, random_pose, write_json
 
 from modarm.kinematics.reference import fk_ref, jacobian_ref
 from modarm.modules import ChainError, compile_chain, random_chain, read_db

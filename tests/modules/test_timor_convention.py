@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import GEOMETRIC, IMPROV
+from kit_data import GEOMETRIC, IMPROV
 
 from modarm.kinematics.reference import fk_ref
 from modarm.modules import compile_chain, random_chain, read_db, validate_chain

@@ -1,22 +1,19 @@
-"""Shared data for the module tests: the two sample sets and random module databases."""
+"""Shared data for the module tests: the two sample sets and random module databases.
+
+(A module of its own, not conftest.py: test folders each have a conftest, and
+``from conftest import`` would find whichever was imported first.)
+"""
 
 import json
 import math
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 DATA = Path(__file__).resolve().parents[2] / "src" / "modarm" / "data" / "modules"
 GEOMETRIC = DATA / "geometric_primitive_modules" / "modules.json"
 IMPROV = DATA / "IMPROV" / "modules.json"
 SETS = {"geometric_primitive_modules": GEOMETRIC, "IMPROV": IMPROV}
-
-
-@pytest.fixture(params=sorted(SETS))
-def sample_path(request):
-    """Path of each sample module set."""
-    return SETS[request.param]
 
 
 def random_rotation(rng) -> np.ndarray:
