@@ -125,20 +125,9 @@ def oracle(data, chain, q, base_pose):
     return end, bodies, np.stack(merged, axis=1)
 
 
-def dh_rounding_bound(model, q, tcp) -> float:
-    """How far the D-H chain may be from the exact composition: ``dh_from_axes`` rounds every
-    d, a, alpha, theta to 12 decimals (a change below 5e-13 each), which moves the tool by at
-    most ``n 5e-13 (2 + 2 L)``, L the longest lever from a D-H frame to the tool."""
-    from modarm.kinematics.reference import fk_frames_ref
-
-    F = fk_frames_ref(model.dh, q)
-    lever = np.linalg.norm(F[..., :3, 3] - tcp[:, None, :3, 3], axis=-1).max()
-    return max(TOL, model.dof * 5e-13 * (2 + 2 * max(1.0, float(lever))))
-
-
-def _check(db, data, chain, rng, n_q=20, exact=True):
-    """exact: the sample sets' catalog decimals survive the rounding, so 1e-12 holds;
-    random DBs (random rotations) get the rounding bound for what goes through D-H."""
+def _check(db, data, chain, rng, n_q=20):
+    """Every chain, random rotations included, is exact to 1e-12 through its D-H chain
+    (dh_extract keeps arbitrary values exactly; only decimal dust is snapped)."""
     base = np.array(random_pose(rng, 1.0))
     try:
         model = compile_chain(chain, db, base)
@@ -152,7 +141,7 @@ def _check(db, data, chain, rng, n_q=20, exact=True):
     tcp, bodies, skeleton = oracle(data, chain.to_json(), q, base)
     # the general model's own composition (no D-H) is exact
     np.testing.assert_allclose(chain_fk(chain, db, q, base), tcp, rtol=0, atol=TOL)
-    tol = TOL if exact else dh_rounding_bound(model, q, tcp)
+    tol = TOL
     np.testing.assert_allclose(fk_ref(model.dh, q), tcp, rtol=0, atol=tol)
     got = model.body_poses(q)
     assert got.shape[1] == len(bodies)
@@ -191,7 +180,7 @@ def test_random_dbs_compile_to_the_json_kinematics(seed, tmp_path):
     for _ in range(3):
         chain = random_chain(db, rng, max_modules=int(rng.integers(3, 9)), min_dof=1,
                              max_dof=8)
-        checked += _check(db, data, chain, rng, n_q=10, exact=False) is not None
+        checked += _check(db, data, chain, rng, n_q=10) is not None
     assert checked == 3
 
 

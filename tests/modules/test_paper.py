@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from modarm.assembly import Assembly, Row, module_fk, parse_assembly, skeleton_anchors, to_dh
+from modarm.assembly import Assembly, Row, module_fk, module_skeleton, parse_assembly, skeleton_anchors, to_dh
 from modarm.assembly.to_dh import skeleton_from_frames
 from modarm.kinematics.reference import fk_frames_ref, fk_ref
 from modarm.modules import (
@@ -179,11 +179,15 @@ def test_random_paper_assemblies_equal_the_module_model(seed):
     _same_dh(model.dh, paper)
     np.testing.assert_allclose(fk_ref(model.dh, q), module_fk(A, cat, q, base), rtol=0,
                                atol=1e-10)  # the same bound as tests/assembly/test_to_dh.py
+    got = model.skeleton(q)
+    # the exact skeleton (direct composition of DESIGN.md's transforms) to 1e-12 ...
+    np.testing.assert_allclose(got, module_skeleton(A, cat, q, base), rtol=0, atol=TOL)
+    # ... and the paper path's anchored skeleton within its 12-decimal rounding of the D-H
+    # values (clean_paper moves a twist of pi by 2e-13 rad; the same bound as its FK above)
     idx, local = skeleton_anchors(A, cat, base)
     expect = skeleton_from_frames(fk_frames_ref(paper, q), idx, local)
-    got = model.skeleton(q)
     assert got.shape == expect.shape
-    np.testing.assert_allclose(got, expect, rtol=0, atol=TOL)
+    np.testing.assert_allclose(got, expect, rtol=0, atol=1e-10)
     # the skeleton passes through the module chain's points, not only D-H origins
     w = walk(chain, db, q, base)
     assert len(w.points) >= got.shape[1]
