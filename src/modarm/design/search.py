@@ -106,13 +106,26 @@ def max_dof_for(task, options: SearchOptions) -> int:
     return int(task.dof) + (2 * k if task.options.fault_tolerance_mode == "general" else k)
 
 
-def move_space(task, options: SearchOptions) -> MoveSpace:
-    """The neighbour moves of the search (DOF growth up to :func:`max_dof_for`)."""
+def move_space(task, options: SearchOptions):
+    """The neighbour moves of the search (DOF growth up to :func:`max_dof_for`): over the
+    paper catalog's rows (:class:`MoveSpace`) or a module database's chains
+    (:class:`modarm.design.kit.KitSpace`)."""
+    if task.uses_module_db:
+        from modarm.design.kit import KitSpace
+
+        return KitSpace.for_task(task, max_dof=max_dof_for(task, options))
     return MoveSpace.for_task(task, max_dof=max_dof_for(task, options))
 
 
 def penalty_model(task, options: SearchOptions):
     """P_conf of the search: with the fifth term when the task asks for fault tolerance."""
+    if task.uses_module_db:
+        if task.options.fault_tolerance > 0:
+            raise RequestError(f"{task.source}: fault tolerant design over a module database "
+                               "is not available yet")
+        from modarm.design.kit import KitPenaltyModel
+
+        return KitPenaltyModel(task, options.settings)
     if task.options.fault_tolerance > 0:
         from modarm.design.ft_penalty import FTPenaltyModel
 
@@ -422,6 +435,8 @@ def _run_parallel(task, seed, budget, options, workers, executor, progress):
 
 
 def _assemble(task, seed, budget, done, interrupted, wall, workers) -> DesignResult:
+    from modarm.design.kit import KitPenaltyModel
+
     if not done:
         raise KeyboardInterrupt
     win = next((r for r in done if r.penalty == 0.0), None)
@@ -450,7 +465,7 @@ def _assemble(task, seed, budget, done, interrupted, wall, workers) -> DesignRes
         message = "budget"
     else:
         message = done[-1].message
-    model = PenaltyModel(task)
+    model = KitPenaltyModel(task) if task.uses_module_db else PenaltyModel(task)
     ft = None
     if task.options.fault_tolerance > 0 and best.ft is not None:
         from modarm.design.ft_penalty import ft_summary

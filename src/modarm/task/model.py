@@ -111,6 +111,9 @@ class ModuleCatalog:
         orientations 360/R degrees apart (CoBRA has no such field: R = 1 unless given here).
     max_modules
         Most modules in a chain, base and end effector included (None: from the DOF bound).
+    db
+        The loaded :class:`modarm.modules.ModuleDB` (travels with the task, e.g. to remote
+        workers, which need no copy of the file); see :func:`load_module_catalog`.
     """
 
     file: str = field(compare=False)
@@ -119,10 +122,26 @@ class ModuleCatalog:
     end_effector: str | None = None
     symmetry: tuple[tuple[str, int], ...] = ()
     max_modules: int | None = None
+    db: object = field(default=None, compare=False, repr=False)
 
     def symmetry_of(self, connector_type: str) -> int:
         """R of a connector type (1 unless given)."""
         return dict(self.symmetry).get(connector_type, 1)
+
+
+def load_module_catalog(file, *, base=None, end_effector=None, symmetry=None,
+                        max_modules=None) -> ModuleCatalog:
+    """Read a module database file into a :class:`ModuleCatalog` (ModuleDBError if bad)."""
+    import hashlib
+
+    from modarm.modules.cobra_db import read_db
+
+    sym = tuple(sorted((str(k), int(v)) for k, v in dict(symmetry or {}).items()))
+    db = read_db(file, symmetry=dict(sym))
+    with open(file, "rb") as f:
+        digest = hashlib.sha256(f.read()).hexdigest()
+    return ModuleCatalog(file=str(file), digest=digest, base=base, end_effector=end_effector,
+                         symmetry=sym, max_modules=max_modules, db=db)
 
 
 def _by_number(modules, number, kind):
