@@ -62,11 +62,18 @@ def clean_paper(x: float) -> float:
     return 0.0 if abs(x) < 1e-12 else round(float(x), 12)
 
 
+def _cross(a, b) -> np.ndarray:
+    """``np.cross`` of two 3-vectors, the same operations (bit-identical), without its
+    generality's overhead (it dominated the search's per-assembly cost)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
 def frame_from(x, z, o) -> np.ndarray:
     """The 4x4 frame with axes ``x``, ``z x x``, ``z`` and origin ``o``."""
     T = np.eye(4)
     T[:3, 0] = x
-    T[:3, 1] = np.cross(z, x)
+    T[:3, 1] = _cross(z, x)
     T[:3, 2] = z
     T[:3, 3] = o
     return T
@@ -124,7 +131,7 @@ def dh_from_axes(world_T_base, axes, world_T_tool, *, prismatic=None, q_min=None
     for i in range(n):
         if i + 1 < n:
             p, zn = pts[i + 1], dirs[i + 1]
-            cr = np.cross(z, zn)
+            cr = _cross(z, zn)
             if np.linalg.norm(cr) < PARALLEL_EPS:  # parallel: normal through the next point
                 c_next = p
                 c = O + np.dot(p - O, z) * z
@@ -149,10 +156,10 @@ def dh_from_axes(world_T_base, axes, world_T_tool, *, prismatic=None, q_min=None
         else:
             xn = x
             ai = 0.0
-        al = math.atan2(np.dot(np.cross(z, zn), xn), np.dot(z, zn))
+        al = math.atan2(np.dot(_cross(z, zn), xn), np.dot(z, zn))
         if abs(abs(al) - math.pi) < 1e-12:
             al = math.pi
-        th = math.atan2(np.dot(np.cross(x, xn), z), np.dot(x, xn))
+        th = math.atan2(np.dot(_cross(x, xn), z), np.dot(x, xn))
         d.append(rounding(np.dot(c - O, z)))
         a.append(rounding(ai))
         alpha.append(rounding(al))
