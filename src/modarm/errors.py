@@ -45,3 +45,20 @@ class RobotFileError(ModarmError, ValueError):
 
 class RequestError(ModarmError, ValueError):
     """A request that cannot be carried out (e.g. fault tolerance order k >= n)."""
+
+
+class TableFileError(TaskFileError):
+    """A CSV table (``ft-check`` points, a ``trajectory`` path) is malformed or too large.
+
+    Same fields and message as :class:`TaskFileError` (``FILE:LINE: expected ..., got ...``).
+    """
+
+
+class OutputError(RequestError):
+    """An output that modarm refuses to write (it resolves to an input) or cannot write.
+
+    Parameters
+    ----------
+    message : str
+        The whole one-line message (``OPTION PATH: ...``).
+    """

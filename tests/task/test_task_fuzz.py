@@ -108,13 +108,15 @@ def test_valid_mutations_still_parse():
 # --------------------------------------------------------------------------- random tasks
 
 finite = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False, allow_infinity=False)
+# angles within modarm.limits.MAX_ANGLE_DEG (ten turns)
+angle = st.floats(min_value=-3600.0, max_value=3600.0, allow_nan=False, allow_infinity=False)
 length = st.floats(min_value=0.0, max_value=1e3, allow_nan=False, allow_infinity=False)
 size = st.floats(min_value=1e-9, max_value=1e3, allow_nan=False, allow_infinity=False)
 
 
 @st.composite
 def ranges(draw):
-    a, b = draw(finite), draw(finite)
+    a, b = draw(angle), draw(angle)
     return (min(a, b), max(a, b))
 
 
@@ -130,16 +132,16 @@ def tasks(draw):
                    for n in draw(numbers))
     if dims == 3:
         pts = st.builds(TaskPoint, st.tuples(finite, finite, finite),
-                        st.tuples(finite, finite, finite))
+                        st.tuples(angle, angle, angle))
         boxes = st.builds(Box, st.tuples(finite, finite, finite),
-                          st.tuples(finite, finite, finite), st.tuples(size, size, size))
+                          st.tuples(angle, angle, angle), st.tuples(size, size, size))
     else:
         pts = st.builds(lambda x, y, h: TaskPoint((x, y, 0.0), (0.0, 0.0, h)),
-                        finite, finite, finite)
+                        finite, finite, angle)
         boxes = st.builds(lambda x, y, a, sx, sy: Box((x, y, 0.0), (0.0, 0.0, a),
                                                       (sx, sy, 0.0)),
-                          finite, finite, finite, size, size)
-    dof = draw(st.integers(1, 12))
+                          finite, finite, angle, size, size)
+    dof = draw(st.integers(1, 32))
     return Task(dof=dof, dims=dims,
                 catalog=Catalog(draw(st.integers(1, 64)), links, joints, wrists),
                 mi_min=draw(st.floats(0.0, 1.0)), points=tuple(draw(st.lists(pts, max_size=4))),

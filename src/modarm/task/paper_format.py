@@ -94,7 +94,7 @@ class _Rows:
         """A count line followed by that many rows of ``len(columns)`` tokens."""
         token, where = self.scalar(what_count)
         count = v.parse_int(token, where, what_count)
-        v.check_count(count, where, what_count)
+        v.check_count(count, where, what_count, most=v.MAX_ROWS.get(kind))
         rows = []
         for _ in range(count):
             article = "an" if kind[0] in "aeiou" else "a"
@@ -226,9 +226,11 @@ def parse_paper(text: str, source: str = "<string>") -> Task:
 
     catalog = Catalog(orientations, tuple(m for m, _ in links), tuple(m for m, _ in joints),
                       tuple(m for m, _ in wrists))
-    return Task(dof=dof, dims=dims, catalog=catalog, mi_min=mi_min, points=tuple(points),
+    task = Task(dof=dof, dims=dims, catalog=catalog, mi_min=mi_min, points=tuple(points),
                 obstacles=tuple(obstacles), options=TaskOptions(first_joint_vertical=True),
                 source=source)
+    v.check_scale(task, Where(source))  # the default options against the task's size
+    return task
 
 
 def read_paper(path: str | os.PathLike) -> Task:

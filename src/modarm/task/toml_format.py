@@ -173,7 +173,10 @@ def _float(value: Any, where: Where, key: str, what: str | None = None) -> float
     what = what or key
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         where.fail(key, f"{what}: a number", f"{_type_name(value)} {v.show(value)}")
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:  # an integer of hundreds of digits
+        where.fail(key, f"{what}: a finite number", f"an integer of {len(str(value))} digits")
     if not math.isfinite(value):
         where.fail(key, f"{what}: a finite number", v.show(value))
     return value
@@ -194,12 +197,32 @@ def _str(table: dict, key: str, where: Where) -> str:
     return value
 
 
-def _array_of_tables(data: dict, key: str, path: tuple, loc: _Locator, file: str) -> list:
+def _array_of_tables(data: dict, key: str, path: tuple, loc: _Locator, file: str,
+                     kind: str) -> list:
     value = data.get(key, [])
     if not isinstance(value, list):
         raise TaskFileError(file, loc.line(path), f"an array of tables [[{_table_name(path)}]]",
                             f"{_type_name(value)} {v.show(value)}")
+    most = v.MAX_ROWS[kind]
+    if len(value) > most:
+        raise TaskFileError(file, loc.line(path + (most,)),
+                            f"at most {most:,} [[{_table_name(path)}]] entries ({kind}s)",
+                            f"{len(value):,}")
     return value
+
+
+#: The longest run of digits accepted in a TOML file (tomllib refuses integers longer
+#: than Python's int conversion limit with a bare ValueError, without a line).
+_LONG_DIGITS_RE = re.compile(r"[0-9][0-9_]{99,}")
+
+
+def _long_number_line(text: str) -> tuple[int, int] | None:
+    """(line, digits) of the first run of 100 or more digits in ``text``, if any."""
+    for number, line in enumerate(text.split("\n"), start=1):
+        m = _LONG_DIGITS_RE.search(line)
+        if m:
+            return number, len(m.group(0).replace("_", ""))
+    return None
 
 
 _LINK_KEYS = ("number", "length")
@@ -230,6 +253,13 @@ def parse_toml(text: str, source: str = "<string>") -> Task:
         raise TaskFileError(file, line, "valid TOML", message) from None
     except RecursionError:
         raise TaskFileError(file, None, "valid TOML", "values nested too deeply") from None
+    except (ValueError, OverflowError) as exc:  # tomllib: an integer beyond int's digit limit
+        found = _long_number_line(text)
+        if found is None:
+            raise TaskFileError(file, None, "valid TOML", v.show(str(exc), 80)) from None
+        line, digits = found
+        raise TaskFileError(file, line, "a number of a sensible size",
+                            f"a number of {digits:,} digits") from None
     loc = _Locator(text)
 
     _keys(data, (), ("task", "catalog", "points", "obstacles", "options"),
@@ -251,7 +281,8 @@ def parse_toml(text: str, source: str = "<string>") -> Task:
     v.check_orientations(orientations, where)
 
     links = []
-    for i, t in enumerate(_array_of_tables(cat_t, "links", ("catalog", "links"), loc, file)):
+    for i, t in enumerate(_array_of_tables(cat_t, "links", ("catalog", "links"), loc, file,
+                                           "link")):
         where = _keys(t, ("catalog", "links", i), _LINK_KEYS, _LINK_KEYS, loc, file)
         link = LinkModule(_int(t, "number", where), _float(t["length"], where, "length"))
         v.check_link(link, where)
@@ -259,7 +290,8 @@ def parse_toml(text: str, source: str = "<string>") -> Task:
     v.check_unique(((m.number, w) for m, w in links), "link")
 
     joints = []
-    for i, t in enumerate(_array_of_tables(cat_t, "joints", ("catalog", "joints"), loc, file)):
+    for i, t in enumerate(_array_of_tables(cat_t, "joints", ("catalog", "joints"), loc, file,
+                                           "joint")):
         where = _keys(t, ("catalog", "joints", i), _JOINT_KEYS, _JOINT_KEYS, loc, file)
         joint = JointModule(_int(t, "number", where), _int(t, "type", where),
                             *(_float(t[k], where, k) for k in _JOINT_KEYS[2:]))
@@ -268,7 +300,8 @@ def parse_toml(text: str, source: str = "<string>") -> Task:
     v.check_unique(((m.number, w) for m, w in joints), "joint")
 
     wrists = []
-    for i, t in enumerate(_array_of_tables(cat_t, "wrists", ("catalog", "wrists"), loc, file)):
+    for i, t in enumerate(_array_of_tables(cat_t, "wrists", ("catalog", "wrists"), loc, file,
+                                           "wrist")):
         where = _keys(t, ("catalog", "wrists", i), _WRIST_KEYS, _WRIST_KEYS, loc, file)
         limits = t["limits_deg"]
         if (not isinstance(limits, list) or len(limits) != 3
@@ -285,7 +318,8 @@ def parse_toml(text: str, source: str = "<string>") -> Task:
 
     points = []
     keys = ("position", "rotation_deg") if dims == 3 else ("position", "heading_deg")
-    for i, t in enumerate(_array_of_tables(data, "points", ("points",), loc, file)):
+    for i, t in enumerate(_array_of_tables(data, "points", ("points",), loc, file,
+                                           "task point")):
         where = _keys(t, ("points", i), keys, keys, loc, file)
         if dims == 3:
             point = TaskPoint(_vec(t, "position", 3, where), _vec(t, "rotation_deg", 3, where))
@@ -298,7 +332,8 @@ def parse_toml(text: str, source: str = "<string>") -> Task:
 
     obstacles = []
     keys = ("center", "rotation_deg", "size")
-    for i, t in enumerate(_array_of_tables(data, "obstacles", ("obstacles",), loc, file)):
+    for i, t in enumerate(_array_of_tables(data, "obstacles", ("obstacles",), loc, file,
+                                           "obstacle")):
         where = _keys(t, ("obstacles", i), keys, keys, loc, file)
         if dims == 3:
             box = Box(_vec(t, "center", 3, where), _vec(t, "rotation_deg", 3, where),
@@ -314,8 +349,14 @@ def parse_toml(text: str, source: str = "<string>") -> Task:
     options = _parse_options(data.get("options", {}), dof, loc, file)
     catalog = Catalog(orientations, tuple(m for m, _ in links), tuple(m for m, _ in joints),
                       tuple(m for m, _ in wrists))
-    return Task(dof=dof, dims=dims, catalog=catalog, mi_min=mi_min, points=tuple(points),
+    task = Task(dof=dof, dims=dims, catalog=catalog, mi_min=mi_min, points=tuple(points),
                 obstacles=tuple(obstacles), options=options, source=source)
+    v.check_scale(task, _options_where(data.get("options", {}), loc, file))
+    return task
+
+
+def _options_where(t: dict, loc: _Locator, file: str) -> Where:
+    return loc.where(file, ("options",), t.keys()) if isinstance(t, dict) else Where(file)
 
 
 def _parse_options(t: Any, dof: int, loc: _Locator, file: str) -> TaskOptions:

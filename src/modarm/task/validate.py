@@ -22,6 +22,15 @@ The rules (DESIGN.md; the paper's Fig. 4):
 * options: tolerances and characteristic length ``> 0``, link radius ``>= 0``,
   ``0 <= fault_tolerance < dof``, measure ``"isotropy"`` or ``"sigma_ratio"``, mode
   ``"general"`` or ``"task"``.
+
+And the bounds of :mod:`modarm.limits` (README, "Reliability"), so that nothing accepted
+overflows, exhausts memory or runs for days later: ``dof <= MAX_DOF``, ``R <=
+MAX_ORIENTATIONS``, at most ``MAX_MODULES`` modules of each kind, ``MAX_POINTS`` points and
+``MAX_OBSTACLES`` obstacles; every length and coordinate within ``MAX_MAGNITUDE``, every
+angle within ``MAX_ANGLE_DEG``; module numbers below ``MAX_MODULE_NUMBER``; and, relative to
+the task's size :func:`task_extent`, a position tolerance and characteristic length of at
+least ``RELATIVE_RESOLUTION`` times it and a link radius of at most it. A file larger than
+``MAX_INPUT_BYTES`` is not read.
 """
 
 from __future__ import annotations
@@ -33,6 +42,8 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import NoReturn
 
+from modarm import limits as L
+from modarm._io import InputReadError, read_input
 from modarm.errors import TaskFileError
 from modarm.task.model import (
     JOINT_TYPES,
@@ -53,6 +64,8 @@ _INT_RE = re.compile(r"[+-]?[0-9]+")
 _FLOAT_RE = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
 _NONFINITE_RE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.IGNORECASE)
 _MAX_INT_DIGITS = 18
+#: Module numbers are labels below this (they must also fit the paper format's integers).
+MAX_MODULE_NUMBER = 10**_MAX_INT_DIGITS
 
 
 def show(value: object, limit: int = 40) -> str:
@@ -117,22 +130,14 @@ def parse_float(token: str, where: Where, what: str, name: str | None = None) ->
 def read_text(path: str | os.PathLike) -> str:
     """Read a task file as UTF-8 text; every failure is a TaskFileError.
 
-    Missing files and directories give ``line=None``; undecodable bytes and NUL bytes give
-    the line they are on.
+    Missing files, directories and files larger than ``MAX_INPUT_BYTES`` give ``line=None``;
+    undecodable bytes and NUL bytes give the line they are on.
     """
     file = os.fspath(path)
     try:
-        with open(file, "rb") as fh:
-            data = fh.read()
-    except FileNotFoundError:
-        raise TaskFileError(file, None, "an existing task file", "no such file") from None
-    except IsADirectoryError:
-        raise TaskFileError(file, None, "a task file", "a directory") from None
-    except PermissionError:
-        raise TaskFileError(file, None, "a readable task file", "permission denied") from None
-    except OSError as exc:
-        raise TaskFileError(file, None, "a readable task file", exc.strerror or str(exc)) \
-            from None
+        data = read_input(file, "task file")
+    except InputReadError as exc:
+        raise TaskFileError(file, None, exc.expected, exc.got) from None
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -150,9 +155,9 @@ def read_text(path: str | os.PathLike) -> str:
 # --------------------------------------------------------------------------- scalar rules
 
 def check_dof(dof: int, where: Where, name: str | None = "dof") -> None:
-    """The number of degrees of freedom is at least 1."""
-    if dof < 1:
-        where.fail(name, "number of degrees of freedom >= 1", show(dof))
+    """The number of degrees of freedom is at least 1 and at most ``MAX_DOF``."""
+    if not 1 <= dof <= L.MAX_DOF:
+        where.fail(name, f"number of degrees of freedom from 1 to {L.MAX_DOF}", show(dof))
 
 
 def check_dims(dims: int, where: Where, name: str | None = "dims") -> None:
@@ -163,15 +168,25 @@ def check_dims(dims: int, where: Where, name: str | None = "dims") -> None:
 
 def check_orientations(orientations: int, where: Where,
                        name: str | None = "orientations") -> None:
-    """The number of relative orientations R is at least 1."""
-    if orientations < 1:
-        where.fail(name, "number of relative orientations >= 1", show(orientations))
+    """The number of relative orientations R is at least 1 and at most ``MAX_ORIENTATIONS``."""
+    if not 1 <= orientations <= L.MAX_ORIENTATIONS:
+        where.fail(name, f"number of relative orientations from 1 to {L.MAX_ORIENTATIONS}",
+                   show(orientations))
 
 
-def check_count(count: int, where: Where, what: str, name: str | None = None) -> None:
-    """A row count is non-negative."""
+#: Most rows of each kind of table (module kinds, points, obstacles), by the word that
+#: names the kind in the readers' messages.
+MAX_ROWS = {"link": L.MAX_MODULES, "joint": L.MAX_MODULES, "wrist": L.MAX_MODULES,
+            "task point": L.MAX_POINTS, "obstacle": L.MAX_OBSTACLES}
+
+
+def check_count(count: int, where: Where, what: str, name: str | None = None,
+                most: int | None = None) -> None:
+    """A row count is non-negative (and at most ``most``)."""
     if count < 0:
         where.fail(name, f"{what} >= 0", show(count))
+    if most is not None and count > most:
+        where.fail(name, f"{what} of at most {most:,}", show(count))
 
 
 def check_mi_min(mi_min: float, where: Where, name: str | None = "mi_min") -> None:
@@ -180,9 +195,17 @@ def check_mi_min(mi_min: float, where: Where, name: str | None = "mi_min") -> No
         where.fail(name, "mi_min in [0, 1]", show(mi_min))
 
 
-def _finite(value: float, where: Where, what: str, name: str | None) -> None:
+def _finite(value: float, where: Where, what: str, name: str | None,
+            bound: float = L.MAX_MAGNITUDE) -> None:
+    """Finite and at most ``bound`` in magnitude (lengths: ``MAX_MAGNITUDE``)."""
     if not math.isfinite(value):
         where.fail(name, f"{what} (a finite number)", show(value))
+    if abs(value) > bound:
+        where.fail(name, f"{what} within +-{bound:g}", show(value))
+
+
+def _angle(value: float, where: Where, what: str, name: str | None) -> None:
+    _finite(value, where, f"{what} (degrees)", name, L.MAX_ANGLE_DEG)
 
 
 def _length(value: float, where: Where, what: str, name: str | None) -> None:
@@ -198,15 +221,16 @@ def _positive(value: float, where: Where, what: str, name: str | None) -> None:
 
 
 def _range(lo: float, hi: float, where: Where, what: str, name_lo: str, name_hi: str) -> None:
-    _finite(lo, where, f"{what} {name_lo}", name_lo)
-    _finite(hi, where, f"{what} {name_hi}", name_hi)
+    _angle(lo, where, f"{what} {name_lo}", name_lo)
+    _angle(hi, where, f"{what} {name_hi}", name_hi)
     if lo > hi:
         where.fail(name_lo, f"{what} {name_lo} <= {name_hi}", f"{show(lo)} > {show(hi)}")
 
 
 def _module_number(number: int, where: Where, kind: str) -> None:
-    if number < 0:
-        where.fail("number", f"{kind} module number >= 0", show(number))
+    if not 0 <= number < MAX_MODULE_NUMBER:
+        where.fail("number", f"{kind} module number from 0 to {MAX_MODULE_NUMBER - 1}",
+                   show(number))
 
 
 # --------------------------------------------------------------------------- modules, points
@@ -238,8 +262,8 @@ def check_wrist(wrist: WristModule, where: Where) -> None:
         where.fail("limits_deg", "three (min, max) pairs of wrist limits",
                    show(wrist.limits_deg))
     for k, (lo, hi) in enumerate(wrist.limits_deg, start=1):
-        _finite(lo, where, f"wrist min{k}", "limits_deg")
-        _finite(hi, where, f"wrist max{k}", "limits_deg")
+        _angle(lo, where, f"wrist min{k}", "limits_deg")
+        _angle(hi, where, f"wrist max{k}", "limits_deg")
         if lo > hi:
             where.fail("limits_deg", f"wrist joint {k} limits min{k} <= max{k}",
                        f"{show(lo)} > {show(hi)}")
@@ -257,17 +281,22 @@ def check_unique(numbers: Iterable[tuple[int, Where]], kind: str) -> None:
         seen[number] = where
 
 
-def _vector(values, n: int, where: Where, what: str, name: str) -> None:
+def _vector(values, n: int, where: Where, what: str, name: str,
+            bound: float = L.MAX_MAGNITUDE) -> None:
     if len(values) != n:
         where.fail(name, f"{what} of {n} numbers", show(values))
     for v in values:
-        _finite(v, where, what, name)
+        _finite(v, where, what, name, bound)
+
+
+def _rotation(values, where: Where, what: str, name: str) -> None:
+    _vector(values, 3, where, f"{what} (degrees)", name, L.MAX_ANGLE_DEG)
 
 
 def check_point(point: TaskPoint, dims: int, where: Where) -> None:
     """A task point: finite pose; in 2-D z = 0 and only a heading (rotation about z)."""
     _vector(point.position, 3, where, "point position", "position")
-    _vector(point.rotation_deg, 3, where, "point rotation", "rotation_deg")
+    _rotation(point.rotation_deg, where, "point rotation", "rotation_deg")
     if dims == 2:
         if point.position[2] != 0.0:
             where.fail("position", "z = 0 for a planar task point", show(point.position[2]))
@@ -279,7 +308,7 @@ def check_point(point: TaskPoint, dims: int, where: Where) -> None:
 def check_box(box: Box, dims: int, where: Where) -> None:
     """An obstacle: finite pose, sizes > 0 (in 2-D: a rectangle, z = 0, size[2] = 0)."""
     _vector(box.center, 3, where, "obstacle centre", "center")
-    _vector(box.rotation_deg, 3, where, "obstacle rotation", "rotation_deg")
+    _rotation(box.rotation_deg, where, "obstacle rotation", "rotation_deg")
     _vector(box.size, 3, where, "obstacle size", "size")
     axes = "xyz" if dims == 3 else "xy"
     for axis, s in zip(axes, box.size):
@@ -298,10 +327,15 @@ def check_options(options: TaskOptions, dof: int, where: Where) -> None:
     """Task options (DESIGN.md): see the module docstring for the rules."""
     _positive(options.tolerance_position, where, "tolerance_position", "tolerance_position")
     _positive(options.tolerance_angle_deg, where, "tolerance_angle_deg", "tolerance_angle_deg")
+    if options.tolerance_angle_deg > L.MAX_TOLERANCE_ANGLE_DEG:
+        where.fail("tolerance_angle_deg",
+                   f"tolerance_angle_deg of at most {L.MAX_TOLERANCE_ANGLE_DEG:g} degrees",
+                   show(options.tolerance_angle_deg))
     _positive(options.characteristic_length, where, "characteristic_length",
               "characteristic_length")
     _length(options.link_radius, where, "link_radius", "link_radius")
     _vector(options.base_pose, 6, where, "base_pose (x, y, z, Xrot, Yrot, Zrot)", "base_pose")
+    _rotation(options.base_pose[3:], where, "base_pose rotation", "base_pose")
     if not isinstance(options.first_joint_vertical, bool):
         where.fail("first_joint_vertical", "true or false", show(options.first_joint_vertical))
     if options.isotropy_measure not in ISOTROPY_MEASURES:
@@ -313,6 +347,50 @@ def check_options(options: TaskOptions, dof: int, where: Where) -> None:
     if options.fault_tolerance_mode not in FAULT_TOLERANCE_MODES:
         where.fail("fault_tolerance_mode", " or ".join(map(repr, FAULT_TOLERANCE_MODES)),
                    show(options.fault_tolerance_mode))
+
+
+def task_extent(task: Task) -> float:
+    """The task's size: the largest length or coordinate in it (task unit).
+
+    The largest of: module lengths, task point and obstacle centre coordinates, obstacle
+    sizes and the base position; 0 for a task with nothing but zeros.
+    """
+    cat = task.catalog
+    values = [m.length for m in cat.links]
+    values += [x for m in cat.joints for x in (m.l1, m.d, m.l2)]
+    values += [x for m in cat.wrists for x in (m.l1, m.l2)]
+    values += [x for p in task.points for x in p.position]
+    values += [x for b in task.obstacles for x in b.center + b.size]
+    values += list(task.options.base_pose[:3])
+    return max((abs(float(x)) for x in values), default=0.0)
+
+
+def check_scale(task: Task, where: Where) -> None:
+    """The options that are relative to the task's size (:func:`task_extent`).
+
+    ``tolerance_position`` and ``characteristic_length`` at least ``RELATIVE_RESOLUTION``
+    times the size (smaller cannot be resolved in double precision), ``link_radius`` at
+    most the size.
+    """
+    extent = task_extent(task)
+    o = task.options
+    floor = L.RELATIVE_RESOLUTION * extent
+    for name in ("tolerance_position", "characteristic_length"):
+        value = getattr(o, name)
+        if value < floor:
+            where.fail(name, f"{name} of at least {L.RELATIVE_RESOLUTION:g} times the task's "
+                             f"size {extent:g} (its largest length or coordinate)", show(value))
+    if o.link_radius > extent:
+        where.fail("link_radius", f"link_radius of at most the task's size {extent:g} (its "
+                                  "largest length or coordinate)", show(o.link_radius))
+
+
+def check_counts(task: Task, where: Where) -> None:
+    """At most ``MAX_MODULES`` modules of a kind, ``MAX_POINTS`` points, ``MAX_OBSTACLES``."""
+    cat = task.catalog
+    for kind, rows in (("link", cat.links), ("joint", cat.joints), ("wrist", cat.wrists),
+                       ("task point", task.points), ("obstacle", task.obstacles)):
+        check_count(len(rows), where, f"number of {kind}s", None, MAX_ROWS[kind])
 
 
 def validate_task(task: Task) -> None:
@@ -335,4 +413,6 @@ def validate_task(task: Task) -> None:
         check_point(point, task.dims, where)
     for box in task.obstacles:
         check_box(box, task.dims, where)
+    check_counts(task, where)
     check_options(task.options, task.dof, where)
+    check_scale(task, where)
