@@ -56,7 +56,7 @@ class Progress:
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.budget = budget
         self.interval = 0.1 if self.tty else interval
-        self.last = 0.0
+        self.last: float | None = None  # the first call always draws (whatever the clock says)
         self.t0 = time.perf_counter()
         self.info = None
 
@@ -70,7 +70,7 @@ class Progress:
     def __call__(self, info) -> None:
         self.info = info
         now = time.perf_counter()
-        if now - self.last < self.interval:
+        if self.last is not None and now - self.last < self.interval:
             return
         self.last = now
         if self.tty:
@@ -193,21 +193,40 @@ def task_with_fault_tolerance(task, order, mode):
         o, fault_tolerance=k, fault_tolerance_mode=m))
 
 
+def _bounds():
+    """The bounds of the numeric options (:mod:`modarm.limits`)."""
+    from modarm import limits as L
+    from modarm.cli_inputs import BUDGET, SEED, WORKERS, Bound
+
+    return {"seed": SEED, "budget": BUDGET, "workers": WORKERS,
+            "fault_tolerance": Bound(None, L.MAX_DOF - 1), "max_dof": Bound(1, L.MAX_DOF)}
+
+
 def run(args) -> int:
+    from modarm._io import check_outputs
     from modarm.assembly.tables import format_assembly_table, format_dh_table
+    from modarm.cli_inputs import check_bounds
     from modarm.design.search import SearchOptions, design, max_dof_for
     from modarm.errors import RequestError
     from modarm.export.results import write_json_atomic
     from modarm.scale.executor import cli_spec, get_executor
     from modarm.task import load_task
 
+    check_bounds(args, _bounds())
+    check_outputs([("TASK", args.task)], [("-o", args.output)])
     task = task_with_fault_tolerance(load_task(args.task), args.fault_tolerance, args.ft_mode)
     if args.max_dof is not None and args.max_dof < task.dof:
         raise RequestError(f"--max-dof: expected at least the task's dof {task.dof}, "
                            f"got {args.max_dof}")
     options = SearchOptions(max_dof=args.max_dof)
     max_dof = max_dof_for(task, options)
+    args.result_file = (args.output, "modarm.design/1")  # what a bug below still writes
     progress = None if args.quiet else Progress(args.budget)
+    inputs = {"task": str(args.task), "seed": args.seed, "budget": args.budget,
+              "workers": args.workers}
+    if task.options.fault_tolerance > 0 or args.max_dof is not None:
+        inputs.update({"fault_tolerance": int(task.options.fault_tolerance),
+                       "ft_mode": task.options.fault_tolerance_mode, "max_dof": max_dof})
     try:
         spec = cli_spec(args.executor)
         with get_executor(spec, args.workers) as ex:
@@ -215,15 +234,22 @@ def run(args) -> int:
             result = design(task, seed=args.seed, budget=args.budget, workers=args.workers,
                             progress=progress, options=options,
                             executor=None if own else ex)
+    except Exception as exc:
+        partial = getattr(exc, "design_result", None)
+        if partial is not None and not isinstance(exc, RequestError):
+            # the chains that finished before the failure: written, marked as a failure
+            payload = result_payload(partial, task, inputs)
+            payload.update(success=False, stop_reason="error",
+                           error=f"{type(exc).__name__}: {' '.join(str(exc).split())}")
+            write_json_atomic(args.output, payload)
+            args.result_file = None
+            args.result_written = args.output
+        raise
     finally:
         if progress is not None:
             progress.close()
-    inputs = {"task": str(args.task), "seed": args.seed, "budget": args.budget,
-              "workers": args.workers}
-    if task.options.fault_tolerance > 0 or args.max_dof is not None:
-        inputs.update({"fault_tolerance": int(task.options.fault_tolerance),
-                       "ft_mode": task.options.fault_tolerance_mode, "max_dof": max_dof})
     path = write_json_atomic(args.output, result_payload(result, task, inputs))
+    args.result_file = None  # written: a later failure must not replace it
     status = "solution" if result.success else "no solution"
     print(f"{status}: assembly {result.assembly}  penalty {result.penalty:.4g}  "
           f"after {result.evaluations} evaluations ({result.chains} chain(s), "

@@ -32,6 +32,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from modarm import _signals
 from modarm.design.annealing import AnnealResult, Geometric, StopAnnealing, anneal
 from modarm.design.moves import MoveSpace
 from modarm.design.penalty import Breakdown, PenaltyModel, Settings
@@ -250,6 +251,8 @@ def run_chain(task, seed: int, index: int, budget: int, options: SearchOptions =
 
     def callback(info):
         best_x[:] = [info["best_x"]]
+        if _signals.requested():  # a Ctrl-C that something swallowed still stops the chain
+            return True
         if stop_file is not None and info["nit"] % 10 == 0 and os.path.exists(stop_file):
             return True
         if progress is not None:
@@ -273,7 +276,15 @@ def run_chain(task, seed: int, index: int, budget: int, options: SearchOptions =
                                stop_at=-math.inf if options.log_scale else 0.0,
                                restarts=options.restarts, reheat=options.reheat,
                                restart=restart if options.kick > 0 else None)
-    bd = model.breakdown(res.x)  # a cache hit: the best value is always a full evaluation
+    if (stop_file is None and res.message == "interrupted" and res.x not in model._cache
+            and not math.isfinite(res.fun)):
+        raise KeyboardInterrupt  # Ctrl-C before any evaluation finished: nothing to report
+    # a cache hit: the best value is always a full evaluation, unless every penalty was
+    # infinite (then even the best is only a bound, and its breakdown says so)
+    if res.x in model._cache or math.isfinite(res.fun):
+        bd = model.breakdown(res.x) or infinite_breakdown(task, res.x)
+    else:  # not one finite penalty: evaluating the best again would give a bound again
+        bd = infinite_breakdown(task, res.x)
     hist = {"evaluation": list(obj.counts), "fun": list(obj.values),
             "temperature": list(res.history["temperature"])}
     cur = []
@@ -292,6 +303,20 @@ def run_chain(task, seed: int, index: int, budget: int, options: SearchOptions =
     return ChainResult(index=index, budget=budget, assembly=res.x, penalty=float(bd.total),
                        breakdown=bd, evaluations=model.evaluations, trials=res.nfev,
                        message=res.message, t0=res.t0, history=hist, ft=ft)
+
+
+def infinite_breakdown(task, assembly) -> Breakdown:
+    """The breakdown of an assembly whose P_conf is infinite (no posture, every term inf).
+
+    What the search reports when no assembly had a finite penalty (inputs beyond the
+    bounds of :mod:`modarm.limits`, which the task readers refuse, are the usual cause).
+    """
+    k = len(task.points)
+    n = int(getattr(assembly, "dof", task.dof))
+    inf = np.full(k, math.inf)
+    return Breakdown(total=math.inf, terms=np.full((k, 4), math.inf), q=np.full((k, n), np.nan),
+                     pos_err=inf, rot_err=inf.copy(), isotropy=np.zeros(k),
+                     penetration=inf.copy())
 
 
 def _chain_budget(budget: int, used: int, options: SearchOptions) -> int:
@@ -366,6 +391,13 @@ def design(task, *, seed: int = 0, budget: int = 20_000, workers: int = 1,
                                               progress)
     except KeyboardInterrupt:
         interrupted = True
+    except Exception as exc:
+        # a bug (or a worker that died): the chains that finished are still a result; it
+        # travels on the exception for the command to write (``success: false``)
+        if done:
+            wall = time.perf_counter() - t_start
+            exc.design_result = _assemble(task, seed, budget, done, True, wall, workers)
+        raise
     wall = time.perf_counter() - t_start
     res = _assemble(task, seed, budget, done, interrupted, wall, workers)
     return res if options.log_scale else replace(res, objective="P_conf")
@@ -394,7 +426,8 @@ def _run_parallel(task, seed, budget, options, workers, executor, progress):
                                                 options.chain_budget, options, None, stop_file)
                 next_index += 1
             i = len(done)
-            r = futures.pop(i).result()
+            r = futures[i].result()  # popped after: a Ctrl-C here still finds chain i
+            del futures[i]
             share = _chain_budget(budget, used, options)
             if share < r.budget and r.evaluations > share:
                 r = run_chain(task, seed, i, share, options)  # its true (smaller) share
@@ -410,6 +443,15 @@ def _run_parallel(task, seed, budget, options, workers, executor, progress):
                 break
     except KeyboardInterrupt:
         interrupted = True
+        with open(stop_file, "w"):  # stop the running chains; the next ones in order come
+            pass                     # back within a few trials: their best so far counts
+        for r in _interrupted_chains(futures, len(done)):
+            if r.evaluations == 0 or r.evaluations > _chain_budget(budget, used, options):
+                break  # nothing evaluated, or past its true share: not a chain of this search
+            done.append(r)
+            used += r.evaluations
+            if r.penalty == 0.0 or r.message == "interrupted":
+                break
     finally:
         with open(stop_file, "w"):  # speculative chains still running: stop them
             pass
@@ -419,6 +461,28 @@ def _run_parallel(task, seed, budget, options, workers, executor, progress):
             ex.shutdown(wait=not interrupted, cancel_futures=True)
         shutil.rmtree(stop_dir, ignore_errors=True)
     return done, interrupted
+
+
+def _interrupted_chains(futures: dict, first: int, wait_s: float = 5.0):
+    """After Ctrl-C: the results of chains ``first, first + 1, ...`` in order, as long as
+    each comes back (stopped by the stop file) within ``wait_s`` seconds in all; a second
+    Ctrl-C ends the wait."""
+    import concurrent.futures as cf
+
+    deadline = time.monotonic() + wait_s
+    i = first
+    try:
+        while i in futures:
+            try:
+                r = futures[i].result(timeout=max(0.0, deadline - time.monotonic()))
+            except (cf.TimeoutError, cf.CancelledError, Exception):  # noqa: BLE001
+                return
+            if not isinstance(r, ChainResult):
+                return
+            yield r
+            i += 1
+    except KeyboardInterrupt:
+        return
 
 
 def _assemble(task, seed, budget, done, interrupted, wall, workers) -> DesignResult:

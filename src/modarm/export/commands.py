@@ -54,23 +54,39 @@ def skeleton_for(doc: dict, result_path, task=None):
     path = find_task_path(doc, result_path, task)
     if path is None:
         return None, "task file not found (give --task)"
+    from modarm.assembly import validate_for_task
     from modarm.task import load_task
 
     t = load_task(path)
     assembly = assembly_from_list(doc["assembly"], str(result_path))
+    validate_for_task(assembly, t)  # a design of another task: one line, not a KeyError
     chain = chain_from_dict(doc, str(result_path))
     return skeleton_anchors(assembly, t.catalog, chain.world_T_base, chain=chain), None
 
 
 def run(args: argparse.Namespace) -> int:
     """Load the robot (RobotFileError on a bad file) and write the URDF."""
-    from modarm.export.results import load_robot_file, read_document
+    from modarm import limits as L
+    from modarm._io import check_outputs
+    from modarm.cli_inputs import Bound, check_bounds, check_chain, check_robot_document
+    from modarm.cli_inputs import read_document
+    from modarm.errors import RequestError
+    from modarm.export.results import chain_from_dict
     from modarm.export.urdf import write_urdf
 
-    chain = load_robot_file(args.result)
+    check_bounds(args, {"radius": Bound(0.0, L.MAX_MAGNITUDE)})
+    if args.name is not None and (not args.name.strip() or not args.name.isprintable()):
+        raise RequestError(f"--name: expected a printable robot name, got {args.name!r}")
+    check_outputs([("RESULT", args.result), ("--task", args.task)], [("--urdf", args.urdf)])
+    doc = read_document(args.result)
+    check_robot_document(doc, str(args.result))
+    chain = chain_from_dict(doc, str(args.result))
+    check_chain(chain, str(args.result))
     skeleton = None
     if not args.no_visuals:
-        skeleton, why = skeleton_for(read_document(args.result), args.result, args.task)
+        task_path = find_task_path(doc, args.result, args.task)
+        check_outputs([("the design's task", task_path)], [("--urdf", args.urdf)])
+        skeleton, why = skeleton_for(doc, args.result, args.task)
         if skeleton is None:
             print(f"modarm export: note: no skeleton visuals ({why})", file=sys.stderr)
     name = args.name or Path(args.result).stem

@@ -14,6 +14,25 @@ import time
 SPACE_CHOICES = ("position", "pose", "planar-position", "planar-pose")
 
 
+def _check_common(args) -> None:
+    """The numeric options of ftws / ft-check within :mod:`modarm.limits` (one line each)."""
+    from modarm import limits as L
+    from modarm.cli_inputs import SEED, WORKERS, Bound, check_bounds
+
+    check_bounds(args, {"order": Bound(0, L.MAX_DOF - 1), "angles": Bound(1, L.MAX_ANGLES),
+                        "starts": Bound(1, L.MAX_STARTS), "seed": SEED, "workers": WORKERS,
+                        "grid": Bound(2, L.MAX_GRID), "orientations": Bound(1, L.MAX_STARTS),
+                        "offset": Bound(), "bounds": Bound()})
+
+
+def _robot_input(spec: str) -> list[tuple[str, str]]:
+    """The ROBOT argument as an input file for :func:`modarm._io.check_outputs` (none for
+    a built-in)."""
+    from modarm.cli_inputs import is_builtin
+
+    return [] if is_builtin(spec) else [("ROBOT", spec)]
+
+
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--order", "-k", type=int, default=1, help="fault tolerance order k (default 1)")
     p.add_argument("--space", default=None,
@@ -113,12 +132,12 @@ def register(subparsers) -> None:
 
 
 def read_points(path, space: str):
-    """Points of a CSV/whitespace file for a task space.
+    """Points of a CSV/whitespace file for a task space (:func:`modarm.task.tables.read_points`).
 
-    One point per line; ``#`` starts a comment; a first line that is not numeric is a
-    header. Columns: ``x,y,z`` (position; ``x,y`` allowed for planar-position),
+    One point per line; ``#`` starts a comment; a first line without numbers is a header.
+    Columns: ``x,y,z`` (position; ``x,y`` allowed for planar-position),
     ``x,y,z,Xrot,Yrot,Zrot`` in degrees (pose, fixed-axis X then Y then Z, DESIGN.md),
-    ``x,y,heading_deg`` (planar-pose).
+    ``x,y,heading_deg`` (planar-pose). Every problem is one TableFileError with its line.
 
     Returns
     -------
@@ -129,38 +148,10 @@ def read_points(path, space: str):
     """
     import numpy as np
 
-    from modarm.errors import RequestError
     from modarm.geometry.rotations import pose_matrix
+    from modarm.task.tables import read_points as read_table
 
-    want = {"position": (3,), "planar-position": (2, 3), "pose": (6,), "planar-pose": (3,)}[space]
-    what = {"position": "x,y,z", "planar-position": "x,y[,z]",
-            "pose": "x,y,z,Xrot,Yrot,Zrot (deg)", "planar-pose": "x,y,heading (deg)"}[space]
-    try:
-        with open(path, encoding="utf-8") as f:
-            lines = f.readlines()
-    except OSError as exc:
-        raise RequestError(f"{path}: cannot read points ({exc.strerror})") from None
-    rows = []
-    first = True
-    for no, line in enumerate(lines, 1):
-        text = line.split("#", 1)[0].strip()
-        if not text:
-            continue
-        fields = [x for x in text.replace(",", " ").replace(";", " ").split() if x]
-        try:
-            vals = [float(x) for x in fields]
-        except ValueError:
-            if first:  # a header line
-                first = False
-                continue
-            raise RequestError(f"{path}:{no}: expected numbers {what}, got {text!r}") from None
-        first = False
-        if len(vals) not in want or not all(np.isfinite(vals)):
-            raise RequestError(f"{path}:{no}: expected {what}, got {len(vals)} value(s) {text!r}")
-        rows.append(vals)
-    if not rows:
-        raise RequestError(f"{path}: expected at least one point ({what}), got none")
-    arr = np.array(rows, dtype=float)
+    arr, _ = read_table(path, space)
     if space == "pose":
         return pose_matrix(arr[:, :3], np.radians(arr[:, 3:])), arr
     if space == "planar-pose":
@@ -195,12 +186,21 @@ def _failing_list(fj, fa):
 
 
 def run_ftws(args) -> int:
-
+    from modarm._io import atomic_path, check_outputs
+    from modarm.cli_inputs import load_robot
     from modarm.errors import RequestError
     from modarm.export.results import chain_to_dict, write_json_atomic
-    from modarm.faults.robots import load_robot, robot_space_default
+    from modarm.faults.robots import robot_space_default
     from modarm.faults.workspace import critical_values, ftws_grid
 
+    _check_common(args)
+    if args.png:
+        from modarm.cli_inputs import check_picture_suffix
+
+        check_picture_suffix(args.png, "--png")
+    check_outputs(_robot_input(args.robot), [("-o", args.output), ("--png", args.png)])
+    if args.output and args.png and _same_target(args.output, args.png):
+        raise RequestError(f"-o and --png: expected two different files, got {args.png} twice")
     chain = load_robot(args.robot)
     space = args.space or robot_space_default(chain)
     if space not in SPACE_CHOICES:
@@ -265,10 +265,17 @@ def run_ftws(args) -> int:
         overlay = None
         if args.robot.startswith("template:") and plane == "xz" and space in ("position", "pose"):
             overlay = ("table3", float(chain.a[0]))  # the template's scale: a_1 = scale
-        render_ftws(g, args.png, critical=crit, overlay=overlay,
-                    title=f"{args.robot}  order {args.order}  ({space})")
+        with atomic_path(args.png) as tmp:  # the picture appears whole or not at all
+            render_ftws(g, tmp, critical=crit, overlay=overlay,
+                        title=f"{args.robot}  order {args.order}  ({space})")
         print(f"  wrote {args.png}")
     return 0
+
+
+def _same_target(a, b) -> bool:
+    import os
+
+    return os.path.realpath(a) == os.path.realpath(b)
 
 
 # ------------------------------------------------------------------------------------------
@@ -278,11 +285,13 @@ def run_ftws(args) -> int:
 def run_ft_check(args) -> int:
     import numpy as np
 
+    from modarm.cli_inputs import load_robot
     from modarm.faults import planar as P
-    from modarm.faults.robots import load_robot, robot_space_default
+    from modarm.faults.robots import robot_space_default
     from modarm.faults.rod import check_order
     from modarm.faults.workspace import check_points, planar_failing, planar_lengths
 
+    _check_common(args)
     chain = load_robot(args.robot)
     space = args.space or robot_space_default(chain)
     if space not in SPACE_CHOICES:
@@ -332,9 +341,15 @@ def run_ft_check(args) -> int:
 def run_template(args) -> int:
     import numpy as np
 
+    from modarm import limits as L
+    from modarm._io import check_outputs
+    from modarm.cli_inputs import Bound, check_bounds
     from modarm.errors import RequestError
     from modarm.faults.templates import TEMPLATES, template_scale
 
+    check_bounds(args, {"a": Bound(0.0, L.MAX_MAGNITUDE), "b": Bound(0.0, L.MAX_MAGNITUDE),
+                        "scale": Bound(0.0, L.MAX_MAGNITUDE, above=True)})
+    check_outputs([("POINTS", args.points)], [("-o", args.output)])
     if args.action == "show":
         chain = TEMPLATES[args.name](args.a, args.b, args.scale)
         print(f"template {args.name} (paper Table {3 if args.name == '5dof' else 4}), "

@@ -16,6 +16,7 @@ Exit status: 0 a fault tolerant trajectory was found and written; 1 none exists 
 
 from __future__ import annotations
 
+import os
 import time
 
 
@@ -54,8 +55,10 @@ def _parse_grid(text, spatial: bool):
         na, nb = (int(v) for v in text.split(","))
     except ValueError:
         raise RequestError(f"--grid: expected NA,NB (two integers), got {text!r}") from None
-    if na < 3 or nb < 8:
-        raise RequestError(f"--grid: expected NA >= 3 and NB >= 8, got {text!r}")
+    from modarm.limits import MAX_TRAJECTORY_GRID as most
+    if not (3 <= na <= most and 8 <= nb <= most):
+        raise RequestError(f"--grid: expected 3 <= NA <= {most} and 8 <= NB <= {most}, "
+                           f"got {text!r}")
     return na, nb
 
 
@@ -102,14 +105,58 @@ def check_reach(chain, points, lines, file: str, space: str, rng=0) -> None:
                               f"solution from {starts} starts)")
 
 
+#: the pictures ``--png DIR`` writes (:func:`modarm.render.trajectory.save_figures`)
+FIGURES = ("path.png", "preimage.png", "acceptable.png", "beta.png")
+
+
+def _save_pictures(res, directory, chain) -> list:
+    """The four pictures, each appearing whole or not at all (drawn in a temporary folder
+    beside DIR, then renamed into it)."""
+    import os
+    import shutil
+    import tempfile
+    from pathlib import Path
+
+    from modarm._io import deferred_sigint
+    from modarm.render.trajectory import save_figures
+
+    d = Path(directory)
+    d.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=".modarm-png-", dir=d))
+    try:
+        made = save_figures(res, tmp, chain=chain)
+        out = []
+        with deferred_sigint():
+            for p in made:
+                os.chmod(p, 0o666 & ~_umask())
+                os.replace(p, d / p.name)
+                out.append(d / p.name)
+        return out
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def run(args) -> int:
     import numpy as np
 
+    from modarm._io import check_outputs
+    from modarm.cli_inputs import SEED, Bound, check_bounds, is_builtin, load_robot
     from modarm.errors import RequestError
     from modarm.export.results import chain_to_dict, write_json_atomic
     from modarm.faults import trajectory as T
-    from modarm.faults.robots import load_robot
+    from modarm.task.tables import read_path
 
+    check_bounds(args, {"seed": SEED, "order": Bound(0, 31), "window": Bound(1, 10**6),
+                        "sigma_tol": Bound(0.0, 1e6, above=True)})
+    inputs = [("PATH", args.path)] + ([] if is_builtin(args.robot) else [("ROBOT", args.robot)])
+    pngs_out = [("--png", os.path.join(args.png, f)) for f in FIGURES] if args.png else []
+    check_outputs(inputs, [("-o", args.output)] + pngs_out)
     t0 = time.perf_counter()
     chain = load_robot(args.robot).without_limits()
     if args.order != 1:
@@ -127,7 +174,7 @@ def run(args) -> int:
                            f"fault tolerant trajectory needs one redundant DOF: n = m + 1 = "
                            f"{m + 1} for {space}")
     fail = _parse_fail(args.fail, chain.dof, na)
-    points, lines = T.read_path_csv(args.path, dim=m)
+    points, lines = read_path(args.path, dim=m, error=T.PathFileError)
     T.check_closed_path(points, lines, str(args.path))
     check_reach(chain, points, lines, str(args.path), space, rng=args.seed)
     path = T.resample_closed(points, na)
@@ -151,8 +198,7 @@ def run(args) -> int:
                                 "theta_deg": np.degrees(q_alt), "min_sigma": sig}
     pngs = []
     if args.png:
-        from modarm.render.trajectory import save_figures
-        pngs = save_figures(res, args.png, chain=chain)
+        pngs = _save_pictures(res, args.png, chain)
     payload["wall_s"] = time.perf_counter() - t0
     write_json_atomic(args.output, payload)
     print(summary(res))

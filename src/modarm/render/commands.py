@@ -32,10 +32,13 @@ def run(args: argparse.Namespace) -> int:
     """Render; RobotFileError / TaskFileError propagate to the dispatcher (exit 2)."""
     import sys
 
+    from modarm import limits as L
+    from modarm._io import atomic_path, check_outputs
+    from modarm.cli_inputs import Bound, check_bounds, check_picture_suffix
+    from modarm.cli_inputs import check_robot_document, read_document
     from modarm.errors import RequestError
     from modarm.render.robot import (
         check_result,
-        load_result,
         parse_failure,
         render_design,
         resolve_task,
@@ -43,8 +46,14 @@ def run(args: argparse.Namespace) -> int:
 
     if args.point is not None and args.point < 1:
         raise RequestError(f"--point: expected a task point number >= 1, got {args.point}")
-    doc = load_result(args.result)
+    check_bounds(args, {"point": Bound(1, L.MAX_POINTS), "dpi": Bound(L.MIN_DPI, L.MAX_DPI)})
+    check_picture_suffix(args.output, "-o")
+    check_outputs([("RESULT", args.result), ("--task", args.task)], [("-o", args.output)])
+    doc = read_document(args.result)
+    check_robot_document(doc, str(args.result))
     check_result(doc, str(args.result))
+    task_file = _task_file(doc, args.result, args.task)
+    check_outputs([("the result's task", task_file)], [("-o", args.output)])
     task = resolve_task(doc, args.result, args.task)
     if task is None:
         print("modarm render: note: task file not found (give --task); obstacles and task "
@@ -54,7 +63,24 @@ def run(args: argparse.Namespace) -> int:
     failure = parse_failure(args.failure) if args.failure else None
     if failure is not None and task is None:
         raise RequestError("--failure needs the task file (give --task)")
-    out = render_design(args.result, args.output, point=args.point, task=task, dpi=args.dpi,
-                        failure=failure)
-    print(f"wrote {out}")
+    with atomic_path(args.output) as tmp:  # the picture appears whole or not at all
+        render_design(args.result, tmp, point=args.point, task=task, dpi=args.dpi,
+                      failure=failure)
+    print(f"wrote {args.output}")
     return 0
+
+
+def _task_file(doc, result_path, task):
+    """The task file the picture will read (given, or the result's ``inputs.task``)."""
+    from pathlib import Path
+
+    if task is not None:
+        return task
+    inputs = doc.get("inputs")
+    raw = inputs.get("task") if isinstance(inputs, dict) else None
+    if not isinstance(raw, str) or "\x00" in raw:
+        return None
+    for cand in (Path(raw), Path(result_path).parent / raw):
+        if cand.is_file():
+            return cand
+    return None

@@ -34,9 +34,11 @@ def run(args: argparse.Namespace) -> int:
     """Run the sweep; exit status 0 when every job is done, 1 when some failed."""
     import sys
 
+    from modarm.cli_inputs import BUDGET, WORKERS, check_bounds
     from modarm.scale.executor import cli_spec
     from modarm.scale.sweep import parse_seeds, run_sweep
 
+    check_bounds(args, {"budget": BUDGET, "workers": WORKERS})
     seeds = parse_seeds(args.seeds)
     res = run_sweep(args.tasks, seeds, args.output, budget=args.budget,
                     executor=cli_spec(args.executor), workers=args.workers,

@@ -43,7 +43,10 @@ import concurrent.futures as cf
 import contextlib
 import multiprocessing
 import os
+import signal
+import sys
 import threading
+import time
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any, TypeVar
 
@@ -205,11 +208,146 @@ def _import_distributed():
 
 
 def process_pool(workers: int) -> cf.ProcessPoolExecutor:
-    """A process pool of ``workers`` processes with modarm's start method."""
+    """A process pool of ``workers`` processes with modarm's start method.
+
+    The workers ignore SIGINT (the pool's owner stops them) and die with the process that
+    made the pool, even when it is killed (SIGKILL): see :func:`worker_start`.
+    """
     ctx = multiprocessing.get_context(START_METHOD)
     if START_METHOD == "forkserver":
         ctx.set_forkserver_preload([PRELOAD])
-    return cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+        _start_forkserver()
+    return cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
+                                  initializer=worker_start, initargs=(os.getpid(),))
+
+
+# ---------------------------------------------------------------------------------------------
+# workers die with their parent: no process is left behind when modarm is killed
+
+#: environment variables by which the forkserver learns whom to watch (set only while it
+#: starts): the pid of the modarm process, and "1" when it may also ask the kernel to kill
+#: it with that process (started from the main thread, which lives as long as the process)
+WATCH_PID_VAR = "MODARM_WATCH_PID"
+WATCH_DEATHSIG_VAR = "MODARM_WATCH_DEATHSIG"
+#: how often a watch thread looks whether the watched process still lives, seconds
+WATCH_INTERVAL = 0.25
+
+
+def _start_forkserver() -> None:
+    """Start multiprocessing's forkserver now, telling it (by its environment) to die with
+    this process; a forkserver already running is left as it is."""
+    from multiprocessing import forkserver
+
+    env = {WATCH_PID_VAR: str(os.getpid()),
+           WATCH_DEATHSIG_VAR: "1" if threading.current_thread() is threading.main_thread()
+           else "0"}
+    saved = {k: os.environ.get(k) for k in env}
+    os.environ.update(env)
+    try:
+        forkserver.ensure_running()
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def _start_time(pid: int) -> bytes | None:
+    """The kernel's start time of process ``pid`` (Linux ``/proc``), None if unknown."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            data = f.read()
+    except OSError:
+        return None
+    fields = data[data.rfind(b")") + 2:].split()
+    return fields[19] if len(fields) > 19 else None
+
+
+def process_alive(pid: int, start: bytes | None = None) -> bool:
+    """Whether process ``pid`` runs (a zombie does not; with ``start``, it is the same
+    process, not a later one that got its pid)."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            data = f.read()
+    except FileNotFoundError:
+        return False
+    except OSError:  # no /proc here: ask the kernel
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        except PermissionError:
+            return True
+        return True
+    fields = data[data.rfind(b")") + 2:].split()
+    if not fields or fields[0] in (b"Z", b"X"):
+        return False
+    return start is None or len(fields) <= 19 or fields[19] == start
+
+
+def _die_with_parent_thread() -> bool:
+    """Linux: ask the kernel to SIGKILL this process when the thread that forked it ends."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(1, int(signal.SIGKILL), 0, 0, 0) == 0  # PR_SET_PDEATHSIG
+    except Exception:  # noqa: BLE001 - the watch thread still covers it
+        return False
+
+
+def watch_process(pid: int, interval: float = WATCH_INTERVAL) -> threading.Thread | None:
+    """End this process (``os._exit``) as soon as process ``pid`` is gone.
+
+    A daemon thread looks every ``interval`` seconds; None if ``pid`` is this process.
+    """
+    pid = int(pid)
+    if pid == os.getpid():
+        return None
+    start = _start_time(pid)
+    if not process_alive(pid, start):
+        os._exit(0)
+
+    def watch():
+        while process_alive(pid, start):
+            time.sleep(interval)
+        os._exit(0)
+
+    t = threading.Thread(target=watch, name=f"modarm-watch-{pid}", daemon=True)
+    t.start()
+    return t
+
+
+def worker_start(parent_pid: int) -> None:
+    """Initializer of modarm's pool workers: ignore SIGINT, die with the pool's owner.
+
+    The worker's parent is the forkserver, which dies with the owner (see
+    :func:`forkserver_watch`); the kernel kills the worker with it, and a thread watching
+    the owner covers every other case.
+    """
+    try:
+        from modarm import _signals
+
+        _signals.ignore_in_worker()
+        _die_with_parent_thread()
+        watch_process(parent_pid)
+    except Exception:  # noqa: BLE001 - a worker that cannot watch still works
+        pass
+
+
+def forkserver_watch() -> None:
+    """In the forkserver (its preload imports this): die with the modarm process that
+    started it, by the kernel when it was started from that process's main thread, and
+    by a watch thread in every case."""
+    pid = os.environ.get(WATCH_PID_VAR, "")
+    if not pid.isdigit() or int(pid) != os.getppid():
+        return
+    if os.environ.get(WATCH_DEATHSIG_VAR) == "1":
+        _die_with_parent_thread()
+    watch_process(int(pid))
 
 
 @contextlib.contextmanager

@@ -15,6 +15,7 @@ the forkserver, instead of once in every worker.
 from __future__ import annotations
 
 import importlib
+import os
 
 #: the modules a worker's jobs need (names only, so that this list imports nothing itself)
 PRELOAD_MODULES = ["numpy", "modarm.kinematics", "modarm.task", "modarm.design.search",
@@ -44,6 +45,19 @@ def warm() -> None:
         pass
 
 
+def dask_setup(worker) -> None:
+    """Dask calls this in a worker that preloads this module: the worker ends as soon as
+    the process that started it (the nanny, or modarm for ``dask://local``) is gone."""
+    from modarm.scale.executor import watch_process
+
+    watch_process(os.getppid())
+
+
+# the forkserver of modarm's process pools imports this module first: it dies with modarm
+# (a name it finds in its environment; any other importer is left alone)
+from modarm.scale.executor import forkserver_watch  # noqa: E402
+
+forkserver_watch()
 for _name in PRELOAD_MODULES:
     importlib.import_module(_name)
 warm()

@@ -41,6 +41,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from modarm.errors import RequestError
+from modarm.limits import MAX_SEED, MAX_SWEEP_JOBS
 from modarm.scale.executor import (
     InProcessExecutor,
     check_spec,
@@ -66,7 +67,8 @@ def parse_seeds(text: str) -> list[int]:
     Raises
     ------
     RequestError
-        Malformed text, a negative seed, a reversed range or a repeated seed.
+        Malformed text, a negative seed, a reversed range, a repeated seed, a seed above
+        ``MAX_SEED`` or more than ``MAX_SWEEP_JOBS`` seeds (:mod:`modarm.limits`).
     """
     seeds: list[int] = []
     for part in str(text).split(","):
@@ -82,10 +84,20 @@ def parse_seeds(text: str) -> list[int]:
                 f"--seeds: expected seeds like 1-20 or 1,4,7-9, got {text!r}") from None
         if lo < 0 or hi < lo:
             raise RequestError(f"--seeds: expected a range LO-HI with 0 <= LO <= HI, got {part!r}")
+        if hi > MAX_SEED:
+            raise RequestError(f"--seeds: expected seeds up to {MAX_SEED}, got {part!r}")
+        if len(seeds) + (hi - lo + 1) > MAX_SWEEP_JOBS:
+            raise RequestError(f"--seeds: expected at most {MAX_SWEEP_JOBS:,} seeds, got "
+                               f"{len(seeds) + hi - lo + 1:,} in {_short(text)}")
         seeds.extend(range(lo, hi + 1))
     if len(set(seeds)) != len(seeds):
-        raise RequestError(f"--seeds: a seed is repeated in {text!r}")
+        raise RequestError(f"--seeds: a seed is repeated in {_short(text)}")
     return seeds
+
+
+def _short(text: str) -> str:
+    text = repr(str(text))
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 @dataclass(frozen=True)
@@ -363,11 +375,21 @@ def run_sweep(tasks: Sequence[str | os.PathLike], seeds: Sequence[int], out_dir,
     if not tasks:
         raise RequestError("sweep: expected at least one task file")
     check_spec(executor, workers)
+    if len(tasks) * len(seeds) > MAX_SWEEP_JOBS:
+        raise RequestError(f"sweep: expected at most {MAX_SWEEP_JOBS:,} jobs (tasks x seeds), "
+                           f"got {len(tasks)} x {len(seeds)} = {len(tasks) * len(seeds):,}")
+    if out.exists() and not out.is_dir():
+        raise RequestError(f"-o {out}: expected a directory, got a file")
     loaded = load_tasks(tasks)
     jobs = [SweepJob(stem, path, digest, int(s), budget)
             for stem, (path, digest, _task) in loaded.items() for s in seeds]
-    if out.exists() and not out.is_dir():
-        raise RequestError(f"-o {out}: expected a directory, got a file")
+    from modarm._io import check_outputs
+
+    # no result or summary file may replace a task file (e.g. a task saved in the sweep
+    # directory under the name of a result)
+    check_outputs([("TASK", p) for p in tasks],
+                  [("-o", out / name) for name in ("summary.json", "summary.md")]
+                  + [("-o", out / j.relpath()) for j in jobs])
 
     if isinstance(executor, cf.Executor):
         desc = type(executor).__name__
