@@ -7,7 +7,8 @@
 - :func:`check_outputs`: every command calls it with its inputs and outputs before any work,
   and it refuses (one line, exit 2) an output that resolves to an input: the same path, the
   same file through a symbolic or hard link, or a file of an output directory that would
-  replace an input.
+  replace an input; and an output that would replace an existing file that is not what
+  modarm writes there (``modarm ftws ... -o fig4.task`` leaves the task file alone).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import os
+import re
 import signal
 import stat
 import tempfile
@@ -266,26 +268,62 @@ def _writable_place(path: Path) -> str | None:
     return None
 
 
-Labelled = Iterable[tuple[str, "str | os.PathLike | None"]]
+#: What an existing output file must look like to be replaced: the start of a file modarm
+#: writes there (a result document, a picture, a URDF, a sweep summary). Anything else (a
+#: task file, a CSV, a file of another program) is not replaced.
+_OURS = {
+    "json": (re.compile(rb'\A\s*\{\s*"schema"\s*:\s*"modarm\.'),
+             "a result modarm wrote (JSON with a modarm schema)"),
+    "picture": (re.compile(rb"\A(?:\x89PNG|%PDF|%!PS|\s*<\?xml[^>]*>\s*<svg|\s*<svg"
+                           rb"|\s*<\?xml[^>]*>\s*<!DOCTYPE svg)"), "a picture modarm drew"),
+    "urdf": (re.compile(rb"\A\s*(?:<\?xml[^>]*>\s*)?(?:<!--.*?-->\s*)*<robot\b", re.S),
+             "a URDF modarm wrote"),
+    "markdown": (re.compile(rb"\A# modarm "), "a sweep summary modarm wrote"),
+}
+_HEAD_BYTES = 4096
+
+
+def _replaceable(path: Path, kind: str | None) -> str | None:
+    """Why an existing ``path`` may not be replaced by an output of ``kind`` (None: it may,
+    or it does not exist, or ``kind`` is None)."""
+    if kind is None:
+        return None
+    try:
+        with open(path, "rb") as f:
+            head = f.read(_HEAD_BYTES)
+    except FileNotFoundError:
+        return None
+    except OSError:
+        return None  # a file that cannot be read cannot be checked: the write will say
+    pattern, what = _OURS[kind]
+    if not head.strip() or pattern.match(head):
+        return None
+    return f"it exists and is not {what}; delete it or choose another output"
+
+
+Labelled = Iterable[tuple]
 
 
 def check_outputs(inputs: Labelled, outputs: Labelled) -> None:
-    """Refuse, before any work, outputs that would replace an input or cannot be written.
+    """Refuse, before any work, outputs that would destroy a file or cannot be written.
 
     Parameters
     ----------
     inputs : iterable of (label, path or None)
         The command's input files (``None`` entries and non-existing files are skipped),
         labelled as the user gave them (``"TASK"``, ``"--task"``).
-    outputs : iterable of (label, path or None)
+    outputs : iterable of (label, path or None[, kind])
         Every file the command will write, labelled by its option (``"-o"``, ``"--png"``):
-        for an output directory, each file the command writes into it.
+        for an output directory, each file the command writes into it. ``kind`` (``"json"``,
+        ``"picture"``, ``"urdf"``, ``"markdown"``; default: by suffix, see
+        :func:`output_kind`) says what an existing file there must look like to be replaced.
 
     Raises
     ------
     OutputError
         An output that is an input (same resolved path, or the same file through a symbolic
-        or hard link), or an output that is a directory or lies in an unwritable folder.
+        or hard link); an existing file that is not what modarm writes there (a task file
+        given as ``-o``); a directory, a device, or a place in an unwritable folder.
     """
     known: dict[str, tuple[str, str]] = {}
     inodes: dict[tuple[int, int], tuple[str, str]] = {}
@@ -296,19 +334,34 @@ def check_outputs(inputs: Labelled, outputs: Labelled) -> None:
         known.setdefault(real, (label, os.fspath(p)))
         if ino is not None:
             inodes.setdefault(ino, (label, os.fspath(p)))
-    for label, p in outputs:
+    for label, p, *rest in outputs:
         if p is None:
             continue
+        kind = rest[0] if rest else output_kind(p)
         real, ino = _identity(p)
         hit = known.get(real) or (inodes.get(ino) if ino is not None else None)
         if hit is not None:
             what = "is" if os.fspath(p) == hit[1] else "resolves to"
             raise OutputError(f"{label} {os.fspath(p)}: refusing to write over an input "
                               f"(it {what} {hit[0]} {hit[1]}); choose another output")
-        why = _writable_place(Path(p))
+        why = _writable_place(Path(p)) or _replaceable(Path(p), kind)
         if why is not None:
             raise OutputError(f"{label} {os.fspath(p)}: cannot write there ({why})")
 
 
+def output_kind(path) -> str | None:
+    """What modarm writes at ``path``, by its suffix (for :func:`check_outputs`)."""
+    suffix = Path(os.fspath(path)).suffix.lower()
+    if suffix == ".json":
+        return "json"
+    if suffix in (".png", ".pdf", ".svg", ".eps", ".ps"):
+        return "picture"
+    if suffix == ".urdf":
+        return "urdf"
+    if suffix == ".md":
+        return "markdown"
+    return "json"  # any other name given as a result file (-o out.task) holds a result
+
+
 __all__ = ["InputReadError", "OutputWriteError", "atomic_path", "check_outputs",
-           "deferred_sigint", "read_input", "write_text_atomic"]
+           "deferred_sigint", "output_kind", "read_input", "write_text_atomic"]

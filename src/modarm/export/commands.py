@@ -77,15 +77,15 @@ def run(args: argparse.Namespace) -> int:
     check_bounds(args, {"radius": Bound(0.0, L.MAX_MAGNITUDE)})
     if args.name is not None and (not args.name.strip() or not args.name.isprintable()):
         raise RequestError(f"--name: expected a printable robot name, got {args.name!r}")
-    check_outputs([("RESULT", args.result), ("--task", args.task)], [("--urdf", args.urdf)])
     doc = read_document(args.result)
     check_robot_document(doc, str(args.result))
+    task_path = None if args.no_visuals else find_task_path(doc, args.result, args.task)
+    check_outputs([("RESULT", args.result), ("--task", args.task),
+                   ("the design's task", task_path)], [("--urdf", args.urdf, "urdf")])
     chain = chain_from_dict(doc, str(args.result))
     check_chain(chain, str(args.result))
     skeleton = None
     if not args.no_visuals:
-        task_path = find_task_path(doc, args.result, args.task)
-        check_outputs([("the design's task", task_path)], [("--urdf", args.urdf)])
         skeleton, why = skeleton_for(doc, args.result, args.task)
         if skeleton is None:
             print(f"modarm export: note: no skeleton visuals ({why})", file=sys.stderr)

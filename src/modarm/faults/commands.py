@@ -198,7 +198,8 @@ def run_ftws(args) -> int:
         from modarm.cli_inputs import check_picture_suffix
 
         check_picture_suffix(args.png, "--png")
-    check_outputs(_robot_input(args.robot), [("-o", args.output), ("--png", args.png)])
+    check_outputs(_robot_input(args.robot),
+                  [("-o", args.output, "json"), ("--png", args.png, "picture")])
     if args.output and args.png and _same_target(args.output, args.png):
         raise RequestError(f"-o and --png: expected two different files, got {args.png} twice")
     chain = load_robot(args.robot)

@@ -48,12 +48,12 @@ def run(args: argparse.Namespace) -> int:
         raise RequestError(f"--point: expected a task point number >= 1, got {args.point}")
     check_bounds(args, {"point": Bound(1, L.MAX_POINTS), "dpi": Bound(L.MIN_DPI, L.MAX_DPI)})
     check_picture_suffix(args.output, "-o")
-    check_outputs([("RESULT", args.result), ("--task", args.task)], [("-o", args.output)])
     doc = read_document(args.result)
     check_robot_document(doc, str(args.result))
     check_result(doc, str(args.result))
-    task_file = _task_file(doc, args.result, args.task)
-    check_outputs([("the result's task", task_file)], [("-o", args.output)])
+    check_outputs([("RESULT", args.result), ("--task", args.task),
+                   ("the result's task", _task_file(doc, args.result, args.task))],
+                  [("-o", args.output, "picture")])
     task = resolve_task(doc, args.result, args.task)
     if task is None:
         print("modarm render: note: task file not found (give --task); obstacles and task "
