@@ -277,13 +277,17 @@ def test_all_infinite_penalties_give_a_result_not_a_crash(monkeypatch):
     from modarm.design.search import design
     from modarm.task import TaskPoint, load_task
 
+    from modarm.design.search import SearchOptions
+
     task = load_task(FIG4)
     task = dataclasses.replace(task, points=(TaskPoint((1e308,) * 3, (0.0, 0.0, 0.0)),)
                                + task.points[1:])
-    for workers in (1, 2):
-        r = design(task, seed=1, budget=12, workers=workers)
+    for workers in (1, 2):  # (short chains: speculative ones run their whole chain budget)
+        r = design(task, seed=1, budget=4, workers=workers,
+                   options=SearchOptions(chain_budget=4))
         assert not r.success and math.isinf(r.penalty)
-        assert r.evaluations == 12 and r.message == "budget"
+        assert r.evaluations == 4 and r.message == "budget"
+        assert r.breakdown.failures()[0].startswith("point 1: reachability (position error inf")
     doc = result_payload(r, task, {})
     assert doc["success"] is False and doc["failures"] and math.isinf(doc["penalty"])
 
