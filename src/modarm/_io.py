@@ -91,6 +91,8 @@ def read_input(path: str | os.PathLike, what: str = "file",
         raise InputReadError(f"a readable {what}", "permission denied") from None
     except OSError as exc:
         raise InputReadError(f"a readable {what}", exc.strerror or str(exc)) from None
+    except ValueError:  # a NUL byte in the name
+        raise InputReadError(f"the name of a {what}", "a name with a NUL byte") from None
     if len(data) > limit:
         raise InputReadError(f"a {what} of at most {_size(limit)}", "more")
     return data
@@ -233,7 +235,10 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
 
 def _identity(path: str | os.PathLike) -> tuple[str, tuple[int, int] | None]:
     """(resolved real path, (device, inode) if the file exists) of a path."""
-    real = os.path.realpath(os.fspath(path))
+    try:
+        real = os.path.realpath(os.fspath(path))
+    except (OSError, ValueError):
+        return os.fspath(path), None
     try:
         st = os.stat(path)
     except (OSError, ValueError):

@@ -343,10 +343,15 @@ def load_robot(spec: str | os.PathLike):
         chain = builtin_robot(text)
     else:
         path = Path(text)
-        if not path.is_file():
-            raise RobotFileError(f"{text}: expected a robot file or a built-in robot "
-                                 f"(planar:L1,L2,..., template:5dof, template:8dof), got "
-                                 f"{'a directory' if path.is_dir() else 'no such file'}")
+        try:
+            is_file, is_dir = path.is_file(), path.is_dir()
+        except (OSError, ValueError):  # a name too long for the system, a NUL byte
+            is_file = is_dir = False
+        if not is_file:
+            name = text if len(text) <= 80 else text[:77] + "..."
+            raise RobotFileError(f"{name}: expected a robot file or a built-in "
+                                 f"robot (planar:L1,L2,..., template:5dof, template:8dof), "
+                                 f"got {'a directory' if is_dir else 'no such file'}")
         doc = read_document(path)
         check_robot_document(doc, text)
         from modarm.export.results import chain_from_dict

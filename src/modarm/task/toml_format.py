@@ -110,6 +110,8 @@ class _Locator:
                 else:
                     current = path
                 self.lines.setdefault(current, number)
+                for k in range(1, len(path) + 1):  # [[a.b]] also defines a and the array a.b
+                    self.lines.setdefault(path[:k], number)
                 continue
             m = _KEY_RE.match(line)
             if m:
