@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -152,7 +153,14 @@ def read_document(path: str | os.PathLike) -> Any:
         raise RobotFileError(f"{name}: expected JSON, got values nested too deeply") from None
     except ValueError as exc:  # a NaN/Infinity literal, an integer beyond the digit limit
         reason = str(exc).split(";")[0]
-        raise RobotFileError(f"{name}: expected standard JSON numbers, got {reason}") from None
+        m = _NONSTANDARD_RE.search(text)
+        where = f"{name}:{text.count(chr(10), 0, m.start()) + 1}" if m else name
+        raise RobotFileError(f"{where}: expected standard JSON numbers, got {reason}") \
+            from None
+
+
+#: where json.loads met NaN, Infinity or a number of thousands of digits (it does not say)
+_NONSTANDARD_RE = re.compile(r'(?<![\w."])(?:-?(?:NaN|Infinity)\b|-?[0-9]{4000,})')
 
 
 _DH_KEYS = ("d", "a", "alpha_deg", "theta_offset_deg", "theta_min_deg", "theta_max_deg",

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import random
+import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -312,8 +313,12 @@ class Tally:
     accepted: int = 0
     refused: int = 0
     with_line: int = 0
+    located: int = 0  # with a line, or (JSON documents) the JSON path of the bad value
     findings: list[str] = field(default_factory=list)
     seconds: float = 0.0
+
+
+_JSON_PATH_RE = re.compile(r": (?:schema|dh|base|tool|assembly|postures)(?:\.\w+|\[\d+\])*: ")
 
 
 def run_kind(kind: Kind, n: int, folder: Path, seed: int = 0, first: int = 0) -> Tally:
@@ -343,9 +348,12 @@ def run_kind(kind: Kind, n: int, folder: Path, seed: int = 0, first: int = 0) ->
                     else f"{type(exc).__name__}: {exc}"
             else:
                 bad = check_error(exc, path, data)
-                if bad is None and str(exc).startswith(f"{path}:") and \
-                        str(exc)[len(str(path)) + 1:].split(":", 1)[0].isdigit():
+                rest = str(exc)[len(str(path)):]
+                if bad is None and rest[:1] == ":" and rest[1:].split(":", 1)[0].isdigit():
                     tally.with_line += 1
+                    tally.located += 1
+                elif bad is None and _JSON_PATH_RE.match(rest):
+                    tally.located += 1
             if bad is not None:
                 tally.findings.append(f"{kind.name} case {case} (seed {name}): {bad}")
         if not kind.spec:
