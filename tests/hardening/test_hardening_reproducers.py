@@ -384,7 +384,11 @@ def test_a_bug_is_one_line_exit_3_through_the_script(tmp_path):
     assert r.returncode == 3, r.stderr
     (line,) = r.stderr.strip().splitlines()
     assert line.startswith("modarm ftws: internal error: AssertionError: planted")
-    assert not (tmp_path / "x.json").exists()  # ftws declares no result file before its run
+    assert "(wrote x.json with success false)" in line
+    doc = json.loads((tmp_path / "x.json").read_text())
+    assert (doc["schema"], doc["success"], doc["error"]) == ("modarm.ftws/1", False,
+                                                             "AssertionError: planted")
+    (tmp_path / "x.json").unlink()
     r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
                        text=True, env=child_env(MODARM_TRACEBACK=1), timeout=120, check=False)
     assert r.returncode == 1 and "Traceback" in r.stderr
@@ -408,3 +412,18 @@ def test_progress_line_on_a_freshly_booted_machine(monkeypatch):
     p({"evaluations": 6, "best": 0.25, "temperature": 0.5, "chain": 0})  # 0.1 s later
     lines = buf.getvalue().splitlines()
     assert len(lines) == 1 and lines[0].startswith("evaluations      5/100")
+
+
+def test_an_exception_inside_a_trajectory_run_writes_its_result_file(work, capsys,
+                                                                     monkeypatch):
+    from modarm.faults import trajectory as T
+
+    def broken(*a, **k):
+        raise IndexError("planted")
+
+    monkeypatch.setattr(T, "fault_tolerant_trajectory", broken)
+    assert main(["trajectory", "planar:1,1,1", "circ.csv", "-o", "t.json"]) == 3
+    line = one_error_line(capsys.readouterr().err, "trajectory")
+    assert "internal error: IndexError: planted (wrote t.json with success false)" in line
+    doc = json.loads(Path("t.json").read_text())
+    assert (doc["schema"], doc["success"]) == ("modarm.trajectory/1", False)

@@ -203,6 +203,8 @@ def run_ftws(args) -> int:
     if args.output and args.png and _same_target(args.output, args.png):
         raise RequestError(f"-o and --png: expected two different files, got {args.png} twice")
     chain = load_robot(args.robot)
+    if args.output:
+        args.result_file = (args.output, "modarm.ftws/1")  # what a bug below still writes
     space = args.space or robot_space_default(chain)
     if space not in SPACE_CHOICES:
         raise RequestError(f"unknown space {space!r}; expected one of {', '.join(SPACE_CHOICES)}")
@@ -259,6 +261,7 @@ def run_ftws(args) -> int:
         if g.annulus is not None:
             payload["annulus"] = list(g.annulus)
         write_json_atomic(args.output, payload)
+        args.result_file = None  # written: a later failure must not replace it
         print(f"  wrote {args.output}")
     if args.png:
         from modarm.render.ftws import render_ftws

@@ -159,6 +159,7 @@ def run(args) -> int:
     check_outputs(inputs, [("-o", args.output)] + pngs_out)
     t0 = time.perf_counter()
     chain = load_robot(args.robot).without_limits()
+    args.result_file = (args.output, "modarm.trajectory/1")  # what a bug below still writes
     if args.order != 1:
         raise RequestError(f"--order: task specific fault tolerance is implemented for order 1, "
                            f"got {args.order}")
@@ -201,6 +202,7 @@ def run(args) -> int:
         pngs = _save_pictures(res, args.png, chain)
     payload["wall_s"] = time.perf_counter() - t0
     write_json_atomic(args.output, payload)
+    args.result_file = None  # written: a later failure must not replace it
     print(summary(res))
     for p in pngs:
         print(f"  picture: {p}")
