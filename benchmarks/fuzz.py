@@ -27,7 +27,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests" / "hardening"))
 
-from hardening_fuzz import kinds, run_kind  # noqa: E402
+from hardening_fuzz import kinds, run_kind
 
 #: cases per kind at --scale 1 (60,000 in all)
 CASES = {"paper": 20000, "toml": 10000, "path": 8000, "points": 8000, "spec": 8000,
@@ -38,7 +38,7 @@ def baseline(kind, folder: Path, rounds: int = 200) -> float:
     """Seconds per load of an unmutated seed file (written and read like a case)."""
     t0 = time.perf_counter()
     for i in range(rounds):
-        name, data = kind.seeds[i % len(kind.seeds)]
+        _, data = kind.seeds[i % len(kind.seeds)]
         if kind.spec:
             kind.load(data.decode())
             continue

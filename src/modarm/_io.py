@@ -281,7 +281,7 @@ _OURS = {
              "a result modarm wrote (JSON with a modarm schema)"),
     "picture": (re.compile(rb"\A(?:\x89PNG|%PDF|%!PS|\s*<\?xml[^>]*>\s*<svg|\s*<svg"
                            rb"|\s*<\?xml[^>]*>\s*<!DOCTYPE svg)"), "a picture modarm drew"),
-    "urdf": (re.compile(rb"\A\s*(?:<\?xml[^>]*>\s*)?(?:<!--.*?-->\s*)*<robot\b", re.S),
+    "urdf": (re.compile(rb"\A\s*(?:<\?xml[^>]*>\s*)?(?:<!--.*?-->\s*)*<robot\b", re.DOTALL),
              "a URDF modarm wrote"),
     "markdown": (re.compile(rb"\A# modarm "), "a sweep summary modarm wrote"),
 }

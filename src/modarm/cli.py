@@ -52,7 +52,7 @@ EXIT_INTERRUPTED = 130
 class OneLineParser(argparse.ArgumentParser):
     """An ArgumentParser whose errors are one line (``PROG: error: MESSAGE``), exit 2."""
 
-    def error(self, message: str):  # noqa: D102 (argparse's contract)
+    def error(self, message: str):  # argparse's hook for every parse error
         first = " ".join(str(message).split())
         self.exit(2, f"{self.prog}: error: {first} (see {self.prog} --help)\n")
 
@@ -163,7 +163,7 @@ def _main(argv: list[str] | None) -> int:
         return 0
     except SystemExit:
         raise
-    except Exception as exc:  # noqa: BLE001 - a bug: one line, and the result file says so
+    except Exception as exc:  # a bug: one line, and the result file says so
         if os.environ.get("MODARM_TRACEBACK"):
             raise
         if _signals.requested():

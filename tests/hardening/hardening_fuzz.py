@@ -282,7 +282,7 @@ def robot_seed() -> bytes:
 
 def kinds() -> dict[str, Kind]:
     """Every kind the acceptance of issue 11 names, with its seeds."""
-    rd = lambda p: Path(p).read_bytes()  # noqa: E731
+    rd = lambda p: Path(p).read_bytes()
     return {
         "paper": Kind("paper task files", [("fig4", rd(FIG4))], mutate_text, _load_task,
                       ".task"),

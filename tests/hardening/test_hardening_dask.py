@@ -17,9 +17,9 @@ from hardening_jobs import HangOnceJob
 SCALE = Path(__file__).resolve().parents[1] / "scale"
 sys.path.insert(0, str(SCALE))
 
-from scale_jobs import BUDGET, TASKS, result_key  # noqa: E402
+from scale_jobs import BUDGET, TASKS, result_key
 
-from modarm.scale.sweep import run_sweep  # noqa: E402
+from modarm.scale.sweep import run_sweep
 
 SEEDS = [1, 2, 3]
 

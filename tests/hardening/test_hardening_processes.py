@@ -40,7 +40,7 @@ class Child:
         self.proc = subprocess.Popen(
             modarm_cmd() + [str(a) for a in args], cwd=cwd, env=child_env(**env),
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-            preexec_fn=preexec, start_new_session=new_session)
+            preexec_fn=preexec, start_new_session=new_session)  # noqa: PLW1509
         self.err: list[str] = []
         self.out: list[str] = []
         self._threads = [threading.Thread(target=self._read, args=(s, b), daemon=True)

@@ -274,10 +274,8 @@ def test_all_infinite_penalties_give_a_result_not_a_crash(monkeypatch):
     import math
 
     from modarm.design.commands import result_payload
-    from modarm.design.search import design
+    from modarm.design.search import SearchOptions, design
     from modarm.task import TaskPoint, load_task
-
-    from modarm.design.search import SearchOptions
 
     task = load_task(FIG4)
     task = dataclasses.replace(task, points=(TaskPoint((1e308,) * 3, (0.0, 0.0, 0.0)),)

@@ -36,10 +36,10 @@ def run_count(args) -> int:
 
 
 def run_dh(args) -> int:
+    from modarm._io import check_outputs
     from modarm.assembly.assembly import parse_assembly, validate_for_task
     from modarm.assembly.tables import format_assembly_table, format_dh_table
     from modarm.assembly.to_dh import to_dh
-    from modarm._io import check_outputs
     from modarm.task import load_task
 
     check_outputs([("TASK", args.task)], [("--json", args.json)])

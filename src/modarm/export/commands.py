@@ -68,8 +68,13 @@ def run(args: argparse.Namespace) -> int:
     """Load the robot (RobotFileError on a bad file) and write the URDF."""
     from modarm import limits as L
     from modarm._io import check_outputs
-    from modarm.cli_inputs import Bound, check_bounds, check_chain, check_robot_document
-    from modarm.cli_inputs import read_document
+    from modarm.cli_inputs import (
+        Bound,
+        check_bounds,
+        check_chain,
+        check_robot_document,
+        read_document,
+    )
     from modarm.errors import RequestError
     from modarm.export.results import chain_from_dict
     from modarm.export.urdf import write_urdf

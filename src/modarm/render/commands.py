@@ -34,8 +34,13 @@ def run(args: argparse.Namespace) -> int:
 
     from modarm import limits as L
     from modarm._io import atomic_path, check_outputs
-    from modarm.cli_inputs import Bound, check_bounds, check_picture_suffix
-    from modarm.cli_inputs import check_robot_document, read_document
+    from modarm.cli_inputs import (
+        Bound,
+        check_bounds,
+        check_picture_suffix,
+        check_robot_document,
+        read_document,
+    )
     from modarm.errors import RequestError
     from modarm.render.robot import (
         check_result,

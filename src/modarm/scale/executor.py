@@ -334,7 +334,7 @@ def worker_start(parent_pid: int) -> None:
         _signals.ignore_in_worker()
         _die_with_parent_thread()
         watch_process(parent_pid)
-    except Exception:  # noqa: BLE001 - a worker that cannot watch still works
+    except Exception:  # noqa: BLE001, S110 - a worker that cannot watch still works
         pass
 
 

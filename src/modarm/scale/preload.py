@@ -55,7 +55,7 @@ def dask_setup(worker) -> None:
 
 # the forkserver of modarm's process pools imports this module first: it dies with modarm
 # (a name it finds in its environment; any other importer is left alone)
-from modarm.scale.executor import forkserver_watch  # noqa: E402
+from modarm.scale.executor import forkserver_watch
 
 forkserver_watch()
 for _name in PRELOAD_MODULES:

@@ -109,7 +109,7 @@ def read_table(file: str | os.PathLike, widths: Collection[int], *,
     """
     name = os.fspath(file)
     columns = columns or {}
-    allowed = sorted(set(int(w) for w in widths))
+    allowed = sorted({int(w) for w in widths})
 
     def described(w: int) -> str:
         names = columns.get(w)
