@@ -209,7 +209,7 @@ def run(args) -> int:
     from modarm.design.search import SearchOptions, design, max_dof_for
     from modarm.errors import RequestError
     from modarm.export.results import write_json_atomic
-    from modarm.scale.executor import cli_spec, get_executor
+    from modarm.scale.executor import cli_spec, get_executor, stop_now
     from modarm.task import load_task
 
     check_bounds(args, _bounds())
@@ -234,6 +234,8 @@ def run(args) -> int:
             result = design(task, seed=args.seed, budget=args.budget, workers=args.workers,
                             progress=progress, options=options,
                             executor=None if own else ex)
+            if result.message == "interrupted":
+                stop_now(ex)  # Ctrl-C: the speculative chains still running are not waited for
     except Exception as exc:
         partial = getattr(exc, "design_result", None)
         if partial is not None and not isinstance(exc, RequestError):

@@ -387,7 +387,7 @@ def get_executor(spec: str | cf.Executor | None = None,
             yield ex
         except BaseException:
             # interrupted or failed: do not wait for running calls to finish
-            _stop_now(ex)
+            stop_now(ex)
             raise
         ex.shutdown(wait=True, cancel_futures=True)
         return
@@ -464,13 +464,20 @@ def _check_workers_versions(client, spec: str) -> None:
             "install the same version on every worker")
 
 
-def _stop_now(ex: cf.Executor) -> None:
-    """Shut ``ex`` down without waiting; a local pool's processes are terminated."""
+def stop_now(ex: cf.Executor) -> None:
+    """Shut ``ex`` down without waiting; a local pool's processes are terminated.
+
+    For a Ctrl-C: what still runs is of no use. A Dask executor's pending calls are
+    cancelled (the cluster itself is left to its owner).
+    """
     processes = getattr(ex, "_processes", None) or {}
-    ex.shutdown(wait=False, cancel_futures=True)
+    with contextlib.suppress(Exception):
+        ex.shutdown(wait=False, cancel_futures=True)
     for proc in list(processes.values()):
         with contextlib.suppress(Exception):
             proc.terminate()
+
+
 
 
 def dask_threads(executor: cf.Executor) -> int | None:
