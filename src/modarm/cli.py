@@ -20,11 +20,25 @@ What every command guarantees (README, "Reliability"):
 
 from __future__ import annotations
 
-import argparse
+import os
+import signal
+import sys
+
+
+def _interrupted_while_starting(signum, frame):  # pragma: no cover - timing
+    os.write(2, b"modarm: interrupted\n")
+    os._exit(130)
+
+
+# Run as the ``modarm`` script, Ctrl-C is this program's from its first line on: before
+# main() takes over (below), a SIGINT ends it at once, quietly, with exit status 130. (A
+# library importing this module keeps its own handler.)
+if os.path.basename(sys.argv[0] if sys.argv else "") == "modarm":
+    signal.signal(signal.SIGINT, _interrupted_while_starting)
+
+import argparse  # after the handler: these imports take tens of ms
 import importlib
 import logging
-import os
-import sys
 
 from modarm import _signals
 from modarm._version import __version__

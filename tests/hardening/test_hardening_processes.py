@@ -77,6 +77,15 @@ class Child:
             return []
 
 
+def _maps_numpy(pid: int) -> bool:
+    """The process has begun to load numpy (its extension module is mapped)."""
+    try:
+        with open(f"/proc/{pid}/maps") as f:
+            return "numpy" in f.read()
+    except OSError:
+        return False
+
+
 def _running(procs):
     alive = []
     for p in procs:
@@ -139,10 +148,14 @@ def _check_interrupted(child, rc, result: Path | None):
 def test_sigint_at_half_a_second(tmp_path, ignored):
     """Ctrl-C 0.5 s after the start (importing, or starting the search): exit 130. With
     SIGINT inherited as ignored (a job started with '&' by a script) too: never swallowed."""
+    t0 = time.monotonic()
     child = Child(["design", FIG4, "--seed", "1", "-o", "d.json"], tmp_path,
                   ignore_sigint=ignored)
     try:
-        time.sleep(0.5)  # the moment is the point here: any moment must give the same
+        # 0.5 s, and not before Python's own start-up is over (a loaded machine can take
+        # longer): once numpy is being loaded, modarm's code runs and owns SIGINT
+        child.wait_for(lambda: _maps_numpy(child.proc.pid), 120, "numpy being loaded")
+        time.sleep(max(0.0, 0.5 - (time.monotonic() - t0)))
         child.proc.send_signal(signal.SIGINT)
         rc = child.finish(120)
     finally:
