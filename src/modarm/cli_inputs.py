@@ -13,6 +13,7 @@ standard library and modarm's bottom layer (the commands' ``register`` functions
 
 from __future__ import annotations
 
+import errno
 import json
 import math
 import os
@@ -247,6 +248,29 @@ def check_robot_document(doc: Any, source: str) -> None:
         _check_postures(doc["postures"], len(rows), source)
 
 
+def check_task_reference(doc: dict, source: str) -> None:
+    """The task file a design names (``inputs.task``, which render and export look up): a
+    name the system can look up (no NUL byte, not too long), else RobotFileError."""
+    inputs = doc.get("inputs") if isinstance(doc, dict) else None
+    if isinstance(inputs, dict) and isinstance(inputs.get("task"), str):
+        _check_file_name(inputs["task"], Path(source).parent, f"{source}: inputs.task")
+
+
+def _check_file_name(name: str, folder: Path, where: str) -> None:
+    """A string the commands will look up as a file (as given and beside the document):
+    the system must be able to look it up (no NUL byte, not too long)."""
+    for cand in (name, os.path.join(folder, name)):
+        try:
+            os.stat(cand)
+        except ValueError:
+            raise RobotFileError(f"{where}: expected a file name, got a name with a NUL "
+                                 "byte") from None
+        except OSError as exc:
+            if exc.errno == errno.ENAMETOOLONG:
+                raise RobotFileError(f"{where}: expected a file name, got a name of "
+                                     f"{len(name):,} characters") from None
+
+
 def _int(value: Any, where: str, lo: int = 0, hi: int = 10**18) -> None:
     if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
         raise RobotFileError(f"{where}: expected an integer from {lo} to {hi}, got "
@@ -385,4 +409,5 @@ def check_chain(chain, source: str) -> None:
 
 __all__ = ["BUDGET", "PICTURE_SUFFIXES", "SEED", "WORKERS", "Bound", "check_bounds",
            "check_chain", "check_picture_suffix",
-           "check_robot_document", "is_builtin", "load_robot", "read_document"]
+           "check_robot_document", "check_task_reference", "is_builtin", "load_robot",
+           "read_document"]

@@ -88,7 +88,8 @@ def mutate_text(data: bytes, rng: random.Random) -> bytes:
 def _garbage_json(rng: random.Random):
     return rng.choice([None, True, False, -1, 0, 10**400, 1e308, -1e308, 1.5, "x", "", "nan",
                        [], {}, [1, 2, 3], {"a": 1}, [[[[[[[[]]]]]]]], [None] * 4,
-                       [[0.0] * 4] * 4, [[1, 0, 0, 0]] * 4, 2**63, -(2**63) - 1, "wrist"])
+                       [[0.0] * 4] * 4, [[1, 0, 0, 0]] * 4, 2**63, -(2**63) - 1, "wrist",
+                       "x" * 5000, "a\u0000b", "../" * 40 + "etc"])
 
 
 def _json_paths(node, path=()):
@@ -244,11 +245,17 @@ def _load_robot(path_or_spec):
 
 def _load_result(path):
     """A robot or design file as the analysis commands and render read it."""
-    from modarm.cli_inputs import check_robot_document, load_robot, read_document
+    from modarm.cli_inputs import (
+        check_robot_document,
+        check_task_reference,
+        load_robot,
+        read_document,
+    )
 
     chain = load_robot(path)
     doc = read_document(path)
     check_robot_document(doc, str(path))
+    check_task_reference(doc, str(path))
     if doc.get("schema", "").startswith("modarm.design"):
         from modarm.render.robot import check_result
 

@@ -425,3 +425,19 @@ def test_an_exception_inside_a_trajectory_run_writes_its_result_file(work, capsy
     assert "internal error: IndexError: planted (wrote t.json with success false)" in line
     doc = json.loads(Path("t.json").read_text())
     assert (doc["schema"], doc["success"]) == ("modarm.trajectory/1", False)
+
+
+def test_a_design_naming_an_impossible_task_file_is_one_line(work, capsys):
+    """render and export look up the task a design names: a name the system cannot look up
+    (too long, a NUL byte) is the file's error, not an OSError from deep inside."""
+    assert main(["dh", "fig4.task", "--assembly", TABLE1, "--json", "r.json"]) == 0
+    capsys.readouterr()
+    doc = json.loads(Path("r.json").read_text())
+    doc.update(inputs={"task": "x" * 5000}, postures=[{"point": 1, "theta_deg": [0.0] * 7}])
+    Path("r.json").write_text(json.dumps(doc))
+    for argv in (["render", "r.json", "-o", "r.png"], ["export", "r.json", "--urdf", "r.urdf"]):
+        assert main(argv) == 2
+        line = one_error_line(capsys.readouterr().err, argv[0])
+        assert "r.json: inputs.task: expected a file name, got a name of 5,000 characters" \
+            in line
+    assert main(["ft-check", "r.json", "pts.csv", "--angles", "2", "--starts", "1"]) in (0, 1)

@@ -207,7 +207,7 @@ def run(args) -> int:
     from modarm.assembly.tables import format_assembly_table, format_dh_table
     from modarm.cli_inputs import check_bounds
     from modarm.design.search import SearchOptions, design, max_dof_for
-    from modarm.errors import RequestError
+    from modarm.errors import ModarmError, RequestError
     from modarm.export.results import write_json_atomic
     from modarm.scale.executor import cli_spec, get_executor, stop_now
     from modarm.task import load_task
@@ -238,7 +238,7 @@ def run(args) -> int:
                 stop_now(ex)  # Ctrl-C: the speculative chains still running are not waited for
     except Exception as exc:
         partial = getattr(exc, "design_result", None)
-        if partial is not None and not isinstance(exc, RequestError):
+        if partial is not None and not isinstance(exc, ModarmError):
             # the chains that finished before the failure: written, marked as a failure
             payload = result_payload(partial, task, inputs)
             payload.update(success=False, stop_reason="error",

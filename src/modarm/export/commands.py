@@ -73,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
         check_bounds,
         check_chain,
         check_robot_document,
+        check_task_reference,
         read_document,
     )
     from modarm.errors import RequestError
@@ -84,6 +85,8 @@ def run(args: argparse.Namespace) -> int:
         raise RequestError(f"--name: expected a printable robot name, got {args.name!r}")
     doc = read_document(args.result)
     check_robot_document(doc, str(args.result))
+    if args.task is None:  # the task the design names will be looked up
+        check_task_reference(doc, str(args.result))
     task_path = None if args.no_visuals else find_task_path(doc, args.result, args.task)
     check_outputs([("RESULT", args.result), ("--task", args.task),
                    ("the design's task", task_path)], [("--urdf", args.urdf, "urdf")])

@@ -39,6 +39,7 @@ def run(args: argparse.Namespace) -> int:
         check_bounds,
         check_picture_suffix,
         check_robot_document,
+        check_task_reference,
         read_document,
     )
     from modarm.errors import RequestError
@@ -55,6 +56,8 @@ def run(args: argparse.Namespace) -> int:
     check_picture_suffix(args.output, "-o")
     doc = read_document(args.result)
     check_robot_document(doc, str(args.result))
+    if args.task is None:  # the task the design names will be looked up
+        check_task_reference(doc, str(args.result))
     check_result(doc, str(args.result))
     check_outputs([("RESULT", args.result), ("--task", args.task),
                    ("the result's task", _task_file(doc, args.result, args.task))],
