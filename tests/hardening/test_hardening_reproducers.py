@@ -440,4 +440,5 @@ def test_a_design_naming_an_impossible_task_file_is_one_line(work, capsys):
         line = one_error_line(capsys.readouterr().err, argv[0])
         assert "r.json: inputs.task: expected a file name, got a name of 5,000 characters" \
             in line
-    assert main(["ft-check", "r.json", "pts.csv", "--angles", "2", "--starts", "1"]) in (0, 1)
+    assert main(["ft-check", "r.json", "pts.csv", "--space", "position", "--angles", "2",
+                 "--starts", "1"]) in (0, 1)  # analyses need no task: the file is fine there
