@@ -6,14 +6,19 @@ Run by hand (not part of the tests)::
 
 Prints, all measured in this run on one thread (``NUMBA_NUM_THREADS=1``):
 
-- FK + Jacobian postures per second: the numba kernel vs the batched NumPy reference
-  (:mod:`modarm.kinematics.reference`, one frames pass per batch) and vs pinocchio called
-  per posture (if ``import pinocchio`` works), with the ratios;
+- FK + Jacobian postures per second: the numba kernel (one kernel model per chain) vs the
+  kernels before the model (``_kernels_before_model.py``, commit ffc4c33, revolute only; the
+  baseline, timed alternately with the current kernel in this run), vs the batched NumPy
+  reference (:mod:`modarm.kinematics.reference`, one frames pass per batch) and vs pinocchio
+  called per posture (if ``import pinocchio`` works), with the ratios; the same chain with
+  joint 3 prismatic (the cost of prismatic support);
 - IK on 1,000 random reachable poses of the paper's Table 2 chain (Fig. 4 joint limits):
   success rate at 1e-6 position / 1e-5 rad and the time per solve, a solve being the whole
-  multi-start call for one target (starts tried in order, first success stops).
+  multi-start call for one target (starts tried in order, first success stops), for the
+  current kernel and the baseline (alternating per target; their answers must be identical).
 
-Targets (issue 2): >= 2 M FK+Jacobian postures/s, >= 99.5 % IK success, median < 0.1 ms.
+Targets (issue 2): >= 2 M FK+Jacobian postures/s, >= 99.5 % IK success, median < 0.1 ms;
+and (WP-B) no slower than the baseline: ratios current / baseline >= 1 within noise.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")  # before numba is imported: one
 import argparse
 import time
 
+import _kernels_before_model as OLD  # benchmarks/, the baseline kernels
 import numpy as np
 from _timing import best_time  # benchmarks/_timing.py, beside this script
 
@@ -78,15 +84,40 @@ def pinocchio_model(chain: DHChain):
     return model, fid
 
 
+def _alternating_best(fns, repeat):
+    """Best wall time of each function over ``repeat`` rounds, the functions alternating
+    within each round (so a change of load hits both alike)."""
+    best = [np.inf] * len(fns)
+    for _ in range(repeat):
+        for i, fn in enumerate(fns):
+            best[i] = min(best[i], best_time(fn, 1))
+    return best
+
+
 def bench_fk_jac(chain: DHChain, n_numba: int, n_numpy: int, n_pin: int, repeat: int):
     rng = np.random.default_rng(0)
+    model = chain.kernel_model()
     params, locked, locked_q, base, tool = chain_arrays(chain)
     q = random_q(chain, n_numba, rng)
     T_out = np.empty((n_numba, 4, 4))
     J_out = np.empty((n_numba, 6, chain.dof))
-    K.fk_jac_into(params, locked, locked_q, base, tool, q[:10], T_out[:10], J_out[:10])  # JIT
-    t_nb = best_time(lambda: K.fk_jac_into(params, locked, locked_q, base, tool, q, T_out,
-                                           J_out), repeat)
+    T_old = np.empty((n_numba, 4, 4))
+    J_old = np.empty((n_numba, 6, chain.dof))
+    K.fk_jac_into(model, q[:10], T_out[:10], J_out[:10])  # JIT
+    OLD.fk_jac_into(params, locked, locked_q, base, tool, q[:10], T_old[:10], J_old[:10])
+    t_nb, t_old = _alternating_best(
+        [lambda: K.fk_jac_into(model, q, T_out, J_out),
+         lambda: OLD.fk_jac_into(params, locked, locked_q, base, tool, q, T_old, J_old)],
+        repeat)
+    same = np.array_equal(T_out, T_old) and np.array_equal(J_out, J_old)
+    pr_chain = chain.replace(prismatic=np.arange(chain.n) == 2,
+                             q_min=np.where(np.arange(chain.n) == 2, -0.5, chain.q_min),
+                             q_max=np.where(np.arange(chain.n) == 2, 0.5, chain.q_max))
+    pr_model = pr_chain.kernel_model()
+    qp = random_q(pr_chain, n_numba, rng)
+    K.fk_jac_into(pr_model, qp[:10], T_out[:10], J_out[:10])
+    t_pr = best_time(lambda: K.fk_jac_into(pr_model, qp, T_out, J_out), repeat)
+    K.fk_jac_into(model, q, T_out, J_out)
     t_pub = best_time(lambda: fk_jacobian(chain, q), repeat)
     qn = q[:n_numpy]
     Tn, Jn = numpy_fk_jac(chain, qn)
@@ -97,6 +128,10 @@ def bench_fk_jac(chain: DHChain, n_numba: int, n_numpy: int, n_pin: int, repeat:
     rate_np = n_numpy / t_np
     print(f"FK+Jacobian, {chain.dof}-DOF, batch of {n_numba:,} (best of {repeat}):")
     print(f"  numba kernel (preallocated)  {rate_nb / 1e6:8.3f} M postures/s")
+    print(f"  baseline kernel (ffc4c33)    {n_numba / t_old / 1e6:8.3f} M postures/s   "
+          f"current / baseline = {t_old / t_nb:.3f}x; identical results: {same}")
+    print(f"  joint 3 prismatic            {n_numba / t_pr / 1e6:8.3f} M postures/s   "
+          f"prismatic / revolute = {t_nb / t_pr:.3f}x")
     print(f"  numba via fk_jacobian()      {n_numba / t_pub / 1e6:8.3f} M postures/s")
     print(f"  NumPy reference (batch {n_numpy:,}) {rate_np / 1e6:8.3f} M postures/s   "
           f"numba / NumPy = {rate_nb / rate_np:.1f}x")
@@ -129,40 +164,55 @@ def bench_ik(chain: DHChain, n_targets: int, n_starts: int, max_iter: int):
     rng = np.random.default_rng(1)
     target = fk(chain, random_q(chain, n_targets, rng))
     q0 = random_q(chain, (n_targets, n_starts), rng)  # fresh random starts for every target
+    model = chain.kernel_model()
     params, locked, locked_q, base, tool = chain_arrays(chain)
     q_min = np.ascontiguousarray(chain.free_q_min)
     q_max = np.ascontiguousarray(chain.free_q_max)
     rows = space_rows("pose")
     S, dof = n_starts, chain.dof
-    outs = (np.empty((1, S, dof)), np.empty((1, S), np.bool_), np.empty((1, S)),
-            np.empty((1, S)), np.empty((1, S), np.int64))
-    args = (params, locked, locked_q, base, tool, q_min, q_max)
-    K.ik_solve_flat(*args, target[:1], q0[:1], rows, max_iter, 1e-6, 1e-5, True, *outs)  # JIT
+
+    def outs(T):
+        return (np.empty((T, S, dof)), np.empty((T, S), np.bool_), np.empty((T, S)),
+                np.empty((T, S)), np.empty((T, S), np.int64))
+
+    new_out, old_out = outs(1) + (np.empty((1, S), np.int64),), outs(1)
+    old_args = (params, locked, locked_q, base, tool, q_min, q_max)
+    K.ik_solve_flat(model, target[:1], q0[:1], rows, max_iter, 1e-6, 1e-5, True, *new_out)  # JIT
+    OLD.ik_solve_flat(*old_args, target[:1], q0[:1], rows, max_iter, 1e-6, 1e-5, True, *old_out)
     times = np.empty(n_targets)
+    times_old = np.empty(n_targets)
     ok = np.empty(n_targets, bool)
     starts_used = np.empty(n_targets, int)
     iters = np.empty(n_targets, int)
+    same = True
     for t in range(n_targets):
         Tt, qt = target[t:t + 1], q0[t:t + 1]
         t0 = time.perf_counter()
-        K.ik_solve_flat(*args, Tt, qt, rows, max_iter, 1e-6, 1e-5, True, *outs)
+        K.ik_solve_flat(model, Tt, qt, rows, max_iter, 1e-6, 1e-5, True, *new_out)
         times[t] = time.perf_counter() - t0
-        ok[t] = outs[1].any()
-        starts_used[t] = np.argmax(outs[1][0]) + 1 if ok[t] else S
-        iters[t] = outs[4].sum()
+        t0 = time.perf_counter()
+        OLD.ik_solve_flat(*old_args, Tt, qt, rows, max_iter, 1e-6, 1e-5, True, *old_out)
+        times_old[t] = time.perf_counter() - t0
+        same = same and all(np.array_equal(a, b) for a, b in zip(new_out[:5], old_out))
+        ok[t] = new_out[1].any()
+        starts_used[t] = np.argmax(new_out[1][0]) + 1 if ok[t] else S
+        iters[t] = new_out[4].sum()
     # the whole batch in one call (per-call overhead amortised)
-    q_out = np.empty((n_targets, S, dof))
-    big = (q_out, np.empty((n_targets, S), np.bool_), np.empty((n_targets, S)),
-           np.empty((n_targets, S)), np.empty((n_targets, S), np.int64))
+    big = outs(n_targets) + (np.empty((n_targets, S), np.int64),)
     t0 = time.perf_counter()
-    K.ik_solve_flat(*args, target, q0, rows, max_iter, 1e-6, 1e-5, True, *big)
+    K.ik_solve_flat(model, target, q0, rows, max_iter, 1e-6, 1e-5, True, *big)
     t_batch = time.perf_counter() - t0
     ms = times * 1e3
+    ms_old = times_old * 1e3
     print(f"IK, paper Table 2 chain (Fig. 4 limits), {n_targets:,} random reachable poses, "
           f"up to {S} random starts, max_iter {max_iter}, tol 1e-6 / 1e-5 rad:")
     print(f"  success {ok.mean() * 100:.2f} %  ({ok.sum()}/{n_targets})")
     print(f"  time per solve (one kernel call per target): median {np.median(ms):.4f} ms, "
           f"mean {ms.mean():.4f} ms, p95 {np.percentile(ms, 95):.4f} ms, max {ms.max():.3f} ms")
+    print(f"  baseline kernel (ffc4c33): median {np.median(ms_old):.4f} ms, mean "
+          f"{ms_old.mean():.4f} ms; current / baseline speed = "
+          f"{ms_old.sum() / ms.sum():.3f}x (total), {np.median(ms_old / ms):.3f}x (median "
+          f"per target); identical answers: {same}")
     print(f"  FK+Jacobian evaluations per solve: median {np.median(iters):.0f}, "
           f"mean {iters.mean():.1f}; starts used: median {np.median(starts_used):.0f}, "
           f"mean {starts_used.mean():.2f}")

@@ -12,13 +12,13 @@ from modarm.design.penalty import (
     Settings,
     isotropy_measure,
     isotropy_penalty,
+    kernel_problem,
     limit_penalty,
     make_problem,
     obstacle_penalty,
     posture_terms_ref,
     reach_penalty,
 )
-from modarm.geometry.boxes import TOUCH_RTOL
 from modarm.geometry.rotations import pose_matrix
 
 TABLE1 = "10/4/1 14/4/3 3/3/0 12/6/3 14/0/W"
@@ -78,35 +78,33 @@ def test_kernel_terms_equal_numpy_reference(fig4_task):
     rng = np.random.default_rng(0)
     q = rng.uniform(chain.q_min, chain.q_max, (40, chain.n))
     q[:5] *= 1.2  # some beyond the limits
-    n = chain.n
-    F = np.empty((n + 1, 4, 4))
-    T = np.empty((4, 4))
-    J = np.empty((6, n))
-    Jc = np.empty((6, n))
+    km = chain.kernel_model()
+    kp = kernel_problem((idx, local), pr)
+    ws = K.posture_work(chain.n, len(idx))
     for point in (0, 5):
         ref = posture_terms_ref(chain, (idx, local), pr, point, q)
         for b in range(len(q)):
             terms = np.empty(4)
             raw = np.empty(4)
-            total = K.posture_terms(
-                chain.params(), np.cos(chain.alpha), np.sin(chain.alpha), chain.locked.copy(), chain.locked_q.copy(),
-                chain.world_T_base.copy(), chain.n_T_tool.copy(), chain.q_min.copy(),
-                chain.q_max.copy(), idx, local, pr.targets[point], pr.boxes_T, pr.boxes_half,
-                pr.radius, TOUCH_RTOL, pr.tol_pos, pr.tol_rot, pr.char_length, pr.mi_min,
-                pr.measure, q[b], F, T, J, Jc, np.empty((3, 3)), np.empty(6),
-                np.empty((len(idx), 3)), terms, raw)
+            total = K.posture_terms(km, kp, pr.targets[point], q[b], ws, terms, raw)
             np.testing.assert_allclose(terms, ref[b], rtol=1e-9, atol=1e-12)
             assert total == pytest.approx(ref[b].sum(), rel=1e-9, abs=1e-12)
     assert np.any(ref[:, 1] > 0) and np.any(ref[:, 2] > 0) and np.any(ref[:, 3] > 0)
 
 
 def test_sigma_ratio_measure_in_kernel():
+    from modarm.kinematics import DHChain, jacobian_ref
+    from modarm.kinematics.model import build
+
     rng = np.random.default_rng(1)
-    Jr = rng.normal(size=(6, 7))
+    chain = DHChain(d=rng.uniform(-1, 1, 7), a=rng.uniform(0, 1, 7),
+                    alpha=rng.uniform(-np.pi, np.pi, 7), theta_offset=rng.uniform(-1, 1, 7))
+    Jr = jacobian_ref(chain, rng.uniform(-3, 3, 7))
     s = np.linalg.svd(Jr / np.array([2.0] * 3 + [1.0] * 3)[:, None], compute_uv=False)
-    assert K._measure(Jr, np.empty((6, 7)), 2.0, 1) == pytest.approx(s[-1] / s[0], rel=1e-9)
+    km = build(chain)
+    assert K._measure(km, Jr, np.empty((6, 7)), 2.0, 1) == pytest.approx(s[-1] / s[0], rel=1e-9)
     assert isotropy_measure(Jr, 2.0, "sigma_ratio") == pytest.approx(s[-1] / s[0], rel=1e-9)
-    assert K._measure(Jr, np.empty((6, 7)), 2.0, 0) == pytest.approx(
+    assert K._measure(km, Jr, np.empty((6, 7)), 2.0, 0) == pytest.approx(
         isotropy_measure(Jr, 2.0), rel=1e-9)
 
 

@@ -375,18 +375,6 @@ def test_rod_tracking_kernel_equals_numpy_reference():
     np.testing.assert_allclose(fast, ref, atol=1e-9)
 
 
-def test_sigma_min_small_equals_svd():
-    rng = np.random.default_rng(3)
-    for m in (1, 2, 3, 4):
-        for _ in range(200):
-            M = rng.normal(size=(m, m))
-            if rng.random() < 0.3:  # near-singular
-                M[:, -1] = M[:, 0] * rng.normal() + 1e-7 * rng.normal(size=m)
-            sv = np.linalg.svd(M)[1]
-            # via M^T M: absolute accuracy about sqrt(eps) sigma_max (ample against sigma_tol)
-            assert T._sigma_min_small(M) == pytest.approx(sv[-1], rel=1e-8, abs=1e-6 * sv[0])
-
-
 @settings(max_examples=40, deadline=None)
 @given(st.lists(st.tuples(st.floats(-1e3, 1e3), st.floats(-1e3, 1e3)), min_size=1, max_size=30),
        st.booleans())

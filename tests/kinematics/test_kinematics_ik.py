@@ -34,10 +34,14 @@ def test_round_trip_random_7dof(seed):
     chain = random_chain(rng, 7)
     q_true = random_q(chain, 50, rng)
     target = fk(chain, q_true)
-    q, ok = ik_best(chain, target, 20, rng=rng)
+    res = ik_best(chain, target, 20, rng=rng)
+    q, ok = res.q, res.success
     assert ok.mean() >= 0.99
     _check_solutions(chain, q, ok, target)
     assert _within_limits(chain, q)
+    # the typed result: stop reasons and counts agree with success
+    assert np.array_equal(res.status == 0, ok) and np.all(res.starts >= 1)
+    assert np.all(res.iterations >= 0) and res.message.startswith(f"{ok.sum()} of 50 targets")
 
 
 def test_round_trip_table2_chain_and_result_fields():
@@ -68,7 +72,8 @@ def test_locked_joint_ik():
     rod = full.lock(3, 0.8)
     assert rod.dof == 6
     target = fk(rod, random_q(rod, 30, rng))
-    q, ok = ik_best(rod, target, 20, rng=rng)
+    res = ik_best(rod, target, 20, rng=rng)
+    q, ok = res.q, res.success
     assert ok.mean() >= 0.95
     _check_solutions(rod, q, ok, target)
     np.testing.assert_allclose(fk(full, rod.full_q(q))[ok], target[ok], atol=1e-5)
@@ -129,11 +134,12 @@ def test_unreachable_planar_target_reports_closest_approach():
     towards it and the error is 5 - 3 = 2."""
     chain = planar_chain([1.0, 1.0, 1.0])
     target = np.array([3.0, 4.0, 0.0])
-    q, ok, pe, re = ik_best(chain, target, 5, space="planar-position", rng=0,
-                            return_errors=True)
-    assert not ok
-    assert pe == pytest.approx(2.0, abs=1e-6) and re == 0.0
-    np.testing.assert_allclose(fk(chain, q)[:2, 3], 0.6 * np.array([3.0, 4.0]), atol=1e-4)
+    res = ik_best(chain, target, 5, space="planar-position", rng=0)
+    assert not res.success and res.starts == 5
+    assert res.pos_err == pytest.approx(2.0, abs=1e-6) and res.rot_err == 0.0
+    np.testing.assert_allclose(fk(chain, res.q)[:2, 3], 0.6 * np.array([3.0, 4.0]), atol=1e-4)
+    # a start at the closest approach stops because it stalls (or cannot step), not by luck
+    assert res.status in (2, 3, 4) and "0 of 1 targets converged" in res.message
 
 
 def test_unreachable_pose_7dof():
@@ -159,15 +165,20 @@ def test_spaces():
     q, ok = ik_best(chain, T, 10, space="planar-pose", rng=rng)
     assert ok.all()
     np.testing.assert_allclose(fk(chain, q)[:, :2, :], T[:, :2, :], atol=1e-5)
+    # planar-pose targets as rows (x, y, heading) are the same targets
+    head = np.arctan2(T[:, 1, 0], T[:, 0, 0])
+    rows = ik_best(chain, np.c_[T[:, :2, 3], head], 10, space="planar-pose", rng=4)
+    poses = ik_best(chain, T, 10, space="planar-pose", rng=4)
+    np.testing.assert_allclose(rows.q, poses.q, atol=1e-9)
     # a 2-D position target is accepted for the planar space
     _q2, ok2 = ik_best(chain, T[:, :2, 3], 10, space="planar-position", rng=rng)
     assert ok2.all()
     # spatial position on a random 4-DOF chain
     chain = random_chain(rng, 4)
     T = fk(chain, random_q(chain, 20, rng))
-    q, ok, _pe, re = ik_best(chain, T[:, :3, 3], 20, space="position", rng=rng,
-                            return_errors=True)
-    assert ok.mean() >= 0.95 and np.all(re == 0.0)
+    res = ik_best(chain, T[:, :3, 3], 20, space="position", rng=rng)
+    q, ok = res.q, res.success
+    assert ok.mean() >= 0.95 and np.all(res.rot_err == 0.0)
     np.testing.assert_allclose(fk(chain, q)[ok, :3, 3], T[ok, :3, 3], atol=1e-6)
     # a pose with fewer joints than task rows (5 < 6) still runs, on the dof x dof system
     chain = random_chain(rng, 5)
@@ -185,23 +196,30 @@ def test_broadcasting_parallel_and_reproducibility():
     a = ik(chain, T, q0)
     assert a.q.shape == (2, 3, 5, chain.dof)
     b = ik(chain, T, q0, parallel=True)
-    for f in ("q", "success", "pos_err", "rot_err", "iterations"):
+    for f in ("q", "success", "pos_err", "rot_err", "iterations", "status"):
         np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
     # batch equals loop
     one = ik(chain, T[1, 2], q0)
     np.testing.assert_array_equal(one.q, a.q[1, 2])
     # ik_best: first success in start order, same seed same answer, parallel same answer
-    qa, oka = ik_best(chain, T, 5, rng=3)
-    qb, okb = ik_best(chain, T, 5, rng=3, parallel=True)
-    np.testing.assert_array_equal(qa, qb)
-    np.testing.assert_array_equal(oka, okb)
-    assert qa.shape == (2, 3, chain.dof) and oka.shape == (2, 3)
+    ra = ik_best(chain, T, 5, rng=3)
+    rb = ik_best(chain, T, 5, rng=3, parallel=True)
+    for f in ("q", "success", "pos_err", "rot_err", "iterations", "status", "starts"):
+        np.testing.assert_array_equal(getattr(ra, f), getattr(rb, f))
+    assert ra.q.shape == (2, 3, chain.dof) and ra.success.shape == (2, 3)
     first = np.argmax(a.success, axis=-1)
-    qbest, _ = ik_best(chain, T, q0)
+    best = ik_best(chain, T, q0)
     for i in range(2):
         for j in range(3):
             if a.success[i, j].any():
-                np.testing.assert_array_equal(qbest[i, j], a.q[i, j, first[i, j]])
+                np.testing.assert_array_equal(best.q[i, j], a.q[i, j, first[i, j]])
+                # starts after the first success are not run; those before it count
+                assert best.starts[i, j] == first[i, j] + 1
+                assert best.iterations[i, j] == a.iterations[i, j, :first[i, j] + 1].sum()
+    # the former two-value form still unpacks
+    qbest, okbest = best
+    np.testing.assert_array_equal(qbest, best.q)
+    np.testing.assert_array_equal(okbest, best.success)
 
 
 def test_bad_requests():
@@ -226,39 +244,35 @@ def test_non_finite_input_is_a_request_error():
 
 def test_flat_kernel_with_preallocated_outputs_and_from_numba():
     """The documented hot-loop entries: ik_solve_flat into caller arrays, and ik_solve_one
-    called from another njit function; both agree with ik()."""
+    called from another njit function with the chain's model; both agree with ik()."""
     from numba import njit
-
-    from modarm.kinematics.fk import chain_arrays
 
     rng = np.random.default_rng(31)
     chain = random_chain(rng, 7, lock_p=0.3)
     T = fk(chain, random_q(chain, 4, rng))
     q0 = random_q(chain, (4, 3), rng)
     ref = ik(chain, T, q0)
-    params, locked, locked_q, base, tool = chain_arrays(chain)
-    q_min, q_max = chain.free_q_min.copy(), chain.free_q_max.copy()
+    model = chain.kernel_model()
     rows = np.arange(6)
     outs = (np.empty((4, 3, chain.dof)), np.empty((4, 3), np.bool_), np.empty((4, 3)),
-            np.empty((4, 3)), np.empty((4, 3), np.int64))
-    K.ik_solve_flat(params, locked, locked_q, base, tool, q_min, q_max, T, q0, rows, 100,
-                    TOL_POS, TOL_ROT, False, *outs)
-    for got, f in zip(outs, ("q", "success", "pos_err", "rot_err", "iterations"), strict=True):
+            np.empty((4, 3)), np.empty((4, 3), np.int64), np.empty((4, 3), np.int64))
+    K.ik_solve_flat(model, T, q0, rows, 100, TOL_POS, TOL_ROT, False, *outs)
+    for got, f in zip(outs, ("q", "success", "pos_err", "rot_err", "iterations", "status"),
+                      strict=True):
         np.testing.assert_array_equal(got, getattr(ref, f))
 
     @njit
-    def solve_all(T, q0):
-        ca, sa = K.alpha_trig(params)
+    def solve_all(model, T, q0):
         q_out = np.empty(q0.shape)
         ok = np.empty(q0.shape[:2], np.bool_)
+        ws = K.ik_work(model.params.shape[0], q0.shape[2])  # one scratch for every solve
         for t in range(q0.shape[0]):
             for s in range(q0.shape[1]):
-                ok[t, s] = K.ik_solve_one(params, ca, sa, locked, locked_q, base, tool, q_min,
-                                          q_max, T[t], q0[t, s], rows, 100, TOL_POS, TOL_ROT,
-                                          q_out[t, s])[0]
+                ok[t, s] = K.ik_solve_one(model, T[t], q0[t, s], rows, 100, TOL_POS, TOL_ROT,
+                                          q_out[t, s], ws)[0]
         return q_out, ok
 
-    q_nb, ok_nb = solve_all(T, q0)
+    q_nb, ok_nb = solve_all(model, T, q0)
     np.testing.assert_array_equal(q_nb, ref.q)
     np.testing.assert_array_equal(ok_nb, ref.success)
 

@@ -9,78 +9,135 @@ the pose Jacobian, down the gradient of the obstacle and isotropy terms, each fo
 IK correction back onto the pose). The readable NumPy reference of the terms is
 :func:`modarm.design.penalty.posture_terms_ref`; the tests compare the two.
 
-Chain arrays follow :mod:`modarm.kinematics._kernels` (``params (n, 4)``, ``ca``/``sa``,
-``locked``, ``locked_q``, ``base``, ``tool``; no joint is locked here); the skeleton is
-``anchor_idx (P,)``/``anchor_local (P, 3)`` of :func:`modarm.assembly.skeleton_anchors`.
+Inputs are three values besides the outputs: the chain's
+:class:`~modarm.kinematics.model.ChainModel` (no joint locked here; ``lo``/``hi`` are the
+joint limits), a :class:`PenaltyProblem` (the skeleton ``anchor_idx (P,)``/``anchor_local
+(P, 3)`` of :func:`modarm.assembly.skeleton_anchors`, the boxes and the task's tolerances) and
+an :class:`Effort` (how hard each point is searched). Scratch space is one
+:class:`PostureWork` per call (:func:`posture_work`).
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from modarm.geometry._kernels import skeleton_penetration_posture
 from modarm.kinematics._kernels import (
-    frames_into,
     ik_solve_one,
-    isotropy_one,
-    jacobian_into,
+    ik_work,
     pose_error_into,
-    project_angle,
-    tool_into,
+    posture_into,
+    project_joint,
 )
+from modarm.kinematics.manipulability import isotropy_one, scale_into, sigma_ratio_one
+
+
+class PenaltyProblem(NamedTuple):
+    """The task side of the posture penalty for one assembly (floats and int64 arrays only).
+
+    ``anchor_idx`` (P,) int64 and ``anchor_local`` (P, 3): the skeleton points (frame index,
+    point in that frame); ``boxes_T`` (B, 4, 4), ``boxes_half`` (B, 3): the obstacles;
+    ``radius``, ``rtol`` (touch tolerance), ``tol_pos``, ``tol_rot``, ``char_length``,
+    ``mi_min`` floats; ``measure`` int (0 isotropy, 1 sigma ratio).
+    """
+
+    anchor_idx: np.ndarray
+    anchor_local: np.ndarray
+    boxes_T: np.ndarray
+    boxes_half: np.ndarray
+    radius: float
+    rtol: float
+    tol_pos: float
+    tol_rot: float
+    char_length: float
+    mi_min: float
+    measure: int
+
+
+class Effort(NamedTuple):
+    """How hard P_conf searches a point (:class:`modarm.design.penalty.Settings`).
+
+    The first ``n_base`` starts always run; the others only at a point whose best posture
+    penalty is in ``(0, close)``; IK runs ``max_iter`` iterations to ``ik_tol``; the
+    ``n_refine`` best reached postures are refined for ``refine_iter`` iterations, each IK
+    correction back onto the pose running ``refine_ik_iter`` iterations.
+    """
+
+    n_base: int
+    close: float
+    max_iter: int
+    ik_tol: float
+    n_refine: int
+    refine_iter: int
+    refine_ik_iter: int
+
+
+class PostureWork(NamedTuple):
+    """Scratch of :func:`posture_terms`: frames ``F`` (n+1, 4, 4), tool pose ``T`` (4, 4),
+    Jacobians ``J``, ``Jc`` (6, n), ``Rerr`` (3, 3), pose error ``e`` (6,), skeleton points
+    ``pts`` (P, 3)."""
+
+    F: np.ndarray
+    T: np.ndarray
+    J: np.ndarray
+    Jc: np.ndarray
+    Rerr: np.ndarray
+    e: np.ndarray
+    pts: np.ndarray
+
+
+@njit(cache=True)
+def posture_work(n, P):
+    """A :class:`PostureWork` for n joints and P skeleton points."""
+    return PostureWork(np.empty((n + 1, 4, 4)), np.empty((4, 4)), np.empty((6, n)),
+                       np.empty((6, n)), np.empty((3, 3)), np.empty(6), np.empty((P, 3)))
+
 
 #: indices of the four requirement terms in a breakdown row
 REACH, LIMITS, OBSTACLES, ISOTROPY = 0, 1, 2, 3
 
 
 @njit(cache=True)
-def _measure(J, Jc, char_length, measure):
-    """Isotropy measure of the 6 x n Jacobian with position rows / char_length."""
-    m = 6
-    n = J.shape[1]
-    for j in range(n):
-        for r in range(3):
-            Jc[r, j] = J[r, j] / char_length
-        for r in range(3, 6):
-            Jc[r, j] = J[r, j]
+def _measure(model, J, Jc, char_length, measure):
+    """Isotropy measure of the 6 x n Jacobian scaled by the characteristic length."""
+    scale_into(model, J, Jc, char_length)
     if measure == 0:
         return isotropy_one(Jc)
-    A = Jc @ Jc.T
-    ev = np.linalg.eigvalsh(A)
-    if not ev[m - 1] > 0.0 or ev[0] <= 0.0:
-        return 0.0
-    return math.sqrt(ev[0] / ev[m - 1])
+    return sigma_ratio_one(Jc)
 
 
 @njit(cache=True)
-def posture_terms(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, anchor_idx,
-                  anchor_local, Tt, boxes_T, boxes_half, radius, rtol, tol_pos, tol_rot,
-                  char_length, mi_min, measure, q, F, T, J, Jc, Rerr, e, pts, terms, raw):
+def posture_terms(model, prob, Tt, q, ws, terms, raw):
     """The four requirement terms of one posture ``q`` (n,) for target ``Tt`` into ``terms``.
 
-    ``terms`` (4,): reach, limits, obstacles, isotropy (see
-    :mod:`modarm.design.penalty` for the formulas); ``raw`` (4,): position error, rotation
-    error (rad), isotropy measure, penetration depth. Scratch: ``F (n+1, 4, 4)``, ``T (4, 4)``,
-    ``J, Jc (6, n)``, ``Rerr (3, 3)``, ``e (6,)``, ``pts (P, 3)``. Returns the sum.
+    ``terms`` (4,): reach, limits, obstacles, isotropy (see :mod:`modarm.design.penalty` for
+    the formulas); ``raw`` (4,): position error, rotation error (rad), isotropy measure,
+    penetration depth. ``ws`` is a :class:`PostureWork`. Returns the sum.
     """
-    n = params.shape[0]
-    frames_into(params, ca, sa, locked, locked_q, base, q, F)
-    tool_into(F[n], tool, T)
-    jacobian_into(F, locked, T, J)
-    pose_error_into(Tt, T, True, Rerr, e)
+    F = ws.F
+    posture_into(model, q, F, ws.T, ws.J)
+    e = ws.e
+    pose_error_into(Tt, ws.T, True, ws.Rerr, e)
     pe = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
     re = math.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5])
-    terms[REACH] = max(0.0, pe - tol_pos) + char_length * max(0.0, re - tol_rot)
+    char_length = prob.char_length
+    terms[REACH] = max(0.0, pe - prob.tol_pos) + char_length * max(0.0, re - prob.tol_rot)
+    q_min = model.lo
+    q_max = model.hi
     lim = 0.0
-    for j in range(n):
+    for j in range(q.shape[0]):
         if q[j] < q_min[j]:
             lim += q_min[j] - q[j]
         elif q[j] > q_max[j]:
             lim += q[j] - q_max[j]
     terms[LIMITS] = lim
+    anchor_idx = prob.anchor_idx
+    anchor_local = prob.anchor_local
+    pts = ws.pts
     for k in range(anchor_idx.shape[0]):
         Fk = F[anchor_idx[k]]
         x = anchor_local[k, 0]
@@ -88,10 +145,11 @@ def posture_terms(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, an
         z = anchor_local[k, 2]
         for r in range(3):
             pts[k, r] = Fk[r, 0] * x + Fk[r, 1] * y + Fk[r, 2] * z + Fk[r, 3]
-    pen = skeleton_penetration_posture(pts, boxes_T, boxes_half, radius, rtol)
+    pen = skeleton_penetration_posture(pts, prob.boxes_T, prob.boxes_half, prob.radius,
+                                       prob.rtol)
     terms[OBSTACLES] = pen
-    mi = _measure(J, Jc, char_length, measure)
-    terms[ISOTROPY] = max(0.0, mi_min - mi)
+    mi = _measure(model, ws.J, ws.Jc, char_length, prob.measure)
+    terms[ISOTROPY] = max(0.0, prob.mi_min - mi)
     raw[0] = pe
     raw[1] = re
     raw[2] = mi
@@ -105,19 +163,21 @@ def _other(terms):
 
 
 @njit(cache=True)
-def refine_posture(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, anchor_idx,
-                   anchor_local, Tt, boxes_T, boxes_half, radius, rtol, tol_pos, tol_rot,
-                   char_length, mi_min, measure, rows, ik_tol, q, iters, F, T, J, Jc, Rerr,
-                   e, pts, terms, raw):
+def refine_posture(model, prob, Tt, rows, ik_tol, ik_iter, q, iters, ws, iw, terms, raw):
     """Improve a reached posture ``q`` (n,) in place on the posture penalty; returns it.
 
     Each iteration: the forward-difference gradient ``g`` of limits + obstacles + isotropy,
     projected on the null space of the pose Jacobian (``N g = g - J^T (J J^T + mu I)^-1 J g``),
     a step of length ``step`` along ``-N g / |N g|`` (projected on the limits), then IK back
     onto the pose from there; the step is kept when the posture penalty decreased (and grows),
-    else it shrinks. Stops at zero, after ``iters`` iterations or when the step is tiny.
+    else it shrinks. Stops at zero, after ``iters`` iterations or when the step is tiny. The IK
+    correction runs ``ik_iter`` iterations to ``ik_tol``.
+    ``terms``/``raw`` describe ``q`` on return; ``ws`` is a :class:`PostureWork`, ``iw`` an
+    :class:`~modarm.kinematics._kernels.IKWork`.
     """
     n = q.shape[0]
+    q_min = model.lo
+    q_max = model.hi
     g = np.empty(n)
     qt = np.empty(n)
     qc = np.empty(n)
@@ -126,10 +186,8 @@ def refine_posture(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, a
     A = np.empty((6, 6))
     y = np.empty(6)
     Jg = np.empty((6, n))
-    cur = posture_terms(params, ca, sa, locked, locked_q, base, tool, q_min, q_max,
-                        anchor_idx, anchor_local, Tt, boxes_T, boxes_half, radius, rtol,
-                        tol_pos, tol_rot, char_length, mi_min, measure, q, F, T, J, Jc,
-                        Rerr, e, pts, terms, raw)
+    J = ws.J
+    cur = posture_terms(model, prob, Tt, q, ws, terms, raw)
     step = 0.3
     h = 1e-6
     for it in range(iters):
@@ -143,10 +201,7 @@ def refine_posture(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, a
             for i in range(n):
                 qt[i] = q[i]
             qt[j] = q[j] + h if q[j] + h <= q_max[j] else q[j] - h
-            posture_terms(params, ca, sa, locked, locked_q, base, tool, q_min, q_max,
-                          anchor_idx, anchor_local, Tt, boxes_T, boxes_half, radius, rtol,
-                          tol_pos, tol_rot, char_length, mi_min, measure, qt, F, T, J, Jc,
-                          Rerr, e, pts, tt, rt)
+            posture_terms(model, prob, Tt, qt, ws, tt, rt)
             g[j] = (_other(tt) - base_other) / (qt[j] - q[j])
         # null-space projection of g
         for a_ in range(6):
@@ -200,13 +255,10 @@ def refine_posture(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, a
         if not gn > 1e-12:
             break
         for j in range(n):
-            qt[j] = project_angle(q[j] - step * g[j] / gn, q_min[j], q_max[j])
-        ik_solve_one(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, Tt, qt, rows,
-                     20, ik_tol, ik_tol, qc)
-        new = posture_terms(params, ca, sa, locked, locked_q, base, tool, q_min, q_max,
-                            anchor_idx, anchor_local, Tt, boxes_T, boxes_half, radius, rtol,
-                            tol_pos, tol_rot, char_length, mi_min, measure, qc, F, T, J, Jc,
-                            Rerr, e, pts, tt, rt)
+            qt[j] = project_joint(q[j] - step * g[j] / gn, q_min[j], q_max[j],
+                                  model.prismatic[model.free[j]])
+        ik_solve_one(model, Tt, qt, rows, ik_iter, ik_tol, ik_tol, qc, iw)
+        new = posture_terms(model, prob, Tt, qc, ws, tt, rt)
         if new < cur:
             for j in range(n):
                 q[j] = qc[j]
@@ -217,38 +269,36 @@ def refine_posture(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, a
             if step < 1e-4:
                 break
     # leave terms/raw describing q
-    cur = posture_terms(params, ca, sa, locked, locked_q, base, tool, q_min, q_max,
-                        anchor_idx, anchor_local, Tt, boxes_T, boxes_half, radius, rtol,
-                        tol_pos, tol_rot, char_length, mi_min, measure, q, F, T, J, Jc,
-                        Rerr, e, pts, terms, raw)
+    cur = posture_terms(model, prob, Tt, q, ws, terms, raw)
     return cur
 
 
 @njit(cache=True)
-def conf_penalty(params, locked, locked_q, base, tool, q_min, q_max, anchor_idx, anchor_local,
-                 targets, boxes_T, boxes_half, radius, rtol, tol_pos, tol_rot, char_length,
-                 mi_min, measure, unit_starts, n_base, close, max_iter, ik_tol, n_refine,
-                 refine_iter, bound, out_terms, out_raw, out_q):
+def conf_penalty(model, prob, targets, unit_starts, effort, bound, out_terms, out_raw, out_q):
     """P_conf of one assembly: ``sum over points of min over postures of P_post``.
 
     Parameters
     ----------
+    model : ChainModel
+        The assembly's chain (no joint locked; ``lo``/``hi`` its joint limits).
+    prob : PenaltyProblem
+        Skeleton, boxes and tolerances.
     targets : (K, 4, 4)
         Task point poses.
     unit_starts : (S, n)
-        IK starts in the unit cube, mapped onto each joint's range (``[-pi, pi]`` when
-        unlimited); the same for every assembly so that the penalty is a function of the
-        assembly alone.
-    n_base, close : the first ``n_base`` starts are always run; the others only at a point
-        whose best posture penalty after them is still positive but below ``close`` (effort
-        where a solution is near).
-    max_iter, ik_tol : IK iterations per start and its (tight) tolerance.
-    n_refine, refine_iter : how many of the best reached postures per point are refined and
-        for how many iterations.
+        IK starts in the unit cube, mapped onto each joint's range (``[-pi, pi]`` for an
+        unlimited revolute joint; a prismatic joint must have finite limits); the same for
+        every assembly so that the penalty is a function of the assembly alone.
+    effort : Effort
+        ``n_base``, ``close``: the first ``n_base`` starts are always run; the others only
+        at a point whose best posture penalty after them is still positive but below
+        ``close`` (effort where a solution is near); ``max_iter``, ``ik_tol``: IK iterations
+        per start and its (tight) tolerance; ``n_refine``, ``refine_iter``: how many of the
+        best reached postures per point are refined and for how many iterations.
     bound : float
         Stop after the first point at which the partial sum reaches ``bound`` (``inf``: never).
     out_terms (K, 4), out_raw (K, 4), out_q (K, n) : per point breakdown, raw values and best
-        posture (module joint angles, radians).
+        posture (module joint values).
 
     Returns
     -------
@@ -256,23 +306,21 @@ def conf_penalty(params, locked, locked_q, base, tool, q_min, q_max, anchor_idx,
         ``complete`` False when stopped at ``bound`` (then ``total`` is a lower bound and the
         rows of points not evaluated are NaN).
     """
-    n = params.shape[0]
+    n = model.params.shape[0]
+    q_min = model.lo
+    q_max = model.hi
     K = targets.shape[0]
     S = unit_starts.shape[0]
-    P = anchor_idx.shape[0]
-    ca = np.empty(n)
-    sa = np.empty(n)
-    for i in range(n):
-        ca[i] = math.cos(params[i, 2])
-        sa[i] = math.sin(params[i, 2])
+    P = prob.anchor_idx.shape[0]
+    n_base = effort.n_base
+    close = effort.close
+    max_iter = effort.max_iter
+    ik_tol = effort.ik_tol
+    n_refine = effort.n_refine
+    refine_iter = effort.refine_iter
     rows = np.arange(6)
-    F = np.empty((n + 1, 4, 4))
-    T = np.empty((4, 4))
-    J = np.empty((6, n))
-    Jc = np.empty((6, n))
-    Rerr = np.empty((3, 3))
-    e = np.empty(6)
-    pts = np.empty((P, 3))
+    ws = posture_work(n, P)
+    iw = ik_work(n, n)
     terms = np.empty(4)
     raw = np.empty(4)
     q0 = np.empty(n)
@@ -306,12 +354,8 @@ def conf_penalty(params, locked, locked_q, base, tool, q_min, q_max, anchor_idx,
             for s in range(s0, s1):
                 for j in range(n):
                     q0[j] = lo[j] + unit_starts[s, j] * width[j]
-                ik_solve_one(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, Tt,
-                             q0, rows, max_iter, ik_tol, ik_tol, qs[s])
-                p = posture_terms(params, ca, sa, locked, locked_q, base, tool, q_min, q_max,
-                                  anchor_idx, anchor_local, Tt, boxes_T, boxes_half, radius,
-                                  rtol, tol_pos, tol_rot, char_length, mi_min, measure, qs[s],
-                                  F, T, J, Jc, Rerr, e, pts, terms, raw)
+                ik_solve_one(model, Tt, q0, rows, max_iter, ik_tol, ik_tol, qs[s], iw)
+                p = posture_terms(model, prob, Tt, qs[s], ws, terms, raw)
                 ps[s] = p
                 reached[s] = terms[REACH] == 0.0
                 nst = s + 1
@@ -333,11 +377,8 @@ def conf_penalty(params, locked, locked_q, base, tool, q_min, q_max, anchor_idx,
                         continue
                     for j in range(n):
                         qbest[j] = qs[s, j]
-                    p = refine_posture(params, ca, sa, locked, locked_q, base, tool, q_min,
-                                       q_max, anchor_idx, anchor_local, Tt, boxes_T,
-                                       boxes_half, radius, rtol, tol_pos, tol_rot, char_length,
-                                       mi_min, measure, rows, ik_tol, qbest, refine_iter, F, T,
-                                       J, Jc, Rerr, e, pts, terms, raw)
+                    p = refine_posture(model, prob, Tt, rows, ik_tol, effort.refine_ik_iter,
+                                       qbest, refine_iter, ws, iw, terms, raw)
                     if p < best:
                         best = p
                         for c in range(4):

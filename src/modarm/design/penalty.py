@@ -13,8 +13,12 @@ violation (lengths in the task's unit, angles in radians; ``L_c`` is
   a face (within :data:`modarm.geometry.boxes.TOUCH_RTOL` of the scene size) is free;
 * isotropy      ``P_iso = max(0, mi_min - mi(J_c))``, ``mi`` the measure of
   ``options.isotropy_measure`` (Kim & Khosla's ``det(J J^T)^(1/6) / (tr(J J^T)/6)`` or
-  ``sigma_min / sigma_max``) of the 6 x n geometric Jacobian at the tool point with its
-  position rows divided by ``L_c``.
+  ``sigma_min / sigma_max``) of the 6 x n geometric Jacobian at the tool point scaled by
+  ``L_c`` (position rows divided by it, prismatic columns multiplied by it:
+  :mod:`modarm.kinematics.manipulability`).
+
+Units: a revolute joint's value and its limits are radians, a prismatic joint's are lengths
+(so ``P_lim`` adds radians and lengths, each zero exactly when its joint is in range).
 
 ``P_post = P_reach + P_lim + P_obs + P_iso`` (Eq. 3); ``P_task = min over postures`` (Eq. 4),
 the postures coming from the limit-aware multi-start IK and then improved on ``P_post``
@@ -42,7 +46,11 @@ from modarm.errors import RequestError
 from modarm.geometry.boxes import TOUCH_RTOL, boxes_from_task, skeleton_penetration
 from modarm.geometry.rotations import rotation_error
 from modarm.kinematics.dh import DHChain
+from modarm.kinematics.ik import check_sampleable
+from modarm.kinematics.manipulability import measure as _measure_of
+from modarm.kinematics.manipulability import scale_jacobian
 from modarm.kinematics.reference import fk_frames_ref, jacobian_ref
+from modarm.kinematics.targets import stack_poses
 
 #: names of the four requirement terms, in breakdown order
 REQUIREMENTS = ("reachability", "joint limits", "obstacles", "isotropy")
@@ -83,7 +91,7 @@ def reach_penalty(world_T_tool, world_T_target, tol_pos: float, tol_rot: float,
 
 
 def limit_penalty(q, q_min, q_max) -> np.ndarray:
-    """Joint limits: total excess beyond the ranges, radians.
+    """Joint limits: total excess beyond the ranges (radians; lengths for prismatic joints).
 
     ``sum_i max(0, q_min_i - q_i) + max(0, q_i - q_max_i)``; q (..., n) -> (...).
     """
@@ -100,26 +108,21 @@ def obstacle_penalty(points, boxes_T, boxes_half, radius: float = 0.0) -> np.nda
     return skeleton_penetration(points, boxes_T, boxes_half, radius)
 
 
-def isotropy_measure(J, char_length: float = 1.0, measure: str = "isotropy") -> np.ndarray:
-    """The measure of isotropy of J (..., 6, n) with position rows divided by char_length.
+def isotropy_measure(J, char_length: float = 1.0, measure: str = "isotropy",
+                     prismatic=None) -> np.ndarray:
+    """The measure of isotropy of J (..., 6, n) scaled by the characteristic length.
 
-    ``"isotropy"``: ``det(A)^(1/6) / (trace(A)/6)``, ``A = J_c J_c^T`` (Kim & Khosla);
-    ``"sigma_ratio"``: ``sigma_min / sigma_max`` of ``J_c``.
+    ``J_c`` = :func:`modarm.kinematics.manipulability.scale_jacobian` (position rows / L,
+    ``prismatic`` (n,) bool columns * L); ``"isotropy"``: ``det(A)^(1/6) / (trace(A)/6)``,
+    ``A = J_c J_c^T`` (Kim & Khosla); ``"sigma_ratio"``: ``sigma_min / sigma_max`` of ``J_c``.
     """
-    Jc = np.array(J, dtype=float)
-    Jc[..., :3, :] /= char_length
-    A = Jc @ np.swapaxes(Jc, -1, -2)
-    ev = np.clip(np.linalg.eigvalsh(A), 0.0, None)
-    m = A.shape[-1]
-    if measure == "sigma_ratio":
-        return np.sqrt(ev[..., 0] / ev[..., -1])
-    return np.prod(ev / ev.mean(-1, keepdims=True), axis=-1) ** (1.0 / m)
+    return _measure_of(scale_jacobian(J, char_length, prismatic), measure)
 
 
 def isotropy_penalty(J, mi_min: float, char_length: float = 1.0,
-                     measure: str = "isotropy") -> np.ndarray:
+                     measure: str = "isotropy", prismatic=None) -> np.ndarray:
     """Isotropy: shortfall below the minimum, ``max(0, mi_min - mi(J_c))``; (..., 6, n) -> (...)."""
-    return np.maximum(0.0, mi_min - isotropy_measure(J, char_length, measure))
+    return np.maximum(0.0, mi_min - isotropy_measure(J, char_length, measure, prismatic))
 
 
 # ---------------------------------------------------------------------------------------
@@ -149,7 +152,7 @@ def make_problem(task) -> Problem:
                            f"got dims {task.dims}")
     o = task.options
     boxes_T, boxes_half = boxes_from_task(task)
-    targets = np.ascontiguousarray(np.stack([p.world_T_point for p in task.points]))
+    targets = stack_poses([p.world_T_point for p in task.points])
     return Problem(targets=targets, boxes_T=np.ascontiguousarray(boxes_T, dtype=float).reshape(-1, 4, 4),
                    boxes_half=np.ascontiguousarray(boxes_half, dtype=float).reshape(-1, 3),
                    radius=float(o.link_radius), tol_pos=float(o.tolerance_position),
@@ -179,8 +182,41 @@ def posture_terms_ref(chain: DHChain, anchors, problem: Problem, point: int, q) 
         limit_penalty(q, chain.q_min, chain.q_max),
         obstacle_penalty(pts, pr.boxes_T, pr.boxes_half, pr.radius),
         isotropy_penalty(J, pr.mi_min, pr.char_length,
-                         "isotropy" if pr.measure == 0 else "sigma_ratio"),
+                         "isotropy" if pr.measure == 0 else "sigma_ratio", chain.prismatic),
     ], axis=-1)
+
+
+def kernel_problem(anchors, problem: Problem) -> K.PenaltyProblem:
+    """The kernels' :class:`~modarm.design._kernels.PenaltyProblem` of one assembly's skeleton
+    ``anchors = (frame_index (P,), local_points (P, 3))`` in a task's :class:`Problem`."""
+    idx, local = anchors
+    return K.PenaltyProblem(np.ascontiguousarray(idx, dtype=np.int64),
+                            np.ascontiguousarray(local, dtype=np.float64),
+                            problem.boxes_T, problem.boxes_half, float(problem.radius),
+                            float(TOUCH_RTOL), float(problem.tol_pos), float(problem.tol_rot),
+                            float(problem.char_length), float(problem.mi_min),
+                            int(problem.measure))
+
+
+def conf_penalty(chain: DHChain, anchors, problem: Problem, settings, unit_starts,
+                 bound: float = math.inf):
+    """P_conf of one chain by the kernel (:func:`modarm.design._kernels.conf_penalty`).
+
+    Returns ``(total, complete, terms (K, 4), raw (K, 4), q (K, n))``.
+    """
+    check_sampleable(chain, "the penalty's IK starts")
+    st = settings
+    n = chain.n
+    Kp = problem.targets.shape[0]
+    terms = np.empty((Kp, 4))
+    raw = np.empty((Kp, 4))
+    q = np.empty((Kp, n))
+    effort = K.Effort(int(st.starts), float(st.close), int(st.max_iter), float(st.ik_tol),
+                      int(st.n_refine), int(st.refine_iter), int(st.refine_ik_iter))
+    total, complete = K.conf_penalty(chain.kernel_model(), kernel_problem(anchors, problem),
+                                     problem.targets, np.ascontiguousarray(unit_starts), effort,
+                                     float(bound), terms, raw, q)
+    return float(total), bool(complete), terms, raw, q
 
 
 # ---------------------------------------------------------------------------------------
@@ -251,7 +287,8 @@ class Settings:
 
     ``starts`` IK starts per point always; ``extra_starts`` more at a point whose best posture
     penalty is still in ``(0, close)``; the ``n_refine`` best reached postures are refined for
-    ``refine_iter`` iterations; IK runs ``max_iter`` iterations to ``ik_tol``.
+    ``refine_iter`` iterations, each ending with an IK correction of ``refine_ik_iter``
+    iterations; IK runs ``max_iter`` iterations to ``ik_tol``.
     """
 
     starts: int = 16
@@ -261,6 +298,7 @@ class Settings:
     ik_tol: float = 1e-11
     n_refine: int = 3
     refine_iter: int = 25
+    refine_ik_iter: int = 20
 
 
 @dataclass
@@ -299,22 +337,12 @@ class PenaltyModel:
                        np.ascontiguousarray(local, dtype=float))
 
     def _run(self, assembly, bound: float):
-        chain, (idx, local) = self.compiled(assembly)
-        pr, st = self.problem, self.settings
-        n = chain.n
-        Kp = pr.targets.shape[0]
-        terms = np.empty((Kp, 4))
-        raw = np.empty((Kp, 4))
-        q = np.empty((Kp, n))
-        total, complete = K.conf_penalty(
-            chain.params(), np.ascontiguousarray(chain.locked), np.ascontiguousarray(chain.locked_q),
-            np.ascontiguousarray(chain.world_T_base), np.ascontiguousarray(chain.n_T_tool),
-            np.ascontiguousarray(chain.q_min), np.ascontiguousarray(chain.q_max), idx, local,
-            pr.targets, pr.boxes_T, pr.boxes_half, pr.radius, TOUCH_RTOL, pr.tol_pos,
-            pr.tol_rot, pr.char_length, pr.mi_min, pr.measure, self._unit_starts(n),
-            st.starts, st.close, st.max_iter, st.ik_tol, st.n_refine, st.refine_iter, bound, terms, raw, q)
+        chain, anchors = self.compiled(assembly)
+        total, complete, terms, raw, q = conf_penalty(chain, anchors, self.problem,
+                                                      self.settings, self._unit_starts(chain.n),
+                                                      bound)
         self.evaluations += 1
-        return float(total), bool(complete), terms, raw, q
+        return total, complete, terms, raw, q
 
     def _evaluate(self, assembly, bound: float) -> tuple[float, Breakdown | None]:
         """(P_conf or a lower bound >= ``bound``, its Breakdown or None if stopped early)."""

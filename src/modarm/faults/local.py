@@ -6,9 +6,12 @@ Jacobian of a k-ROD is the fault-free Jacobian with the columns of the k frozen 
 deleted, shape ``(m, n - k)``; so ``n >= m + k`` is needed. When a k-ROD Jacobian loses
 rank the posture is an *internal singularity*.
 
-As a margin we report the smallest singular value over all k-RODs: positive exactly when the
-posture is locally fault tolerant, and the distance (in the spectral norm) to the nearest
-internal singularity of the Jacobian.
+As a margin we report the smallest singular value over all k-RODs
+(:func:`modarm.kinematics.manipulability.sigma_min`): positive exactly when the posture is
+locally fault tolerant, and the distance (in the spectral norm) to the nearest internal
+singularity of the Jacobian. A prismatic joint's column is a velocity per length unit, so with
+prismatic joints the margin mixes units unless the Jacobian is scaled first
+(:func:`modarm.kinematics.task_jacobian` with a characteristic length).
 
 Everything here works on Jacobians ``J`` of shape ``(..., m, n)``, batched over postures.
 """
@@ -21,6 +24,7 @@ from itertools import combinations
 import numpy as np
 
 from modarm.errors import RequestError
+from modarm.kinematics.manipulability import sigma_min
 
 
 @dataclass(frozen=True)
@@ -108,7 +112,7 @@ def local_fault_tolerance(J, k: int = 1, tol: float = 1e-9) -> LocalFaultToleran
         raise RequestError(
             f"local {k}-fault tolerance needs n >= m + k; the Jacobian is {m} x {n}")
     J_rod, frozen = rod_jacobians(J, k)
-    sigma = np.linalg.svd(J_rod, compute_uv=False)[..., -1]  # (..., C)
+    sigma = sigma_min(J_rod)  # (..., C)
     idx = np.argmin(sigma, axis=-1)
     margin = np.take_along_axis(sigma, idx[..., None], -1)[..., 0]
     return LocalFaultTolerance(ok=margin > tol, margin=margin, worst=frozen[idx],

@@ -272,3 +272,87 @@ def critical_radii(lengths) -> np.ndarray:
     signs = 1 - 2 * ((np.arange(2 ** (n - 1))[:, None] >> np.arange(n - 1)) & 1)
     vals = np.abs(arr[0] + signs @ arr[1:]) if n > 1 else np.array([arr[0]])
     return np.unique(np.round(vals, 12))
+
+
+# ------------------------------------------------------------------------------------------
+# the exact ROD test at given frozen angles (numerical grids use it where it applies)
+
+
+def planar_rod_reaches(lengths, joints, angles, points) -> np.ndarray:
+    """Exact reachability of points by a planar ROD (no limits), from Eq. (*) of planar.py.
+
+    Frozen joints merge links rigidly; a frozen prefix (base joint frozen) is a fixed vector.
+
+    Parameters
+    ----------
+    lengths : array_like, shape (n,)
+    joints : sequence of int, frozen joints
+    angles : array_like, shape (k,) or (A, k)
+        Frozen module angles (radians).
+    points : array_like, shape (N, 2)
+
+    Returns
+    -------
+    ndarray of bool, shape (A, N) (or (N,) for one angle set)
+    """
+    lengths = np.asarray(lengths, float)
+    n = lengths.size
+    angles = np.asarray(angles, float)
+    single = angles.ndim == 1
+    angles = np.atleast_2d(angles)
+    pts = np.asarray(points, float)
+    frozen = {int(j): c for c, j in enumerate(joints)}
+    out = np.empty((angles.shape[0], pts.shape[0]), bool)
+    for a, ang in enumerate(angles):
+        # walk the chain: heading accumulates frozen angles; free joints start a new group
+        prefix = 0j
+        groups = []
+        heading = 0.0
+        cur = None
+        for i in range(n):
+            if i in frozen:
+                heading += ang[frozen[i]]
+            else:
+                if cur is not None:
+                    groups.append(abs(cur))
+                cur = 0j
+                heading = 0.0
+            vec = lengths[i] * np.exp(1j * heading)
+            if cur is None:
+                prefix += vec
+            else:
+                cur += vec
+        groups.append(abs(cur))
+        lo, hi = annulus(groups)
+        r = np.abs(pts[:, 0] + 1j * pts[:, 1] - prefix)
+        out[a] = (r >= lo - 1e-9) & (r <= hi + 1e-9)
+    return out[0] if single else out
+
+
+def planar_failing(lengths, order, points, inside, n_angles: int | None = None):
+    """A failing (joints, angles) pair for every outside point, by the exact ROD test.
+
+    Returns (joints (N, k) int, angles (N, k)), -1 / nan for inside points (or where no
+    sampled angle fails: the boundary between samples)."""
+    N = points.shape[0]
+    fj = np.full((N, order), -1, int)
+    fa = np.full((N, order), np.nan)
+    if order == 0:
+        return fj, fa
+    from modarm.faults.robots import planar_chain
+    from modarm.faults.rod import default_n_angles, fault_sets, frozen_angle_grid
+
+    todo = np.flatnonzero(~inside)
+    chain = planar_chain(lengths)
+    for joints in fault_sets(chain, order):
+        if todo.size == 0:
+            break
+        grid = frozen_angle_grid(chain, joints, n_angles or default_n_angles(order))
+        reach = planar_rod_reaches(lengths, joints, grid, points[todo])  # (A, T)
+        miss = ~reach
+        hit = miss.any(axis=0)
+        first = np.argmax(miss, axis=0)
+        fj[todo[hit]] = joints
+        fa[todo[hit]] = grid[first[hit]]
+        todo = todo[~hit]
+    return fj, fa

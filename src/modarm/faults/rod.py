@@ -78,10 +78,22 @@ def fault_sets(chain: DHChain, order: int) -> list[tuple[int, ...]]:
     return list(combinations(chain.free.tolist(), order))
 
 
+def default_n_angles(order: int) -> int:
+    """Frozen angle samples per joint: 72 (5 deg) for k = 1, 24 for k = 2, 12 beyond."""
+    return {0: 1, 1: 72, 2: 24}.get(order, 12)
+
+
 def joint_angle_range(chain: DHChain, joint: int, joint_limits: bool) -> tuple[float, float, bool]:
-    """``(lo, hi, periodic)`` of the angles a joint may freeze at: the whole circle without
-    limits (or when its range spans 2 pi), else ``[q_min, q_max]``."""
+    """``(lo, hi, periodic)`` of the values a joint may freeze at: for a revolute joint the
+    whole circle without limits (or when its range spans 2 pi), else ``[q_min, q_max]``; for a
+    prismatic joint always its stroke ``[q_min, q_max]`` (which must be finite: a frozen
+    prismatic joint is a failure too, sampled over its range)."""
     lo, hi = float(chain.q_min[joint]), float(chain.q_max[joint])
+    if chain.prismatic[joint]:
+        if not (np.isfinite(lo) and np.isfinite(hi)):
+            raise RequestError(f"prismatic joint {joint + 1} has no finite limits: its frozen "
+                               "values are sampled over its stroke (give q_min and q_max)")
+        return lo, hi, False
     if not joint_limits or not (np.isfinite(lo) and np.isfinite(hi)) or hi - lo >= 2 * np.pi:
         return -np.pi, np.pi, True
     return lo, hi, False
@@ -97,7 +109,8 @@ def frozen_angle_grid(chain: DHChain, joints, n_angles: int, joint_limits: bool 
     joints : sequence of int, length k
     n_angles : int
         Samples per joint: ``n_angles`` equally spaced on the circle ``[-pi, pi)`` without
-        limits, or ``n_angles`` from ``q_min`` to ``q_max`` inclusive with limits.
+        limits, or ``n_angles`` from ``q_min`` to ``q_max`` inclusive with limits (always for
+        a prismatic joint).
     joint_limits : bool
 
     Returns

@@ -127,7 +127,7 @@ def template_scale(name: str, points, *, numeric: bool = False, tol: float = 1e-
 
     ``numeric=False`` uses the analytic region (:func:`table3_scale`; Table 4's dextrous
     FTWS is the same region); ``numeric=True`` bisects with the numerical FTWS check
-    (:func:`modarm.faults.workspace.check_points`) on the scaled robot.
+    (:func:`modarm.faults.ftcheck.check_points`) on the scaled robot.
     """
     if name not in TEMPLATES:
         raise RequestError(f"unknown template {name!r}; expected one of {', '.join(TEMPLATES)}")
@@ -135,7 +135,7 @@ def template_scale(name: str, points, *, numeric: bool = False, tol: float = 1e-
     lam = table3_scale(points)
     if not numeric:
         return lam
-    from modarm.faults.workspace import check_points
+    from modarm.faults.ftcheck import check_points
 
     def inside(s):
         chain = template_5dof(scale=s)
@@ -204,13 +204,12 @@ def dextrous_monte_carlo(n_points: int = 6, n_orientations: int = 2, n_faults: i
                 ang = float(rng.uniform(-np.pi, np.pi) if angles is None else rng.choice(angles))
                 rod = chain.lock([j], [ang])
                 q0 = rng.uniform(-np.pi, np.pi, (n_starts, rod.dof))
-                _, ok, pe, re = ik_best(rod, T, q0, space="pose", limits=False,
-                                        max_iter=max_iter, return_errors=True)
+                res = ik_best(rod, T, q0, space="pose", limits=False, max_iter=max_iter)
                 trials += 1
-                if bool(ok):
+                if bool(res.success):
                     ok_count += 1
                 else:
-                    fails.append([*p, j, ang, float(np.hypot(pe, re))])
+                    fails.append([*p, j, ang, float(np.hypot(res.pos_err, res.rot_err))])
     return MonteCarloResult(trials, ok_count, np.asarray(fails).reshape(-1, 6))
 
 
@@ -237,7 +236,7 @@ def wrist_pitch_straight_residual(pose, a: float = 0.3, b: float = 0.2, grid: in
     arm = template_8dof(a, b)
     sub = arm.replace(d=arm.d[:3], a=arm.a[:3], alpha=arm.alpha[:3],
                       theta_offset=np.zeros(3), q_min=None, q_max=None, locked=None,
-                      locked_q=None)
+                      locked_q=None, prismatic=None)
     g = np.linspace(-np.pi, np.pi, int(grid), endpoint=False)
     Q = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
     F = fk_frames(sub, Q)[:, 3]

@@ -1,396 +1,52 @@
-"""The fault tolerant workspace (paper Secs. 3, 4.2, 4.5), numerically, for any chain.
+"""The fault tolerant workspace (paper Secs. 3, 4.2, 4.5): cross-sections and boundaries.
 
-A point (or pose) is in the k-th order FTWS when every k-ROD, for every frozen angle, still
-reaches it. :func:`check_points` decides this for given targets:
+:func:`ftws_grid` classifies a ``grid x grid`` sample of a plane cross-section with
+ft-check's machinery (:func:`modarm.faults.ftcheck.check_points`, which decides single
+targets), or with the planar closed form where one is exact (planar positional revolute
+chains without limits, :mod:`modarm.faults.planar`). "Not reachable" from a finite
+multi-start is the hard case near a boundary (a miss of 1e-3 is "outside" only at IK
+tolerance); the grid therefore reports a grid-resolution signed margin to the traced boundary
+for every sample. :func:`critical_values` samples the images of singular postures (Sec. 4.2,
+Fig. 8), :func:`ray_boundary` bisects the boundary along rays (Sec. 4.5).
 
-* for each k-subset J of the free joints, the frozen angles are swept over a dense grid
-  (:func:`modarm.faults.rod.frozen_angle_grid`, 5 degree steps for k = 1 by default) in an
-  order where neighbours are consecutive;
-* at each angle all still-undecided targets are solved together by the numba
-  Levenberg-Marquardt IK of :mod:`modarm.kinematics` (both cores, one thread per target so
-  results do not depend on the thread count): first from the previous angle's solution
-  (continuation), then from ``n_starts`` random starts, then from ``4 n_starts`` more with a
-  larger iteration budget. Only if all fail is the target declared unreachable by that ROD,
-  and the (joints, angles) pair reported with the best residual (``miss``: how far the ROD
-  stays from the target, a margin outside);
-* "refined near failures": after the sweep, surviving targets are re-tested at the angles
-  halfway between each grid angle that made some target fail and its neighbours.
+Structure used: a chain whose first joint turns about the base z axis (revolute, no limit) has
+an FTWS symmetric about that axis (a free first joint spins every ROD's workspace, and a
+frozen one is intersected over all its angles), so an x-z cross-section with x >= 0
+determines it (``FTWSGrid.axisymmetric``).
 
-"Not reachable" from a finite multi-start is the hard case near a boundary (a miss of
-1e-3 is "outside" only at IK tolerance); :func:`ftws_grid` therefore reports a grid-resolution
-signed margin to the traced boundary for every sample, and uses the closed form where one is
-exact (planar positional chains without limits, :mod:`modarm.faults.planar`).
-
-Structure used: a chain whose first joint turns about the base z axis (no limit) has an
-FTWS symmetric about that axis (a free first joint spins every ROD's workspace, and a frozen
-one is intersected over all its angles), so an x-z cross-section with x >= 0 determines it
-(``FTWSGrid.axisymmetric``).
+The names of :mod:`modarm.faults.ftcheck` (``check_points``, ``FaultCheck``,
+``targets_4x4``, ...) and the planar ROD test of :mod:`modarm.faults.planar`
+(``planar_rod_reaches``, ``planar_failing``) are importable from here too.
 """
 
 from __future__ import annotations
 
-import contextlib
-from concurrent.futures import Executor
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from modarm.errors import RequestError
 from modarm.faults import planar as P
-from modarm.faults.robots import is_planar, planar_chain, robot_space_default
-from modarm.faults.rod import check_order, fault_sets, frozen_angle_grid
+from modarm.faults.ftcheck import (  # noqa: F401 (this module's interface since the split)
+    SPACES,
+    FaultCheck,
+    _reach,
+    _Solver,
+    check_points,
+    default_n_angles,
+    is_axisymmetric,
+    targets_4x4,
+)
+from modarm.faults.planar import planar_failing, planar_rod_reaches  # noqa: F401
+from modarm.faults.robots import is_planar, robot_space_default
+from modarm.faults.rod import check_order
 from modarm.geometry.rotations import rot_xyz
-from modarm.kinematics import _kernels as K
 from modarm.kinematics.dh import DHChain
-from modarm.kinematics.fk import chain_arrays
 from modarm.kinematics.ik import random_q
 from modarm.kinematics.jacobian import space_rows
-from modarm.scale.executor import executor_slots, get_executor, map_ordered
+from modarm.kinematics.manipulability import sigma_min
 
-SPACES = ("position", "pose", "planar-position", "planar-pose")
 PLANES = {"xz": (0, 2, 1), "xy": (0, 1, 2), "yz": (1, 2, 0)}
-
-
-@dataclass(frozen=True)
-class FaultCheck:
-    """Per-target outcome of :func:`check_points`.
-
-    Attributes
-    ----------
-    fault_tolerant : ndarray of bool, shape (P,)
-    failing_joints : ndarray of int, shape (P, k)
-        The first joint set found whose ROD misses the target (-1 where tolerant).
-    failing_angles : ndarray, shape (P, k)
-        Its frozen angles, radians (nan where tolerant).
-    miss : ndarray, shape (P,)
-        Best residual ``sqrt(pos_err^2 + rot_err^2)`` of that ROD (nan where tolerant).
-    settings : dict
-        order, space, n_angles, n_starts, joint_limits, max_iter, seed.
-    """
-
-    fault_tolerant: np.ndarray
-    failing_joints: np.ndarray
-    failing_angles: np.ndarray
-    miss: np.ndarray
-    settings: dict = field(default_factory=dict)
-
-
-def targets_4x4(targets, space: str) -> np.ndarray:
-    """Targets as world poses, shape (P, 4, 4).
-
-    ``position``: (P, 3); ``planar-position``: (P, 2) or (P, 3); ``pose``: (P, 4, 4);
-    ``planar-pose``: (P, 4, 4) or (P, 3) rows ``(x, y, heading_rad)``.
-    """
-    t = np.asarray(targets, dtype=float)
-    if space not in SPACES:
-        raise RequestError(f"unknown space {space!r}; expected one of {', '.join(SPACES)}")
-    if space in ("pose", "planar-pose") and t.ndim == 3 and t.shape[1:] == (4, 4):
-        return np.ascontiguousarray(t)
-    if t.ndim != 2:
-        raise RequestError(f"targets for space {space!r}: expected shape (P, 3), got {t.shape}")
-    T = np.zeros((t.shape[0], 4, 4))
-    T[:] = np.eye(4)
-    if space == "planar-pose":
-        if t.shape[1] != 3:
-            raise RequestError(f"planar-pose targets: expected rows (x, y, heading), got {t.shape}")
-        c, s = np.cos(t[:, 2]), np.sin(t[:, 2])
-        T[:, 0, 0], T[:, 0, 1], T[:, 1, 0], T[:, 1, 1] = c, -s, s, c
-        T[:, :2, 3] = t[:, :2]
-        return T
-    if space == "pose" or t.shape[1] not in ((2, 3) if space == "planar-position" else (3,)):
-        raise RequestError(f"targets for space {space!r}: expected shape (P, 3), got {t.shape}")
-    T[:, : t.shape[1], 3] = t
-    return T
-
-
-class _Solver:
-    """Batched multi-stage IK of one ROD, straight on the numba kernels (no per-call checks)."""
-
-    def __init__(self, rows, max_iter, tol_pos, tol_rot, parallel, limits):
-        self.limits = limits
-        self.rows = rows
-        self.max_iter = max_iter
-        self.tol_pos = tol_pos
-        self.tol_rot = tol_rot
-        self.parallel = parallel
-
-    def solve(self, rod: DHChain, Tt, q0, max_iter):
-        Tn, S, dof = q0.shape
-        q_out = np.empty((Tn, S, dof))
-        ok = np.empty((Tn, S), dtype=np.bool_)
-        pe = np.empty((Tn, S))
-        re = np.empty((Tn, S))
-        it = np.empty((Tn, S), dtype=np.int64)
-        params, locked, locked_q, base, tool = chain_arrays(rod)
-        lo = np.full(dof, -np.inf)
-        hi = np.full(dof, np.inf)
-        if self.limits:
-            lo = np.ascontiguousarray(rod.free_q_min, dtype=float)
-            hi = np.ascontiguousarray(rod.free_q_max, dtype=float)
-        # numba's thread pool costs milliseconds per call on a busy machine: worth it only
-        # for large batches (the kernels give identical results either way)
-        kern = K.ik_solve_flat_parallel if (self.parallel and Tn * S >= 512) else K.ik_solve_flat
-        kern(params, locked, locked_q, base, tool, lo, hi, np.ascontiguousarray(Tt),
-                  np.ascontiguousarray(q0), self.rows, int(max_iter), self.tol_pos,
-                  self.tol_rot, True, q_out, ok, pe, re, it)
-        score = np.where(ok, -1.0, pe * pe + re * re)
-        best = np.argmin(score, axis=1)
-        idx = np.arange(Tn)
-        return q_out[idx, best], ok[idx, best], np.sqrt(np.maximum(score[idx, best], 0.0))
-
-
-def _reach(solver, rod, Tt, warm, starts_a, starts_b, max_iter):
-    """Reachability of targets Tt (T, 4, 4) by ``rod``: continuation from ``warm`` (T, dof) or
-    None, then random starts. Returns (q (T, dof), ok (T,), miss (T,))."""
-    T = Tt.shape[0]
-    dof = rod.dof
-    q = np.zeros((T, dof))
-    ok = np.zeros(T, bool)
-    miss = np.full(T, np.inf)
-    todo = np.arange(T)
-    if warm is not None:
-        q1, ok1, m1 = solver.solve(rod, Tt, warm[:, None, :], max_iter)
-        q[:], ok[:], miss[:] = q1, ok1, m1
-        todo = np.flatnonzero(~ok1)
-    for starts, iters in ((starts_a, max_iter), (starts_b, 3 * max_iter)):
-        if todo.size == 0:
-            break
-        q0 = np.broadcast_to(starts, (todo.size,) + starts.shape)
-        q2, ok2, m2 = solver.solve(rod, Tt[todo], q0, iters)
-        better = ok2 | (m2 < miss[todo])
-        q[todo[better]] = q2[better]
-        miss[todo[better]] = m2[better]
-        ok[todo[ok2]] = True
-        todo = todo[~ok2]
-    return q, ok, miss
-
-
-def default_n_angles(order: int) -> int:
-    """Frozen angle samples per joint: 72 (5 deg) for k = 1, 24 for k = 2, 12 beyond."""
-    return {0: 1, 1: 72, 2: 24}.get(order, 12)
-
-
-def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None = None,
-                 joint_limits: bool = False, n_angles: int | None = None, n_starts: int = 8,
-                 max_iter: int = 60, tol_pos: float = 1e-6, tol_rot: float = 1e-5,
-                 refine: bool = True, workers: int | None = 1, parallel: bool = False,
-                 continuation: bool = True, symmetry: bool = True,
-                 rng: np.random.Generator | int | None = 0,
-                 executor: Executor | None = None) -> FaultCheck:
-    """Decide k-th order general-purpose fault tolerance of targets, numerically.
-
-    Parameters
-    ----------
-    chain : DHChain
-    targets : array_like
-        Shape (P, 3) positions, (P, 4, 4) poses, or (P, 3) ``(x, y, heading)`` for
-        "planar-pose" (see :func:`targets_4x4`).
-    order : int
-        k, ``0 <= k < chain.dof``.
-    space : str, optional
-        "position", "pose", "planar-position" or "planar-pose"; default
-        :func:`modarm.faults.robots.robot_space_default`.
-    joint_limits : bool
-        Respect joint limits in the RODs and freeze only within the limits (off: the
-        paper's theory).
-    n_angles : int, optional
-        Frozen angle samples per joint (default :func:`default_n_angles`).
-    n_starts : int
-        Random IK starts per target in the second stage (``4 n_starts`` in the third).
-    max_iter : int
-        LM iterations per start (3x in the last stage).
-    tol_pos, tol_rot : float
-        IK success tolerances.
-    refine : bool
-        Re-test survivors halfway around every grid angle that made any target fail.
-    workers : int or None
-        Processes, each taking a block of targets (None: one per available core when there
-        are enough targets). The result does not depend on it: every target's computation
-        uses only its own continuation and the same shared random starts, and the refined
-        angles are gathered from all blocks before the refinement pass.
-    parallel : bool
-        Use numba's threads inside the IK kernel for large batches (same results).
-    continuation : bool
-        Start each angle's IK from the previous angle's solution (off: random starts only;
-        the benchmark's baseline).
-    symmetry : bool
-        For positions and a chain whose first joint turns about the base z axis without
-        limit (:func:`is_axisymmetric`), rotate each target about that axis into the
-        half-plane ``y = 0, x >= 0`` and solve each distinct ``(r, z)`` once: with joint 1
-        free a ROD reaches ``p`` iff it reaches the rotated point, and with joint 1 frozen at
-        ``phi`` iff the ROD frozen at ``phi - psi`` does, so reported joint-1 angles are
-        shifted back by the rotation ``psi``.
-    rng : Generator, int or None
-        Seed of the random starts (same seed, same result).
-    executor : concurrent.futures.Executor or None
-        Run the target blocks on this executor (:mod:`modarm.scale.executor`; 4 blocks per
-        slot, for balance) instead of ``workers`` local processes. Same result.
-
-    Returns
-    -------
-    FaultCheck
-    """
-    space = space or robot_space_default(chain)
-    k = check_order(chain, order)
-    Tt = targets_4x4(targets, space)
-    rng = np.random.default_rng(rng)
-    n_angles = int(n_angles or default_n_angles(k))
-    if n_angles < 1 or n_starts < 1:
-        raise RequestError(f"need n_angles >= 1 and n_starts >= 1, got {n_angles}, {n_starts}")
-    if symmetry and space == "position" and is_axisymmetric(chain, joint_limits) \
-            and not chain.locked[0]:
-        return _check_symmetric(chain, Tt, k, space=space, joint_limits=joint_limits,
-                                n_angles=n_angles, n_starts=n_starts, max_iter=max_iter,
-                                tol_pos=tol_pos, tol_rot=tol_rot, refine=refine,
-                                workers=workers, parallel=parallel,
-                                continuation=continuation, rng=rng, executor=executor)
-    base = chain if joint_limits else chain.without_limits()
-    plan = []
-    for joints in fault_sets(base, k):
-        template = base.lock(list(joints), np.zeros(k)) if k else base
-        plan.append((tuple(int(j) for j in joints),
-                     frozen_angle_grid(base, joints, n_angles, joint_limits),
-                     random_q(template, (n_starts,), rng),
-                     random_q(template, (4 * n_starts,), rng)))
-    cfg = (space, max_iter, tol_pos, tol_rot, parallel, joint_limits, continuation)
-    Pn = Tt.shape[0]
-    n_blocks = workers if executor is None else 4 * executor_slots(executor)
-    groups = _groups(Pn, n_blocks)
-    # the caller's executor (any object with submit), else this process (one block) or
-    # one local pool for both phases
-    with (contextlib.nullcontext(executor) if executor is not None
-          else get_executor(None, len(groups))) as ex:
-        jobs = [(base, Tt[g], k, plan, cfg) for g in groups]
-        parts = map_ordered(_sweep_block, jobs, ex)
-        ft = np.empty(Pn, bool)
-        fj = np.empty((Pn, k), dtype=int)
-        fa = np.empty((Pn, k))
-        miss = np.empty(Pn)
-        for g, p in zip(groups, parts):
-            ft[g], fj[g], fa[g], miss[g] = p[:4]
-        if refine and k:
-            step = 2 * np.pi / n_angles
-            extra_plan = []
-            for s_, (joints, grid, sa, sb) in enumerate(plan):
-                bad = sorted(set().union(*[p[4][s_] for p in parts]))
-                if not bad:
-                    continue
-                extra = np.unique(np.concatenate([grid[bad] + h * step / 2 for h in (-1.0, 1.0)]),
-                                  axis=0)
-                if joint_limits:
-                    keep = np.all((extra >= base.q_min[list(joints)])
-                                  & (extra <= base.q_max[list(joints)]), axis=1)
-                    extra = extra[keep]
-                extra_plan.append((joints, extra, sa, sb))
-            alive = np.flatnonzero(ft)
-            if extra_plan and alive.size:
-                groups = [alive[g] for g in _groups(alive.size, n_blocks)]
-                jobs = [(base, Tt[g], k, extra_plan, cfg) for g in groups]
-                parts = map_ordered(_refine_block, jobs, ex)
-                for g, p in zip(groups, parts):
-                    ft[g], fj[g], fa[g], miss[g] = p[:4]
-    settings = {"order": k, "space": space, "n_angles": n_angles, "n_starts": n_starts,
-                "max_iter": max_iter, "joint_limits": bool(joint_limits), "refine": refine,
-                "tol_pos": tol_pos, "tol_rot": tol_rot}
-    return FaultCheck(ft, fj, fa, miss, settings)
-
-
-def _check_symmetric(chain, Tt, k, **kw) -> FaultCheck:
-    """:func:`check_points` on targets rotated into the x-z half-plane (see ``symmetry``)."""
-    p = Tt[:, :3, 3]
-    psi = np.arctan2(p[:, 1], p[:, 0])
-    r = np.hypot(p[:, 0], p[:, 1])
-    key = np.round(np.stack([r, p[:, 2]], -1), 12)
-    uniq, inv = np.unique(key, axis=0, return_inverse=True)
-    inv = np.asarray(inv).reshape(-1)
-    U = np.stack([uniq[:, 0], np.zeros(uniq.shape[0]), uniq[:, 1]], -1)
-    res = check_points(chain, U, k, symmetry=False, **kw)
-    fj = res.failing_joints[inv]
-    fa = res.failing_angles[inv].copy()
-    first = chain.free[0]
-    shift = np.where(fj == first, psi[:, None], 0.0)
-    fa = np.where(np.isnan(fa), fa, (fa + shift + np.pi) % (2 * np.pi) - np.pi)
-    settings = {**res.settings, "symmetry": "about the first joint axis",
-                "distinct_targets": int(uniq.shape[0])}
-    return FaultCheck(res.fault_tolerant[inv], fj, fa, res.miss[inv], settings)
-
-
-def _groups(n: int, workers: int | None) -> list[np.ndarray]:
-    """Target index groups, one per block: block ``i`` of ``b`` takes targets ``i, i + b, ...``.
-
-    ``b`` is ``workers`` (None: one per usable core, if n >= 2000). Interleaved rather than
-    contiguous, so that every block samples the whole target set alike: the cost of a
-    target varies a lot over a grid (outside the workspace every start runs to its
-    iteration limit), and contiguous blocks of a grid left one worker idle while another
-    finished the expensive rows. No target's result depends on its block.
-    """
-    if workers is None:
-        try:
-            import os
-            cores = len(os.sched_getaffinity(0))
-        except (AttributeError, OSError):  # pragma: no cover
-            cores = 1
-        workers = cores if n >= 2000 else 1
-    w = max(1, min(int(workers), max(n, 1)))
-    return [np.arange(i, n, w) for i in range(w)]
-
-
-def _block_start(job):
-    """A block job's solver and its empty answers: all fault tolerant, nothing failing yet."""
-    base, Tt, k, plan, (space, max_iter, tol_pos, tol_rot, parallel, limits, cont) = job
-    solver = _Solver(space_rows(space), max_iter, tol_pos, tol_rot, parallel, limits)
-    Pn = Tt.shape[0]
-    answers = (np.ones(Pn, bool), np.full((Pn, k), -1, dtype=int), np.full((Pn, k), np.nan),
-               np.full(Pn, np.nan))
-    return base, Tt, k, plan, solver, max_iter, cont, answers
-
-
-def _sweep_block(job):
-    """Phase 1 for a block of targets: every joint set, every grid angle, in order."""
-    base, Tt, k, plan, solver, max_iter, cont, (ft, fj, fa, miss) = _block_start(job)
-    bad_sets = []
-    for joints, grid, starts_a, starts_b in plan:
-        alive = np.flatnonzero(ft)
-        warm = None
-        bad = set()
-        for g, angles in enumerate(grid):
-            if alive.size == 0:
-                break
-            rod = base.lock(list(joints), angles) if k else base
-            q, ok, m = _reach(solver, rod, Tt[alive], warm, starts_a, starts_b, max_iter)
-            if np.any(~ok):
-                idx = alive[~ok]
-                ft[idx] = False
-                fj[idx] = joints
-                fa[idx] = angles
-                miss[idx] = m[~ok]
-                bad.add(g)
-            alive = alive[ok]
-            warm = q[ok] if (rod.dof and cont) else None
-        bad_sets.append(bad)
-    return ft, fj, fa, miss, bad_sets
-
-
-def _refine_block(job):
-    """Phase 2 for a block of surviving targets: the extra angles of each joint set."""
-    base, Tt, _k, plan, solver, max_iter, _cont, (ft, fj, fa, miss) = _block_start(job)
-    for joints, extra, starts_a, starts_b in plan:
-        for angles in extra:
-            alive = np.flatnonzero(ft)
-            if alive.size == 0:
-                break
-            rod = base.lock(list(joints), angles)
-            _, ok, m = _reach(solver, rod, Tt[alive], None, starts_a, starts_b, max_iter)
-            idx = alive[~ok]
-            ft[idx] = False
-            fj[idx] = joints
-            fa[idx] = angles
-            miss[idx] = m[~ok]
-    return ft, fj, fa, miss
-
-
-# ------------------------------------------------------------------------------------------
-# grids over a plane cross-section
 
 
 @dataclass(frozen=True)
@@ -439,25 +95,22 @@ class FTWSGrid:
     settings: dict = field(default_factory=dict)
 
 
-def is_axisymmetric(chain: DHChain, joint_limits: bool = False) -> bool:
-    """FTWS symmetric about the base z axis: the base is the identity and the first joint is
-    free and unlimited (or limits are ignored)."""
-    if chain.locked[0]:
-        return False
-    lim = np.isfinite(chain.q_min[0]) and np.isfinite(chain.q_max[0]) and \
-        chain.q_max[0] - chain.q_min[0] < 2 * np.pi
-    return bool(np.allclose(chain.world_T_base, np.eye(4)) and not (joint_limits and lim))
-
-
 def reach_bound(chain: DHChain) -> float:
-    """An upper bound of the distance from the base origin to the tool point."""
-    return float(np.sum(np.hypot(chain.a, chain.d)) + np.linalg.norm(chain.n_T_tool[:3, 3]))
+    """An upper bound of the distance from the base origin to the tool point (a prismatic
+    joint counted at the end of its stroke farther from zero; ``inf`` without one)."""
+    d = np.asarray(chain.d, dtype=float)
+    pr = chain.prismatic
+    if pr.any():
+        with np.errstate(invalid="ignore"):
+            ext = np.maximum(np.abs(chain.d + chain.q_min), np.abs(chain.d + chain.q_max))
+        d = np.where(pr, ext, d)
+    return float(np.sum(np.hypot(chain.a, d)) + np.linalg.norm(chain.n_T_tool[:3, 3]))
 
 
 def planar_lengths(chain: DHChain) -> np.ndarray | None:
-    """Effective link lengths when a planar closed form applies (planar, no locked joints),
-    the tool offset folded into the last link; else None."""
-    if not is_planar(chain) or chain.locked.any():
+    """Effective link lengths when a planar closed form applies (planar, revolute, no locked
+    joints), the tool offset folded into the last link; else None."""
+    if not is_planar(chain) or chain.locked.any() or chain.has_prismatic:
         return None
     lengths = np.array(chain.a, dtype=float)
     t = chain.n_T_tool[:2, 3]
@@ -545,6 +198,9 @@ def ftws_grid(chain: DHChain, order: int = 1, *, plane: str = "xz", grid: int = 
     axisym = is_axisymmetric(chain, joint_limits) and not space.startswith("planar")
     R = reach_bound(chain) * 1.05
     if bounds is None:
+        if not np.isfinite(R):
+            raise RequestError("ftws grid: the chain's reach is unbounded (a prismatic joint "
+                               "without finite limits); give the bounds")
         bounds = ((0.0 if (axisym and plane == "xz") else -R, R), (-R, R))
     (u0, u1), (v0, v1) = bounds
     u = np.linspace(u0, u1, int(grid))
@@ -625,83 +281,6 @@ def _grid_targets(flat, space, n_orientations, rng):
     return T.reshape(N * O, 4, 4), O
 
 
-def planar_rod_reaches(lengths, joints, angles, points) -> np.ndarray:
-    """Exact reachability of points by a planar ROD (no limits), from Eq. (*) of planar.py.
-
-    Frozen joints merge links rigidly; a frozen prefix (base joint frozen) is a fixed vector.
-
-    Parameters
-    ----------
-    lengths : array_like, shape (n,)
-    joints : sequence of int, frozen joints
-    angles : array_like, shape (k,) or (A, k)
-        Frozen module angles (radians).
-    points : array_like, shape (N, 2)
-
-    Returns
-    -------
-    ndarray of bool, shape (A, N) (or (N,) for one angle set)
-    """
-    lengths = np.asarray(lengths, float)
-    n = lengths.size
-    angles = np.asarray(angles, float)
-    single = angles.ndim == 1
-    angles = np.atleast_2d(angles)
-    pts = np.asarray(points, float)
-    frozen = {int(j): c for c, j in enumerate(joints)}
-    out = np.empty((angles.shape[0], pts.shape[0]), bool)
-    for a, ang in enumerate(angles):
-        # walk the chain: heading accumulates frozen angles; free joints start a new group
-        prefix = 0j
-        groups = []
-        heading = 0.0
-        cur = None
-        for i in range(n):
-            if i in frozen:
-                heading += ang[frozen[i]]
-            else:
-                if cur is not None:
-                    groups.append(abs(cur))
-                cur = 0j
-                heading = 0.0
-            vec = lengths[i] * np.exp(1j * heading)
-            if cur is None:
-                prefix += vec
-            else:
-                cur += vec
-        groups.append(abs(cur))
-        lo, hi = P.annulus(groups)
-        r = np.abs(pts[:, 0] + 1j * pts[:, 1] - prefix)
-        out[a] = (r >= lo - 1e-9) & (r <= hi + 1e-9)
-    return out[0] if single else out
-
-
-def planar_failing(lengths, order, points, inside, n_angles: int | None = None):
-    """A failing (joints, angles) pair for every outside point, by the exact ROD test.
-
-    Returns (joints (N, k) int, angles (N, k)), -1 / nan for inside points (or where no
-    sampled angle fails: the boundary between samples)."""
-    N = points.shape[0]
-    fj = np.full((N, order), -1, int)
-    fa = np.full((N, order), np.nan)
-    if order == 0:
-        return fj, fa
-    todo = np.flatnonzero(~inside)
-    chain = planar_chain(lengths)
-    for joints in fault_sets(chain, order):
-        if todo.size == 0:
-            break
-        grid = frozen_angle_grid(chain, joints, n_angles or default_n_angles(order))
-        reach = planar_rod_reaches(lengths, joints, grid, points[todo])  # (A, T)
-        miss = ~reach
-        hit = miss.any(axis=0)
-        first = np.argmax(miss, axis=0)
-        fj[todo[hit]] = joints
-        fa[todo[hit]] = grid[first[hit]]
-        todo = todo[~hit]
-    return fj, fa
-
-
 # ------------------------------------------------------------------------------------------
 # critical values (Sec. 4.2, Fig. 8): images of postures where the full Jacobian is singular
 
@@ -710,8 +289,7 @@ def _sigma_min(chain, q, rows):
     from modarm.kinematics.jacobian import fk_jacobian
 
     T, J = fk_jacobian(chain, q)
-    s = np.linalg.svd(J[..., rows, :], compute_uv=False)[..., -1]
-    return T, s
+    return T, sigma_min(J[..., rows, :])
 
 
 def critical_values(chain: DHChain, space: str | None = None, *, plane: str = "xz",

@@ -1,71 +1,87 @@
-"""numba kernels for forward kinematics, Jacobians, isotropy and Levenberg-Marquardt IK.
+"""numba kernels for forward kinematics, Jacobians and Levenberg-Marquardt IK.
 
 These are the hot loops behind :mod:`modarm.kinematics`; the public functions there reshape
-and validate, these do not. Every kernel works on a *flat* batch and takes the chain as plain
-arrays, so other numba code (the design penalty, workspace sampling) can call them directly:
+and validate, these do not. Every kernel takes the chain as one
+:class:`~modarm.kinematics.model.ChainModel` (``model``; its fields and the rules that keep
+one numba type per model are documented in :mod:`modarm.kinematics.model`) and works on a
+*flat* batch, so that other numba code (the design penalty, the fault tolerance term, the
+FTWS solver, trajectory tracking) calls them directly:
 
-``params``   (n, 4)  float64   ``[d, a, alpha, theta_offset]`` per joint (``DHChain.params()``)
-``locked``   (n,)    bool      joints frozen at ``locked_q``
-``locked_q`` (n,)    float64   frozen angles (ignored where not locked)
-``base``     (4, 4)  float64   ``world_T_base``
-``tool``     (4, 4)  float64   ``n_T_tool``
-``q``        (N, dof) float64  free joint angles, one posture per row
+``model``   ChainModel       the chain (params, cos/sin of twists, prismatic, locks, base,
+                             tool, free joints and their limits)
+``q``       (N, dof) float64 free joint values (radians / length units), one posture per row
 
-Convention (DESIGN.md): ``A_i = Rz(q_i + theta_offset_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``; joint
-``i`` (0-based) rotates about z of frame ``i``; the Jacobian is geometric, at the tool point,
-world axes, rows ``[v; w]``, free joints only. The plain NumPy oracle is
-:mod:`modarm.kinematics.reference`; the tests compare the two.
+Convention (DESIGN.md): ``A_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)`` with
+``theta_i = q_i + theta_offset_i`` (revolute) or ``theta_i = theta_offset_i``, ``d_i + q_i``
+(prismatic); joint ``i`` (0-based) turns about, or slides along, z of frame ``i``; the
+Jacobian is geometric, at the tool point, world axes, rows ``[v; w]``, free joints only: column
+``[z x (p - o); z]`` for a revolute joint, ``[z; 0]`` for a prismatic one. The plain NumPy
+oracle is :mod:`modarm.kinematics.reference`; the tests compare the two.
 
 The IK entry point for hot loops is :func:`ik_solve_flat` (one thread) or
 :func:`ik_solve_flat_parallel` (``prange`` over targets or (target, start) pairs); both write
-into preallocated output arrays, and :func:`ik_solve_one` solves a single start from numba code.
+into preallocated output arrays, and :func:`ik_solve_one` solves a single start from numba code
+with a caller's :class:`IKWork` scratch (:func:`ik_work`).
+Joint limits (``model.lo``/``model.hi``) hold by projection: a revolute joint is shifted by
+multiples of 2 pi into its range when that lands inside (else put on the angularly nearest
+bound), a prismatic one is clipped.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
+
+from modarm.kinematics.manipulability import isotropy_flat, isotropy_one  # noqa: F401 (re-export)
+from modarm.kinematics.model import ChainModel, twist_trig
+
+#: IK stop reasons (``status`` of a start): converged; iteration limit; stalled at a minimum
+#: (a local one, or the closest approach to an unreachable target); the projected step
+#: vanished (pushing against a limit); the damping grew past its limit; not run (an earlier
+#: start of the same target succeeded, ``stop_first``)
+IK_CONVERGED, IK_MAX_ITER, IK_STALLED, IK_NO_STEP, IK_DAMPING, IK_NOT_RUN = 0, 1, 2, 3, 4, -1
 
 # ---------------------------------------------------------------------------------------
 # forward kinematics
 
 
-@njit(cache=True)
-def alpha_trig(params):
-    """cos and sin of the twists: (n, 4) -> (n,), (n,)."""
-    n = params.shape[0]
-    ca = np.empty(n)
-    sa = np.empty(n)
-    for i in range(n):
-        ca[i] = math.cos(params[i, 2])
-        sa[i] = math.sin(params[i, 2])
-    return ca, sa
+alpha_trig = twist_trig  # the former name
 
 
 @njit(cache=True)
-def frames_into(params, ca, sa, locked, locked_q, base, q, F):
+def frames_into(model, q, F):
     """World poses of frames 0..n of one posture into ``F`` (n + 1, 4, 4).
 
-    ``q`` (dof,) are the free joint angles; ``ca``/``sa`` the cos/sin of the twists.
+    ``q`` (dof,) are the free joint values.
     """
+    params = model.params
+    ca = model.ca
+    sa = model.sa
+    base = model.base
     n = params.shape[0]
     for r in range(4):
         for c in range(4):
             F[0, r, c] = base[r, c]
     k = 0
     for i in range(n):
-        if locked[i]:
-            th = locked_q[i] + params[i, 3]
+        if model.locked[i]:
+            v = model.locked_q[i]
         else:
-            th = q[k] + params[i, 3]
+            v = q[k]
             k += 1
+        if model.prismatic[i]:
+            th = params[i, 3]
+            d = params[i, 0] + v
+        else:
+            th = v + params[i, 3]
+            d = params[i, 0]
         ct = math.cos(th)
         st = math.sin(th)
         c_a = ca[i]
         s_a = sa[i]
-        d = params[i, 0]
         a = params[i, 1]
         # T_{i+1} = T_i Rz(th) Tz(d) Tx(a) Rx(alpha), column by column
         for r in range(3):
@@ -100,8 +116,9 @@ def tool_into(Fn, tool, T):
 
 
 @njit(cache=True)
-def jacobian_into(F, locked, T, J):
+def jacobian_into(F, model, T, J):
     """Geometric Jacobian (6, dof) at the tool point ``T[:3, 3]`` from frames ``F``."""
+    locked = model.locked
     n = locked.shape[0]
     px = T[0, 3]
     py = T[1, 3]
@@ -113,85 +130,128 @@ def jacobian_into(F, locked, T, J):
         zx = F[i, 0, 2]
         zy = F[i, 1, 2]
         zz = F[i, 2, 2]
-        rx = px - F[i, 0, 3]
-        ry = py - F[i, 1, 3]
-        rz = pz - F[i, 2, 3]
-        J[0, j] = zy * rz - zz * ry
-        J[1, j] = zz * rx - zx * rz
-        J[2, j] = zx * ry - zy * rx
-        J[3, j] = zx
-        J[4, j] = zy
-        J[5, j] = zz
+        if model.prismatic[i]:
+            J[0, j] = zx
+            J[1, j] = zy
+            J[2, j] = zz
+            J[3, j] = 0.0
+            J[4, j] = 0.0
+            J[5, j] = 0.0
+        else:
+            rx = px - F[i, 0, 3]
+            ry = py - F[i, 1, 3]
+            rz = pz - F[i, 2, 3]
+            J[0, j] = zy * rz - zz * ry
+            J[1, j] = zz * rx - zx * rz
+            J[2, j] = zx * ry - zy * rx
+            J[3, j] = zx
+            J[4, j] = zy
+            J[5, j] = zz
         j += 1
 
 
 @njit(cache=True)
-def fk_frames_flat(params, locked, locked_q, base, q):
+def posture_into(model, q, F, T, J):
+    """Frames ``F`` (n + 1, 4, 4), tool pose ``T`` (4, 4) and Jacobian ``J`` (6, dof) of one
+    posture ``q`` (dof,)."""
+    frames_into(model, q, F)
+    tool_into(F[F.shape[0] - 1], model.tool, T)
+    jacobian_into(F, model, T, J)
+
+
+@njit(cache=True)
+def fk_frames_flat(model, q):
     """All frames for a flat batch: q (N, dof) -> (N, n + 1, 4, 4)."""
     N = q.shape[0]
-    n = params.shape[0]
-    ca, sa = alpha_trig(params)
+    n = model.params.shape[0]
     out = np.empty((N, n + 1, 4, 4))
     for b in range(N):
-        frames_into(params, ca, sa, locked, locked_q, base, q[b], out[b])
+        frames_into(model, q[b], out[b])
     return out
 
 
 @njit(cache=True)
-def fk_flat(params, locked, locked_q, base, tool, q):
+def fk_flat(model, q):
     """Tool poses for a flat batch: q (N, dof) -> (N, 4, 4)."""
     N = q.shape[0]
-    n = params.shape[0]
-    ca, sa = alpha_trig(params)
+    n = model.params.shape[0]
     F = np.empty((n + 1, 4, 4))
     out = np.empty((N, 4, 4))
     for b in range(N):
-        frames_into(params, ca, sa, locked, locked_q, base, q[b], F)
-        tool_into(F[n], tool, out[b])
+        frames_into(model, q[b], F)
+        tool_into(F[n], model.tool, out[b])
     return out
 
 
 @njit(cache=True)
-def fk_jac_into(params, locked, locked_q, base, tool, q, T_out, J_out):
+def fk_jac_into(model, q, T_out, J_out):
     """Tool poses and Jacobians into preallocated ``T_out`` (N, 4, 4), ``J_out`` (N, 6, dof)."""
     N = q.shape[0]
-    n = params.shape[0]
-    ca, sa = alpha_trig(params)
+    n = model.params.shape[0]
     F = np.empty((n + 1, 4, 4))
     for b in range(N):
-        frames_into(params, ca, sa, locked, locked_q, base, q[b], F)
-        tool_into(F[n], tool, T_out[b])
-        jacobian_into(F, locked, T_out[b], J_out[b])
+        frames_into(model, q[b], F)
+        tool_into(F[n], model.tool, T_out[b])
+        jacobian_into(F, model, T_out[b], J_out[b])
 
 
 @njit(cache=True, parallel=True)
-def fk_jac_into_parallel(params, locked, locked_q, base, tool, q, T_out, J_out):
+def fk_jac_into_parallel(model, q, T_out, J_out):
     """:func:`fk_jac_into` on numba's threads (chunks of 256 postures); same results."""
     N = q.shape[0]
-    n = params.shape[0]
-    ca, sa = alpha_trig(params)
+    n = model.params.shape[0]
     chunk = 256
     for c in prange((N + chunk - 1) // chunk):
         F = np.empty((n + 1, 4, 4))
         for b in range(c * chunk, min(N, (c + 1) * chunk)):
-            frames_into(params, ca, sa, locked, locked_q, base, q[b], F)
-            tool_into(F[n], tool, T_out[b])
-            jacobian_into(F, locked, T_out[b], J_out[b])
+            frames_into(model, q[b], F)
+            tool_into(F[n], model.tool, T_out[b])
+            jacobian_into(F, model, T_out[b], J_out[b])
 
 
 @njit(cache=True)
-def fk_jac_flat(params, locked, locked_q, base, tool, q):
+def fk_jac_flat(model, q):
     """Tool poses (N, 4, 4) and Jacobians (N, 6, dof) for q (N, dof)."""
     N = q.shape[0]
     dof = q.shape[1]
     T = np.empty((N, 4, 4))
     J = np.empty((N, 6, dof))
-    fk_jac_into(params, locked, locked_q, base, tool, q, T, J)
+    fk_jac_into(model, q, T, J)
     return T, J
 
 
+@njit(cache=True)
+def with_locks(model, locked, locked_q):
+    """The model with joints ``locked`` (n,) bool frozen at ``locked_q`` (n,) (a k-ROD,
+    paper Sec. 3), built in numba. The two arrays are referenced, not copied, so a caller may
+    change the frozen values in place between kernel calls. Joints free in the result keep
+    their limits from ``model`` (where they must be free)."""
+    n = model.params.shape[0]
+    lo_all = np.full(n, -np.inf)
+    hi_all = np.full(n, np.inf)
+    for j in range(model.free.shape[0]):
+        lo_all[model.free[j]] = model.lo[j]
+        hi_all[model.free[j]] = model.hi[j]
+    dof = 0
+    for i in range(n):
+        if not locked[i]:
+            dof += 1
+    free = np.empty(dof, dtype=np.int64)
+    lo = np.empty(dof)
+    hi = np.empty(dof)
+    k = 0
+    for i in range(n):
+        if not locked[i]:
+            free[k] = i
+            lo[k] = lo_all[i]
+            hi[k] = hi_all[i]
+            k += 1
+    return ChainModel(model.params, model.ca, model.sa, model.prismatic, locked, locked_q,
+                      model.base, model.tool, free, lo, hi)
+
+
 # ---------------------------------------------------------------------------------------
-# isotropy
+# inverse kinematics
 
 
 @njit(cache=True)
@@ -221,63 +281,6 @@ def _chol_solve(A, b, m):
             s -= A[k, i] * b[k]
         b[i] = s / A[i, i]
     return True
-
-
-@njit(cache=True)
-def isotropy_one(J):
-    """Measure of isotropy of one J (m, n): ``det(J J^T)^(1/m) / (trace(J J^T) / m)``.
-
-    Uses a pivot-free Cholesky of ``J J^T``; 0 when ``J J^T`` is singular (to round-off)
-    and when m > n.
-    """
-    m = J.shape[0]
-    n = J.shape[1]
-    if n < m:
-        return 0.0
-    A = np.empty((m, m))
-    tr = 0.0
-    for i in range(m):
-        for j in range(i + 1):
-            s = 0.0
-            for k in range(n):
-                s += J[i, k] * J[j, k]
-            A[i, j] = s
-            A[j, i] = s
-        tr += A[i, i]
-    if not tr > 0.0:
-        return 0.0
-    # log det via Cholesky, scaled by the mean eigenvalue for range safety
-    mean = tr / m
-    logdet = 0.0
-    for j in range(m):
-        s = A[j, j]
-        for k in range(j):
-            s -= A[j, k] * A[j, k]
-        if not s > 1e-300:
-            return 0.0
-        ljj = math.sqrt(s)
-        A[j, j] = ljj
-        logdet += math.log(s / mean)
-        for i in range(j + 1, m):
-            s2 = A[i, j]
-            for k in range(j):
-                s2 -= A[i, k] * A[j, k]
-            A[i, j] = s2 / ljj
-    return math.exp(logdet / m)
-
-
-@njit(cache=True)
-def isotropy_flat(J):
-    """Measure of isotropy for a flat batch J (N, m, n) -> (N,)."""
-    N = J.shape[0]
-    out = np.empty(N)
-    for b in range(N):
-        out[b] = isotropy_one(J[b])
-    return out
-
-
-# ---------------------------------------------------------------------------------------
-# inverse kinematics
 
 
 @njit(cache=True)
@@ -377,6 +380,15 @@ def project_angle(x, lo, hi):
 
 
 @njit(cache=True)
+def project_joint(x, lo, hi, prismatic):
+    """Bring a joint value into ``[lo, hi]``: :func:`project_angle` for a revolute joint,
+    clipping for a prismatic one."""
+    if prismatic:
+        return min(max(x, lo), hi)
+    return project_angle(x, lo, hi)
+
+
+@njit(cache=True)
 def _errs(e, rows, m):
     pe = 0.0
     re = 0.0
@@ -440,48 +452,83 @@ def _lm_step(J, e, rows, m, dof, lam, w, A, y, g, dx):
     return True
 
 
+class IKWork(NamedTuple):
+    """Scratch space of :func:`ik_solve_one` for a chain of n joints, dof free (the ``Data``
+    beside the model): frames ``F`` (n + 1, 4, 4), tool pose ``T`` (4, 4), Jacobians ``J``,
+    ``Jn`` (6, dof), ``Rerr`` (3, 3), errors ``e``, ``en`` (6,), postures ``q``, ``qn``, step
+    ``dx``, gradient ``g``, column weights ``w`` (dof,), normal matrix ``A`` (6, 6), ``y`` (6,).
+    Every entry is written before it is read, so one work serves any number of solves."""
+
+    F: np.ndarray
+    T: np.ndarray
+    J: np.ndarray
+    Jn: np.ndarray
+    Rerr: np.ndarray
+    e: np.ndarray
+    en: np.ndarray
+    q: np.ndarray
+    qn: np.ndarray
+    dx: np.ndarray
+    g: np.ndarray
+    w: np.ndarray
+    A: np.ndarray
+    y: np.ndarray
+
+
 @njit(cache=True)
-def ik_solve_one(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, Tt, q_start,
-                 rows, max_iter, tol_pos, tol_rot, q_out):
+def ik_work(n, dof):
+    """An :class:`IKWork` for n joints of which dof are free."""
+    return IKWork(np.empty((n + 1, 4, 4)), np.empty((4, 4)), np.empty((6, dof)),
+                  np.empty((6, dof)), np.empty((3, 3)), np.empty(6), np.empty(6), np.empty(dof),
+                  np.empty(dof), np.empty(dof), np.empty(dof), np.empty(dof), np.empty((6, 6)),
+                  np.empty(6))
+
+
+@njit(cache=True)
+def ik_solve_one(model, Tt, q_start, rows, max_iter, tol_pos, tol_rot, q_out, ws):
     """Levenberg-Marquardt IK for one target ``Tt`` (4, 4) from one start (dof,).
 
     ``rows`` (m,) int64 are the task rows of ``[vx vy vz wx wy wz]`` to match (e.g.
     ``[0, 1, 2, 3, 4, 5]`` for a pose, ``[0, 1, 5]`` planar pose). Joint limits
-    ``q_min``/``q_max`` (dof,) are enforced by projection after every step
-    (:func:`project_angle`) with an active set (a joint on a bound that the step pushes
+    ``model.lo``/``model.hi`` are enforced by projection after every step
+    (:func:`project_joint`) with an active set (a joint on a bound that the step pushes
     outwards is held for that step). Damping follows Nielsen's gain-ratio rule (Madsen, Nielsen &
     Tingleff, *Methods for non-linear least squares problems*, 2004, Alg. 3.16) with
     ``lambda_0 = 1e-3 max diag(J^T J)``. Writes the final posture to ``q_out`` (dof,) and returns
-    ``(success, pos_err, rot_err, iterations)``; one iteration is one FK + Jacobian evaluation
-    after the start.
+    ``(success, pos_err, rot_err, iterations, status)``; one iteration is one FK + Jacobian
+    evaluation after the start; ``status`` is one of the ``IK_*`` stop reasons. ``ws`` is an
+    :class:`IKWork` for the model (:func:`ik_work`).
     """
-    n = params.shape[0]
+    n = model.params.shape[0]
+    q_min = model.lo
+    q_max = model.hi
+    free = model.free
+    prism = model.prismatic
     dof = q_start.shape[0]
     m = rows.shape[0]
     need_rot = False
     for r in range(m):
         if rows[r] >= 3:
             need_rot = True
-    F = np.empty((n + 1, 4, 4))
-    T = np.empty((4, 4))
-    J = np.empty((6, dof))
-    Jn = np.empty((6, dof))
-    Rerr = np.empty((3, 3))
-    e = np.empty(6)
-    en = np.empty(6)
-    q = np.empty(dof)
-    qn = np.empty(dof)
-    dx = np.empty(dof)
-    g = np.empty(dof)
-    msz = min(m, dof)
-    A = np.empty((msz, msz))
-    y = np.empty(msz)
-    w = np.empty(dof)
+    F = ws.F
+    T = ws.T
+    J = ws.J
+    Jn = ws.Jn
+    Rerr = ws.Rerr
+    e = ws.e
+    en = ws.en
+    q = ws.q
+    qn = ws.qn
+    dx = ws.dx
+    g = ws.g
+    A = ws.A
+    y = ws.y
+    w = ws.w
     for j in range(dof):
-        q[j] = project_angle(q_start[j], q_min[j], q_max[j])
-    frames_into(params, ca, sa, locked, locked_q, base, q, F)
-    tool_into(F[n], tool, T)
-    jacobian_into(F, locked, T, J)
+        q[j] = project_joint(q_start[j], q_min[j], q_max[j], prism[free[j]])
+    frames_into(model, q, F)
+    tool_into(F[n], model.tool, T)
+    jacobian_into(F, model, T, J)
     pose_error_into(Tt, T, need_rot, Rerr, e)
     pe, re = _errs(e, rows, m)
     cost = 0.5 * (pe * pe + re * re)
@@ -499,6 +546,7 @@ def ik_solve_one(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, Tt,
     next_check = stall_window
     cost_check = cost
     success = pe <= tol_pos and re <= tol_rot
+    status = IK_MAX_ITER
     while not success and it < max_iter:
         # active set: a joint sitting on a bound that the step would push further out is
         # held (its column dropped) and the step recomputed, so the others keep converging
@@ -511,7 +559,8 @@ def ik_solve_one(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, Tt,
             changed = False
             for j in range(dof):
                 if (w[j] == 1.0 and (q[j] == q_min[j] or q[j] == q_max[j])
-                        and project_angle(q[j] + dx[j], q_min[j], q_max[j]) == q[j]):
+                        and project_joint(q[j] + dx[j], q_min[j], q_max[j],
+                                          prism[free[j]]) == q[j]):
                     w[j] = 0.0
                     changed = True
             if not changed:
@@ -526,27 +575,25 @@ def ik_solve_one(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, Tt,
         qnorm = 0.0
         for j in range(dof):
             pred += dx[j] * (lam * dx[j] + g[j])
-            qn[j] = project_angle(q[j] + dx[j], q_min[j], q_max[j])
+            qn[j] = project_joint(q[j] + dx[j], q_min[j], q_max[j], prism[free[j]])
             step += (qn[j] - q[j]) ** 2
             qnorm += q[j] * q[j]
         pred *= 0.5
         if step <= 1e-30 * (qnorm + 1e-30):
+            status = IK_NO_STEP
             break  # stalled (e.g. pushing against a limit)
-        frames_into(params, ca, sa, locked, locked_q, base, qn, F)
-        tool_into(F[n], tool, T)
-        jacobian_into(F, locked, T, Jn)
+        frames_into(model, qn, F)
+        tool_into(F[n], model.tool, T)
+        jacobian_into(F, model, T, Jn)
         pose_error_into(Tt, T, need_rot, Rerr, en)
         pen, ren = _errs(en, rows, m)
         cost_n = 0.5 * (pen * pen + ren * ren)
         it += 1
         if cost_n < cost:
             rho = (cost - cost_n) / pred if pred > 0.0 else 1.0
-            for j in range(dof):
-                q[j] = qn[j]
-            for r in range(6):
-                e[r] = en[r]
-                for j in range(dof):
-                    J[r, j] = Jn[r, j]
+            q, qn = qn, q
+            e, en = en, e
+            J, Jn = Jn, J
             pe = pen
             re = ren
             cost = cost_n
@@ -558,27 +605,31 @@ def ik_solve_one(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, Tt,
             lam *= nu
             nu *= 2.0
             if lam > 1e16 * max(dmax, 1e-12):
+                status = IK_DAMPING
                 break
         # stagnation: a start whose cost fell by less than STALL_DROP (relative) over the
         # last STALL_WINDOW iterations sits at a minimum (a local one, or the closest
         # approach to an unreachable target); stop there
         if stall_window > 0 and it >= next_check:
             if cost > (1.0 - STALL_DROP) * cost_check:
+                status = IK_STALLED
                 break
             cost_check = cost
             next_check = it + stall_window
-    # tidy: unlimited joints into [-pi, pi)
+    if success:
+        status = IK_CONVERGED
+    # tidy: unlimited revolute joints into [-pi, pi)
     for j in range(dof):
         v = q[j]
-        if math.isinf(q_min[j]) and math.isinf(q_max[j]):
+        if math.isinf(q_min[j]) and math.isinf(q_max[j]) and not prism[free[j]]:
             v = (v + math.pi) % (2.0 * math.pi) - math.pi
         q_out[j] = v
-    return success, pe, re, it
+    return success, pe, re, it, status
 
 
 @njit(cache=True)
-def _ik_target(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, Tt, q0t, rows,
-               max_iter, tol_pos, tol_rot, stop_first, q_out, success, pos_err, rot_err, iters):
+def _ik_target(model, Tt, q0t, rows, max_iter, tol_pos, tol_rot, stop_first, q_out, success,
+               pos_err, rot_err, iters, status, ws):
     S = q0t.shape[0]
     done = False
     for s in range(S):
@@ -589,29 +640,28 @@ def _ik_target(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, Tt, q
             pos_err[s] = np.inf
             rot_err[s] = np.inf
             iters[s] = 0
+            status[s] = IK_NOT_RUN
             continue
-        ok, pe, re, it = ik_solve_one(params, ca, sa, locked, locked_q, base, tool, q_min,
-                                      q_max, Tt, q0t[s], rows, max_iter, tol_pos, tol_rot,
-                                      q_out[s])
+        ok, pe, re, it, st = ik_solve_one(model, Tt, q0t[s], rows, max_iter, tol_pos, tol_rot,
+                                          q_out[s], ws)
         success[s] = ok
         pos_err[s] = pe
         rot_err[s] = re
         iters[s] = it
+        status[s] = st
         if ok and stop_first:
             done = True
 
 
 @njit(cache=True)
-def ik_solve_flat(params, locked, locked_q, base, tool, q_min, q_max, targets, q0, rows,
-                  max_iter, tol_pos, tol_rot, stop_first, q_out, success, pos_err, rot_err,
-                  iters):
+def ik_solve_flat(model, targets, q0, rows, max_iter, tol_pos, tol_rot, stop_first, q_out,
+                  success, pos_err, rot_err, iters, status):
     """Solve T targets from S starts each, one thread, into preallocated outputs.
 
     Parameters
     ----------
-    params, locked, locked_q, base, tool : chain arrays (see the module docstring).
-    q_min, q_max : ndarray, shape (dof,)
-        Limits of the free joints (``-inf``/``inf`` for none).
+    model : ChainModel
+        The chain; ``model.lo``/``model.hi`` are the limits held (``-inf``/``inf``: none).
     targets : ndarray, shape (T, 4, 4)
         Target tool poses (only the rows in ``rows`` matter).
     q0 : ndarray, shape (T, S, dof)
@@ -625,40 +675,40 @@ def ik_solve_flat(params, locked, locked_q, base, tool, q_min, q_max, targets, q
         selected axis-angle components) <= tol_rot.
     stop_first : bool
         Per target, stop at the first successful start; later starts get ``q0``,
-        ``success=False``, errors ``inf`` and 0 iterations.
+        ``success=False``, errors ``inf``, 0 iterations and status ``IK_NOT_RUN``.
     q_out : ndarray, shape (T, S, dof); success (T, S) bool; pos_err, rot_err (T, S) float;
-    iters (T, S) int64
+    iters (T, S) int64; status (T, S) int64
         Outputs, overwritten.
     """
-    ca, sa = alpha_trig(params)
+    ws = ik_work(model.params.shape[0], q0.shape[2])
     for t in range(targets.shape[0]):
-        _ik_target(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, targets[t],
-                   q0[t], rows, max_iter, tol_pos, tol_rot, stop_first, q_out[t], success[t],
-                   pos_err[t], rot_err[t], iters[t])
+        _ik_target(model, targets[t], q0[t], rows, max_iter, tol_pos, tol_rot, stop_first,
+                   q_out[t], success[t], pos_err[t], rot_err[t], iters[t], status[t], ws)
 
 
 @njit(cache=True, parallel=True)
-def ik_solve_flat_parallel(params, locked, locked_q, base, tool, q_min, q_max, targets, q0,
-                           rows, max_iter, tol_pos, tol_rot, stop_first, q_out, success,
-                           pos_err, rot_err, iters):
+def ik_solve_flat_parallel(model, targets, q0, rows, max_iter, tol_pos, tol_rot, stop_first,
+                           q_out, success, pos_err, rot_err, iters, status):
     """:func:`ik_solve_flat` in parallel: ``prange`` over targets when ``stop_first``, else
     over (target, start) pairs. Same results as the serial kernel."""
-    ca, sa = alpha_trig(params)
     T = targets.shape[0]
     S = q0.shape[1]
+    n = model.params.shape[0]
+    dof = q0.shape[2]
     if stop_first:
         for t in prange(T):
-            _ik_target(params, ca, sa, locked, locked_q, base, tool, q_min, q_max, targets[t],
-                       q0[t], rows, max_iter, tol_pos, tol_rot, True, q_out[t], success[t],
-                       pos_err[t], rot_err[t], iters[t])
+            ws = ik_work(n, dof)
+            _ik_target(model, targets[t], q0[t], rows, max_iter, tol_pos, tol_rot, True,
+                       q_out[t], success[t], pos_err[t], rot_err[t], iters[t], status[t], ws)
     else:
         for k in prange(T * S):
             t = k // S
             s = k % S
-            ok, pe, re, it = ik_solve_one(params, ca, sa, locked, locked_q, base, tool, q_min,
-                                          q_max, targets[t], q0[t, s], rows, max_iter, tol_pos,
-                                          tol_rot, q_out[t, s])
+            ws = ik_work(n, dof)
+            ok, pe, re, it, st = ik_solve_one(model, targets[t], q0[t, s], rows, max_iter,
+                                              tol_pos, tol_rot, q_out[t, s], ws)
             success[t, s] = ok
             pos_err[t, s] = pe
             rot_err[t, s] = re
             iters[t, s] = it
+            status[t, s] = st

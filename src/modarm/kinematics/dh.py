@@ -147,8 +147,26 @@ class DHChain:
         return bool(self.prismatic.any())
 
     def without_limits(self) -> DHChain:
-        """The same chain with no joint limits (the paper's fault tolerance theory)."""
-        return self.replace(q_min=np.full(self.n, -np.inf), q_max=np.full(self.n, np.inf))
+        """The same chain without revolute joint limits (the paper's fault tolerance theory).
+
+        A prismatic joint keeps its stroke: its range is not periodic, so "any value" has no
+        meaning without one (frozen values are sampled over it, random starts drawn in it).
+        """
+        return self.replace(q_min=np.where(self.prismatic, self.q_min, -np.inf),
+                            q_max=np.where(self.prismatic, self.q_max, np.inf))
+
+    def kernel_model(self, limits: bool = True):
+        """The chain as one :class:`~modarm.kinematics.model.ChainModel` for the numba
+        kernels (built once per chain and flag, then cached on this immutable value).
+
+        ``limits=False`` gives ``-inf``/``inf`` limits (IK without limits)."""
+        cache = self.__dict__.setdefault("_kernel_models", {})
+        key = bool(limits)
+        if key not in cache:
+            from modarm.kinematics.model import build
+
+            cache[key] = build(self, key)
+        return cache[key]
 
     def params(self) -> np.ndarray:
         """Packed parameters ``[d, a, alpha, theta_offset]``, shape (n, 4), for the kernels."""

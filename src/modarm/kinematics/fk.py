@@ -15,10 +15,14 @@ from modarm.kinematics.dh import DHChain
 
 
 def chain_arrays(chain: DHChain):
-    """The chain as kernel arrays: ``params (n, 4), locked (n,), locked_q (n,), base, tool``."""
-    if chain.has_prismatic:
-        raise RequestError("prismatic joints: the numba kernels do not support them yet "
-                           "(use modarm.kinematics.reference)")
+    """The chain's arrays in the kernels' former positional form:
+    ``params (n, 4), locked (n,), locked_q (n,), base, tool``.
+
+    Kept for scripts written against it; the kernels now take one
+    :class:`~modarm.kinematics.model.ChainModel` (:meth:`DHChain.kernel_model`), which also
+    carries ``prismatic`` and the limits. These five arrays alone do not say which joints
+    are prismatic: use ``chain.prismatic`` beside them.
+    """
     return (chain.params(), np.ascontiguousarray(chain.locked, dtype=np.bool_),
             np.ascontiguousarray(chain.locked_q, dtype=float),
             np.ascontiguousarray(chain.world_T_base, dtype=float),
@@ -43,15 +47,14 @@ def fk(chain: DHChain, q) -> np.ndarray:
     ----------
     chain : DHChain
     q : array_like, shape (..., dof)
-        Free joint angles, radians.
+        Free joint values (radians; length units for prismatic joints).
 
     Returns
     -------
     T : ndarray, shape (..., 4, 4)
     """
     qf, batch = as_flat_q(chain, q)
-    params, locked, locked_q, base, tool = chain_arrays(chain)
-    return K.fk_flat(params, locked, locked_q, base, tool, qf).reshape(batch + (4, 4))
+    return K.fk_flat(chain.kernel_model(), qf).reshape(batch + (4, 4))
 
 
 def fk_frames(chain: DHChain, q) -> np.ndarray:
@@ -65,9 +68,8 @@ def fk_frames(chain: DHChain, q) -> np.ndarray:
     Returns
     -------
     F : ndarray, shape (..., n + 1, 4, 4)
-        Joint i (0-based) rotates about the z axis of ``F[..., i, :, :]``.
+        Joint i (0-based) turns about, or slides along, the z axis of ``F[..., i, :, :]``.
     """
     qf, batch = as_flat_q(chain, q)
-    params, locked, locked_q, base, _ = chain_arrays(chain)
-    out = K.fk_frames_flat(params, locked, locked_q, base, qf)
+    out = K.fk_frames_flat(chain.kernel_model(), qf)
     return out.reshape(batch + (chain.n + 1, 4, 4))

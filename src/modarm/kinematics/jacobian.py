@@ -7,7 +7,8 @@ import numpy as np
 from modarm.errors import RequestError
 from modarm.kinematics import _kernels as K
 from modarm.kinematics.dh import DHChain
-from modarm.kinematics.fk import as_flat_q, chain_arrays
+from modarm.kinematics.fk import as_flat_q
+from modarm.kinematics.manipulability import scale_jacobian
 
 #: Rows of the 6 x dof Jacobian ``[vx vy vz wx wy wz]`` that each task space keeps.
 SPACE_ROWS: dict[str, tuple[int, ...]] = {
@@ -45,18 +46,18 @@ def fk_jacobian(chain: DHChain, q, *, parallel: bool = False) -> tuple[np.ndarra
         As :func:`jacobian`.
     """
     qf, batch = as_flat_q(chain, q)
-    params, locked, locked_q, base, tool = chain_arrays(chain)
     T = np.empty((qf.shape[0], 4, 4))
     J = np.empty((qf.shape[0], 6, chain.dof))
     kern = K.fk_jac_into_parallel if parallel else K.fk_jac_into
-    kern(params, locked, locked_q, base, tool, qf, T, J)
+    kern(chain.kernel_model(), qf, T, J)
     return T.reshape(batch + (4, 4)), J.reshape(batch + (6, chain.dof))
 
 
 def jacobian(chain: DHChain, q, *, parallel: bool = False) -> np.ndarray:
     """Geometric Jacobian at the tool point, world axes, rows ``[v; w]``, free joints only.
 
-    Column j (free joint j, about ``z`` of its frame, origin ``o``): ``[z x (p_tool - o); z]``.
+    Column j (free joint j, about or along ``z`` of its frame, origin ``o``):
+    ``[z x (p_tool - o); z]`` for a revolute joint, ``[z; 0]`` for a prismatic one.
 
     Parameters
     ----------
@@ -73,7 +74,11 @@ def jacobian(chain: DHChain, q, *, parallel: bool = False) -> np.ndarray:
 
 
 def task_jacobian(chain: DHChain, q, space: str = "pose", char_length: float = 1.0) -> np.ndarray:
-    """The rows of the geometric Jacobian a task space uses, position rows / ``char_length``.
+    """The rows of the geometric Jacobian a task space uses, scaled by the characteristic length.
+
+    Position rows are divided by ``char_length`` and prismatic columns multiplied by it
+    (:func:`modarm.kinematics.manipulability.scale_jacobian`; with ``char_length = 1`` the
+    rows are the plain Jacobian's).
 
     Parameters
     ----------
@@ -82,7 +87,7 @@ def task_jacobian(chain: DHChain, q, space: str = "pose", char_length: float = 1
     space : {"pose", "position", "planar-position", "planar-pose"}
         Rows ``[vx vy vz wx wy wz]`` (m = 6), ``[vx vy vz]``, ``[vx vy]``, ``[vx vy wz]``.
     char_length : float
-        Characteristic length dividing the position rows (DESIGN.md, measure of isotropy).
+        Characteristic length (DESIGN.md, measure of isotropy).
 
     Returns
     -------
@@ -92,5 +97,4 @@ def task_jacobian(chain: DHChain, q, space: str = "pose", char_length: float = 1
     if not (np.isfinite(char_length) and char_length > 0):
         raise RequestError(f"char_length must be a positive number, got {char_length!r}")
     J = jacobian(chain, q)[..., rows, :]
-    J[..., rows < 3, :] /= char_length
-    return J
+    return scale_jacobian(J, char_length, chain.prismatic[chain.free], rows < 3)

@@ -1,0 +1,176 @@
+"""P_conf with the fifth term, and the dense confirmation of a fault tolerant design.
+
+:class:`FTPenaltyModel` is the design search's penalty when the task asks for fault tolerance
+(``P = P_conf + P_ft``, :mod:`modarm.design.ft_penalty`); a zero sum is confirmed by
+:func:`confirm` (a dense grid, and in general mode ft-check's independent
+:func:`modarm.faults.ftcheck.check_points`) before it is returned as zero.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from modarm.design.ft_failures import check_mode
+from modarm.design.ft_penalty import (
+    FTSettings,
+    FTTerm,
+    breakdown_reached,
+    ft_penalty,
+    task_ft_penalty,
+)
+from modarm.design.penalty import memo_bounded
+from modarm.errors import RequestError
+from modarm.kinematics.dh import DHChain
+
+
+@dataclass(frozen=True)
+class Confirmation:
+    """Outcome of :func:`confirm`: the dense re-check of a design's fault tolerance.
+
+    Attributes
+    ----------
+    fault_tolerant : bool
+        Every point survives every densely sampled failure (and, in general mode, the
+        independent ft-check agrees).
+    dense : FTTerm
+        The fifth term on the dense grid (reach + obstacles of the ROD postures).
+    ft_check : FaultCheck or None
+        :func:`modarm.faults.ftcheck.check_points` with joint limits (general mode).
+    """
+
+    fault_tolerant: bool
+    dense: FTTerm
+    ft_check: object = None
+
+
+def confirm(task, assembly, breakdown=None, settings: FTSettings | None = None, *,
+            independent: bool = True) -> Confirmation:
+    """Dense confirmation of a design's fault tolerance before it is called a solution.
+
+    The fifth term on ``settings.dense_angles`` frozen angles per joint with
+    ``settings.dense_starts`` fallback starts, and in general mode also ft-check's
+    :func:`~modarm.faults.ftcheck.check_points` (pose space, joint limits on, its default
+    5 degree grid and refinement near failures; reachability only, with its own random starts).
+    """
+    st = settings or FTSettings()
+    dense = task_ft_penalty(task, assembly, breakdown, st, detail=True,
+                            n_angles=st.dense_angles, n_starts=st.dense_starts)
+    ok = bool(dense.complete and dense.total == 0.0)
+    fc = None
+    if independent and task.options.fault_tolerance_mode == "general":
+        from modarm.design.penalty import PenaltyModel
+        from modarm.faults.ftcheck import check_points
+
+        model = PenaltyModel(task)
+        fc = check_points(model.chain(assembly), model.problem.targets,
+                          task.options.fault_tolerance, space="pose", joint_limits=True,
+                          tol_pos=0.1 * task.options.tolerance_position,
+                          tol_rot=0.1 * task.options.tolerance_angle)
+        ok = ok and bool(np.all(fc.fault_tolerant))
+    return Confirmation(fault_tolerant=ok, dense=dense, ft_check=fc)
+
+
+class FTPenaltyModel:
+    """P_conf plus the fifth term, cached by assembly (wraps :class:`PenaltyModel`).
+
+    ``P = P_conf + P_ft`` with P_ft on the search grid (``settings.n_angles``); computed only
+    when P_conf itself is complete (an early-stopped P_conf is already a bound). When that sum
+    is zero, the design is confirmed (:func:`confirm`) before zero is returned: a dense miss
+    replaces P_ft by the dense term, an ft-check miss by ``tolerance_position`` (so a design
+    is a solution exactly when the dense checks agree).
+
+    Same interface as :class:`PenaltyModel` (``__call__(assembly, bound)``, ``breakdown``,
+    ``evaluations``, ``_cache``, ``_bounds``, ``chain``, ``compiled``); :meth:`ft_term` gives
+    the fifth term's breakdown of an evaluated assembly.
+    """
+
+    def __init__(self, task, settings=None, ft_settings: FTSettings | None = None,
+                 confirm_solutions: bool = True):
+        from modarm.design.penalty import PenaltyModel, Settings
+
+        o = task.options
+        if o.fault_tolerance < 1:
+            raise RequestError(f"{task.source}: FTPenaltyModel needs options.fault_tolerance >= 1")
+        check_mode(o.fault_tolerance_mode)
+        self.task = task
+        self.base = PenaltyModel(task, settings or Settings())
+        self.settings = self.base.settings
+        self.problem = self.base.problem
+        self.ft_settings = ft_settings or FTSettings()
+        self.confirm_solutions = confirm_solutions
+        self.order = int(o.fault_tolerance)
+        self.mode = o.fault_tolerance_mode
+        self._cache: dict = {}
+        self._bounds: dict = {}
+        self._ft: dict = {}
+        self._confirmed: dict = {}
+        self._compiled: dict = {}
+
+    @property
+    def evaluations(self) -> int:
+        return self.base.evaluations
+
+    def chain(self, assembly) -> DHChain:
+        return self.base.chain(assembly)
+
+    def compiled(self, assembly):
+        if assembly not in self._compiled:
+            self._compiled[assembly] = self.base.compiled(assembly)
+        return self._compiled[assembly]
+
+    def _full(self, assembly, bound: float):
+        """(P_conf + P_ft or a lower bound >= ``bound``, its Breakdown or None if stopped
+        early): the ``evaluate`` of :func:`~modarm.design.penalty.memo_bounded`."""
+        from dataclasses import replace as dc_replace
+
+        b = self.base
+        if assembly in b._cache:  # only the fifth term is (re)computed: still an evaluation
+            bd = b._cache[assembly]
+            done = True
+            total = bd.total
+            b.evaluations += 1
+        else:
+            total = b(assembly, bound)
+            done = assembly in b._cache
+            bd = b._cache.get(assembly)
+        if not done:
+            return total, None
+        chain, anchors = self.compiled(assembly)
+        if self.order >= chain.n:
+            tot = total + self.ft_settings.cap * self.problem.targets.shape[0]
+            return tot, dc_replace(bd, total=tot)
+        ft = ft_penalty(chain, anchors, self.problem, bd.q, breakdown_reached(bd), self.order,
+                        self.mode, self.ft_settings, bound=bound - total, detail=False)
+        tot = total + ft.total
+        if not ft.complete:
+            return tot, None
+        if tot == 0.0 and self.confirm_solutions:
+            c = confirm(self.task, assembly, bd, self.ft_settings)
+            self._confirmed[assembly] = c
+            ft = c.dense
+            if not c.fault_tolerant:
+                tot = ft.total if ft.total > 0.0 else float(self.task.options.tolerance_position)
+        self._ft[assembly] = ft
+        return tot, dc_replace(bd, total=tot)
+
+    def __call__(self, assembly, bound: float = math.inf) -> float:
+        return memo_bounded(self, assembly, bound, self._full)
+
+    def breakdown(self, assembly):
+        """The :class:`~modarm.design.penalty.Breakdown` with ``total`` = P_conf + P_ft."""
+        if assembly not in self._cache:
+            _, self._cache[assembly] = self._full(assembly, math.inf)
+        return self._cache[assembly]
+
+    def ft_term(self, assembly, detail: bool = True) -> FTTerm:
+        """The fifth term of an assembly with margins (the dense one for a confirmed design)."""
+        c = self._confirmed.get(assembly)
+        if c is not None:
+            return c.dense
+        bd = self.breakdown(assembly)
+        chain, anchors = self.compiled(assembly)
+        return ft_penalty(chain, anchors, self.problem, bd.q, breakdown_reached(bd),
+                          self.order, self.mode, self.ft_settings, detail=detail)
