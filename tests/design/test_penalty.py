@@ -145,3 +145,59 @@ def test_unreachable_point_reports_reachability(unreachable_path):
     bd = PenaltyModel(task, Settings(starts=4, extra_starts=0)).breakdown(parse_assembly(TABLE1))
     assert bd.terms[2, 0] > 10.0  # point 3 is ~19 length units out of reach
     assert any(f.startswith("point 3: reachability") for f in bd.failures())
+
+
+def test_kernel_terms_equal_numpy_reference_with_prismatic_joints(fig4_task):
+    """posture_terms on chains with prismatic joints (limits in lengths, isotropy of the
+    characteristic-length scaled Jacobian with prismatic columns times L) equals
+    posture_terms_ref, for the Fig. 4 boxes and points and L = 1.3."""
+    from dataclasses import replace
+
+    from modarm.kinematics import DHChain
+
+    pr = replace(make_problem(fig4_task), char_length=1.3)
+    rng = np.random.default_rng(12)
+    seen = np.zeros(4, bool)
+    regular = 0
+    for trial in range(3):
+        n = 7
+        prism = rng.random(n) < 0.4
+        prism[trial] = True
+        chain = DHChain(d=rng.uniform(0, 1.5, n), a=rng.uniform(0, 1.2, n),
+                        alpha=rng.uniform(-np.pi, np.pi, n), theta_offset=rng.uniform(-1, 1, n),
+                        q_min=np.where(prism, -0.4, -2.5), q_max=np.where(prism, 0.8, 2.5),
+                        prismatic=prism)
+        idx = np.r_[np.arange(n + 1), np.arange(1, n + 1)].astype(np.int64)
+        local = np.r_[np.zeros((n + 1, 3)), rng.uniform(-0.3, 0.3, (n, 3))]
+        q = rng.uniform(chain.q_min, chain.q_max, (30, n)) * 1.15  # some beyond the limits
+        km = chain.kernel_model()
+        kp = kernel_problem((idx, local), pr)
+        ws = K.posture_work(n, len(idx))
+        for point in (0, 3):
+            ref = posture_terms_ref(chain, (idx, local), pr, point, q)
+            seen |= np.any(ref > 0, axis=0)
+            for b in range(len(q)):
+                terms, raw = np.empty(4), np.empty(4)
+                total = K.posture_terms(km, kp, pr.targets[point], q[b], ws, terms, raw)
+                np.testing.assert_allclose(terms[:3], ref[b, :3], rtol=1e-9, atol=1e-12)
+                # isotropy: at (near) singular postures both measures are round-off, up to
+                # (1e-16)^(1/6) ~ 2e-3 for the kernel's Cholesky of J J^T
+                np.testing.assert_allclose(terms[3], ref[b, 3], rtol=1e-9, atol=2e-3)
+                assert total == pytest.approx(ref[b].sum(), rel=1e-9, abs=2e-3)
+                if raw[2] > 0.05:  # away from singularities the two agree closely
+                    assert terms[3] == pytest.approx(ref[b, 3], rel=1e-9, abs=1e-12)
+                    regular += 1
+    assert seen.all() and regular > 20  # every term exercised, mostly regular postures
+
+
+def test_penalty_refuses_a_prismatic_joint_without_stroke(fig4_task):
+    """The penalty's IK starts are drawn over each joint's range: a prismatic joint needs one."""
+    from modarm.design.penalty import conf_penalty
+    from modarm.errors import RequestError
+    from modarm.kinematics import DHChain
+
+    chain = DHChain(d=[0.5, 0.0], a=[0.0, 1.0], alpha=[0.0, 0.0], theta_offset=[0.0, 0.0],
+                    prismatic=[True, False])
+    anchors = (np.arange(3, dtype=np.int64), np.zeros((3, 3)))
+    with pytest.raises(RequestError, match="prismatic joint 1 has no finite limits"):
+        conf_penalty(chain, anchors, make_problem(fig4_task), Settings(), np.zeros((4, 2)))

@@ -9,6 +9,7 @@ import pytest
 
 from modarm.design.ft_penalty import (
     FTSettings,
+    failure_postures,
     fault_joint_sets,
     frozen_angles,
     ft_penalty,
@@ -93,6 +94,65 @@ def test_kernel_score_matches_numpy_reference():
                                         pr.boxes_half)
         assert min(ref, 1.0) == pytest.approx(res.worst_score[p], abs=1e-9)
     assert res.point[2] > 0.5  # every failure misses the far point by more than the cap/2
+
+
+def _prismatic_chain():
+    """Table 4's 8-DOF robot with joints 2 and 5 replaced by prismatic joints (strokes in
+    length units): frozen prismatic joints are failures too."""
+    ch = template_8dof()
+    pr = np.zeros(8, bool)
+    pr[[1, 4]] = True
+    return ch.replace(prismatic=pr, q_min=np.where(pr, -0.3, -np.pi),
+                      q_max=np.where(pr, 0.4, np.pi))
+
+
+def test_frozen_prismatic_values_span_the_stroke_and_need_one():
+    from modarm.design.ft_failures import joint_axis
+
+    ch = _prismatic_chain()
+    g = frozen_angles(ch, fault_joint_sets(8, 1), 5, "general")
+    np.testing.assert_allclose(g[1, :, 0], np.linspace(-0.3, 0.4, 5))  # a stroke, not a circle
+    np.testing.assert_allclose(g[0, :, 0], -np.pi + 2 * np.pi * np.arange(5) / 5)  # a circle
+    with pytest.raises(RequestError, match="prismatic joint 2 has no finite limits"):
+        frozen_angles(ch.replace(q_max=np.full(8, np.inf)), fault_joint_sets(8, 1), 5)
+    # a revolute joint limited to a whole turn or more is sampled on the circle, a prismatic
+    # stroke of 7 length units is not
+    np.testing.assert_allclose(joint_axis(-3.5, 3.5, 3, True), [-3.5, 0.0, 3.5])
+    np.testing.assert_allclose(joint_axis(-3.5, 3.5, 3, False), -np.pi + 2 * np.pi * np.arange(3) / 3)
+
+
+def test_kernel_score_matches_numpy_reference_with_prismatic_joints():
+    """As above, on a chain with two prismatic joints: the kernel's k-RODs (with_locks, a
+    frozen prismatic joint shifting d) score as the NumPy reference's DHChain.lock."""
+    chain = _prismatic_chain()
+    rng = np.random.default_rng(8)
+    q = np.where(chain.prismatic, rng.uniform(-0.3, 0.4, (3, 8)), rng.uniform(-1.2, 1.2, (3, 8)))
+    T = fk_ref(chain, q)
+    T[2, :3, 3] += [3.0, 0, 0]
+    boxT = np.eye(4)
+    boxT[:3, 3] = [0.5, 0.0, 0.0]
+    pr = _problem(T, boxT, [0.2, 0.2, 0.2])
+    anchors = _origins(chain)
+    res = ft_penalty(chain, anchors, pr, q, np.ones(3, bool), 1, "general",
+                     FTSettings(n_angles=5, n_starts=4), detail=True)
+    assert res.complete
+    for p in range(3):
+        joints = res.worst_joints[p]
+        ref, _, _ = rod_score_ref(chain, anchors, T[p], joints, res.worst_angles[p],
+                                  res.worst_q[p], TOL_P, TOL_R, 1.0, pr.boxes_T, pr.boxes_half)
+        assert min(ref, 1.0) == pytest.approx(res.worst_score[p], abs=1e-9)
+        # the ROD posture keeps free prismatic joints within their strokes
+        free = [j for j in range(8) if j not in joints]
+        qf = res.worst_q[p]
+        assert np.all(qf >= chain.q_min[free] - 1e-12) and np.all(qf <= chain.q_max[free] + 1e-12)
+    assert res.point[2] > 0.3  # the far point survives no failure
+    # one failure of a prismatic joint, joint 2 frozen at the end of its stroke, re-scored
+    qf, score = failure_postures(chain, anchors, pr, q, [1], [0.4], n_starts=8)
+    np.testing.assert_array_equal(qf[:, 1], 0.4)
+    for p in range(3):
+        ref, _, _ = rod_score_ref(chain, anchors, T[p], [1], [0.4], np.delete(qf[p], 1), TOL_P,
+                                  TOL_R, 1.0, pr.boxes_T, pr.boxes_half)
+        assert ref == pytest.approx(score[p], abs=1e-9)
 
 
 def test_zero_exactly_when_ft_check_agrees_table4():

@@ -384,3 +384,86 @@ def test_read_path_round_trip(tmp_path_factory, points, header):
     pts, lines = T.read_path_csv(f, dim=2)
     np.testing.assert_array_equal(pts, np.array(points, dtype=float))
     np.testing.assert_array_equal(lines, np.arange(len(points)) + 1 + header)
+
+
+# ---- a chain with a prismatic joint (numerical methods; values never wrapped) --------------
+def _telescope():
+    """R about z, then R, R about horizontal axes and a telescoping prismatic last link along
+    the arm (stroke [0.2, 5] length units): positions in 3-D, n = m + 1. At q = 0 the arm lies
+    along +x at height 0.5 and the tool sits on joint 3's axis (the link length is q4)."""
+    from modarm.kinematics.dh_extract import dh_from_axes
+
+    x, y, z = np.eye(3)
+    h = 0.5 * z
+    tool = np.eye(4)
+    tool[:3, 3] = h + x
+    chain, _ = dh_from_axes(np.eye(4), [(np.zeros(3), z), (h, y), (h + x, y), (h + x, x)], tool,
+                            prismatic=[False, False, False, True],
+                            q_min=[-np.inf] * 3 + [0.2], q_max=[np.inf] * 3 + [5.0])
+    return chain
+
+
+def _telescope_fk(q):
+    """Independent FK of the telescope: azimuth q1; in the vertical plane, elbow at distance 1
+    from the shoulder at angle -q2 (a positive turn about y lowers the arm), link q4 at -(q2 + q3)."""
+    q = np.asarray(q, float)
+    a2 = -q[..., 1]
+    a3 = -(q[..., 1] + q[..., 2])
+    r = np.cos(a2) + q[..., 3] * np.cos(a3)
+    zz = 0.5 + np.sin(a2) + q[..., 3] * np.sin(a3)
+    return np.stack([r * np.cos(q[..., 0]), r * np.sin(q[..., 0]), zz], -1)
+
+
+def test_preimage_and_rod_tracking_with_a_prismatic_joint():
+    """The self-motion of the telescope is a closed loop (the elbow turns round, the link
+    length |p - elbow| stays in [|p| - 1, |p| + 1], here beyond pi): every preimage node is on
+    the path by an independent FK, prismatic values are lengths (never wrapped), and the numba
+    ROD tracking equals the NumPy one."""
+    chain = _telescope()
+    rng = np.random.default_rng(3)
+    q = np.c_[rng.uniform(-3, 3, (20, 3)), rng.uniform(0.2, 5.0, 20)]
+    from modarm.kinematics import fk
+
+    np.testing.assert_allclose(fk(chain, q)[:, :3, 3], _telescope_fk(q), atol=1e-12)
+    assert T.task_space(chain) == "position"
+    np.testing.assert_array_equal(T.periodic_joints(chain), [True, True, True, False])
+    th = np.linspace(0, 2 * np.pi, 10, endpoint=False)
+    path = np.c_[3.3 + 0.2 * np.cos(th), 0.2 * np.sin(th), np.full(10, 0.6)]
+    pre = T.continuation_preimage(chain, path, "position", 16, rng=1)
+    assert pre.periodic.tolist() == [True, True, True, False]
+    np.testing.assert_allclose(_telescope_fk(pre.q.reshape(-1, 4)),
+                               np.repeat(path, pre.shape[1] * 16, axis=0), atol=1e-8)
+    L = pre.q[..., 3]
+    assert L.max() > np.pi + 0.5  # a wrapped length would have left the path
+    np.testing.assert_array_equal(np.abs(pre.q[..., :3]) <= np.pi, True)
+    flat = pre.q.reshape(-1, 4)[::7]
+    N = len(flat)
+    i_start = np.repeat(np.arange(10), pre.shape[1] * 16)[::7]
+    args = (chain, np.tile(flat, (4, 1)), np.tile(i_start, 4), np.repeat(np.arange(4), N), path,
+            "position")
+    ref = T.track_rods(*args)
+    fast = T.track_rods_fast(*args)
+    np.testing.assert_allclose(fast, ref, atol=1e-9)
+    assert (ref > 0).any()
+
+
+def test_trajectory_of_a_prismatic_chain_proves_joint_1_cuts_a_horizontal_circle():
+    """With the base joint frozen the telescope moves in one vertical plane, so no ROD follows
+    a horizontal circle around an offset point: the whole analysis (preimage, acceptability,
+    grid search) runs on a prismatic chain and proves that joint 1 blocks every path."""
+    chain = _telescope()
+    th = np.linspace(0, 2 * np.pi, 12, endpoint=False)
+    path = np.c_[3.3 + 0.2 * np.cos(th), 0.2 * np.sin(th), np.full(12, 0.6)]
+    res = T.fault_tolerant_trajectory(chain, path, nb=24)
+    assert not res.fault_tolerant and res.q is None
+    assert 0 in res.blocking_joints and "joint 1" in res.reason
+    assert not res.acc.accept_joint[0].any()
+    # a planar 3R closed form is revolute-only: a planar-looking chain with a prismatic joint
+    # goes to the numerical methods
+    pr = planar_chain([1, 1, 1]).replace(prismatic=[False, False, True], q_min=[-np.inf] * 2 + [0.0],
+                                         q_max=[np.inf] * 2 + [1.0])
+    assert T.planar3r_of(pr) is None and T.task_space(pr) == "position"
+    with pytest.raises(RequestError, match="prismatic joint 2 has no finite limits"):
+        T.continuation_preimage(chain.replace(q_min=[-np.inf] * 4, q_max=[np.inf] * 4)
+                                .replace(prismatic=[False, True, False, False]), path,
+                                "position", 8)

@@ -195,3 +195,100 @@ def test_symmetry_about_the_first_axis():
         q0 = np.random.default_rng(0).uniform(-np.pi, np.pi, (64, rod.dof))
         _, ok = ik_best(rod, p, q0, space="position", limits=False, max_iter=200)
         assert not ok
+
+
+def test_ft_check_targets_are_the_same_conversion_for_point_lists():
+    from modarm.faults.ftcheck import targets_4x4
+    from modarm.kinematics import as_targets
+
+    p = np.array([[0.1, 0.2, 0.3], [1.0, -1.0, 2.0]])
+    np.testing.assert_array_equal(targets_4x4(p, "position"), as_targets(p, "position"))
+    rows = np.array([[0.5, -0.2, 0.3]])
+    np.testing.assert_array_equal(targets_4x4(rows, "planar-pose"), as_targets(rows, "planar-pose"))
+    with pytest.raises(RequestError, match=r"expected shape \(P, 3\)"):
+        targets_4x4(np.zeros(3), "position")  # one point is not a list of points
+    with pytest.raises(RequestError, match="unknown space"):
+        targets_4x4(p, "orientation")
+
+
+# ------------------------------------------------------------------------------------------
+# a chain with a prismatic joint against an exact oracle
+
+
+def _gantry(limits=True):
+    """A planar gantry: joint 1 slides along world x (stroke [-1, 1]) carrying a 3R arm of
+    unit links turning about z (no limits); at q = 0 the arm lies along +x."""
+    from modarm.kinematics.dh_extract import dh_from_axes
+
+    z, x = np.array([0.0, 0, 1]), np.array([1.0, 0, 0])
+    tool = np.eye(4)
+    tool[:3, 3] = [3.0, 0, 0]
+    hi = 1.0 if limits else np.inf
+    chain, _ = dh_from_axes(np.eye(4), [(np.zeros(3), x), (np.zeros(3), z), (x, z), (2 * x, z)],
+                            tool, prismatic=[True, False, False, False],
+                            q_min=[-hi, -np.inf, -np.inf, -np.inf], q_max=[hi, np.inf, np.inf, np.inf])
+    return chain
+
+
+def _segment_distances(p):
+    """Smallest and largest distance from points p (N, 2) to the slide's segment [-1, 1] x {0}."""
+    dx = np.maximum(np.abs(p[:, 0]) - 1.0, 0.0)
+    d_min = np.hypot(dx, p[:, 1])
+    d_max = np.hypot(np.abs(p[:, 0]) + 1.0, p[:, 1])
+    return d_min, d_max
+
+
+def test_check_points_with_a_prismatic_joint_matches_the_exact_ftws():
+    """The gantry's first order FTWS (positions in its plane, revolute joints without limits,
+    the slide frozen anywhere along its stroke) by circle arguments: slide frozen at s, the 3R
+    reaches the disk of radius 3 about (s, 0); joint 2 frozen at any angle, the point minus
+    any unit vector must stay within 2 of the segment the slide covers (d_min <= 1); joint 3
+    or 4 frozen, the 2R of links L in [0, 2] and 1 reaches [|L - 1|, L + 1] about (s, 0)
+    (d_min <= 1 <= d_max). So FTWS = {d_min(p, segment) <= 1} (the lens of the first condition
+    contains it, d_max >= 1 everywhere but at the origin). ft-check's machinery agrees at every
+    point farther than 0.05 from that boundary."""
+    chain = _gantry()
+    X, Y = np.meshgrid(np.linspace(-2.6, 2.6, 27), np.linspace(0.0, 2.2, 12))
+    P = np.stack([X.ravel(), Y.ravel()], -1)
+    d_min, d_max = _segment_distances(P)
+    truth = d_min <= 1.0
+    robust = (np.abs(d_min - 1.0) > 0.05) & (np.abs(d_max - 1.0) > 0.05)
+    res = check_points(chain, P, 1, space="planar-position", n_angles=36, rng=0)
+    assert truth[robust].sum() >= 30 and (~truth[robust]).sum() >= 30
+    np.testing.assert_array_equal(res.fault_tolerant[robust], truth[robust])
+    # beyond the lens the slide's failure is found first (joint 1 is swept first), frozen at a
+    # value of its stroke from which the 3R cannot reach: more than 3 away
+    beyond = robust & (np.hypot(np.abs(P[:, 0]) + 1.0, P[:, 1]) > 3.1)
+    assert beyond.sum() >= 10
+    assert np.all(res.failing_joints[beyond, 0] == 0)
+    reach = np.hypot(P[beyond, 0] - res.failing_angles[beyond, 0], P[beyond, 1])
+    assert np.all(reach > 3.0) and np.all(np.abs(res.failing_angles[beyond, 0]) <= 1.0)
+    assert res.prismatic.tolist() == [True, False, False, False]
+    assert not res.success and res.status == 1 and "not 1-fault tolerant" in res.message
+
+
+def test_frozen_prismatic_joint_refused_without_stroke_and_kept_without_limits():
+    from modarm.faults.rod import frozen_angle_grid, joint_angle_range
+
+    chain = _gantry().replace(q_min=[-1.0, -2.0, -2.0, -2.0], q_max=[1.0, 2.0, 2.0, 2.0])
+    # without joint limits the revolute joints freeze anywhere on the circle, the prismatic
+    # one still along its stroke
+    assert joint_angle_range(chain, 0, False) == (-1.0, 1.0, False)
+    assert joint_angle_range(chain, 1, False) == (-np.pi, np.pi, True)
+    assert joint_angle_range(chain, 1, True) == (-2.0, 2.0, False)
+    np.testing.assert_allclose(frozen_angle_grid(chain, [0], 5, False)[:, 0],
+                               np.linspace(-1, 1, 5))
+    with pytest.raises(RequestError, match="prismatic joint 1 has no finite limits"):
+        check_points(_gantry(limits=False), np.array([[1.0, 1.0]]), 1, space="planar-position")
+
+
+def test_fault_check_summary_fields():
+    chain = planar_chain([1.0, 1.0, 1.0, 1.0])
+    res = check_points(chain, np.array([[0.5, 0.0], [3.9, 0.0]]), 1, space="planar-position",
+                       n_angles=12, rng=0)
+    assert res.fault_tolerant.tolist() == [True, False]
+    assert not res.success and res.status == 1
+    assert res.message.startswith("1 of 2 targets are not 1-fault tolerant (first: target 2, "
+                                  "joint ")
+    ok = check_points(chain, np.array([[0.5, 0.0]]), 1, space="planar-position", n_angles=12)
+    assert ok.success and ok.status == 0 and ok.message == "all 1 targets are 1-fault tolerant"

@@ -17,18 +17,27 @@ def random_transform(rng) -> np.ndarray:
     return T
 
 
-def random_chain(rng, n, *, lock_p=0.0, limits=True, frames=True) -> DHChain:
-    """A random revolute chain: d in [-1, 1], a in [0, 1], random twists and offsets,
-    optionally random limits, locks (probability ``lock_p`` each) and base/tool poses."""
+def random_chain(rng, n, *, lock_p=0.0, limits=True, frames=True, prismatic_p=0.0) -> DHChain:
+    """A random chain: d in [-1, 1], a in [0, 1], random twists and offsets, optionally random
+    limits, locks (probability ``lock_p`` each), base/tool poses and prismatic joints
+    (probability ``prismatic_p`` each; strokes within [-1, 1], always finite)."""
     locked = rng.random(n) < lock_p
-    q_min = rng.uniform(-3.0, -1.5, n) if limits else None
-    q_max = rng.uniform(1.5, 3.0, n) if limits else None
-    return DHChain(d=rng.uniform(-1, 1, n), a=rng.uniform(0, 1, n),
-                   alpha=rng.uniform(-np.pi, np.pi, n), theta_offset=rng.uniform(-np.pi, np.pi, n),
-                   q_min=q_min, q_max=q_max,
-                   world_T_base=random_transform(rng) if frames else None,
-                   n_T_tool=random_transform(rng) if frames else None,
-                   locked=locked, locked_q=rng.uniform(-np.pi, np.pi, n))
+    q_min = rng.uniform(-3.0, -1.5, n) if limits else np.full(n, -np.inf)
+    q_max = rng.uniform(1.5, 3.0, n) if limits else np.full(n, np.inf)
+    d, a = rng.uniform(-1, 1, n), rng.uniform(0, 1, n)
+    alpha, offset = rng.uniform(-np.pi, np.pi, n), rng.uniform(-np.pi, np.pi, n)
+    base = random_transform(rng) if frames else None
+    tool = random_transform(rng) if frames else None
+    locked_q = rng.uniform(-np.pi, np.pi, n)
+    prismatic = np.zeros(n, bool)
+    if prismatic_p > 0:  # drawn last: revolute chains stay those of earlier seeds
+        prismatic = rng.random(n) < prismatic_p
+        q_min = np.where(prismatic, rng.uniform(-1.0, -0.2, n), q_min)
+        q_max = np.where(prismatic, rng.uniform(0.2, 1.0, n), q_max)
+        locked_q = np.where(prismatic, rng.uniform(-0.5, 0.5, n), locked_q)
+    return DHChain(d=d, a=a, alpha=alpha, theta_offset=offset, q_min=q_min, q_max=q_max,
+                   world_T_base=base, n_T_tool=tool,
+                   locked=locked, locked_q=locked_q, prismatic=prismatic)
 
 
 def table2_chain() -> DHChain:
