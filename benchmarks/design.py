@@ -6,22 +6,28 @@ evaluations per second, next to the paper's about 2,700 evaluations (the baselin
 paper / ours). Targets (issue 3): every seed solved within 20,000 evaluations, median at most
 1,000 evaluations and at most 30 s wall on a 2-core machine.
 
-    python benchmarks/design.py [--seeds 1-20] [--budget 20000] [--jobs 1]
+    python benchmarks/design.py [--seeds 1-20] [--budget 20000] [--jobs 1] [--baseline DIR]
 
 ``--jobs N`` runs N seeds at once in processes (each search itself single-process); wall times
 are then per seed under that load.
+
+``--baseline DIR`` (a checkout of the previous code, see ``_baseline.py``) runs every seed
+twice, in child processes on this tree and on DIR, alternating, and prints per seed whether
+the two give the same assembly, penalty, postures and evaluation count, and the ratio of
+their evaluation rates (CPU time, less sensitive to other load than wall time; both shown).
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import os
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
-
-from modarm.scale.sweep import parse_seeds
+from _baseline import Clock, emit, modarm_origin, run_child
 
 PAPER_EVALUATIONS = 2700
 
@@ -39,13 +45,70 @@ def _one(args):
         str(r.assembly)
 
 
+def _child(seed: int, budget: int) -> None:
+    """One seed, timed after a warm-up that compiles (or loads) the kernels; one JSON line."""
+    from modarm.data import paper_fig4_path
+    from modarm.design.search import design
+    from modarm.task import load_task
+
+    task = load_task(paper_fig4_path())
+    design(task, seed=0, budget=1)
+    with Clock() as c:
+        r = design(task, seed=seed, budget=budget)
+    q = np.ascontiguousarray(r.breakdown.q)
+    emit(seed=seed, success=bool(r.success), evaluations=int(r.evaluations), trials=int(r.trials),
+         chains=int(r.chains), wall=c.wall, cpu=c.cpu, assembly=str(r.assembly),
+         penalty=repr(float(r.penalty)), postures=hashlib.sha1(q.tobytes()).hexdigest(),
+         origin=modarm_origin())
+
+
+def compare(seeds, budget, baseline) -> None:
+    """Every seed on this tree and on the baseline, alternating (see the module docstring)."""
+    print(f"load average before: {os.getloadavg()[0]:.2f}; {os.cpu_count()} CPUs; baseline "
+          f"{baseline}")
+    print(f"{'seed':>4}  {'evals':>6}  {'same':>5}  {'cpu s':>7}  {'base':>7}  {'ratio':>6}  "
+          f"{'wall s':>7}  {'base':>7}  assembly")
+    rows = []
+    for i, seed in enumerate(seeds):
+        order = [None, baseline] if i % 2 == 0 else [baseline, None]
+        got = {}
+        for tree in order:
+            got[tree] = run_child(__file__, [str(seed), str(budget)], tree)[-1]
+        a, b = got[None], got[baseline]
+        same = all(a[k] == b[k] for k in ("success", "evaluations", "trials", "assembly",
+                                          "penalty", "postures"))
+        rows.append((a, b, same))
+        print(f"{seed:>4}  {a['evaluations']:>6}  {same!s:>5}  {a['cpu']:>7.1f}  {b['cpu']:>7.1f}  "
+              f"{b['cpu'] / a['cpu']:>6.3f}  {a['wall']:>7.1f}  {b['wall']:>7.1f}  {a['assembly']}",
+              flush=True)
+    ev = sum(r[0]["evaluations"] for r in rows)
+    cpu_a, cpu_b = sum(r[0]["cpu"] for r in rows), sum(r[1]["cpu"] for r in rows)
+    wall_a, wall_b = sum(r[0]["wall"] for r in rows), sum(r[1]["wall"] for r in rows)
+    print()
+    print(f"identical results (success, evaluations, trials, assembly, penalty, postures): "
+          f"{sum(r[2] for r in rows)}/{len(rows)} seeds")
+    print(f"evaluations / CPU s   this tree {ev / cpu_a:.0f}, baseline {ev / cpu_b:.0f}: "
+          f"ratio {cpu_b / cpu_a:.3f}x")
+    print(f"evaluations / wall s  this tree {ev / wall_a:.0f}, baseline {ev / wall_b:.0f}: "
+          f"ratio {wall_b / wall_a:.3f}x; load average after {os.getloadavg()[0]:.2f}")
+
+
 def main() -> None:
+    if len(sys.argv) > 1 and sys.argv[1] == "--child":
+        _child(int(sys.argv[2]), int(sys.argv[3]))
+        return
+    from modarm.scale.sweep import parse_seeds
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="1-20")
     ap.add_argument("--budget", type=int, default=20_000)
     ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--baseline", metavar="DIR", help="compare with this checkout's src/")
     args = ap.parse_args()
     seeds = parse_seeds(args.seeds)
+    if args.baseline:
+        compare(seeds, args.budget, args.baseline)
+        return
     # compile the kernels once before timing
     _one((0, 1))
     print(f"load average before: {os.getloadavg()[0]:.2f}; {os.cpu_count()} CPUs; "

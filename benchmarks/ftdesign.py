@@ -2,7 +2,7 @@
 
 For each seed, ``modarm design examples/ft-task.toml --fault-tolerance 1`` (general purpose,
 DOF free to grow from the task's 6 to 8, the paper's two redundant DOFs per order), then the
-independent dense check of ``modarm ft-check`` (:func:`modarm.faults.workspace.check_points`,
+independent dense check of ``modarm ft-check`` (:func:`modarm.faults.ftcheck.check_points`,
 pose space, joint limits, 144 frozen angles per joint (2.5 degrees), 16 starts, refinement near
 failures) on the design found. Prints per seed evaluations and wall time to a solution, the
 DOF found and the ft-check verdict; then the median and quartiles. The baseline measured in the
@@ -11,17 +11,27 @@ wall time, and its designs' ft-check verdict (expected: not fault tolerant), wit
 the medians. Target: every seed solved and confirmed, median wall under 5 minutes on 2 cores.
 
     python benchmarks/ftdesign.py [--seeds 1-10] [--budget 20000] [--jobs 1] [--mode general]
+                                  [--baseline DIR]
+
+``--baseline DIR`` (a checkout of the previous code, see ``_baseline.py``) instead runs each
+seed's fault tolerant design in child processes on this tree and on DIR, alternating, and
+prints whether assembly, evaluations and the fault tolerance record are identical, and the
+ratio of the times.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
+import json
 import os
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
+from _baseline import Clock, emit, run_child
 
 from modarm.scale.sweep import parse_seeds
 
@@ -34,7 +44,7 @@ def _one(args):
 
     from modarm.design.penalty import PenaltyModel
     from modarm.design.search import SearchOptions, design
-    from modarm.faults.workspace import check_points
+    from modarm.faults.ftcheck import check_points
     from modarm.task import load_task
 
     task = load_task(TASK)
@@ -95,14 +105,61 @@ def math_nan():
     return float("nan")
 
 
+def _child(seed: int, budget: int, mode: str) -> None:
+    """One fault tolerant design (after a warm-up), one JSON line: answer digests and times."""
+    import dataclasses
+
+    from modarm.design.search import SearchOptions, design
+    from modarm.task import load_task
+
+    task = load_task(TASK)
+    task = dataclasses.replace(task, options=dataclasses.replace(
+        task.options, fault_tolerance=1, fault_tolerance_mode=mode))
+    opts = SearchOptions(max_dof=task.dof + (2 if mode == "general" else 1))
+    design(task, seed=0, budget=1, options=opts)
+    with Clock() as c:
+        r = design(task, seed=seed, budget=budget, options=opts)
+    emit(seed=seed, success=bool(r.success), evaluations=int(r.evaluations),
+         assembly=str(r.assembly), penalty=repr(float(r.penalty)), wall=c.wall, cpu=c.cpu,
+         postures=hashlib.sha1(np.ascontiguousarray(r.breakdown.q).tobytes()).hexdigest(),
+         ft=hashlib.sha1(json.dumps(r.fault_tolerance, sort_keys=True).encode()).hexdigest())
+
+
+def compare(seeds, budget, mode, baseline) -> None:
+    print(f"task {TASK.name}, --fault-tolerance 1 --ft-mode {mode}; load average before "
+          f"{os.getloadavg()[0]:.2f}; baseline {baseline}")
+    print(f"{'seed':>4}  {'evals':>6}  {'same':>5}  {'cpu s':>7}  {'base':>7}  {'wall s':>7}  "
+          f"{'base':>7}  assembly")
+    same_all, ta, tb = 0, 0.0, 0.0
+    for i, seed in enumerate(seeds):
+        order = [None, baseline] if i % 2 == 0 else [baseline, None]
+        got = {t: run_child(__file__, [str(seed), str(budget), mode], t)[-1] for t in order}
+        a, b = got[None], got[baseline]
+        same = all(a[k] == b[k] for k in ("success", "evaluations", "assembly", "penalty",
+                                          "postures", "ft"))
+        same_all += same
+        ta, tb = ta + a["cpu"], tb + b["cpu"]
+        print(f"{seed:>4}  {a['evaluations']:>6}  {same!s:>5}  {a['cpu']:>7.1f}  {b['cpu']:>7.1f}  "
+              f"{a['wall']:>7.1f}  {b['wall']:>7.1f}  {a['assembly']}", flush=True)
+    print(f"identical (assembly, evaluations, penalty, postures, fault tolerance record): "
+          f"{same_all}/{len(seeds)}; CPU time ratio baseline / this tree {tb / ta:.3f}x")
+
+
 def main() -> None:
+    if len(sys.argv) > 1 and sys.argv[1] == "--child":
+        _child(int(sys.argv[2]), int(sys.argv[3]), sys.argv[4])
+        return
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="1-10")
     ap.add_argument("--budget", type=int, default=20_000)
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--mode", choices=("general", "task"), default="general")
+    ap.add_argument("--baseline", metavar="DIR", help="compare with this checkout's src/")
     args = ap.parse_args()
     seeds = parse_seeds(args.seeds)
+    if args.baseline:
+        compare(seeds, args.budget, args.mode, args.baseline)
+        return
     _one((0, 1, 1, args.mode))  # compile the kernels before timing
     print(f"task {TASK.name}; load average before: {os.getloadavg()[0]:.2f}; "
           f"{os.cpu_count()} CPUs; jobs {args.jobs}")

@@ -14,27 +14,70 @@ Prints, measured in this run:
   angle) on a 300-point subset, and the speed-up of continuation per point.
 
 Target (issue 4): under 60 s on 2 cores for the 101 x 101 grid.
+
+``--baseline DIR`` (a checkout of the previous code, see ``_baseline.py``) instead runs the
+grid in child processes on this tree and on DIR, alternating (1 worker, then one per core),
+and prints whether the classification, failing joints and angles and margins are identical
+and the ratio of the wall (and CPU) times.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import os
+import sys
 import time
 
 import numpy as np
+from _baseline import Clock, emit, run_child
 
 from modarm.faults.robots import template_5dof
 from modarm.faults.templates import in_table3_ftws, table3_boundary_distance
 from modarm.faults.workspace import check_points, ftws_grid
 
 
+def _child(n: int, workers: int) -> None:
+    """The Table 3 grid once (after a warm-up); its arrays' digests and times, one JSON line."""
+    chain = template_5dof(0.3, 0.2)
+    check_points(chain, np.array([[1.0, 0.0, 0.5]]), 1, n_angles=4)
+    with Clock() as c:
+        g = ftws_grid(chain, 1, plane="xz", grid=n, bounds=((0, 3), (-3, 3)), workers=workers)
+    digest = hashlib.sha1()
+    for a in (g.fault_tolerant, g.failing_joints, g.failing_angles, g.margin):
+        digest.update(np.ascontiguousarray(a).tobytes())
+    emit(workers=workers, wall=c.wall, cpu=c.cpu, inside=int(g.fault_tolerant.sum()),
+         digest=digest.hexdigest())
+
+
+def compare(n: int, baseline: str) -> None:
+    cores = len(os.sched_getaffinity(0))
+    print(f"{n}x{n} Table 3 grid; load average before {os.getloadavg()[0]:.2f}; baseline "
+          f"{baseline}")
+    for i, workers in enumerate(sorted({1, cores})):
+        order = [None, baseline] if i % 2 == 0 else [baseline, None]
+        got = {t: run_child(__file__, [str(n), str(workers)], t)[-1] for t in order}
+        a, b = got[None], got[baseline]
+        print(f"  {workers} worker(s): this tree {a['wall']:6.1f} s (cpu {a['cpu']:.1f} s), "
+              f"baseline {b['wall']:6.1f} s (cpu {b['cpu']:.1f} s): wall ratio "
+              f"{b['wall'] / a['wall']:.3f}x; identical arrays: {a['digest'] == b['digest']} "
+              f"({a['inside']} inside)", flush=True)
+    print(f"load average after {os.getloadavg()[0]:.2f}")
+
+
 def main() -> None:
+    if len(sys.argv) > 1 and sys.argv[1] == "--child":
+        _child(int(sys.argv[2]), int(sys.argv[3]))
+        return
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--grid", type=int, default=101)
     ap.add_argument("--quick", action="store_true", help="51 x 51 grid")
+    ap.add_argument("--baseline", metavar="DIR", help="compare with this checkout's src/")
     args = ap.parse_args()
     n = 51 if args.quick else args.grid
+    if args.baseline:
+        compare(n, args.baseline)
+        return
     chain = template_5dof(0.3, 0.2)
     cores = len(os.sched_getaffinity(0))
     # warm the numba cache so compile time is not measured

@@ -12,15 +12,23 @@ Prints, measured in this run (numba compilation excluded by a warm-up on a small
 - the baseline: the NumPy reference of the acceptable-set kernel (min over the whole path of
   every ROD's sigma_min) on a subset, and the kernel's speed-up per posture;
 - with ``--spatial``: the 4R spatial example at 48 x 48 (numerical preimage and ROD tracking).
+
+``--baseline DIR`` (a checkout of the previous code, see ``_baseline.py``) instead runs both
+examples in child processes on this tree and on DIR, alternating, and prints the times, their
+ratio, and how the answers compare (the planar closed form must agree exactly; the numerical
+4R differs only by round-off since its FK/Jacobian and sigma_min moved to the kinematics
+kernels).
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
+from _baseline import Clock, emit, run_child
 
 from modarm.faults import trajectory as T
 from modarm.faults.robots import load_robot, planar_chain
@@ -29,12 +37,51 @@ from modarm.faults.traj_claims import example_path
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def _child(g: int) -> None:
+    """Both examples once (after a warm-up); times and answers, one JSON line each."""
+    chain = planar_chain([1.0, 1.0, 1.0])
+    pts = example_path("planar-circle-ok")
+    sp = load_robot(str(ROOT / "examples" / "paths" / "spatial4.robot.json"))
+    pts3, _ = T.read_path_csv(ROOT / "examples" / "paths" / "spatial4-circle-ok.csv")
+    T.fault_tolerant_trajectory(chain, T.resample_closed(pts, 24), nb=24)
+    T.fault_tolerant_trajectory(sp, T.resample_closed(pts3, 12), nb=12)
+    for name, ch, path, nb in (("planar 3R", chain, T.resample_closed(pts, g), g),
+                               ("spatial 4R", sp, T.resample_closed(pts3, 48), 48)):
+        with Clock() as c:
+            r = T.fault_tolerant_trajectory(ch, path, nb=nb)
+        emit(name=name, grid=nb, wall=c.wall, cpu=c.cpu, fault_tolerant=bool(r.fault_tolerant),
+             margin=None if r.margin is None else float(r.margin),
+             q=None if r.q is None else np.asarray(r.q).tolist())
+
+
+def compare(g: int, baseline: str) -> None:
+    print(f"baseline {baseline}")
+    got = {}
+    for t in (None, baseline):
+        got[t] = run_child(__file__, [str(g)], t)
+    for a, b in zip(got[None], got[baseline]):
+        dq = (np.abs(np.asarray(a["q"]) - np.asarray(b["q"])).max()
+              if a["q"] is not None and b["q"] is not None else None)
+        print(f"  {a['name']}, {a['grid']} x {a['grid']}: this tree {a['wall']:.2f} s (cpu "
+              f"{a['cpu']:.2f} s), baseline {b['wall']:.2f} s (cpu {b['cpu']:.2f} s): wall ratio "
+              f"{b['wall'] / a['wall']:.3f}x, cpu ratio {b['cpu'] / a['cpu']:.3f}x; fault tolerant "
+              f"{a['fault_tolerant']} / {b['fault_tolerant']}, margin {a['margin']} / "
+              f"{b['margin']}, max |q - q_baseline| {dq}")
+
+
 def main() -> None:
+    if len(sys.argv) > 1 and sys.argv[1] == "--child":
+        _child(int(sys.argv[2]))
+        return
     ap = argparse.ArgumentParser()
     ap.add_argument("--grid", type=int, default=360)
     ap.add_argument("--spatial", action="store_true")
+    ap.add_argument("--baseline", metavar="DIR", help="compare with this checkout's src/")
     args = ap.parse_args()
     g = args.grid
+    if args.baseline:
+        compare(g, args.baseline)
+        return
     chain = planar_chain([1.0, 1.0, 1.0])
     pts = example_path("planar-circle-ok")
     T.fault_tolerant_trajectory(chain, T.resample_closed(pts, 24), nb=24)  # warm-up (compile)

@@ -153,6 +153,19 @@ def test_kernel_score_matches_numpy_reference_with_prismatic_joints():
         ref, _, _ = rod_score_ref(chain, anchors, T[p], [1], [0.4], np.delete(qf[p], 1), TOL_P,
                                   TOL_R, 1.0, pr.boxes_T, pr.boxes_half)
         assert ref == pytest.approx(score[p], abs=1e-9)
+    # reports give a frozen prismatic joint's value in length units, not degrees
+    from dataclasses import replace
+
+    from modarm.design.ft_penalty import ft_summary
+
+    term = replace(res, point=np.array([0.5, 0.5, 0.5]), worst_joints=np.array([[1], [0], [1]]),
+                   worst_angles=np.array([[0.4], [np.pi / 2], [-0.1]]))
+    rec = ft_summary(term, False)["points"]
+    assert rec[0]["worst_failure"] == {"joints": [2], "angles_deg": [None], "values": [0.4],
+                                       "prismatic": [True]}
+    assert rec[1]["worst_failure"] == {"joints": [1], "angles_deg": [pytest.approx(90.0)]}
+    assert term.failures()[0].startswith("point 1: fault tolerance (joint 2 frozen at 0.4;")
+    assert "joint 1 frozen at 90.0 deg" in term.failures()[1]
 
 
 def test_zero_exactly_when_ft_check_agrees_table4():

@@ -152,7 +152,7 @@ class FTTerm:
     worst_joints : ndarray of int, shape (K, k)
         Per point the worst failure's frozen joints (0-based; -1 when not evaluated).
     worst_angles : ndarray, shape (K, k)
-        Its frozen angles (radians).
+        Its frozen values (radians; lengths for prismatic joints).
     worst_score : ndarray, shape (K,)
         Its score (0 when survived).
     margin : ndarray, shape (K,)
@@ -162,6 +162,8 @@ class FTTerm:
     worst_q : ndarray, shape (K, n - k)
         The ROD posture of the worst failure (free joints).
     order, mode, n_angles : the requirement checked.
+    prismatic : ndarray of bool, shape (n,), or None
+        Which joints of the chain are prismatic (their frozen values are lengths).
     """
 
     total: float
@@ -176,6 +178,11 @@ class FTTerm:
     mode: str
     n_angles: int
     extra: dict = field(default_factory=dict)
+    prismatic: np.ndarray | None = None
+
+    def is_prismatic(self, joint: int) -> bool:
+        """Joint ``joint`` (0-based) is prismatic."""
+        return self.prismatic is not None and bool(self.prismatic[joint])
 
     @property
     def fault_tolerant(self) -> np.ndarray:
@@ -193,7 +200,9 @@ class FTTerm:
             if self.point[p] > 0.0:
                 js = self.worst_joints[p]
                 if js.size and js[0] >= 0:
-                    what = ", ".join(f"joint {j + 1} frozen at {math.degrees(a):.1f} deg"
+                    what = ", ".join(f"joint {j + 1} frozen at "
+                                     + (f"{a:.4g}" if self.is_prismatic(j)
+                                        else f"{math.degrees(a):.1f} deg")
                                      for j, a in zip(js, self.worst_angles[p]))
                 else:
                     what = "the fault-free posture does not reach the point"
@@ -246,7 +255,8 @@ def ft_penalty(chain: DHChain, anchors, problem, postures, reached, order: int,
         chain, anchors, problem, postures, reached, sets, angles, S, st.max_iter, st.cap,
         bound, detail)
     wj = np.where(ws[:, None] >= 0, sets[np.maximum(ws, 0)], -1)
-    return FTTerm(total=float(total), complete=bool(complete), point=out_point,
+    return FTTerm(prismatic=chain.prismatic.copy(), total=float(total), complete=bool(complete),
+                  point=out_point,
                   worst_joints=wj, worst_angles=wa, worst_score=wsc, margin=mg, worst_q=wq,
                   order=int(order), mode=mode, n_angles=A)
 
@@ -351,6 +361,9 @@ def ft_summary(term: FTTerm, confirmed: bool) -> dict:
     checks confirmed it (``confirmed``), else 0; per point: ``fault_tolerant``, the term's
     ``penalty``, the ``worst_failure`` (``joints``, ``angles_deg``) with its ``score`` and the
     ``margin`` (sigma_min of the worst survived ROD's Jacobian, or minus the worst score).
+    When the worst failure freezes a prismatic joint, its ``angles_deg`` entry is null and the
+    failure also lists ``values`` (degrees for revolute joints, the task's length unit for
+    prismatic ones) and ``prismatic`` (per frozen joint).
     """
     ok = bool(confirmed and term.complete and term.total == 0.0)
     points = []
@@ -362,15 +375,23 @@ def ft_summary(term: FTTerm, confirmed: bool) -> dict:
             "point": p + 1,
             "fault_tolerant": bool(term.point[p] == 0.0),
             "penalty": _f(term.point[p]),
-            "worst_failure": ({"joints": [int(j) + 1 for j in js],
-                               "angles_deg": [_f(math.degrees(a)) for a in ang]}
-                              if valid else None),
+            "worst_failure": _failure_record(term, js, ang) if valid else None,
             "score": _f(term.worst_score[p]),
             "margin": _f(term.margin[p]),
         })
     return {"order": int(term.order), "mode": term.mode, "achieved": int(term.order) if ok else 0,
             "confirmed": ok, "n_angles": int(term.n_angles), "penalty": _f(term.total),
             "points": points}
+
+
+def _failure_record(term: FTTerm, joints, values) -> dict:
+    pr = [term.is_prismatic(int(j)) for j in joints]
+    rec = {"joints": [int(j) + 1 for j in joints],
+           "angles_deg": [None if p else _f(math.degrees(a)) for p, a in zip(pr, values)]}
+    if any(pr):
+        rec["values"] = [_f(a) if p else _f(math.degrees(a)) for p, a in zip(pr, values)]
+        rec["prismatic"] = pr
+    return rec
 
 
 def _f(x) -> float | None:

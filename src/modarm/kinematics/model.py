@@ -88,16 +88,6 @@ def twist_trig(params):
     return ca, sa
 
 
-def _f(x, shape) -> np.ndarray:
-    return np.array(np.broadcast_to(np.asarray(x, dtype=np.float64), shape), dtype=np.float64,
-                    order="C", copy=True)
-
-
-def _b(x, shape) -> np.ndarray:
-    return np.array(np.broadcast_to(np.asarray(x, dtype=np.bool_), shape), dtype=np.bool_,
-                    order="C", copy=True)
-
-
 def build(chain, limits: bool = True) -> ChainModel:
     """The kernel model of a :class:`~modarm.kinematics.dh.DHChain`.
 
@@ -114,20 +104,25 @@ def build(chain, limits: bool = True) -> ChainModel:
         Fresh arrays (the chain is not shared).
     """
     n = chain.n
-    params = np.ascontiguousarray(chain.params(), dtype=np.float64).copy()
+    params = np.empty((n, 4))
+    params[:, 0] = chain.d
+    params[:, 1] = chain.a
+    params[:, 2] = chain.alpha
+    params[:, 3] = chain.theta_offset
     ca, sa = twist_trig(params)
-    locked = _b(chain.locked, (n,))
-    free = np.ascontiguousarray(np.flatnonzero(~locked), dtype=np.int64)
+    locked = np.array(chain.locked, dtype=np.bool_)
+    free = np.flatnonzero(~locked)
     if limits:
-        lo = _f(np.asarray(chain.q_min)[free], (free.size,))
-        hi = _f(np.asarray(chain.q_max)[free], (free.size,))
+        lo = np.array(chain.q_min[free], dtype=np.float64)
+        hi = np.array(chain.q_max[free], dtype=np.float64)
     else:
         lo = np.full(free.size, -np.inf)
         hi = np.full(free.size, np.inf)
-    return ChainModel(params=params, ca=ca, sa=sa, prismatic=_b(chain.prismatic, (n,)),
-                      locked=locked, locked_q=_f(chain.locked_q, (n,)),
-                      base=_f(chain.world_T_base, (4, 4)), tool=_f(chain.n_T_tool, (4, 4)),
-                      free=free, lo=lo, hi=hi)
+    return ChainModel(params, ca, sa, np.array(chain.prismatic, dtype=np.bool_), locked,
+                      np.array(chain.locked_q, dtype=np.float64),
+                      np.array(chain.world_T_base, dtype=np.float64),
+                      np.array(chain.n_T_tool, dtype=np.float64),
+                      free.astype(np.int64, copy=False), lo, hi)
 
 
 def free_prismatic(model: ChainModel) -> np.ndarray:
