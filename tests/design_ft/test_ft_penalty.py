@@ -231,3 +231,20 @@ def test_unreached_point_scores_the_cap_and_bound_stops_early():
     assert part.point[0] == 1.0 and part.point[1] == 16 / 32
     assert part.total == 1.5 < full.total
     assert np.isnan(part.point[2])
+
+
+def test_old_import_paths_still_work():
+    import modarm.design.ft_penalty as ftp
+
+    names = [
+        "MODES", "FT_SEED", "FTSettings", "check_mode", "fault_joint_sets", "frozen_angles",
+        "rod_score_ref", "ft_kernel", "FTTerm", "ft_penalty", "breakdown_reached",
+        "task_ft_penalty", "Confirmation", "confirm", "FTPenaltyModel", "failure_postures",
+        "ft_summary",
+    ]
+    assert not [n for n in names if not hasattr(ftp, n)]
+    from modarm.design.ft_model import FTPenaltyModel
+
+    assert ftp.FTPenaltyModel is FTPenaltyModel
+    with pytest.raises(AttributeError):
+        ftp.no_such_name  # noqa: B018

@@ -467,3 +467,36 @@ def test_trajectory_of_a_prismatic_chain_proves_joint_1_cuts_a_horizontal_circle
         T.continuation_preimage(chain.replace(q_min=[-np.inf] * 4, q_max=[np.inf] * 4)
                                 .replace(prismatic=[False, True, False, False]), path,
                                 "position", 8)
+
+
+# every public name of the module before it became a package, and of the split workspace
+_OLD_TRAJECTORY = [
+    "TWO_PI", "PathFileError", "read_path_csv", "check_closed_path", "resample_closed",
+    "task_space", "task_fk_jac", "wrap", "joint_distance", "Planar3R", "planar3r_of",
+    "planar3r_cases", "planar3r_ik", "Preimage", "planar3r_preimage", "planar3r_rod_sigma_ref",
+    "planar3r_rod_sigma", "newton_project", "min_norm_step", "sigma_min", "null_vectors",
+    "trace_loops", "resample_loop", "continuation_preimage", "track_rods", "track_rods_fast",
+    "Acceptability", "acceptability", "Edges", "build_edges", "step_threshold", "CycleSearch",
+    "find_cycle", "TrajectoryResult", "fault_tolerant_trajectory", "alternate_trajectory",
+]
+_OLD_WORKSPACE = [
+    "SPACES", "PLANES", "FaultCheck", "targets_4x4", "default_n_angles", "check_points",
+    "FTWSGrid", "is_axisymmetric", "reach_bound", "planar_lengths", "trace_boundary",
+    "ftws_grid", "random_rotations", "planar_rod_reaches", "planar_failing", "critical_values",
+    "ray_boundary",
+]
+
+
+def test_old_import_paths_still_work():
+    import importlib
+
+    for module, names in (("modarm.faults.trajectory", _OLD_TRAJECTORY),
+                          ("modarm.faults.workspace", _OLD_WORKSPACE)):
+        mod = importlib.import_module(module)
+        missing = [n for n in names if not hasattr(mod, n)]
+        assert not missing, f"{module} lost {missing}"
+    # read_path_csv is the same function wherever it is imported from
+    from modarm.faults.trajectory import read_path_csv
+    from modarm.faults.trajectory.paths import read_path_csv as direct
+
+    assert read_path_csv is direct

@@ -15,6 +15,9 @@ Locked joints (a k-reduced order derivative, paper Sec. 3) are part of the value
 joint keeps its frozen angle ``locked_q`` and is not a degree of freedom. Every kinematic
 function takes ``q`` over the *free* joints only, shape ``(..., chain.dof)``; use
 :meth:`DHChain.full_q` to see all ``n`` angles.
+
+The numba kernels see a chain as one :class:`~modarm.kinematics.model.ChainModel`
+(:meth:`DHChain.kernel_model`, built once per chain and cached on it).
 """
 
 from __future__ import annotations
