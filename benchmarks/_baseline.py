@@ -47,7 +47,8 @@ def emit(**record) -> None:
 
 
 class Clock:
-    """Wall and CPU (user + system) time of a block, in seconds."""
+    """Wall and CPU (user + system) time of a block, in seconds; the CPU time includes child
+    processes that ended inside the block (a process pool's workers)."""
 
     def __enter__(self):
         self.w0 = time.perf_counter()
@@ -60,8 +61,11 @@ class Clock:
 
 
 def _cpu() -> float:
-    r = resource.getrusage(resource.RUSAGE_SELF)
-    return r.ru_utime + r.ru_stime
+    t = 0.0
+    for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN):
+        r = resource.getrusage(who)
+        t += r.ru_utime + r.ru_stime
+    return t
 
 
 def modarm_origin() -> str:

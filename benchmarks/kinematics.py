@@ -187,21 +187,25 @@ def bench_ik(chain: DHChain, n_targets: int, n_starts: int, max_iter: int):
     same = True
     for t in range(n_targets):
         Tt, qt = target[t:t + 1], q0[t:t + 1]
-        t0 = time.perf_counter()
-        K.ik_solve_flat(model, Tt, qt, rows, max_iter, 1e-6, 1e-5, True, *new_out)
-        times[t] = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        OLD.ik_solve_flat(*old_args, Tt, qt, rows, max_iter, 1e-6, 1e-5, True, *old_out)
-        times_old[t] = time.perf_counter() - t0
+        for which in ((0, 1) if t % 2 == 0 else (1, 0)):  # alternate who runs first
+            t0 = time.perf_counter()
+            if which == 0:
+                K.ik_solve_flat(model, Tt, qt, rows, max_iter, 1e-6, 1e-5, True, *new_out)
+                times[t] = time.perf_counter() - t0
+            else:
+                OLD.ik_solve_flat(*old_args, Tt, qt, rows, max_iter, 1e-6, 1e-5, True, *old_out)
+                times_old[t] = time.perf_counter() - t0
         same = same and all(np.array_equal(a, b) for a, b in zip(new_out[:5], old_out))
         ok[t] = new_out[1].any()
         starts_used[t] = np.argmax(new_out[1][0]) + 1 if ok[t] else S
         iters[t] = new_out[4].sum()
-    # the whole batch in one call (per-call overhead amortised)
+    # the whole batch in one call (per-call overhead amortised), current and baseline
     big = outs(n_targets) + (np.empty((n_targets, S), np.int64),)
-    t0 = time.perf_counter()
-    K.ik_solve_flat(model, target, q0, rows, max_iter, 1e-6, 1e-5, True, *big)
-    t_batch = time.perf_counter() - t0
+    big_old = outs(n_targets)
+    t_batch, t_batch_old = _alternating_best(
+        [lambda: K.ik_solve_flat(model, target, q0, rows, max_iter, 1e-6, 1e-5, True, *big),
+         lambda: OLD.ik_solve_flat(*old_args, target, q0, rows, max_iter, 1e-6, 1e-5, True,
+                                   *big_old)], 3)
     ms = times * 1e3
     ms_old = times_old * 1e3
     print(f"IK, paper Table 2 chain (Fig. 4 limits), {n_targets:,} random reachable poses, "
@@ -218,7 +222,11 @@ def bench_ik(chain: DHChain, n_targets: int, n_starts: int, max_iter: int):
           f"mean {starts_used.mean():.2f}")
     print(f"  all {n_targets:,} targets in one call: {t_batch * 1e3:.1f} ms "
           f"({t_batch / n_targets * 1e3:.4f} ms per target), success "
-          f"{big[1].any(1).mean() * 100:.2f} %")
+          f"{big[1].any(1).mean() * 100:.2f} %; baseline {t_batch_old * 1e3:.1f} ms: "
+          f"current / baseline speed = {t_batch_old / t_batch:.3f}x (best of 3)")
+    print("  (a call from Python passes the chain as one ChainModel, which numba's dispatcher "
+          "unboxes a few us slower than the former separate arrays: the per-target median shows "
+          "that fixed cost, the batch the kernel itself)")
 
 
 def main(argv=None) -> int:
@@ -237,7 +245,7 @@ def main(argv=None) -> int:
         bench_fk_jac(chain, 20_000, 5_000, 500, 2)
         bench_ik(chain, 100, args.starts, args.max_iter)
     else:
-        bench_fk_jac(chain, 400_000, 50_000, 20_000, 5)
+        bench_fk_jac(chain, 400_000, 50_000, 20_000, 9)
         bench_ik(chain, 1000, args.starts, args.max_iter)
     print(f"load average after: {os.getloadavg()[0]:.2f}")
     return 0

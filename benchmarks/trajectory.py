@@ -54,12 +54,17 @@ def _child(g: int) -> None:
              q=None if r.q is None else np.asarray(r.q).tolist())
 
 
-def compare(g: int, baseline: str) -> None:
-    print(f"baseline {baseline}")
-    got = {}
-    for t in (None, baseline):
-        got[t] = run_child(__file__, [str(g)], t)
-    for a, b in zip(got[None], got[baseline]):
+def compare(g: int, baseline: str, rounds: int = 3) -> None:
+    print(f"baseline {baseline}; {rounds} rounds, alternating, fastest of each shown")
+    got = {None: [], baseline: []}
+    for r in range(rounds):
+        for t in ((None, baseline) if r % 2 == 0 else (baseline, None)):
+            got[t].append(run_child(__file__, [str(g)], t))
+
+    def fastest(runs):
+        return [min((run[i] for run in runs), key=lambda x: x["cpu"]) for i in range(len(runs[0]))]
+
+    for a, b in zip(fastest(got[None]), fastest(got[baseline])):
         dq = (np.abs(np.asarray(a["q"]) - np.asarray(b["q"])).max()
               if a["q"] is not None and b["q"] is not None else None)
         print(f"  {a['name']}, {a['grid']} x {a['grid']}: this tree {a['wall']:.2f} s (cpu "
