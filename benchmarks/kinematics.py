@@ -224,7 +224,7 @@ def bench_ik(chain: DHChain, n_targets: int, n_starts: int, max_iter: int):
           f"({t_batch / n_targets * 1e3:.4f} ms per target), success "
           f"{big[1].any(1).mean() * 100:.2f} %; baseline {t_batch_old * 1e3:.1f} ms: "
           f"current / baseline speed = {t_batch_old / t_batch:.3f}x (best of 3)")
-    print("  (a call from Python passes the chain as one ChainModel, which numba's dispatcher "
+    print("  (a call from Python passes the chain as one KernelModel, which numba's dispatcher "
           "unboxes a few us slower than the former separate arrays: the per-target median shows "
           "that fixed cost, the batch the kernel itself)")
 

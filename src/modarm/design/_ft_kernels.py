@@ -4,7 +4,7 @@
 :func:`modarm.kinematics._kernels.with_locks`) at every sampled frozen value of every task
 point, with continuation along each joint's sweep (see the module docstring of
 :mod:`modarm.design.ft_penalty` for the term and the traversal). Its inputs are the fault-free
-chain's :class:`~modarm.kinematics.model.ChainModel`, the design kernel's
+chain's :class:`~modarm.kinematics.model.KernelModel`, the design kernel's
 :class:`~modarm.design._kernels.PenaltyProblem` (skeleton, boxes, tolerances), the failures to
 sample and an :class:`FTOut` of output arrays. The readable reference of one failure's score is
 :func:`modarm.design.ft_penalty.rod_score_ref`.
@@ -96,7 +96,7 @@ def ft_kernel(model, prob, targets, postures, reached, sets, angles, unit_starts
 
     Parameters
     ----------
-    model : ChainModel
+    model : KernelModel
         The fault-free chain (no joint locked; ``lo``/``hi`` its limits).
     prob : PenaltyProblem
         Skeleton, boxes and tolerances (``mi_min``/``measure`` unused).

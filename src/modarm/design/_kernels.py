@@ -10,7 +10,7 @@ IK correction back onto the pose). The readable NumPy reference of the terms is
 :func:`modarm.design.penalty.posture_terms_ref`; the tests compare the two.
 
 Inputs are three values besides the outputs: the chain's
-:class:`~modarm.kinematics.model.ChainModel` (no joint locked here; ``lo``/``hi`` are the
+:class:`~modarm.kinematics.model.KernelModel` (no joint locked here; ``lo``/``hi`` are the
 joint limits), a :class:`PenaltyProblem` (the skeleton ``anchor_idx (P,)``/``anchor_local
 (P, 3)`` of :func:`modarm.assembly.skeleton_anchors`, the boxes and the task's tolerances) and
 an :class:`Effort` (how hard each point is searched). Scratch space is one
@@ -279,7 +279,7 @@ def conf_penalty(model, prob, targets, unit_starts, effort, bound, out_terms, ou
 
     Parameters
     ----------
-    model : ChainModel
+    model : KernelModel
         The assembly's chain (no joint locked; ``lo``/``hi`` its joint limits).
     prob : PenaltyProblem
         Skeleton, boxes and tolerances.

@@ -2,12 +2,12 @@
 
 These are the hot loops behind :mod:`modarm.kinematics`; the public functions there reshape
 and validate, these do not. Every kernel takes the chain as one
-:class:`~modarm.kinematics.model.ChainModel` (``model``; its fields and the rules that keep
+:class:`~modarm.kinematics.model.KernelModel` (``model``; its fields and the rules that keep
 one numba type per model are documented in :mod:`modarm.kinematics.model`) and works on a
 *flat* batch, so that other numba code (the design penalty, the fault tolerance term, the
 FTWS solver, trajectory tracking) calls them directly:
 
-``model``   ChainModel       the chain (params, cos/sin of twists, prismatic, locks, base,
+``model``   KernelModel       the chain (params, cos/sin of twists, prismatic, locks, base,
                              tool, free joints and their limits)
 ``q``       (N, dof) float64 free joint values (radians / length units), one posture per row
 
@@ -36,7 +36,7 @@ import numpy as np
 from numba import njit, prange
 
 from modarm.kinematics.manipulability import isotropy_flat, isotropy_one  # noqa: F401 (re-export)
-from modarm.kinematics.model import ChainModel, twist_trig
+from modarm.kinematics.model import KernelModel, twist_trig
 
 #: IK stop reasons (``status`` of a start): converged; iteration limit; stalled at a minimum
 #: (a local one, or the closest approach to an unreachable target); the projected step
@@ -246,7 +246,7 @@ def with_locks(model, locked, locked_q):
             lo[k] = lo_all[i]
             hi[k] = hi_all[i]
             k += 1
-    return ChainModel(model.params, model.ca, model.sa, model.prismatic, locked, locked_q,
+    return KernelModel(model.params, model.ca, model.sa, model.prismatic, locked, locked_q,
                       model.base, model.tool, free, lo, hi)
 
 
@@ -670,7 +670,7 @@ def ik_solve_flat(model, targets, q0, rows, max_iter, tol_pos, tol_rot, stop_fir
 
     Parameters
     ----------
-    model : ChainModel
+    model : KernelModel
         The chain; ``model.lo``/``model.hi`` are the limits held (``-inf``/``inf``: none).
     targets : ndarray, shape (T, 4, 4)
         Target tool poses (only the rows in ``rows`` matter).

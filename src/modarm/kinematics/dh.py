@@ -16,7 +16,7 @@ joint keeps its frozen angle ``locked_q`` and is not a degree of freedom. Every 
 function takes ``q`` over the *free* joints only, shape ``(..., chain.dof)``; use
 :meth:`DHChain.full_q` to see all ``n`` angles.
 
-The numba kernels see a chain as one :class:`~modarm.kinematics.model.ChainModel`
+The numba kernels see a chain as one :class:`~modarm.kinematics.model.KernelModel`
 (:meth:`DHChain.kernel_model`, built once per chain and cached on it).
 """
 
@@ -159,7 +159,7 @@ class DHChain:
                             q_max=np.where(self.prismatic, self.q_max, np.inf))
 
     def kernel_model(self, limits: bool = True):
-        """The chain as one :class:`~modarm.kinematics.model.ChainModel` for the numba
+        """The chain as one :class:`~modarm.kinematics.model.KernelModel` for the numba
         kernels (built once per chain and flag, then cached on this immutable value).
 
         ``limits=False`` gives ``-inf``/``inf`` limits (IK without limits)."""

@@ -19,7 +19,7 @@ def chain_arrays(chain: DHChain):
     ``params (n, 4), locked (n,), locked_q (n,), base, tool``.
 
     Kept for scripts written against it; the kernels now take one
-    :class:`~modarm.kinematics.model.ChainModel` (:meth:`DHChain.kernel_model`), which also
+    :class:`~modarm.kinematics.model.KernelModel` (:meth:`DHChain.kernel_model`), which also
     carries ``prismatic`` and the limits. These five arrays alone do not say which joints
     are prismatic: use ``chain.prismatic`` beside them.
     """

@@ -183,7 +183,7 @@ def ik_flat(model, targets, q0, rows, *, max_iter: int = DEFAULT_MAX_ITER,
 
     Parameters
     ----------
-    model : ChainModel
+    model : KernelModel
         :meth:`DHChain.kernel_model` (its ``lo``/``hi`` are the limits held).
     targets : ndarray, shape (T, 4, 4), C-contiguous float64
     q0 : ndarray, shape (T, S, dof), C-contiguous float64

@@ -128,7 +128,7 @@ def measure(J, name: str = "isotropy") -> np.ndarray:
 @njit(cache=True)
 def scale_into(model, J, Jc, char_length):
     """``Jc = J_c`` of a 6 x dof Jacobian ``J`` (rows ``[v; w]``) whose columns are the free
-    joints of ``model`` (a :class:`~modarm.kinematics.model.ChainModel`)."""
+    joints of ``model`` (a :class:`~modarm.kinematics.model.KernelModel`)."""
     n = J.shape[1]
     for j in range(n):
         if model.prismatic[model.free[j]]:

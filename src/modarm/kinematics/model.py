@@ -1,6 +1,6 @@
 """The kernel model: one value holding a chain's arrays for every numba kernel.
 
-Like pinocchio's ``Model``, a :class:`ChainModel` is built once per chain (:func:`build`, or
+Like pinocchio's ``Model``, a :class:`KernelModel` is built once per chain (:func:`build`, or
 :meth:`modarm.kinematics.dh.DHChain.kernel_model`, which caches it on the chain) and passed
 as one argument to every numba kernel of modarm: forward kinematics, frames, Jacobians and IK
 (:mod:`modarm.kinematics._kernels`), the manipulability measures
@@ -46,7 +46,7 @@ import numpy as np
 from numba import njit
 
 
-class ChainModel(NamedTuple):
+class KernelModel(NamedTuple):
     """A D-H chain as the kernels see it (see the module docstring for the fields)."""
 
     params: np.ndarray
@@ -88,7 +88,7 @@ def twist_trig(params):
     return ca, sa
 
 
-def build(chain, limits: bool = True) -> ChainModel:
+def build(chain, limits: bool = True) -> KernelModel:
     """The kernel model of a :class:`~modarm.kinematics.dh.DHChain`.
 
     Parameters
@@ -100,7 +100,7 @@ def build(chain, limits: bool = True) -> ChainModel:
 
     Returns
     -------
-    ChainModel
+    KernelModel
         Fresh arrays (the chain is not shared).
     """
     n = chain.n
@@ -118,13 +118,13 @@ def build(chain, limits: bool = True) -> ChainModel:
     else:
         lo = np.full(free.size, -np.inf)
         hi = np.full(free.size, np.inf)
-    return ChainModel(params, ca, sa, np.array(chain.prismatic, dtype=np.bool_), locked,
+    return KernelModel(params, ca, sa, np.array(chain.prismatic, dtype=np.bool_), locked,
                       np.array(chain.locked_q, dtype=np.float64),
                       np.array(chain.world_T_base, dtype=np.float64),
                       np.array(chain.n_T_tool, dtype=np.float64),
                       free.astype(np.int64, copy=False), lo, hi)
 
 
-def free_prismatic(model: ChainModel) -> np.ndarray:
+def free_prismatic(model: KernelModel) -> np.ndarray:
     """Which free joints are prismatic, shape (dof,) bool."""
     return model.prismatic[model.free]

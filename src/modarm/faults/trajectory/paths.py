@@ -6,21 +6,22 @@ sampled at equal arc length: ``p(alpha_k)``, ``alpha_k = k / NA``.
 
 from __future__ import annotations
 
-import csv
 import math
 
 import numpy as np
 
-from modarm.errors import TaskFileError
+from modarm.errors import TableFileError
 
 
-class PathFileError(TaskFileError):
+class PathFileError(TableFileError):
     """A path file (CSV of ``x,y[,z]`` points of a closed path) is malformed or unusable."""
-
 
 
 def read_path_csv(file, dim: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Read a CSV path: rows ``x,y`` or ``x,y,z``, optional header row, ``#`` comments.
+
+    The one reader of modarm's CSV tables (:func:`modarm.task.tables.read_path`: binary,
+    ragged, non-finite or oversized files are one-line errors with the line).
 
     Parameters
     ----------
@@ -39,40 +40,9 @@ def read_path_csv(file, dim: int | None = None) -> tuple[np.ndarray, np.ndarray]
     PathFileError
         Missing file, non-numbers, wrong column count (with the line number).
     """
-    name = str(file)
-    try:
-        with open(file, newline="") as f:
-            text = f.read()
-    except OSError as exc:
-        raise PathFileError(name, None, "a readable CSV path file", exc.strerror or str(exc)) from None
-    points, lines = [], []
-    for lineno, row in enumerate(csv.reader(text.splitlines()), start=1):
-        cells = [c.strip() for c in row]
-        if not cells or all(c == "" for c in cells) or cells[0].startswith("#"):
-            continue
-        if not points and not lines and all(c.lower() in ("x", "y", "z") for c in cells):
-            continue  # header
-        want = dim if dim is not None else (len(points[0]) if points else None)
-        if want is None:
-            if len(cells) not in (2, 3):
-                raise PathFileError(name, lineno, "2 or 3 numbers x,y[,z]",
-                                    f"{len(cells)} fields {','.join(cells)!r}")
-        elif len(cells) != want:
-            what = "x,y" if want == 2 else "x,y,z"
-            raise PathFileError(name, lineno, f"{want} numbers {what}",
-                                f"{len(cells)} fields {','.join(cells)!r}")
-        try:
-            vals = [float(c) for c in cells]
-        except ValueError:
-            bad = next(c for c in cells if not _is_float(c))
-            raise PathFileError(name, lineno, "a number", repr(bad)) from None
-        if not all(math.isfinite(v) for v in vals):
-            raise PathFileError(name, lineno, "finite numbers", ",".join(cells))
-        points.append(vals)
-        lines.append(lineno)
-    if not points:
-        raise PathFileError(name, None, "at least 3 points of a closed path", "no points")
-    return np.array(points, dtype=float), np.array(lines, dtype=int)
+    from modarm.task.tables import read_path
+
+    return read_path(file, dim, error=PathFileError)
 
 
 def _is_float(s: str) -> bool:

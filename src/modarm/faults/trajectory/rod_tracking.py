@@ -159,7 +159,7 @@ def _joint_step(x, periodic):
 def _track_rods_kernel(model, rows, q_start, i_start, frozen, path, substeps, periods, periodic):
     """numba twin of :func:`track_rods` (without the trajectory output).
 
-    ``model`` the chain's :class:`~modarm.kinematics.model.ChainModel`; ``q_start`` (N, dof)
+    ``model`` the chain's :class:`~modarm.kinematics.model.KernelModel`; ``q_start`` (N, dof)
     over its free joints, ``frozen`` (N,) a free joint index each; ``periodic`` (dof,) bool.
     """
     N, n = q_start.shape
