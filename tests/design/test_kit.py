@@ -109,3 +109,21 @@ def test_improv_design_is_solved_and_deterministic():
     assert a.success and a.penalty == 0.0
     assert (a.assembly, a.evaluations) == (b.assembly, b.evaluations)
     assert a.chain.n == 6 and a.breakdown.q.shape == (3, 6)
+
+
+def test_improv_fault_tolerant_design_grows_to_8_dof_and_is_confirmed():
+    import dataclasses
+
+    from modarm.faults.ftcheck import check_points
+
+    task = _task(_reachable_points(3),
+                 obstacles=[Box((0.6, 0.6, 0.2), (0.0, 0.0, 0.0), (0.2, 0.2, 0.4))])
+    task = dataclasses.replace(task, options=dataclasses.replace(task.options,
+                                                                 fault_tolerance=1))
+    r = design(task, seed=2, budget=600)
+    assert r.success and r.fault_tolerance["confirmed"] and r.fault_tolerance["achieved"] == 1
+    assert r.chain.n == 8  # IMPROV's joint modules hold two joints: 6 -> 8 DOF
+    # an independent check: every joint frozen anywhere in its range, the rest still reach
+    targets = np.stack([p.world_T_point for p in task.points])
+    fc = check_points(r.chain, targets, 1, space="pose", joint_limits=True)
+    assert fc.fault_tolerant.all()

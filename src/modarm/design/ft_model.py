@@ -61,10 +61,10 @@ def confirm(task, assembly, breakdown=None, settings: FTSettings | None = None, 
     ok = bool(dense.complete and dense.total == 0.0)
     fc = None
     if independent and task.options.fault_tolerance_mode == "general":
-        from modarm.design.penalty import PenaltyModel
+        from modarm.design.penalty import conf_model
         from modarm.faults.ftcheck import check_points
 
-        model = PenaltyModel(task)
+        model = conf_model(task)
         fc = check_points(model.chain(assembly), model.problem.targets,
                           task.options.fault_tolerance, space="pose", joint_limits=True,
                           tol_pos=0.1 * task.options.tolerance_position,
@@ -74,7 +74,8 @@ def confirm(task, assembly, breakdown=None, settings: FTSettings | None = None, 
 
 
 class FTPenaltyModel:
-    """P_conf plus the fifth term, cached by assembly (wraps :class:`PenaltyModel`).
+    """P_conf plus the fifth term, cached by assembly (wraps the task's P_conf model,
+    :func:`modarm.design.penalty.conf_model`: paper assemblies or module DB chains).
 
     ``P = P_conf + P_ft`` with P_ft on the search grid (``settings.n_angles``); computed only
     when P_conf itself is complete (an early-stopped P_conf is already a bound). When that sum
@@ -89,14 +90,14 @@ class FTPenaltyModel:
 
     def __init__(self, task, settings=None, ft_settings: FTSettings | None = None,
                  confirm_solutions: bool = True):
-        from modarm.design.penalty import PenaltyModel, Settings
+        from modarm.design.penalty import Settings, conf_model
 
         o = task.options
         if o.fault_tolerance < 1:
             raise RequestError(f"{task.source}: FTPenaltyModel needs options.fault_tolerance >= 1")
         check_mode(o.fault_tolerance_mode)
         self.task = task
-        self.base = PenaltyModel(task, settings or Settings())
+        self.base = conf_model(task, settings or Settings())
         self.settings = self.base.settings
         self.problem = self.base.problem
         self.ft_settings = ft_settings or FTSettings()

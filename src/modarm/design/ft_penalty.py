@@ -297,13 +297,13 @@ def task_ft_penalty(task, assembly, breakdown=None, settings: FTSettings | None 
     ``breakdown`` is the fault-free :class:`~modarm.design.penalty.Breakdown` (computed if
     None); keywords go to :func:`ft_penalty`.
     """
-    from modarm.design.penalty import PenaltyModel
+    from modarm.design.penalty import conf_model
 
     o = task.options
     if o.fault_tolerance < 1:
         raise RequestError(f"{task.source}: the task asks for no fault tolerance "
                            "(options.fault_tolerance = 0)")
-    model = PenaltyModel(task)
+    model = conf_model(task)
     chain, anchors = model.compiled(assembly)
     bd = breakdown if breakdown is not None else model.breakdown(assembly)
     return ft_penalty(chain, anchors, model.problem, bd.q, breakdown_reached(bd),

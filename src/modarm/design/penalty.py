@@ -386,6 +386,16 @@ def memo_bounded(model, assembly, bound: float, evaluate) -> float:
     return total
 
 
+def conf_model(task, settings: Settings | None = None) -> PenaltyModel:
+    """The P_conf model of a task: over the paper catalog's assemblies (:class:`PenaltyModel`)
+    or a module database's chains (:class:`modarm.design.kit.KitPenaltyModel`)."""
+    if task.uses_module_db:
+        from modarm.design.kit import KitPenaltyModel
+
+        return KitPenaltyModel(task, settings or Settings())
+    return PenaltyModel(task, settings or Settings())
+
+
 def assembly_penalty(task, assembly, settings: Settings | None = None) -> Breakdown:
-    """P_conf of one assembly for a task, with its breakdown (no cache kept)."""
-    return PenaltyModel(task, settings or Settings()).breakdown(assembly)
+    """P_conf of one assembly (or chain) for a task, with its breakdown (no cache kept)."""
+    return conf_model(task, settings).breakdown(assembly)

@@ -35,7 +35,7 @@ import numpy as np
 from modarm import _signals
 from modarm.design.annealing import AnnealResult, Geometric, StopAnnealing, anneal
 from modarm.design.moves import MoveSpace
-from modarm.design.penalty import Breakdown, PenaltyModel, Settings
+from modarm.design.penalty import Breakdown, PenaltyModel, Settings, conf_model
 from modarm.errors import RequestError
 from modarm.scale.executor import executor_slots, process_pool
 
@@ -120,18 +120,11 @@ def move_space(task, options: SearchOptions):
 
 def penalty_model(task, options: SearchOptions):
     """P_conf of the search: with the fifth term when the task asks for fault tolerance."""
-    if task.uses_module_db:
-        if task.options.fault_tolerance > 0:
-            raise RequestError(f"{task.source}: fault tolerant design over a module database "
-                               "is not available yet")
-        from modarm.design.kit import KitPenaltyModel
-
-        return KitPenaltyModel(task, options.settings)
     if task.options.fault_tolerance > 0:
         from modarm.design.ft_penalty import FTPenaltyModel
 
         return FTPenaltyModel(task, options.settings, options.ft_settings)
-    return PenaltyModel(task, options.settings)
+    return conf_model(task, options.settings)
 
 
 @dataclass(frozen=True)
@@ -499,8 +492,6 @@ def _interrupted_chains(futures: dict, first: int, wait_s: float = 5.0):
 
 
 def _assemble(task, seed, budget, done, interrupted, wall, workers) -> DesignResult:
-    from modarm.design.kit import KitPenaltyModel
-
     if not done:
         raise KeyboardInterrupt
     win = next((r for r in done if r.penalty == 0.0), None)
@@ -529,7 +520,7 @@ def _assemble(task, seed, budget, done, interrupted, wall, workers) -> DesignRes
         message = "budget"
     else:
         message = done[-1].message
-    model = KitPenaltyModel(task) if task.uses_module_db else PenaltyModel(task)
+    model = conf_model(task)
     ft = None
     if task.options.fault_tolerance > 0 and best.ft is not None:
         from modarm.design.ft_penalty import ft_summary
