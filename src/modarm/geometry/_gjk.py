@@ -317,8 +317,9 @@ def gjk(kA, WA, pA, vA, vsA, vcA, aA, bA, kB, WB, pB, vB, vsB, vcB, aB, bB,
 
 
 @njit(cache=True)
-def _face(V, F, FN, FD, alive, f, i, j, k, cx, cy, cz):
-    """Set face f = (i, j, k), oriented away from the interior point c. False if degenerate."""
+def _face(V, F, FN, FD, alive, f, i, j, k, cx, cy, cz, orient):
+    """Set face f = (i, j, k); ``orient``: turn it away from the interior point c (otherwise
+    (i, j, k) is counter-clockwise seen from outside). False if degenerate."""
     ux, uy, uz = V[j, 0] - V[i, 0], V[j, 1] - V[i, 1], V[j, 2] - V[i, 2]
     wx, wy, wz = V[k, 0] - V[i, 0], V[k, 1] - V[i, 1], V[k, 2] - V[i, 2]
     nx, ny, nz = uy * wz - uz * wy, uz * wx - ux * wz, ux * wy - uy * wx
@@ -329,7 +330,7 @@ def _face(V, F, FN, FD, alive, f, i, j, k, cx, cy, cz):
     nx /= nn
     ny /= nn
     nz /= nn
-    if nx * (V[i, 0] - cx) + ny * (V[i, 1] - cy) + nz * (V[i, 2] - cz) < 0.0:
+    if orient and nx * (V[i, 0] - cx) + ny * (V[i, 1] - cy) + nz * (V[i, 2] - cz) < 0.0:
         j, k = k, j
         nx, ny, nz = -nx, -ny, -nz
     F[f, 0] = i
@@ -431,10 +432,10 @@ def epa(kA, WA, pA, vA, vsA, vcA, aA, bA, kB, WB, pB, vB, vsB, vcB, aB, bB,
     cx = (V[0, 0] + V[1, 0] + V[2, 0] + V[3, 0]) / 4.0
     cy = (V[0, 1] + V[1, 1] + V[2, 1] + V[3, 1]) / 4.0
     cz = (V[0, 2] + V[1, 2] + V[2, 2] + V[3, 2]) / 4.0
-    ok = _face(V, F, FN, FD, alive, 0, 0, 1, 2, cx, cy, cz)
-    ok &= _face(V, F, FN, FD, alive, 1, 0, 1, 3, cx, cy, cz)
-    ok &= _face(V, F, FN, FD, alive, 2, 0, 2, 3, cx, cy, cz)
-    ok &= _face(V, F, FN, FD, alive, 3, 1, 2, 3, cx, cy, cz)
+    ok = _face(V, F, FN, FD, alive, 0, 0, 1, 2, cx, cy, cz, True)
+    ok &= _face(V, F, FN, FD, alive, 1, 0, 1, 3, cx, cy, cz, True)
+    ok &= _face(V, F, FN, FD, alive, 2, 0, 2, 3, cx, cy, cz, True)
+    ok &= _face(V, F, FN, FD, alive, 3, 1, 2, 3, cx, cy, cz, True)
     nf = 4
     if not ok:
         return 0.0  # a flat start: the origin is on M's boundary
@@ -455,17 +456,32 @@ def epa(kA, WA, pA, vA, vsA, vcA, aA, bA, kB, WB, pB, vB, vsB, vcB, aB, bB,
                                aB, bB, nx, ny, nz)
         if nx * wx + ny * wy + nz * wz - fd <= tol or nv >= MAX_V:
             break
+        # the faces w sees (strictly: faces w is coplanar with stay, which keeps the hull
+        # convex to within eps and its faces from multiplying on flat parts of M)
+        eps_vis = 1e-12 * scale
+        nvis = 0
+        nlive = 0
+        for g in range(nf):
+            if alive[g]:
+                nlive += 1
+                i0 = F[g, 0]
+                if (FN[g, 0] * (wx - V[i0, 0]) + FN[g, 1] * (wy - V[i0, 1])
+                        + FN[g, 2] * (wz - V[i0, 2])) > eps_vis:
+                    nvis += 1
+        # a polytope with V vertices has 2V - 4 faces: stop before the slots run out
+        if nlive - nvis + 3 * nvis + 2 > MAX_F:
+            break
         iw = nv
         V[iw, 0], V[iw, 1], V[iw, 2] = wx, wy, wz
         nv += 1
-        # remove the faces w sees; their unshared edges form the horizon
+        # remove the visible faces; their unshared edges form the horizon
         ne = 0
         for g in range(nf):
             if not alive[g]:
                 continue
             i0 = F[g, 0]
             if (FN[g, 0] * (wx - V[i0, 0]) + FN[g, 1] * (wy - V[i0, 1])
-                    + FN[g, 2] * (wz - V[i0, 2])) > 0.0:
+                    + FN[g, 2] * (wz - V[i0, 2])) > eps_vis:
                 alive[g] = False
                 for e in range(3):
                     p = F[g, e]
@@ -488,9 +504,7 @@ def epa(kA, WA, pA, vA, vsA, vcA, aA, bA, kB, WB, pB, vB, vsB, vcB, aB, bB,
         for h in range(ne):
             while slot < nf and alive[slot]:
                 slot += 1
-            if slot >= MAX_F:
-                break
-            _face(V, F, FN, FD, alive, slot, E[h, 0], E[h, 1], iw, cx, cy, cz)
+            _face(V, F, FN, FD, alive, slot, E[h, 0], E[h, 1], iw, cx, cy, cz, False)
             if slot == nf:
                 nf += 1
             slot += 1
