@@ -45,21 +45,21 @@ def make_state(S):
             np.zeros((S, 3)), np.zeros(S))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", _nrt=False)
 def _apply(F, x, y, z):
     return (F[0, 0] * x + F[0, 1] * y + F[0, 2] * z + F[0, 3],
             F[1, 0] * x + F[1, 1] * y + F[1, 2] * z + F[1, 3],
             F[2, 0] * x + F[2, 1] * y + F[2, 2] * z + F[2, 3])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _point_world(frames, f, p0, p1, p2):
     if f < 0:
         return p0, p1, p2
     return _apply(frames[f], p0, p1, p2)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def place(sh, frames, state):
     """Place every shape of ``sh`` (ShapeArrays) by the frames (n+1, 4, 4) of one posture.
 
@@ -141,12 +141,12 @@ def place(sh, frames, state):
     return total - total == 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", _nrt=False)
 def _absmax3(x, y, z):
     return max(abs(x), max(abs(y), abs(z)))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def segment_segment_distance(a, b, c, d):
     """Distance between segments a-b and c-d (world 3-vectors); Ericson, Sec. 5.1.9."""
     d1x, d1y, d1z = b[0] - a[0], b[1] - a[1], b[2] - a[2]
@@ -187,7 +187,7 @@ def segment_segment_distance(a, b, c, d):
     return math.sqrt(px * px + py * py + pz * pz)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def pair_penetration(shA, i, stA, shB, j, stB, rtol, ws):
     """Penetration depth of shape i of ``shA`` (placed in state ``stA``) and shape j of
     ``shB`` (state ``stB``); 0.0 when apart or touching (module docstring)."""
@@ -229,7 +229,7 @@ def pair_penetration(shA, i, stA, shB, j, stB, rtol, ws):
     return pen if pen > tol else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _capsule_box(a, b, r, W, half, rtol):
     """The design penalty's capsule-box depth, with the same operations as
     :func:`modarm.geometry._kernels.skeleton_penetration_posture` (bit-identical)."""
@@ -243,7 +243,7 @@ def _capsule_box(a, b, r, W, half, rtol):
                                  rtol * scale)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", _nrt=False)
 def aabb_overlap(LOA, HIA, i, LOB, HIB, j):
     """Whether the bounding boxes of shape i (A) and j (B) overlap (closed boxes)."""
     return not (LOA[i, 0] > HIB[j, 0] or LOB[j, 0] > HIA[i, 0] or LOA[i, 1] > HIB[j, 1]
@@ -253,7 +253,7 @@ def aabb_overlap(LOA, HIA, i, LOB, HIB, j):
 # ------------------------------------------------------------------------------ scenes
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def obstacle_terms(rob, st, obs, sto, rtol, ws, out):
     """Penetration of each robot shape into each primitive obstacle, into out (R, O);
     returns the sum (obstacles outer, shapes inner: the skeleton kernel's order)."""
@@ -270,7 +270,7 @@ def obstacle_terms(rob, st, obs, sto, rtol, ws, out):
     return total
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def obstacle_total(rob, st, obs, sto, rtol, ws):
     """Sum of :func:`obstacle_terms` without storing them."""
     LO, HI = st[3], st[4]
@@ -283,7 +283,7 @@ def obstacle_total(rob, st, obs, sto, rtol, ws):
     return total
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def self_terms(rob, st, pairs, rtol, ws, out):
     """Penetration of each listed pair of robot shapes (K, 2), into out (K,); returns the sum."""
     LO, HI = st[3], st[4]
@@ -299,7 +299,7 @@ def self_terms(rob, st, pairs, rtol, ws, out):
     return total
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def self_total(rob, st, pairs, rtol, ws):
     """Sum of :func:`self_terms` without storing them."""
     LO, HI = st[3], st[4]

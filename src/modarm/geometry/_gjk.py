@@ -45,7 +45,7 @@ def make_workspace():
             np.zeros((MAX_E, 2), np.int64))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, _nrt=False)
 def support(kind, W, prm, verts, vs, vc, a, b, dx, dy, dz):
     """World support point of a core in the world direction d.
 
@@ -103,12 +103,12 @@ def support(kind, W, prm, verts, vs, vc, a, b, dx, dy, dz):
 # ----------------------------------------------------------------------------- simplex
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", _nrt=False)
 def _dot(ax, ay, az, bx, by, bz):
     return ax * bx + ay * by + az * bz
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _tri_closest(S, i, j, k):
     """Closest point to the origin of triangle S[i], S[j], S[k] (Ericson, Sec. 5.1.5).
 
@@ -152,7 +152,7 @@ def _tri_closest(S, i, j, k):
     return ax + v * abx + w * acx, ay + v * aby + w * acy, az + v * abz + w * acz, 7
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _seg_closest(S, i, j):
     """Closest point to the origin of segment S[i]-S[j]: (vx, vy, vz, mask over (i, j))."""
     ax, ay, az = S[i, 0], S[i, 1], S[i, 2]
@@ -167,7 +167,7 @@ def _seg_closest(S, i, j):
     return ax + t * dx, ay + t * dy, az + t * dz, 3
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _degenerate_tri(S, i, j, k):
     """Closest point of a flat (collinear) triangle: the nearest of its three edges."""
     x1, y1, z1, m1 = _seg_closest(S, i, j)
@@ -185,7 +185,7 @@ def _degenerate_tri(S, i, j, k):
     return x3, y3, z3, mask3
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _keep(S, n, mask):
     """Keep the simplex vertices whose mask bit is set (in order); returns the new size."""
     m = 0
@@ -199,7 +199,7 @@ def _keep(S, n, mask):
     return m
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _outside(S, i, j, k, o):
     """Whether the origin is on the other side of plane (i, j, k) than vertex o (or the
     tetrahedron is flat there, so that the face must be tested)."""
@@ -216,7 +216,7 @@ def _outside(S, i, j, k, o):
     return sp * sd < 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def closest_on_simplex(S, n):
     """Closest point to the origin of the simplex S[:n]; reduces S to the feature holding it.
 
@@ -261,7 +261,7 @@ def closest_on_simplex(S, n):
 # ------------------------------------------------------------------------------- GJK
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def gjk(kA, WA, pA, vA, vsA, vcA, aA, bA, kB, WB, pB, vB, vsB, vcB, aB, bB,
         dx, dy, dz, stop, scale, S):
     """Distance between two cores (GJK). ``d`` is a first search direction (e.g. the centre
@@ -282,7 +282,7 @@ def gjk(kA, WA, pA, vA, vsA, vcA, aA, bA, kB, WB, pB, vB, vsB, vcB, aB, bB,
     vx, vy, vz = S[0, 0], S[0, 1], S[0, 2]
     eps_abs = 1e-13 * scale
     eps2 = eps_abs * eps_abs
-    rel2 = 1e-20  # (1e-10)^2: relative accuracy of the distance
+    rel2 = 1e-14  # (1e-7)^2: relative accuracy of the distance
     stop2 = stop * stop
     for _ in range(GJK_MAX_IT):
         vv = vx * vx + vy * vy + vz * vz
@@ -316,7 +316,7 @@ def gjk(kA, WA, pA, vA, vsA, vcA, aA, bA, kB, WB, pB, vB, vsB, vcB, aB, bB,
 # ------------------------------------------------------------------------------- EPA
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _face(V, F, FN, FD, alive, f, i, j, k, cx, cy, cz, orient):
     """Set face f = (i, j, k); ``orient``: turn it away from the interior point c (otherwise
     (i, j, k) is counter-clockwise seen from outside). False if degenerate."""
@@ -344,7 +344,7 @@ def _face(V, F, FN, FD, alive, f, i, j, k, cx, cy, cz, orient):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _msupport(kA, WA, pA, vA, vsA, vcA, aA, bA, kB, WB, pB, vB, vsB, vcB, aB, bB,
               dx, dy, dz):
     wa = support(kA, WA, pA, vA, vsA, vcA, aA, bA, dx, dy, dz)
@@ -352,7 +352,7 @@ def _msupport(kA, WA, pA, vA, vsA, vcA, aA, bA, kB, WB, pB, vB, vsB, vcB, aB, bB
     return wa[0] - wb[0], wa[1] - wb[1], wa[2] - wb[2]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def epa(kA, WA, pA, vA, vsA, vcA, aA, bA, kB, WB, pB, vB, vsB, vcB, aB, bB,
         n, scale, ws):
     """Penetration depth (MTD) of two overlapping cores from GJK's simplex ``ws[0][:n]``.
@@ -513,7 +513,7 @@ def epa(kA, WA, pA, vA, vsA, vcA, aA, bA, kB, WB, pB, vB, vsB, vcB, aB, bB,
     return max(best, 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def core_signed_distance(kA, WA, pA, vA, vsA, vcA, aA, bA, kB, WB, pB, vB, vsB, vcB, aB, bB,
                          dx, dy, dz, stop, scale, ws):
     """Distance between two cores when apart, minus their penetration depth when they overlap.
