@@ -84,26 +84,24 @@ def skeleton_bodies(frame_index, local_points, radius: float):
     """Capsule bodies around a skeleton polyline (the paper's links, DESIGN.md).
 
     Segment k joins point k (moving with frame ``frame_index[k]``) and point k + 1 (frame
-    ``frame_index[k + 1]``), thickened by ``radius``; zero-length segments are skipped.
+    ``frame_index[k + 1]``), thickened by ``radius`` - every segment, as the design
+    penalty's skeleton term counts them, so that against boxes the model gives that term's
+    numbers bit for bit (radius 0 included).
 
     Returns
     -------
     bodies : list of Body
         One per segment, in skeleton order.
     adjacent : list of (int, int)
-        Bodies sharing a skeleton point (they always touch there).
+        Consecutive segments (they share a skeleton point, so they always touch).
     """
     idx = np.asarray(frame_index, dtype=np.int64)
     pts = np.asarray(local_points, dtype=float)
-    bodies, seg_of = [], []
-    for k in range(len(idx) - 1):
-        if idx[k] == idx[k + 1] and np.array_equal(pts[k], pts[k + 1]):
-            continue
-        cap = gs.capsule(pts[k], pts[k + 1], radius, frame_b=int(idx[k + 1] - idx[k]))
-        bodies.append(Body(int(idx[k]), (cap,), name=f"segment {k}"))
-        seg_of.append(k)
-    adjacent = [(i, i + 1) for i in range(len(bodies) - 1)]
-    return bodies, adjacent
+    bodies = [Body(int(idx[k]), (gs.capsule(pts[k], pts[k + 1], radius,
+                                            frame_b=int(idx[k + 1] - idx[k])),),
+                   name=f"segment {k}")
+              for k in range(len(idx) - 1)]
+    return bodies, [(i, i + 1) for i in range(len(bodies) - 1)]
 
 
 def obstacle_shapes_from_boxes(boxes_T, boxes_half) -> list[gs.Shape]:

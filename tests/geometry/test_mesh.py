@@ -1,0 +1,449 @@
+"""Triangle mesh obstacles: readers, solid components, BVH queries, penetration depth.
+
+Oracles: trimesh (containment, closest points, its own readers), coal (shape-mesh
+collision), the primitive box kernels (a sphere against a cube mesh must equal a sphere
+against the box), and hand-made meshes.
+"""
+
+from __future__ import annotations
+
+import struct
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numba import njit
+
+from modarm.geometry import _collide as C
+from modarm.geometry import _mesh as M
+from modarm.geometry import collision as gc
+from modarm.geometry import mesh as gm
+from modarm.geometry import shapes as gs
+from modarm.geometry.rotations import pose_matrix
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "geometry"
+MACHINE = DATA / "QUASER_MV205_v3_compressed.stl"
+PTP3_POSE = np.array([[1, 0, 0, -4.5], [0, 1, 0, 0.25], [0, 0, 1, -1], [0, 0, 0, 1.0]])
+
+
+@pytest.fixture(scope="module")
+def machine():
+    return gm.load_mesh(MACHINE, 0.001, PTP3_POSE)
+
+
+@pytest.fixture(scope="module")
+def machine_arrays(machine):
+    return gm.mesh_arrays([machine])
+
+
+def cube_mesh(size=1.0, centre=(0.0, 0.0, 0.0), drop_face=False):
+    """A closed cube (12 outward triangles); drop_face removes the two of the top face."""
+    v = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+    v = v * size / 2 + np.asarray(centre)
+    f = [[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+         [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]]
+    f = np.array(f)
+    if drop_face:
+        f = f[[i for i in range(12) if i not in (10, 11)]]
+    return gm.TriangleMesh(v, f)
+
+
+def triangle_set(v, f):
+    return sorted(tuple(sorted(map(tuple, np.round(v[t], 9).tolist()))) for t in f)
+
+
+def write_binary_stl(path, tri):
+    with open(path, "wb") as fh:
+        fh.write(b"solid but binary".ljust(80, b" "))
+        fh.write(struct.pack("<I", len(tri)))
+        for t in tri:
+            fh.write(struct.pack("<12fH", 0, 0, 0, *t.reshape(-1), 0))
+
+
+def write_ascii_stl(path, tri):
+    lines = ["solid test"]
+    for t in tri:
+        lines += ["facet normal 0 0 0", " outer loop"]
+        lines += [f"  vertex {float(x)!r} {float(y)!r} {float(z)!r}" for x, y, z in t]
+        lines += [" endloop", "endfacet"]
+    Path(path).write_text("\n".join(lines + ["endsolid test"]) + "\n")
+
+
+# ----------------------------------------------------------------------------- readers
+
+
+def test_stl_binary_and_ascii_read_the_same_triangles(tmp_path):
+    cube = cube_mesh(2.0, (0.5, -0.25, 1.0))
+    tri = cube.vertices[cube.faces].astype(np.float32)
+    write_binary_stl(tmp_path / "b.stl", tri)
+    write_ascii_stl(tmp_path / "a.stl", tri.astype(float))
+    want = triangle_set(cube.vertices, cube.faces)
+    for name in ("a.stl", "b.stl"):
+        v, f = gm.read_stl(tmp_path / name)
+        assert v.shape == (8, 3) and f.shape == (12, 3)  # corners merged
+        assert triangle_set(v, f) == want
+    # the merged faces keep their orientation: same signed volume as the cube
+    assert gm.signed_volume(*gm.read_stl(tmp_path / "b.stl")) == pytest.approx(8.0)
+
+
+def test_machine_stl_matches_trimesh(machine):
+    trimesh = pytest.importorskip("trimesh")
+    t = trimesh.load(MACHINE, process=False)
+    v, f = gm.read_stl(MACHINE)
+    assert f.shape == (748, 3)
+    assert triangle_set(v, f) == triangle_set(np.asarray(t.vertices), np.asarray(t.faces))
+    np.testing.assert_allclose(machine.vertices.min(axis=0),
+                               v.min(axis=0) * 0.001 + PTP3_POSE[:3, 3])
+
+
+def test_obj_and_ply_through_trimesh(tmp_path):
+    trimesh = pytest.importorskip("trimesh")
+    cube = cube_mesh(1.0)
+    tm = trimesh.Trimesh(cube.vertices, cube.faces, process=False)
+    for ext in ("obj", "ply"):
+        tm.export(tmp_path / f"c.{ext}")
+        m = gm.load_mesh(tmp_path / f"c.{ext}", scale=[1.0, 2.0, 3.0])
+        want = triangle_set(cube.vertices * [1, 2, 3], cube.faces)
+        assert triangle_set(m.vertices, m.faces) == want
+
+
+def test_wrl_convex_pieces():
+    pieces = gm.read_wrl(DATA / "L3.stl.wrl")
+    assert [p[0].shape[0] for p in pieces] == [9, 21, 9, 18]
+    for v, f in pieces:
+        assert f.min() >= 0 and f.max() < v.shape[0]
+        # each piece is convex: every vertex is a vertex of its hull
+        assert gs.hull_vertices(v).shape[0] == np.unique(v, axis=0).shape[0]
+    shapes = gs.from_cobra({"type": "mesh", "parameters": {"file": str(DATA / "L8.stl.wrl"),
+                                                          "scale": [1, 1, 1]}})
+    assert len(shapes) == 1 and shapes[0].kind == gs.CONVEX
+
+
+@pytest.mark.parametrize(("content", "match"), [
+    (b"solid x\n facet normal 0 0 0\n outer loop\n vertex 1 2\n", "truncated|three"),
+    (b"solid x\nfacet\nvertex 1 2 3\nvertex 1 2 x\nvertex 1 1 1\nendfacet\n", r"\.stl:4: "),
+    (b"solid x\nvertex 1 2 3\nvertex 1 2 nan\nvertex 1 1 1\n", r"\.stl:3: expected finite"),
+    (b"\x00" * 100, "binary STL"),
+    (b"solid x\nendsolid\n", "three 'vertex' lines"),
+])
+def test_bad_stl_is_one_line(tmp_path, content, match):
+    p = tmp_path / "bad.stl"
+    p.write_bytes(content)
+    with pytest.raises(gm.MeshFileError, match=match) as e:
+        gm.load_mesh(p)
+    assert "\n" not in str(e.value) and str(p) in str(e.value)
+
+
+def test_bad_files_are_one_line(tmp_path):
+    with pytest.raises(gm.MeshFileError, match="readable mesh file"):
+        gm.load_mesh(tmp_path / "missing.stl")
+    (tmp_path / "x.step").write_text("")
+    with pytest.raises(gm.MeshFileError, match=r"\.stl, \.obj, \.ply or \.wrl"):
+        gm.load_mesh(tmp_path / "x.step")
+    (tmp_path / "bad.wrl").write_text("#VRML V2.0 utf8\nShape { geometry IndexedFaceSet {\n"
+                                      "coord Coordinate { point [ 0 0 0, 1 0 ] }\n"
+                                      "coordIndex [ 0, 1, 2, -1 ] } }\n")
+    with pytest.raises(gm.MeshFileError, match=r"bad\.wrl:2: "):
+        gm.read_wrl(tmp_path / "bad.wrl")
+    with pytest.raises(ValueError, match="mesh scale"):
+        gm.load_mesh(MACHINE, scale=0.0)
+
+
+# -------------------------------------------------------------------------- components
+
+
+def test_components_of_the_machine_and_of_made_meshes(machine):
+    label, closed = gm.components(machine.faces)
+    assert closed.shape == (15,) and closed.all()
+    arrays = gm.mesh_arrays([machine])
+    assert arrays.comp_closed.sum() == 13  # two closed sheets enclose no volume
+    open_cube = cube_mesh(drop_face=True)
+    assert not gm.components(open_cube.faces)[1].any()
+    # two cubes sharing an edge: that edge has four faces; they stay two closed parts
+    a, b = cube_mesh(1.0), cube_mesh(1.0, (1.0, 1.0, 0.0))
+    v = np.concatenate([a.vertices, b.vertices])
+    v, inv = np.unique(v, axis=0, return_inverse=True)
+    f = inv.reshape(-1)[np.concatenate([a.faces, b.faces + 8])]
+    lab, cl = gm.components(f)
+    assert cl.tolist() == [True, True] and len(set(lab[:12])) == 1
+    # a flipped cube is made outward
+    flipped = gm.TriangleMesh(a.vertices, a.faces[:, ::-1])
+    arr = gm.mesh_arrays([flipped])
+    assert np.allclose(np.abs(arr.normal).sum(axis=1), 1.0)
+    centres = arr.tri.mean(axis=1)
+    assert np.all(np.einsum("ij,ij->i", arr.normal, centres) > 0)  # pointing away from 0
+
+
+# ----------------------------------------------------------------------------- queries
+
+
+@njit
+def _inside_all(mesh, pts, fast):
+    st = M.make_stack()
+    out = np.zeros(pts.shape[0], np.bool_)
+    for i in range(pts.shape[0]):
+        for c in range(mesh.comp_root.shape[0]):
+            if not mesh.comp_closed[c]:
+                continue
+            x, y, z = pts[i, 0], pts[i, 1], pts[i, 2]
+            if (M.inside_fast(mesh, c, x, y, z, st) if fast else M.inside(mesh, c, x, y, z, st)):
+                out[i] = True
+    return out
+
+
+@njit
+def _nearest_all(mesh, pts):
+    st = M.make_stack()
+    out = np.full(pts.shape[0], np.inf)
+    for i in range(pts.shape[0]):
+        for c in range(mesh.comp_root.shape[0]):
+            out[i] = min(out[i], M.nearest_dist2(mesh, c, pts[i, 0], pts[i, 1], pts[i, 2], st))
+    return np.sqrt(out)
+
+
+@njit
+def _winding(mesh, c, pts):
+    return np.array([M.winding_number(mesh, c, p[0], p[1], p[2]) for p in pts])
+
+
+@pytest.mark.filterwarnings("ignore:.*encountered in divide:RuntimeWarning")  # trimesh, 0 volume
+def test_inside_and_nearest_match_trimesh(machine, machine_arrays):
+    trimesh = pytest.importorskip("trimesh")
+    rng = np.random.default_rng(0)
+    lo, hi = machine.vertices.min(axis=0), machine.vertices.max(axis=0)
+    pts = rng.uniform(lo, hi, (3000, 3))
+    tm = trimesh.Trimesh(machine.vertices, machine.faces, process=False)
+    want = np.zeros(len(pts), bool)
+    for part in tm.split(only_watertight=False):
+        if part.is_watertight and abs(part.volume) > 1e-9:
+            want |= part.contains(pts)
+    assert 300 < want.sum() < 2700
+    np.testing.assert_array_equal(_inside_all(machine_arrays, pts, False), want)
+    np.testing.assert_array_equal(_inside_all(machine_arrays, pts, True), want)
+    _, dist, _ = trimesh.proximity.closest_point(tm, pts[:400])
+    np.testing.assert_allclose(_nearest_all(machine_arrays, pts[:400]), dist, atol=1e-12)
+    # the winding number fallback agrees with ray parity
+    c = int(np.argmax(machine_arrays.comp_tcount))
+    w = _winding(machine_arrays, c, pts[:300])
+    assert np.all((np.abs(w) < 1e-9) | (np.abs(w - 1) < 1e-9))
+
+
+# ------------------------------------------------------------------------- penetration
+
+
+def mesh_pen(shape, meshes, frames=None):
+    model = gc.collision_model([gc.Body(0, (shape,))], meshes=meshes)
+    return float(gc.obstacle_penetration(model, np.eye(4)[None, None] if frames is None
+                                         else frames)[0])
+
+
+def test_sphere_in_a_cube_mesh_equals_the_box_kernel():
+    """Sphere against a closed cube mesh = sphere against the box, inside and out."""
+    cube = gm.mesh_arrays([cube_mesh(1.0, (0.2, 0.1, -0.3))])
+    box = gs.box([1.0, 1.0, 1.0], pose_matrix([0.2, 0.1, -0.3], [0, 0, 0]))
+    rng = np.random.default_rng(1)
+    n_inside = 0
+    for _ in range(300):
+        c = np.array([0.2, 0.1, -0.3]) + rng.uniform(-0.8, 0.8, 3)
+        s = gs.sphere(rng.uniform(0.0, 0.3), pose_matrix(c, [0, 0, 0]))
+        model = gc.collision_model([gc.Body(0, (s,))], obstacles=[box])
+        want = float(gc.obstacle_penetration(model, np.eye(4)[None, None])[0])
+        assert mesh_pen(s, cube) == pytest.approx(want, abs=1e-12)
+        n_inside += bool(np.all(np.abs(c - [0.2, 0.1, -0.3]) < 0.5))
+    assert 20 < n_inside < 280
+
+
+def test_box_sunk_into_a_face_counts_its_depth():
+    """A small box entering the cube's top face by d: depth d (its corners), growing past
+    half its height and when wholly inside - where a triangle's own MTD would not."""
+    cube = gm.mesh_arrays([cube_mesh(2.0)])
+    for d in (1e-4, 0.05, 0.15, 0.19, 0.3, 0.6):
+        b = gs.box([0.4, 0.3, 0.2], pose_matrix([0.1, -0.2, 1.0 + 0.1 - d], [0, 0, 0]))
+        assert mesh_pen(b, cube) == pytest.approx(d, rel=1e-9)
+    b = gs.box([0.4, 0.3, 0.2], pose_matrix([0.1, -0.2, 1.1 + 1e-12], [0, 0, 0]))
+    assert mesh_pen(b, cube) == 0.0  # resting on the face
+
+
+def test_open_meshes_are_surfaces():
+    """Without its top face the cube is a surface: inside is free, crossing is not."""
+    opened = gm.mesh_arrays([cube_mesh(2.0, drop_face=True)])
+    assert mesh_pen(gs.sphere(0.3), opened) == 0.0
+    s = gs.sphere(0.3, pose_matrix([0.0, 0.0, -0.9], [0, 0, 0]))
+    assert mesh_pen(s, opened) == pytest.approx(0.2)  # into the bottom face, from inside
+
+
+def random_shapes(rng, n, centre_lo, centre_hi):
+    out = []
+    for _ in range(n):
+        T = pose_matrix(rng.uniform(centre_lo, centre_hi), rng.uniform(-np.pi, np.pi, 3))
+        k = rng.integers(5)
+        if k == 0:
+            out.append(gs.sphere(rng.uniform(0.02, 0.2), T))
+        elif k == 1:
+            out.append(gs.capsule_z(rng.uniform(0.02, 0.1), rng.uniform(0.0, 0.4), T))
+        elif k == 2:
+            out.append(gs.box(rng.uniform(0.02, 0.4, 3), T))
+        elif k == 3:
+            out.append(gs.cylinder(rng.uniform(0.02, 0.15), rng.uniform(0.02, 0.4), T))
+        else:
+            out.append(gs.convex(rng.normal(size=(10, 3)) * 0.1, T))
+    return out
+
+
+def coal_geometry(coal, s):
+    if s.kind == gs.SPHERE:
+        return coal.Sphere(s.params[0]), s.pose
+    if s.kind == gs.CAPSULE:
+        a, b = s.params[1:4], s.params[4:7]
+        z = b - a
+        L = np.linalg.norm(z)
+        R = np.eye(3)
+        if L > 0:
+            z = z / L
+            x = np.cross(z, [1.0, 0, 0] if abs(z[0]) < 0.9 else [0, 1.0, 0])
+            x /= np.linalg.norm(x)
+            R = np.stack([x, np.cross(z, x), z], axis=1)
+        T = np.eye(4)
+        T[:3, :3] = R
+        T[:3, 3] = (a + b) / 2
+        return coal.Capsule(s.params[0], L), T
+    if s.kind == gs.BOX:
+        return coal.Box(*(2 * s.params[:3])), s.pose
+    if s.kind == gs.CYLINDER:
+        return coal.Cylinder(s.params[0], 2 * s.params[1]), s.pose
+    v = coal.StdVec_Vec3s()
+    for x in s.vertices:
+        v.append(x)
+    return coal.Convex.convexHull(v, False, ""), s.pose
+
+
+@pytest.mark.filterwarnings("ignore:.*encountered in divide:RuntimeWarning")  # trimesh, 0 volume
+def test_zero_exactly_when_apart_from_the_machine(machine, machine_arrays):
+    """pen > 0 iff the shape meets a triangle (coal) or sits inside a closed part."""
+    coal = pytest.importorskip("coal")
+    trimesh = pytest.importorskip("trimesh")
+    rng = np.random.default_rng(2)
+    bvh = coal.BVHModelOBBRSS()
+    bvh.beginModel(len(machine.faces), len(machine.vertices))
+    for t in machine.vertices[machine.faces]:
+        bvh.addTriangle(*t)
+    bvh.endModel()
+    tm = trimesh.Trimesh(machine.vertices, machine.faces, process=False)
+    solids = [p for p in tm.split(only_watertight=False)
+              if p.is_watertight and abs(p.volume) > 1e-9]
+    shapes = random_shapes(rng, 400, [-1.0, 0.2, -0.3], [0.8, 1.5, 1.0])
+    model = gc.collision_model([gc.Body(0, (s,)) for s in shapes], meshes=machine_arrays)
+    ob, _ = gc.penetration_breakdown(model, np.eye(4)[None, None])
+    pens = ob[0, :, 0]
+    hits = 0
+    for s, pen in zip(shapes, pens):
+        g, T = coal_geometry(coal, s)
+        res = coal.CollisionResult()
+        touch = coal.collide(g, coal.Transform3s(T[:3, :3], T[:3, 3]), bvh, coal.Transform3s(),
+                             coal.CollisionRequest(), res)
+        centre = T[:3, 3][None]
+        inside = any(p.contains(centre)[0] for p in solids)
+        assert (pen > 0) == (touch or inside), (s, pen, touch, inside)
+        hits += pen > 0
+    assert 40 < hits < 360
+
+
+def test_continuous_along_paths_through_the_machine(machine_arrays):
+    """Each shape moved along a line through the machine: the depth never jumps (it is
+    1-Lipschitz in a translation: an MTD or a distance to the surface)."""
+    rng = np.random.default_rng(3)
+    shapes = random_shapes(rng, 10, [-0.5, 0.5, -0.1], [0.3, 1.2, 0.4])
+    xs = np.linspace(-1.2, 1.2, 2401)
+    frames = np.tile(np.eye(4), (len(xs), 1, 1, 1))
+    d = np.array([0.3, 0.8, -0.5]) / np.linalg.norm([0.3, 0.8, -0.5])
+    frames[:, 0, :3, 3] = xs[:, None] * d
+    model = gc.collision_model([gc.Body(0, (s,)) for s in shapes], meshes=machine_arrays)
+    ob, _ = gc.penetration_breakdown(model, frames)
+    pens = ob[:, :, 0]
+    assert (pens.max(axis=0) > 0).sum() >= 5
+    assert np.abs(np.diff(pens, axis=0)).max() <= (xs[1] - xs[0]) * (1 + 1e-6) + 1e-9
+
+
+def test_grid_does_not_change_results(machine):
+    rng = np.random.default_rng(4)
+    shapes = random_shapes(rng, 300, [-1.0, 0.2, -0.3], [0.8, 1.5, 1.0])
+    bodies = [gc.Body(0, (s,)) for s in shapes]
+    F = np.eye(4)[None, None]
+    a = gc.penetration_breakdown(gc.collision_model(bodies, meshes=gm.mesh_arrays([machine])),
+                                 F)[0]
+    b = gc.penetration_breakdown(
+        gc.collision_model(bodies, meshes=gm.mesh_arrays([machine], grid_cells=0)), F)[0]
+    np.testing.assert_array_equal(a, b)
+    assert (a > 0).sum() > 30
+
+
+def test_segment_triangle_closed_forms_match_gjk():
+    """The capsule path's closed forms equal GJK/EPA on the same cores."""
+    from modarm.geometry import _gjk as G
+
+    rng = np.random.default_rng(5)
+
+    @njit
+    def both(a, b, T):
+        ws = G.make_workspace()
+        W = np.eye(4)
+        prm = np.zeros(8)
+        d = M.segment_triangle_distance(a, b, T)
+        sd, _ = G.core_signed_distance(gs.CAPSULE, W, prm, T, 0, 0, a, b, gs.TRIANGLE, W, prm,
+                                       T, 0, 3, a, b, a[0] - T[0, 0], a[1] - T[0, 1],
+                                       a[2] - T[0, 2], np.inf, 1.0, ws)
+        mtd = M.segment_triangle_mtd(a, b, T) if d == 0.0 else -1.0
+        return d, sd, mtd
+
+    n_cross = 0
+    for _ in range(500):
+        T = rng.normal(size=(3, 3))
+        a, b = rng.normal(size=(2, 3)) * 0.7
+        d, sd, mtd = both(a, b, T)
+        if d > 0:
+            assert d == pytest.approx(sd, abs=1e-9)
+        else:
+            n_cross += 1
+            assert mtd == pytest.approx(-sd, abs=1e-9)
+    assert n_cross > 30
+
+
+def test_box_triangle_sat_matches_gjk():
+    from modarm.geometry import _gjk as G
+
+    rng = np.random.default_rng(6)
+
+    @njit
+    def both(W, h, T):
+        ws = G.make_workspace()
+        prm = np.zeros(8)
+        prm[:3] = h
+        o = M.box_triangle_mtd(W, prm, T)
+        a = W[:3, 3].copy()
+        sd, _ = G.core_signed_distance(gs.BOX, W, prm, T, 0, 0, a, a, gs.TRIANGLE, W, prm, T, 0,
+                                       3, a, a, a[0] - T[0, 0], a[1] - T[0, 1], a[2] - T[0, 2],
+                                       np.inf, 1.0, ws)
+        return o, sd
+
+    n_over = 0
+    for _ in range(500):
+        W = pose_matrix(rng.normal(size=3) * 0.3, rng.uniform(-np.pi, np.pi, 3))
+        o, sd = both(W, rng.uniform(0.05, 0.5, 3), rng.normal(size=(3, 3)) * 0.6)
+        if sd < 0:
+            n_over += 1
+            assert o == pytest.approx(-sd, abs=1e-9)
+        else:
+            assert o <= 1e-12
+    assert n_over > 50
+
+
+def test_state_placement_is_what_the_frames_say():
+    """A shape on frame 1 is placed by frames[1] @ frame_T_body @ pose (NumPy check)."""
+    rng = np.random.default_rng(7)
+    fTb = pose_matrix(rng.normal(size=3), rng.uniform(-3, 3, 3))
+    s = gs.box([0.1, 0.2, 0.3], pose_matrix(rng.normal(size=3), rng.uniform(-3, 3, 3)))
+    arrays = gc.robot_shapes([gc.Body(1, (s,), fTb)])
+    F = np.stack([np.eye(4), pose_matrix(rng.normal(size=3), rng.uniform(-3, 3, 3))])
+    st = C.make_state(1)
+    assert C.place(arrays, F, st)
+    np.testing.assert_allclose(st[0][0], F[1] @ fTb @ s.pose, atol=1e-14)
