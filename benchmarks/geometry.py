@@ -1,14 +1,30 @@
-"""Geometry benchmark: skeleton-box penetration throughput (the design search's hot loop).
+"""Geometry benchmark: collision checks and statics per posture, numba against baselines.
 
 Run by hand (not part of the tests)::
 
-    .venv/bin/python benchmarks/geometry.py [--quick]
+    .venv/bin/python benchmarks/geometry.py [--quick] [--no-coal]
 
-Scene: the paper's Fig. 4 obstacles (5 boxes) and the module skeleton of the Table 1 design
-(``10/4/1 14/4/3 3/3/0 12/6/3 14/0/W``, P = 17 points, 16 segments) at random postures within
-the joint limits. Prints, measured in this run on one thread: postures per second (and
-segment-box pairs per second) of the numba kernel, of the NumPy reference, and their ratio;
-and that both agree.
+Every rate is measured in this run on one thread (best of several repeats, CPU time), and
+every comparison is a ratio against a baseline measured in the same run:
+
+1. **Skeleton vs boxes** (the design penalty's obstacle term today): the paper's Fig. 4 boxes
+   and the module skeleton of the Table 1 design (16 segments), numba against the NumPy
+   reference.
+2. **Capsules vs the Fig. 4 boxes** through the collision model (``modarm.geometry.
+   collision``: placement from the D-H frames included), radius 0 and 0.05; baseline: the
+   skeleton kernel on precomputed points.
+3. **PTP_3's milling machine** (CoBRA ``simple/PTP_3``, 748 triangles): a 6-DOF robot built
+   from the geometric_primitive_modules (19 bodies, 29 cylinders, spheres and a box) at
+   random postures within its joint limits, base at the task's origin; the same robot with
+   every cylinder replaced by the capsule around its axis; both against coal (pinocchio's
+   collision library: ``updateGeometryPlacements`` + ``computeCollisions`` / 
+   ``computeDistances`` over the same shape-mesh pairs, one C++ call per posture).
+4. **Self-collision** of that robot (pairs after pruning), numba against coal.
+5. **Statics**: joint torques of that robot per posture, and the share of one design
+   evaluation (the Fig. 4 task's penalty of the Table 1 assembly) if every posture such an
+   evaluation looks at (``starts + extra_starts + n_refine * refine_iter`` per task point)
+   also got its torques.
+6. **Mesh loading**: modarm's STL reader against trimesh's.
 """
 
 from __future__ import annotations
@@ -18,50 +34,323 @@ import os
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")  # before numba is imported: one core
 
 import argparse
+import time
 from pathlib import Path
 
 import numpy as np
-from _timing import best_time  # benchmarks/_timing.py, beside this script
+from _cobra_chain import assemble, load_db  # benchmarks/_cobra_chain.py, beside this script
 
 from modarm.assembly import parse_assembly, skeleton_anchors, to_dh
-from modarm.assembly.to_dh import skeleton_from_frames
+from numba import njit
+
 from modarm.geometry import boxes as gb
+from modarm.geometry import collision as gc
+from modarm.geometry import mesh as gm
+from modarm.geometry import shapes as gs
+from modarm.geometry._kernels import skeleton_penetration_posture
 from modarm.kinematics import fk_frames, random_q
+from modarm.kinematics.reference import fk_frames_ref
+from modarm.kinematics.statics import gravity_torques, make_loads
 from modarm.task import load_task
 
 ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT / "tests" / "data" / "geometry"
+PTP3_POSE = np.array([[1, 0, 0, -4.5], [0, 1, 0, 0.25], [0, 0, 1, -1], [0, 0, 0, 1.0]])
+ROBOT = ["base", "J2", "i_30", "J2", "l_30", "J2", "i_30", "J2", "l_15", "J2", "i_15", "J2",
+         "eef"]
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="smaller batches")
-    args = ap.parse_args(argv)
-    n_fast, n_ref = (20_000, 200) if args.quick else (200_000, 2_000)
+def best_cpu(fn, repeat: int) -> float:
+    """Best CPU time of ``repeat`` calls (seconds): less disturbed by other processes."""
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.process_time()
+        fn()
+        best = min(best, time.process_time() - t0)
+    return best
 
+
+def rate(n, t):
+    return f"{n / t:12,.0f} postures/s"
+
+
+# ----------------------------------------------------------------------------- section 1, 2
+
+
+@njit(cache=True)
+def skeleton_from_frames_kernel(F, idx, local, boxes_T, boxes_half, radius):
+    """The design penalty kernel's obstacle term: points from the frames, then the skeleton
+    kernel (design/_kernels.py's loop, written again here as the baseline)."""
+    out = np.empty(F.shape[0])
+    pts = np.empty((idx.shape[0], 3))
+    for n in range(F.shape[0]):
+        for k in range(idx.shape[0]):
+            Fk = F[n, idx[k]]
+            x, y, z = local[k, 0], local[k, 1], local[k, 2]
+            for r in range(3):
+                pts[k, r] = Fk[r, 0] * x + Fk[r, 1] * y + Fk[r, 2] * z + Fk[r, 3]
+        out[n] = skeleton_penetration_posture(pts, boxes_T, boxes_half, radius, gb.TOUCH_RTOL)
+    return out
+
+
+def fig4_sections(n_fast, n_ref, repeat):
     task = load_task(ROOT / "examples" / "paper-fig4.task")
     assembly = parse_assembly("10/4/1 14/4/3 3/3/0 12/6/3 14/0/W")
     base = task.options.world_T_base
     chain = to_dh(assembly, task.catalog, base)
     idx, local = skeleton_anchors(assembly, task.catalog, base, chain=chain)
-    q = random_q(chain, (n_fast,), 0)
-    pts = np.ascontiguousarray(skeleton_from_frames(fk_frames(chain, q), idx, local))
+    F = np.ascontiguousarray(fk_frames(chain, random_q(chain, (n_fast,), 0)))
+    # the skeleton points as the design penalty kernel computes them (same rounding)
+    Fk = F[:, idx]
+    pts = np.ascontiguousarray((Fk[..., 0] * local[:, 0, None] + Fk[..., 1] * local[:, 1, None]
+                                + Fk[..., 2] * local[:, 2, None] + Fk[..., 3])[..., :3])
     boxes_T, boxes_half = gb.boxes_from_task(task)
     pairs = (pts.shape[1] - 1) * len(boxes_T)
-
+    print(f"== 1. skeleton vs the Fig. 4 boxes (P = {pts.shape[1]} points, "
+          f"B = {len(boxes_T)} boxes)")
+    base_rates = {}
     for radius in (0.0, 0.05):
-        gb.skeleton_penetration(pts[:8], boxes_T, boxes_half, radius)  # compile / load cache
-        t_fast = best_time(lambda r=radius: gb.skeleton_penetration(pts, boxes_T, boxes_half, r),
-                           3)
+        gb.skeleton_penetration(pts[:8], boxes_T, boxes_half, radius)
+        t_fast = best_cpu(lambda r=radius: gb.skeleton_penetration(pts, boxes_T, boxes_half, r),
+                          repeat)
         fast = gb.skeleton_penetration(pts[:n_ref], boxes_T, boxes_half, radius)
-        t_ref = best_time(lambda r=radius: gb.skeleton_penetration_ref(pts[:n_ref], boxes_T,
-                                                                       boxes_half, r), 1)
+        t_ref = best_cpu(lambda r=radius: gb.skeleton_penetration_ref(pts[:n_ref], boxes_T,
+                                                                      boxes_half, r), 1)
         ref = gb.skeleton_penetration_ref(pts[:n_ref], boxes_T, boxes_half, radius)
-        v_fast, v_ref = n_fast / t_fast, n_ref / t_ref
-        print(f"radius {radius}: P = {pts.shape[1]}, B = {len(boxes_T)}, "
-              f"{np.mean(fast > 0):.0%} of postures collide")
-        print(f"  numba      {v_fast:12,.0f} postures/s  ({v_fast * pairs:,.0f} pairs/s)")
-        print(f"  numpy ref  {v_ref:12,.0f} postures/s  -> numba / ref = {v_fast / v_ref:,.0f}x")
-        print(f"  max |numba - ref| = {np.abs(fast - ref).max():.2e}")
+        base_rates[radius] = n_fast / t_fast
+        print(f"  radius {radius}: {np.mean(fast > 0):.0%} of postures collide")
+        print(f"    numba     {rate(n_fast, t_fast)}  ({n_fast / t_fast * pairs:,.0f} pairs/s)")
+        print(f"    numpy ref {rate(n_ref, t_ref)}  -> numba / ref = "
+              f"{(n_fast / t_fast) / (n_ref / t_ref):,.0f}x; max |numba - ref| = "
+              f"{np.abs(fast - ref).max():.2e}")
+    print("== 2. capsule links vs the Fig. 4 boxes through the collision model "
+          "(frames -> capsules -> depths)")
+    obstacles = gc.obstacle_shapes_from_boxes(boxes_T, boxes_half)
+    idx64, loc = np.ascontiguousarray(idx, dtype=np.int64), np.ascontiguousarray(local)
+    skeleton_from_frames_kernel(F[:8], idx64, loc, boxes_T, boxes_half, 0.0)
+    for radius in (0.0, 0.05):
+        t0 = best_cpu(lambda r=radius: skeleton_from_frames_kernel(F, idx64, loc, boxes_T,
+                                                                   boxes_half, r), repeat)
+        print(f"  baseline, radius {radius}: skeleton points from the frames + the skeleton "
+              f"kernel, as the design penalty does: {rate(n_fast, t0)}")
+        base_rates[radius] = n_fast / t0
+    for radius in (0.0, 0.05):
+        bodies, _ = gc.skeleton_bodies(idx, local, radius)
+        model = gc.collision_model(bodies, obstacles)
+        gc.obstacle_penetration(model, F[:8])
+        t = best_cpu(lambda m=model: gc.obstacle_penetration(m, F), repeat)
+        same = np.array_equal(gc.obstacle_penetration(model, F[:2000]),
+                              gb.skeleton_penetration(pts[:2000], boxes_T, boxes_half, radius))
+        print(f"  radius {radius}: {rate(n_fast, t)}  = {n_fast / t / base_rates[radius]:.2f}x "
+              f"the baseline; equal to the skeleton term bit for bit: {same}")
+
+
+# ------------------------------------------------------------------------------ section 3-5
+
+
+def primitive_robot(capsules: bool):
+    db = load_db(DATA / "geometric_primitive_modules.json")
+    chain, bodies, adjacent, fidx, masses, coms = assemble(db, ROBOT)
+    if capsules:  # every cylinder -> the capsule around its axis segment
+        bodies = [gc.Body(b.frame, tuple(
+            gs.capsule_z(s.params[0], 2 * s.params[1], s.pose) if s.kind == gs.CYLINDER else s
+            for s in b.shapes), b.frame_T_body, b.name) for b in bodies]
+    return chain, bodies, adjacent, fidx, masses, coms
+
+
+def coal_scene(chain, bodies, machine, pairs_self):
+    """A pinocchio model of the chain with the bodies' shapes and the machine as a BVH."""
+    import coal
+    import pinocchio as pin
+
+    model = pin.Model()
+    parent = 0
+    place = pin.SE3(chain.world_T_base[:3, :3].copy(), chain.world_T_base[:3, 3].copy())
+    K = []
+    for i in range(chain.n):
+        jm = pin.JointModelPZ() if chain.prismatic[i] else pin.JointModelRZ()
+        parent = model.addJoint(parent, jm, place, f"j{i}")
+        ct, st = np.cos(chain.theta_offset[i]), np.sin(chain.theta_offset[i])
+        ca, sa = np.cos(chain.alpha[i]), np.sin(chain.alpha[i])
+        Ki = np.array([[ct, -st * ca, st * sa, chain.a[i] * ct],
+                       [st, ct * ca, -ct * sa, chain.a[i] * st], [0, sa, ca, chain.d[i]],
+                       [0, 0, 0, 1.0]])
+        K.append(Ki)
+        place = pin.SE3(Ki[:3, :3].copy(), Ki[:3, 3].copy())
+    geom = pin.GeometryModel()
+    robot_ids = []
+    for body in bodies:
+        for s in body.shapes:
+            P = (chain.world_T_base if body.frame == 0 else K[body.frame - 1]) @ body.frame_T_body
+            if s.kind == gs.CAPSULE:
+                a, b = s.params[1:4], s.params[4:7]
+                z = (b - a) / max(np.linalg.norm(b - a), 1e-300)
+                x = np.cross(z, [1.0, 0, 0] if abs(z[0]) < 0.9 else [0, 1.0, 0])
+                x /= np.linalg.norm(x)
+                T = np.eye(4)
+                T[:3, :3] = np.stack([x, np.cross(z, x), z], axis=1)
+                T[:3, 3] = (a + b) / 2
+                g = coal.Capsule(s.params[0], float(np.linalg.norm(b - a)))
+            else:
+                T = s.pose
+                g = {gs.SPHERE: lambda: coal.Sphere(s.params[0]),
+                     gs.BOX: lambda: coal.Box(*(2 * s.params[:3])),
+                     gs.CYLINDER: lambda: coal.Cylinder(s.params[0], 2 * s.params[1])}[s.kind]()
+            P = P @ T
+            robot_ids.append(geom.addGeometryObject(pin.GeometryObject(
+                f"s{len(robot_ids)}", int(body.frame), pin.SE3(P[:3, :3].copy(), P[:3, 3].copy()),
+                g)))
+    bvh = coal.BVHModelOBBRSS()
+    bvh.beginModel(len(machine.faces), len(machine.vertices))
+    for t in machine.vertices[machine.faces]:
+        bvh.addTriangle(*t)
+    bvh.endModel()
+    mid = geom.addGeometryObject(pin.GeometryObject("machine", 0, pin.SE3.Identity(), bvh))
+    geom_obs = pin.GeometryModel()
+    for i in range(geom.ngeoms):
+        geom_obs.addGeometryObject(geom.geometryObjects[i])
+    for i in robot_ids:
+        geom_obs.addCollisionPair(pin.CollisionPair(i, mid))
+    geom_self = pin.GeometryModel()
+    for i in range(geom.ngeoms):
+        geom_self.addGeometryObject(geom.geometryObjects[i])
+    for i, j in pairs_self:
+        geom_self.addCollisionPair(pin.CollisionPair(int(i), int(j)))
+    return pin, model, geom_obs, geom_self
+
+
+def coal_rate(pin, model, geom, qs, what, repeat):
+    data = model.createData()
+    gdata = pin.GeometryData(geom)
+    fn = pin.computeCollisions if what == "collide" else pin.computeDistances
+
+    def run():
+        for q in qs:
+            pin.updateGeometryPlacements(model, data, geom, gdata, q)
+            fn(geom, gdata) if what == "distance" else fn(geom, gdata, False)
+
+    run()
+    t = best_cpu(run, repeat)
+    return t, gdata
+
+
+def ptp3_sections(n_mesh, repeat, with_coal):
+    machine = gm.load_mesh(DATA / "QUASER_MV205_v3_compressed.stl", 0.001, PTP3_POSE)
+    t0 = time.process_time()
+    arrays = gm.mesh_arrays([machine])
+    t_arrays = time.process_time() - t0
+    print(f"== 3. PTP_3's milling machine ({len(machine.faces)} triangles, "
+          f"{arrays.comp_root.shape[0]} components, {arrays.comp_closed.sum()} solid; "
+          f"components, BVHs and occupancy grids built in {t_arrays * 1e3:.0f} ms)")
+    out = {}
+    for capsules in (False, True):
+        chain, bodies, adjacent, fidx, masses, coms = primitive_robot(capsules)
+        q = random_q(chain, (n_mesh,), 0)
+        F = np.ascontiguousarray(fk_frames_ref(chain, q))
+        home = fk_frames_ref(chain, np.zeros(chain.dof))
+        pairs = gc.self_collision_pairs(bodies, home, adjacent)
+        model = gc.collision_model(bodies, meshes=arrays, pairs=pairs)
+        mesh_only = gc.collision_model(bodies, meshes=arrays)
+        place_only = gc.collision_model(bodies)
+        gc.penetration(model, F[:4])
+        obs, slf = gc.penetration(model, F)
+        coll = obs > 0
+        name = "capsules" if capsules else "primitive shapes (cylinders, spheres, a box)"
+        S = sum(len(b.shapes) for b in bodies)
+        print(f"  robot {'-'.join(ROBOT)}: {name}, {S} shapes, {len(pairs)} self pairs")
+        print(f"    {coll.mean():.0%} of random postures enter the machine, "
+              f"{(slf > 0).mean():.0%} collide with themselves")
+        t_all = best_cpu(lambda: gc.penetration(mesh_only, F), repeat)
+        t_place = best_cpu(lambda: gc.penetration(place_only, F), repeat)
+        Fc, Ff = np.ascontiguousarray(F[coll]), np.ascontiguousarray(F[~coll])
+        t_c = best_cpu(lambda: gc.penetration(mesh_only, Fc), repeat)
+        t_f = best_cpu(lambda: gc.penetration(mesh_only, Ff), repeat)
+        print(f"    numba mesh term, all postures   {rate(n_mesh, t_all)}")
+        print(f"      postures clear of the machine {rate(len(Ff), t_f)}")
+        print(f"      postures entering it          {rate(len(Fc), t_c)}")
+        print(f"      (placing the shapes alone     {rate(n_mesh, t_place)})")
+        t_self = best_cpu(lambda: gc.penetration(gc.collision_model(bodies, pairs=pairs), F),
+                          repeat) - t_place
+        out[capsules] = dict(chain=chain, bodies=bodies, pairs=pairs, q=q, F=F, t_all=t_all,
+                             fidx=fidx, masses=masses, coms=coms)
+        if with_coal:
+            try:
+                pin, pmodel, g_obs, g_self = coal_scene(chain, bodies, machine, pairs)
+            except ImportError:
+                print("    coal: not installed (pip install 'modarm[pinocchio]')")
+                continue
+            nq = min(n_mesh, 5000)
+            qs = [np.ascontiguousarray(x) for x in chain.full_q(q[:nq])]
+            t_col, gd = coal_rate(pin, pmodel, g_obs, qs, "collide", max(1, repeat // 2))
+            t_dist, _ = coal_rate(pin, pmodel, g_obs, qs, "distance", 1)
+            # agreement on the last posture: coal's boolean (surfaces) vs our depth
+            print(f"    coal computeCollisions   {rate(nq, t_col)}  -> numba / coal = "
+                  f"{(n_mesh / t_all) / (nq / t_col):.2f}x")
+            print(f"    coal computeDistances    {rate(nq, t_dist)}  -> numba / coal = "
+                  f"{(n_mesh / t_all) / (nq / t_dist):.2f}x")
+            if not capsules:
+                t_scol, _ = coal_rate(pin, pmodel, g_self, qs, "collide", max(1, repeat // 2))
+                print(f"== 4. self-collision, {len(pairs)} pairs: numba "
+                      f"{rate(n_mesh, t_self)}; coal computeCollisions {rate(nq, t_scol)} "
+                      f"-> numba / coal = {(n_mesh / t_self) / (nq / t_scol):.2f}x")
+        elif not capsules:
+            print(f"== 4. self-collision, {len(pairs)} pairs: numba {rate(n_mesh, t_self)}")
+    return out
+
+
+def statics_section(robot, repeat):
+    chain, F = robot["chain"], robot["F"]
+    loads = make_loads(chain, robot["fidx"], robot["coms"], robot["masses"], (0, 0, -9.81),
+                       payload_mass=1.0, payload_com=(0, 0, 0.05))
+    gravity_torques(chain, F[:4], loads)
+    N = F.shape[0]
+    t = best_cpu(lambda: gravity_torques(chain, F, loads), repeat)
+    per = t / N
+    # one design evaluation (Fig. 4 task, Table 1 assembly), measured now
+    from modarm.design.penalty import PenaltyModel, Settings
+
+    task = load_task(ROOT / "examples" / "paper-fig4.task")
+    assembly = parse_assembly("10/4/1 14/4/3 3/3/0 12/6/3 14/0/W")
+    PenaltyModel(task)(assembly)  # compile / load the cache
+
+    def one():
+        PenaltyModel(task)(assembly)
+
+    t_eval = best_cpu(one, 3)
+    st = Settings()
+    postures = len(task.points) * (st.starts + st.extra_starts + st.n_refine * st.refine_iter)
+    print(f"== 5. statics ({len(robot['masses'])} bodies + payload, {chain.dof} joints)")
+    print(f"    gravity torques          {rate(N, t)}  ({per * 1e9:.0f} ns per posture)")
+    print(f"    one design evaluation    {t_eval * 1e3:.1f} ms; torques at {postures} postures "
+          f"would take {postures * per * 1e3:.3f} ms = {postures * per / t_eval:.2%} of it")
+
+
+def loading_section(repeat):
+    path = DATA / "QUASER_MV205_v3_compressed.stl"
+    t_own = best_cpu(lambda: gm.read_stl(path), repeat)
+    print("== 6. loading the machine's ASCII STL")
+    print(f"    modarm read_stl          {t_own * 1e3:8.2f} ms")
+    try:
+        import trimesh
+    except ImportError:
+        print("    trimesh: not installed")
+        return
+    t_tm = best_cpu(lambda: trimesh.load(path), repeat)
+    print(f"    trimesh.load             {t_tm * 1e3:8.2f} ms  -> trimesh / modarm = "
+          f"{t_tm / t_own:.2f}x")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="smaller batches")
+    ap.add_argument("--no-coal", action="store_true", help="skip the coal baselines")
+    args = ap.parse_args(argv)
+    n_fast, n_ref, n_mesh, repeat = ((20_000, 200, 2_000, 2) if args.quick
+                                     else (200_000, 2_000, 20_000, 5))
+    fig4_sections(n_fast, n_ref, repeat)
+    robots = ptp3_sections(n_mesh, repeat, not args.no_coal)
+    statics_section(robots[False], repeat)
+    loading_section(repeat)
     return 0
 
 

@@ -72,7 +72,12 @@ def place(sh, frames, state):
         prm = sh.params[s]
         m = sh.margin[s]
         if k == CAPSULE:
-            ax, ay, az = _point_world(frames, sh.frame[s], prm[1], prm[2], prm[3])
+            if (s > 0 and sh.kind[s - 1] == CAPSULE and sh.frame[s] == sh.frame_b[s - 1]
+                    and prm[1] == sh.params[s - 1, 4] and prm[2] == sh.params[s - 1, 5]
+                    and prm[3] == sh.params[s - 1, 6]):
+                ax, ay, az = B[s - 1, 0], B[s - 1, 1], B[s - 1, 2]  # a chain's shared point
+            else:
+                ax, ay, az = _point_world(frames, sh.frame[s], prm[1], prm[2], prm[3])
             bx, by, bz = _point_world(frames, sh.frame_b[s], prm[4], prm[5], prm[6])
             A[s, 0], A[s, 1], A[s, 2] = ax, ay, az
             B[s, 0], B[s, 1], B[s, 2] = bx, by, bz
@@ -253,34 +258,76 @@ def aabb_overlap(LOA, HIA, i, LOB, HIB, j):
 # ------------------------------------------------------------------------------ scenes
 
 
-@njit(cache=True, _nrt=False)
-def obstacle_terms(rob, st, obs, sto, rtol, ws, out):
-    """Penetration of each robot shape into each primitive obstacle, into out (R, O);
-    returns the sum (obstacles outer, shapes inner: the skeleton kernel's order)."""
-    LO, HI = st[3], st[4]
-    LOo, HIo = sto[3], sto[4]
+@njit(cache=True, inline="always", _nrt=False)
+def _obstacle_pass(rob, st, obs, sto, rtol, ws, out, store):
+    """Sum over obstacles (outer) and robot shapes (inner: the skeleton kernel's order) of
+    the pair depths; stored in out (R, O) when ``store``. Capsule-box pairs, the paper's
+    links against its boxes, take a short path with scalar arguments and the box's scale
+    computed once."""
+    A, B, LO, HI = st[1], st[2], st[3], st[4]
+    Wo, LOo, HIo = sto[0], sto[3], sto[4]
     total = 0.0
     for j in range(obs.kind.shape[0]):
+        is_box = obs.kind[j] == BOX
+        W = Wo[j]
+        h0, h1, h2 = obs.params[j, 0], obs.params[j, 1], obs.params[j, 2]
+        bscale = 0.0
+        if is_box:
+            bscale = _bk._box_scale(W, obs.params[j])
+        # the box frame's entries, for box coordinates R^T (p - c) as _kernels._to_local
+        # computes them (same operations, same rounding)
+        r00, r01, r02 = W[0, 0], W[0, 1], W[0, 2]
+        r10, r11, r12 = W[1, 0], W[1, 1], W[1, 2]
+        r20, r21, r22 = W[2, 0], W[2, 1], W[2, 2]
+        c0, c1, c2 = W[0, 3], W[1, 3], W[2, 3]
+        # the last capsule end in box coordinates: a chain of capsules (a skeleton) shares
+        # its points, so each is transformed once per box, as the skeleton kernel does
+        px = py = pz = wx = wy = wz = math.nan
         for i in range(rob.kind.shape[0]):
             p = 0.0
-            if aabb_overlap(LO, HI, i, LOo, HIo, j):
+            if is_box and rob.kind[i] <= CAPSULE:
+                r = rob.margin[i]
+                if A[i, 0] == wx and A[i, 1] == wy and A[i, 2] == wz:
+                    x0, y0, z0 = px, py, pz
+                else:
+                    x = A[i, 0] - c0
+                    y = A[i, 1] - c1
+                    z = A[i, 2] - c2
+                    x0 = r00 * x + r10 * y + r20 * z
+                    y0 = r01 * x + r11 * y + r21 * z
+                    z0 = r02 * x + r12 * y + r22 * z
+                x = B[i, 0] - c0
+                y = B[i, 1] - c1
+                z = B[i, 2] - c2
+                x1 = r00 * x + r10 * y + r20 * z
+                y1 = r01 * x + r11 * y + r21 * z
+                z1 = r02 * x + r12 * y + r22 * z
+                px, py, pz = x1, y1, z1
+                wx, wy, wz = B[i, 0], B[i, 1], B[i, 2]
+                scale = max(bscale, r)
+                scale = max(scale, _absmax3(A[i, 0], A[i, 1], A[i, 2]))
+                scale = max(scale, _absmax3(B[i, 0], B[i, 1], B[i, 2]))
+                p = _bk._pair_penetration(x0, y0, z0, x1, y1, z1, h0, h1, h2, r,
+                                          rtol * scale)
+            elif aabb_overlap(LO, HI, i, LOo, HIo, j):
                 p = pair_penetration(rob, i, st, obs, j, sto, rtol, ws)
-            out[i, j] = p
+            if store:
+                out[i, j] = p
             total += p
     return total
 
 
 @njit(cache=True, _nrt=False)
+def obstacle_terms(rob, st, obs, sto, rtol, ws, out):
+    """Penetration of each robot shape into each primitive obstacle, into out (R, O);
+    returns the sum (obstacles outer, shapes inner: the skeleton kernel's order)."""
+    return _obstacle_pass(rob, st, obs, sto, rtol, ws, out, True)
+
+
+@njit(cache=True, inline="always", _nrt=False)
 def obstacle_total(rob, st, obs, sto, rtol, ws):
     """Sum of :func:`obstacle_terms` without storing them."""
-    LO, HI = st[3], st[4]
-    LOo, HIo = sto[3], sto[4]
-    total = 0.0
-    for j in range(obs.kind.shape[0]):
-        for i in range(rob.kind.shape[0]):
-            if aabb_overlap(LO, HI, i, LOo, HIo, j):
-                total += pair_penetration(rob, i, st, obs, j, sto, rtol, ws)
-    return total
+    return _obstacle_pass(rob, st, obs, sto, rtol, ws, st[3], False)
 
 
 @njit(cache=True, _nrt=False)

@@ -171,7 +171,7 @@ def collision_model(robot, obstacles=(), meshes=(), pairs=None,
 # ----------------------------------------------------------------------------- kernels
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def posture_terms(model, frames, st, ws, stack):
     """(obstacle total, self total) of one posture; NaN when a coordinate is not finite.
 
@@ -180,12 +180,17 @@ def posture_terms(model, frames, st, ws, stack):
     numba's reference counting (``_nrt=False``), like every kernel it calls: a caller in a
     hot loop should be too (array arguments otherwise cost an incref/decref each per call).
     """
-    if not _c.place(model.robot, frames, st):
+    rob = model.robot
+    if not _c.place(rob, frames, st):
         return math.nan, math.nan
-    obs = _c.obstacle_total(model.robot, st, model.obstacles, model.obstacle_state,
-                            model.rtol, ws)
-    obs += _m.mesh_total(model.robot, st, model.meshes, model.rtol, ws, stack)
-    slf = _c.self_total(model.robot, st, model.pairs, model.rtol, ws)
+    obs = 0.0
+    slf = 0.0
+    if model.obstacles.kind.shape[0] > 0:  # (a call passes ~50 arrays: skip empty terms)
+        obs = _c.obstacle_total(rob, st, model.obstacles, model.obstacle_state, model.rtol, ws)
+    if model.meshes.obs_cstart.shape[0] > 0:
+        obs += _m.mesh_total(rob, st, model.meshes, model.rtol, ws, stack)
+    if model.pairs.shape[0] > 0:
+        slf = _c.self_total(rob, st, model.pairs, model.rtol, ws)
     return obs, slf
 
 
