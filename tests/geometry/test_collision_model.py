@@ -155,3 +155,26 @@ def test_primitive_obstacles_of_every_kind_sum_their_pairs():
     np.testing.assert_array_equal(ob.reshape(50, 25), out)
     np.testing.assert_allclose(gc.obstacle_penetration(model, F), ob.sum(axis=(1, 2)),
                                rtol=1e-14)
+
+
+def test_cobra_obstacles_of_ptp3():
+    """PTP_3's machine: one mesh obstacle, scaled by 0.001 and placed at (-4.5, 0.25, -1)."""
+    import json
+
+    data = Path(__file__).resolve().parents[1] / "data" / "geometry"
+    task = json.loads((data / "PTP_3.json").read_text())
+    shapes, meshes = gc.cobra_obstacles(task["obstacles"],
+                                        resolve=lambda f: data / Path(f).name)
+    assert shapes == [] and len(meshes) == 1
+    lo, hi = meshes[0].vertices.min(axis=0), meshes[0].vertices.max(axis=0)
+    np.testing.assert_allclose(lo, [-4.373367, 0.2226859, -0.9816082], atol=1e-6)
+    np.testing.assert_allclose(hi, [1.62872, 2.58148, 2.37215], atol=1e-6)
+    # the goals' tool points are clear of it; (0, 1, -0.1) lies inside two of its solid parts
+    model = gc.collision_model([gc.Body(0, (gs.sphere(0.02, pose_matrix(p, [0, 0, 0])),))
+                                for p in ([-0.4, 0, 0.25], [0, 0.5, 0.25], [0, 1.0, -0.1])],
+                               meshes=meshes)
+    ob, _ = gc.penetration_breakdown(model, np.eye(4)[None, None])
+    assert ob[0, :2].max() == 0.0 and ob[0, 2, 0] > 0.0
+    boxes, _ = gc.cobra_obstacles([{"collision": [{"type": "box", "parameters":
+                                                   {"x": 1, "y": 2, "z": 3}}]}])
+    assert boxes[0].kind == gs.BOX

@@ -110,6 +110,35 @@ def obstacle_shapes_from_boxes(boxes_T, boxes_half) -> list[gs.Shape]:
             for T, h in zip(boxes_T, boxes_half)]
 
 
+def cobra_obstacles(obstacles, resolve=None) -> tuple[list[gs.Shape], list[TriangleMesh]]:
+    """The collision geometry of CoBRA task obstacles (``task["obstacles"]``).
+
+    Each ``collision`` entry ``{type, parameters, pose}`` (pose in the world) becomes a
+    primitive shape (box, cylinder, sphere, capsule; :func:`shapes.from_cobra`) or, for a
+    ``mesh``, a :class:`TriangleMesh` read once, scaled by ``parameters.scale`` and placed.
+    ``resolve(file) -> path`` finds mesh files (default: as written).
+
+    Returns
+    -------
+    shapes, meshes : list of Shape, list of TriangleMesh
+    """
+    from modarm.geometry.mesh import load_mesh
+
+    shapes, meshes = [], []
+    for k, ob in enumerate(obstacles):
+        for g in ob.get("collision", []):
+            if g.get("type") == "mesh":
+                prm = g.get("parameters", {})
+                if "file" not in prm:
+                    raise ValueError(f"obstacles[{k}]: a mesh needs parameters.file")
+                path = prm["file"] if resolve is None else resolve(prm["file"])
+                pose = gs._rigid(g.get("pose", np.eye(4)), f"obstacles[{k}] mesh pose")
+                meshes.append(load_mesh(path, prm.get("scale", 1.0), pose))
+            else:
+                shapes.extend(gs.from_cobra(g))
+    return shapes, meshes
+
+
 class CollisionModel(NamedTuple):
     """Everything the collision kernels need, one value (STYLE.md principle 13).
 
