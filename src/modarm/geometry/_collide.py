@@ -52,7 +52,7 @@ def _apply(F, x, y, z):
             F[2, 0] * x + F[2, 1] * y + F[2, 2] * z + F[2, 3])
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _point_world(frames, f, p0, p1, p2):
     if f < 0:
         return p0, p1, p2

@@ -152,7 +152,7 @@ def _tri_closest(S, i, j, k):
     return ax + v * abx + w * acx, ay + v * aby + w * acy, az + v * abz + w * acz, 7
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _seg_closest(S, i, j):
     """Closest point to the origin of segment S[i]-S[j]: (vx, vy, vz, mask over (i, j))."""
     ax, ay, az = S[i, 0], S[i, 1], S[i, 2]
@@ -167,7 +167,7 @@ def _seg_closest(S, i, j):
     return ax + t * dx, ay + t * dy, az + t * dz, 3
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _degenerate_tri(S, i, j, k):
     """Closest point of a flat (collinear) triangle: the nearest of its three edges."""
     x1, y1, z1, m1 = _seg_closest(S, i, j)
@@ -185,7 +185,7 @@ def _degenerate_tri(S, i, j, k):
     return x3, y3, z3, mask3
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _keep(S, n, mask):
     """Keep the simplex vertices whose mask bit is set (in order); returns the new size."""
     m = 0
@@ -199,7 +199,7 @@ def _keep(S, n, mask):
     return m
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _outside(S, i, j, k, o):
     """Whether the origin is on the other side of plane (i, j, k) than vertex o (or the
     tetrahedron is flat there, so that the face must be tested)."""

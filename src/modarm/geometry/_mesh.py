@@ -377,7 +377,7 @@ def box_triangle_mtd(W, h, T):
     return best
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _axis_sep(px, py, pz, ax, ay, az, hx, hy, hz, t0, t1, t2):
     """Whether axis a separates the box (half h, centre 0) from the triangle (its vertices'
     projections t0, t1, t2 on a)."""
@@ -428,7 +428,7 @@ def triangle_box_overlap(T, cx, cy, cz, hx, hy, hz):
 OUT, IN, SURFACE = 0, 1, 2
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _cell_index(mesh, c, px, py, pz):
     """Flat grid index of the cell of component c holding p, or -1 outside the grid."""
     g0 = mesh.grid_start[c]
@@ -533,7 +533,7 @@ def build_grid(mesh, c, lo, h, dims, out):
 # ------------------------------------------------------------------------------ probes
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def n_probes(kind):
     """Number of probe points of a shape kind (module docstring)."""
     if kind == SPHERE:
