@@ -611,7 +611,13 @@ def probe(sh, s, st, k):
 
 @njit(cache=True, _nrt=False)
 def _tri_sd(sh, s, st, T, tol, ws, stop):
-    """Signed distance of shape s's core to triangle T (GJK/EPA; > stop: a lower bound)."""
+    """Signed distance of shape s's core to triangle T (GJK/EPA; > stop: a lower bound).
+
+    The scale handed to GJK/EPA is 1000 times the coordinates': EPA stops at 1e-6 of them
+    here (1e-9 for primitive pairs), a third less time for cylinders, whose curved sides
+    converge slowly; a depth is then at most that much short (GJK's distances and its
+    overlap test keep their accuracy: they are relative to the distance itself).
+    """
     W, A, B, LO, HI, SZ = st
     dx = 0.5 * (A[s, 0] + B[s, 0]) - (T[0, 0] + T[1, 0] + T[2, 0]) / 3.0
     dy = 0.5 * (A[s, 1] + B[s, 1]) - (T[0, 1] + T[1, 1] + T[2, 1]) / 3.0
@@ -619,7 +625,7 @@ def _tri_sd(sh, s, st, T, tol, ws, stop):
     sd, _ = core_signed_distance(
         sh.kind[s], W[s], sh.params[s], sh.verts, sh.vstart[s], sh.vcount[s], A[s], B[s],
         TRIANGLE, W[s], sh.params[s], T, 0, 3, A[s], B[s], dx, dy, dz, stop,
-        max(SZ[s], tol * 1e9), ws)
+        1e3 * max(SZ[s], tol * 1e9), ws)
     return sd
 
 
