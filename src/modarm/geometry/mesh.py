@@ -2,8 +2,8 @@
 
 Loading
 -------
-* STL, binary and ASCII: parsed here (NumPy; no dependency, and faster than trimesh for this
-  format, see ``benchmarks/geometry.py``).
+* STL, binary and ASCII: parsed here (NumPy, no dependency; on PTP_3's ASCII file trimesh
+  took 0.76-1.37 times as long in ``benchmarks/geometry.py`` runs: the same speed).
 * VRML ``.wrl`` ``IndexedFaceSet`` nodes (IMPROV's convex decompositions): parsed here,
   :func:`read_wrl` gives one (vertices, faces) pair per node.
 * OBJ and PLY: trimesh, imported lazily (``pip install modarm[mesh]``).
