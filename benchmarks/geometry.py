@@ -35,14 +35,14 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")  # before numba is imported: one
 
 import argparse
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 from _cobra_chain import assemble, load_db  # benchmarks/_cobra_chain.py, beside this script
-
-from modarm.assembly import parse_assembly, skeleton_anchors, to_dh
 from numba import njit
 
+from modarm.assembly import parse_assembly, skeleton_anchors, to_dh
 from modarm.geometry import boxes as gb
 from modarm.geometry import collision as gc
 from modarm.geometry import mesh as gm
@@ -193,9 +193,12 @@ def coal_scene(chain, bodies, machine, pairs_self):
                 g = coal.Capsule(s.params[0], float(np.linalg.norm(b - a)))
             else:
                 T = s.pose
-                g = {gs.SPHERE: lambda: coal.Sphere(s.params[0]),
-                     gs.BOX: lambda: coal.Box(*(2 * s.params[:3])),
-                     gs.CYLINDER: lambda: coal.Cylinder(s.params[0], 2 * s.params[1])}[s.kind]()
+                if s.kind == gs.SPHERE:
+                    g = coal.Sphere(s.params[0])
+                elif s.kind == gs.BOX:
+                    g = coal.Box(*(2 * s.params[:3]))
+                else:
+                    g = coal.Cylinder(s.params[0], 2 * s.params[1])
             P = P @ T
             robot_ids.append(geom.addGeometryObject(pin.GeometryObject(
                 f"s{len(robot_ids)}", int(body.frame), pin.SE3(P[:3, :3].copy(), P[:3, 3].copy()),
@@ -260,19 +263,19 @@ def ptp3_sections(n_mesh, repeat, with_coal):
         print(f"  robot {'-'.join(ROBOT)}: {name}, {S} shapes, {len(pairs)} self pairs")
         print(f"    {coll.mean():.0%} of random postures enter the machine, "
               f"{(slf > 0).mean():.0%} collide with themselves")
-        t_all = best_cpu(lambda: gc.penetration(mesh_only, F), repeat)
-        t_place = best_cpu(lambda: gc.penetration(place_only, F), repeat)
+        t_all = best_cpu(partial(gc.penetration, mesh_only, F), repeat)
+        t_place = best_cpu(partial(gc.penetration, place_only, F), repeat)
         Fc, Ff = np.ascontiguousarray(F[coll]), np.ascontiguousarray(F[~coll])
-        t_c = best_cpu(lambda: gc.penetration(mesh_only, Fc), repeat)
-        t_f = best_cpu(lambda: gc.penetration(mesh_only, Ff), repeat)
+        t_c = best_cpu(partial(gc.penetration, mesh_only, Fc), repeat)
+        t_f = best_cpu(partial(gc.penetration, mesh_only, Ff), repeat)
         print(f"    numba mesh term, all postures   {rate(n_mesh, t_all)}")
         print(f"      postures clear of the machine {rate(len(Ff), t_f)}")
         print(f"      postures entering it          {rate(len(Fc), t_c)}")
         print(f"      (placing the shapes alone     {rate(n_mesh, t_place)})")
-        t_self = best_cpu(lambda: gc.penetration(gc.collision_model(bodies, pairs=pairs), F),
+        t_self = best_cpu(partial(gc.penetration, gc.collision_model(bodies, pairs=pairs), F),
                           repeat) - t_place
-        out[capsules] = dict(chain=chain, bodies=bodies, pairs=pairs, q=q, F=F, t_all=t_all,
-                             fidx=fidx, masses=masses, coms=coms)
+        out[capsules] = {"chain": chain, "bodies": bodies, "pairs": pairs, "q": q, "F": F,
+                         "t_all": t_all, "fidx": fidx, "masses": masses, "coms": coms}
         if with_coal:
             try:
                 pin, pmodel, g_obs, g_self = coal_scene(chain, bodies, machine, pairs)
@@ -281,7 +284,7 @@ def ptp3_sections(n_mesh, repeat, with_coal):
                 continue
             nq = min(n_mesh, 5000)
             qs = [np.ascontiguousarray(x) for x in chain.full_q(q[:nq])]
-            t_col, gd = coal_rate(pin, pmodel, g_obs, qs, "collide", max(1, repeat // 2))
+            t_col, _ = coal_rate(pin, pmodel, g_obs, qs, "collide", max(1, repeat // 2))
             t_dist, _ = coal_rate(pin, pmodel, g_obs, qs, "distance", 1)
             # agreement on the last posture: coal's boolean (surfaces) vs our depth
             print(f"    coal computeCollisions   {rate(nq, t_col)}  -> numba / coal = "

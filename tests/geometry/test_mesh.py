@@ -56,8 +56,7 @@ def write_binary_stl(path, tri):
     with open(path, "wb") as fh:
         fh.write(b"solid but binary".ljust(80, b" "))
         fh.write(struct.pack("<I", len(tri)))
-        for t in tri:
-            fh.write(struct.pack("<12fH", 0, 0, 0, *t.reshape(-1), 0))
+        fh.writelines(struct.pack("<12fH", 0, 0, 0, *t.reshape(-1), 0) for t in tri)
 
 
 def write_ascii_stl(path, tri):
@@ -153,7 +152,7 @@ def test_bad_files_are_one_line(tmp_path):
 
 
 def test_components_of_the_machine_and_of_made_meshes(machine):
-    label, closed = gm.components(machine.faces)
+    _, closed = gm.components(machine.faces)
     assert closed.shape == (15,) and closed.all()
     arrays = gm.mesh_arrays([machine])
     assert arrays.comp_closed.sum() == 13  # two closed sheets enclose no volume

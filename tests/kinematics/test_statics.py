@@ -12,8 +12,12 @@ import pytest
 
 from modarm.kinematics.dh import DHChain
 from modarm.kinematics.reference import fk_frames_ref
-from modarm.kinematics.statics import (gravity_torques, gravity_torques_ref, make_loads,
-                                       torque_excess)
+from modarm.kinematics.statics import (
+    gravity_torques,
+    gravity_torques_ref,
+    make_loads,
+    torque_excess,
+)
 
 
 def random_chain(rng, n, p_prismatic=0.3, p_locked=0.0):
@@ -110,7 +114,7 @@ def test_virtual_work():
         chain = random_chain(rng, 6, p_locked=0.2)
         loads = random_loads(rng, chain, 8)
 
-        def potential(q):
+        def potential(q, chain=chain, loads=loads):
             F = fk_frames_ref(chain, q)
             V = 0.0
             for k, c, m in zip(loads.body_frame, loads.body_com, loads.body_mass):

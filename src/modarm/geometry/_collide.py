@@ -196,8 +196,8 @@ def segment_segment_distance(a, b, c, d):
 def pair_penetration(shA, i, stA, shB, j, stB, rtol, ws):
     """Penetration depth of shape i of ``shA`` (placed in state ``stA``) and shape j of
     ``shB`` (state ``stB``); 0.0 when apart or touching (module docstring)."""
-    WA, AA, BA, LOA, HIA, SZA = stA
-    WB, AB, BB, LOB, HIB, SZB = stB
+    WA, AA, BA, _, _, SZA = stA
+    WB, AB, BB, _, _, SZB = stB
     kA = shA.kind[i]
     kB = shB.kind[j]
     rA = shA.margin[i]
@@ -226,7 +226,7 @@ def pair_penetration(shA, i, stA, shB, j, stB, rtol, ws):
     dx = 0.5 * (AA[i, 0] + BA[i, 0] - AB[j, 0] - BB[j, 0])
     dy = 0.5 * (AA[i, 1] + BA[i, 1] - AB[j, 1] - BB[j, 1])
     dz = 0.5 * (AA[i, 2] + BA[i, 2] - AB[j, 2] - BB[j, 2])
-    sd, exact = core_signed_distance(
+    sd, _ = core_signed_distance(
         kA, WA[i], shA.params[i], shA.verts, shA.vstart[i], shA.vcount[i], AA[i], BA[i],
         kB, WB[j], shB.params[j], shB.verts, shB.vstart[j], shB.vcount[j], AB[j], BB[j],
         dx, dy, dz, rA + rB + tol, scale, ws)

@@ -27,7 +27,7 @@ import math
 import numpy as np
 from numba import njit
 
-from modarm.geometry.shapes import BOX, CAPSULE, CONVEX, CYLINDER, SPHERE, TRIANGLE
+from modarm.geometry.shapes import BOX, CAPSULE, CYLINDER, SPHERE, TRIANGLE
 
 #: EPA polytope limits (vertices, faces, horizon edges)
 MAX_V = 128

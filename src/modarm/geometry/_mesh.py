@@ -138,8 +138,7 @@ def nearest_dist2(mesh, c, px, py, pz, stack, bound2=math.inf):
         if mesh.node_count[k] > 0:
             for t in range(mesh.node_start[k], mesh.node_start[k] + mesh.node_count[k]):
                 d = point_triangle_dist2(px, py, pz, mesh.tri[t])
-                if d < best:
-                    best = d
+                best = min(best, d)
             continue
         le = mesh.node_left[k]
         ri = mesh.node_right[k]
@@ -435,9 +434,9 @@ def _cell_index(mesh, c, px, py, pz):
     if g0 < 0:
         return -1
     nx, ny, nz = mesh.grid_dims[c, 0], mesh.grid_dims[c, 1], mesh.grid_dims[c, 2]
-    i = int(math.floor((px - mesh.grid_lo[c, 0]) / mesh.grid_h[c, 0]))
-    j = int(math.floor((py - mesh.grid_lo[c, 1]) / mesh.grid_h[c, 1]))
-    k = int(math.floor((pz - mesh.grid_lo[c, 2]) / mesh.grid_h[c, 2]))
+    i = math.floor((px - mesh.grid_lo[c, 0]) / mesh.grid_h[c, 0])
+    j = math.floor((py - mesh.grid_lo[c, 1]) / mesh.grid_h[c, 1])
+    k = math.floor((pz - mesh.grid_lo[c, 2]) / mesh.grid_h[c, 2])
     if i < 0 or j < 0 or k < 0 or i >= nx or j >= ny or k >= nz:
         return -1
     return g0 + (i * ny + j) * nz + k
@@ -470,12 +469,12 @@ def build_grid(mesh, c, lo, h, dims, out):
     hx, hy, hz = 0.5 * h[0], 0.5 * h[1], 0.5 * h[2]
     for t in range(mesh.comp_tstart[c], mesh.comp_tstart[c] + mesh.comp_tcount[c]):
         T = mesh.tri[t]
-        i0 = max(0, int(math.floor((min(T[0, 0], min(T[1, 0], T[2, 0])) - lo[0]) / h[0])) - 1)
-        i1 = min(nx - 1, int(math.floor((max(T[0, 0], max(T[1, 0], T[2, 0])) - lo[0]) / h[0])) + 1)
-        j0 = max(0, int(math.floor((min(T[0, 1], min(T[1, 1], T[2, 1])) - lo[1]) / h[1])) - 1)
-        j1 = min(ny - 1, int(math.floor((max(T[0, 1], max(T[1, 1], T[2, 1])) - lo[1]) / h[1])) + 1)
-        k0 = max(0, int(math.floor((min(T[0, 2], min(T[1, 2], T[2, 2])) - lo[2]) / h[2])) - 1)
-        k1 = min(nz - 1, int(math.floor((max(T[0, 2], max(T[1, 2], T[2, 2])) - lo[2]) / h[2])) + 1)
+        i0 = max(0, math.floor((min(T[0, 0], min(T[1, 0], T[2, 0])) - lo[0]) / h[0]) - 1)
+        i1 = min(nx - 1, math.floor((max(T[0, 0], max(T[1, 0], T[2, 0])) - lo[0]) / h[0]) + 1)
+        j0 = max(0, math.floor((min(T[0, 1], min(T[1, 1], T[2, 1])) - lo[1]) / h[1]) - 1)
+        j1 = min(ny - 1, math.floor((max(T[0, 1], max(T[1, 1], T[2, 1])) - lo[1]) / h[1]) + 1)
+        k0 = max(0, math.floor((min(T[0, 2], min(T[1, 2], T[2, 2])) - lo[2]) / h[2]) - 1)
+        k1 = min(nz - 1, math.floor((max(T[0, 2], max(T[1, 2], T[2, 2])) - lo[2]) / h[2]) + 1)
         for i in range(i0, i1 + 1):
             for j in range(j0, j1 + 1):
                 for k in range(k0, k1 + 1):
@@ -618,7 +617,7 @@ def _tri_sd(sh, s, st, T, tol, ws, stop):
     converge slowly; a depth is then at most that much short (GJK's distances and its
     overlap test keep their accuracy: they are relative to the distance itself).
     """
-    W, A, B, LO, HI, SZ = st
+    W, A, B, _, _, SZ = st
     dx = 0.5 * (A[s, 0] + B[s, 0]) - (T[0, 0] + T[1, 0] + T[2, 0]) / 3.0
     dy = 0.5 * (A[s, 1] + B[s, 1]) - (T[0, 1] + T[1, 1] + T[2, 1]) / 3.0
     dz = 0.5 * (A[s, 2] + B[s, 2]) - (T[0, 2] + T[1, 2] + T[2, 2]) / 3.0
@@ -733,8 +732,7 @@ def _surface(sh, s, st, mesh, c, tol, ws, stack):
                     sd = -o
                     crossing = True
                     known = t
-                    if o > best:
-                        best = o
+                    best = max(best, o)
                     continue
                 else:  # cylinder, convex piece: bounds first, GJK/EPA later if needed
                     apart, exact, depth, _ = _tri_bounds(sh, s, st, T, mesh.normal[t])
@@ -743,8 +741,7 @@ def _surface(sh, s, st, mesh, c, tol, ws, stack):
                     if exact:
                         crossing = True
                         known = t
-                        if depth > best:
-                            best = depth
+                        best = max(best, depth)
                         continue
                     # do they meet? (GJK, stopping at a separating plane)
                     d, _, status = gjk(kind, W[s], sh.params[s], sh.verts, sh.vstart[s],
@@ -769,8 +766,7 @@ def _surface(sh, s, st, mesh, c, tol, ws, stack):
                     continue
                 crossing = True
                 known = t
-                if r - sd > best:
-                    best = r - sd
+                best = max(best, r - sd)
             continue
         if top + 2 <= STACK:
             stack[top] = mesh.node_left[k]
@@ -799,8 +795,7 @@ def _probe_depths(sh, s, st, mesh, c, test_each, stack, known, floor):
         if test_each and not inside_fast(mesh, c, px, py, pz, stack):
             continue
         d = r + math.sqrt(nearest_dist2(mesh, c, px, py, pz, stack, b2))
-        if d > best:
-            best = d
+        best = max(best, d)
     return best
 
 
@@ -814,7 +809,7 @@ def shape_mesh_penetration(sh, s, st, mesh, m, rtol, ws, stack):
     lower bound of the result) come next, and a triangle left over gets GJK/EPA only if its
     upper bound could raise the result.
     """
-    W, A, B, LO, HI, SZ = st
+    _, A, B, LO, HI, SZ = st
     scale = max(mesh.obs_scale[m], SZ[s])
     scale = max(scale, max(abs(A[s, 0]), max(abs(A[s, 1]), abs(A[s, 2]))))
     scale = max(scale, max(abs(B[s, 0]), max(abs(B[s, 1]), abs(B[s, 2]))))
@@ -843,10 +838,8 @@ def shape_mesh_penetration(sh, s, st, mesh, m, rtol, ws, stack):
             if r + upper <= best:
                 continue
             p = r - _tri_sd(sh, s, st, T, tol, ws, math.inf)
-            if p > best:
-                best = p
-        if best > pen:
-            pen = best
+            best = max(best, p)
+        pen = max(pen, best)
     return pen if pen > tol else 0.0
 
 

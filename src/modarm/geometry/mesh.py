@@ -212,7 +212,7 @@ def _read_trimesh(path) -> tuple[np.ndarray, np.ndarray]:
                             "(pip install 'modarm[mesh]')", "no trimesh") from None
     try:
         m = trimesh.load(str(path), force="mesh", process=False)
-    except Exception as e:  # trimesh raises many kinds; say which file
+    except Exception as e:  # noqa: BLE001 - trimesh raises many kinds; say which file
         raise MeshFileError(path, "a mesh trimesh can read", f"{type(e).__name__}: {e}") from None
     v = np.asarray(m.vertices, dtype=float)
     f = np.asarray(m.faces, dtype=np.int64)
@@ -293,7 +293,7 @@ def components(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     F = faces.shape[0]
     e = _edges(faces)
     und = np.sort(e, axis=1)
-    key, inv, cnt = np.unique(und, axis=0, return_inverse=True, return_counts=True)
+    _, inv, cnt = np.unique(und, axis=0, return_inverse=True, return_counts=True)
     inv = inv.reshape(-1)
     face_of = np.repeat(np.arange(F), 3)
     parent = np.arange(F)
