@@ -446,3 +446,58 @@ def test_state_placement_is_what_the_frames_say():
     st = C.make_state(1)
     assert C.place(arrays, F, st)
     np.testing.assert_allclose(st[0][0], F[1] @ fTb @ s.pose, atol=1e-14)
+
+
+def _load_or_mesh_error(path):
+    try:
+        m = gm.load_mesh(path)
+    except gm.MeshFileError as e:
+        assert "\n" not in str(e) and str(path) in str(e)
+        return None
+    assert m.faces.ndim == 2 and m.faces.shape[1] == 3 and m.faces.max() < len(m.vertices)
+    assert np.all(np.isfinite(m.vertices))
+    return m
+
+
+def test_readers_never_raise_anything_but_a_mesh_error(tmp_path):
+    """Random bytes and mutations of valid files: a mesh or one MeshFileError line."""
+    hyp = pytest.importorskip("hypothesis")
+    st = hyp.strategies
+    cube = cube_mesh(1.0)
+    write_ascii_stl(tmp_path / "ok.stl", cube.vertices[cube.faces])
+    ascii_ok = (tmp_path / "ok.stl").read_bytes()
+    wrl_ok = (DATA / "L3.stl.wrl").read_bytes()
+
+    @hyp.settings(max_examples=150, deadline=None, database=None)
+    @hyp.given(st.sampled_from(["stl", "wrl"]), st.integers(0, 2),
+               st.binary(max_size=300), st.integers(0, 10**6), st.integers(0, 400))
+    def check(ext, how, junk, at, cut):
+        base = ascii_ok if ext == "stl" else wrl_ok
+        if how == 0:
+            data = junk
+        elif how == 1:  # splice junk into a valid file
+            i = at % (len(base) + 1)
+            data = base[:i] + junk + base[i:]
+        else:  # truncate a valid file
+            data = base[: max(0, len(base) - cut)]
+        p = tmp_path / f"f.{ext}"
+        p.write_bytes(data)
+        if ext == "stl":
+            _load_or_mesh_error(p)
+        else:
+            try:
+                gm.read_wrl(p)
+            except gm.MeshFileError as e:
+                assert "\n" not in str(e)
+
+    check()
+
+
+def test_a_rewritten_file_is_read_again(tmp_path):
+    """Parsing is cached by content, not by name, size or time stamp."""
+    p = tmp_path / "m.stl"
+    for centre in ((0.0, 0.0, 0.0), (0.5, 0.0, 0.0)):  # same byte count, other numbers
+        cube = cube_mesh(1.0, centre)
+        write_binary_stl(p, cube.vertices[cube.faces].astype(np.float32))
+        m = gm.load_mesh(p)
+        np.testing.assert_allclose(m.vertices.min(axis=0), np.asarray(centre) - 0.5)

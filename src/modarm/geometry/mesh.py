@@ -38,6 +38,7 @@ are then a lookup.
 from __future__ import annotations
 
 import functools
+import hashlib
 import os
 import re
 from dataclasses import dataclass
@@ -237,18 +238,18 @@ def load_mesh(path, scale=1.0, world_T_mesh=None) -> TriangleMesh:
     """
     path = os.fspath(path)
     try:
-        st = os.stat(path)
+        digest = hashlib.blake2b(Path(path).read_bytes(), digest_size=16).hexdigest()
     except OSError as e:
         raise MeshFileError(path, "a readable mesh file", e.strerror or str(e)) from None
-    v, f = _read_cached(os.path.realpath(path), st.st_mtime_ns, st.st_size)
+    v, f = _read_cached(path, digest)
     v = v * scale_vector(scale)
     mesh = TriangleMesh(v, f, Path(path).name)
     return mesh if world_T_mesh is None else mesh.transformed(world_T_mesh)
 
 
 @functools.lru_cache(maxsize=32)
-def _read_cached(path: str, mtime_ns: int, size: int) -> tuple[np.ndarray, np.ndarray]:
-    """Read a file once per (path, modification time, size); read-only arrays."""
+def _read_cached(path: str, digest: str) -> tuple[np.ndarray, np.ndarray]:
+    """Parse a file once per (path, content hash); read-only arrays."""
     return _read_file(path)
 
 
