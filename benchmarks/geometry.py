@@ -25,6 +25,8 @@ every comparison is a ratio against a baseline measured in the same run:
    evaluation looks at (``starts + extra_starts + n_refine * refine_iter`` per task point)
    also got its torques.
 6. **Mesh loading**: modarm's STL reader against trimesh's.
+7. **coal's depth of a sphere inside a cylinder** against the closed form
+   ``r + min(R - rho, L/2 - |z|)`` (and modarm's), on random poses.
 """
 
 from __future__ import annotations
@@ -343,6 +345,43 @@ def loading_section(repeat):
           f"{t_tm / t_own:.2f}x")
 
 
+def coal_cylinder_section(n):
+    """Sphere centres inside a cylinder: depth = r + distance to the nearest face."""
+    try:
+        import coal
+    except ImportError:
+        return
+    from modarm.geometry import _collide as C
+    from modarm.geometry.rotations import pose_matrix
+
+    rng = np.random.default_rng(0)
+    bad_coal = bad_ours = total = 0
+    worst = (0.0, 0.0, 0.0)
+    for _ in range(n):
+        Tb = pose_matrix(rng.normal(size=3) * 0.3, rng.uniform(-np.pi, np.pi, 3))
+        R, L, r = rng.uniform(0.05, 0.4), rng.uniform(0.05, 0.8), rng.uniform(0.05, 0.4)
+        local = rng.uniform(-1, 1, 3) * [R, R, L / 2]
+        if np.hypot(*local[:2]) > R:
+            continue
+        total += 1
+        p = Tb[:3, :3] @ local + Tb[:3, 3]
+        exact = -(min(R - np.hypot(*local[:2]), L / 2 - abs(local[2])) + r)
+        d = coal.distance(coal.Sphere(r), coal.Transform3s(np.eye(3), p), coal.Cylinder(R, L),
+                          coal.Transform3s(Tb[:3, :3], Tb[:3, 3]), coal.DistanceRequest(),
+                          coal.DistanceResult())
+        out = np.zeros((1, 1))
+        C.signed_distance_batch(gs.pack([gs.sphere(r, pose_matrix(p, [0, 0, 0]))]),
+                                gs.pack([gs.cylinder(R, L, Tb)]), np.zeros((1, 1, 4, 4)),
+                                np.zeros((1, 1, 4, 4)), np.array([0]), np.array([0]), out)
+        bad_coal += abs(d - exact) > 1e-4
+        bad_ours += abs(out[0, 0] - exact) > 1e-8
+        if abs(d - exact) > abs(worst[0] - worst[1]):
+            worst = (d, exact, out[0, 0])
+    print(f"== 7. a sphere centred inside a cylinder, {total} random cases: coal's signed "
+          f"distance is off the closed form by > 1e-4 in {bad_coal}, modarm's by > 1e-8 in "
+          f"{bad_ours}; worst coal {worst[0]:.4f} for {worst[1]:.4f} (modarm {worst[2]:.4f})")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller batches")
@@ -354,6 +393,8 @@ def main(argv=None) -> int:
     robots = ptp3_sections(n_mesh, repeat, not args.no_coal)
     statics_section(robots[False], repeat)
     loading_section(repeat)
+    if not args.no_coal:
+        coal_cylinder_section(300 if args.quick else 3000)
     return 0
 
 
