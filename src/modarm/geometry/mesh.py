@@ -3,7 +3,7 @@
 Loading
 -------
 * STL, binary and ASCII: parsed here (NumPy, no dependency; on PTP_3's ASCII file trimesh
-  took 0.76-1.37 times as long in ``benchmarks/geometry.py`` runs: the same speed).
+  took 0.76-1.73 times as long in ``benchmarks/geometry.py`` runs).
 * VRML ``.wrl`` ``IndexedFaceSet`` nodes (IMPROV's convex decompositions): parsed here,
   :func:`read_wrl` gives one (vertices, faces) pair per node.
 * OBJ and PLY: trimesh, imported lazily (``pip install modarm[mesh]``).
