@@ -208,6 +208,9 @@ class TaskOptions:
     fault_tolerance, fault_tolerance_mode
         Order k of fault tolerance required of a design (0: none) and ``"general"`` or
         ``"task"``.
+    payload_mass, payload_com
+        A payload at the tool (kg, 0: none) and its centre of mass in the tool frame: the
+        joints must hold it with the modules' own weight (the torque requirement).
     """
 
     tolerance_position: float = 1e-3
@@ -219,6 +222,8 @@ class TaskOptions:
     isotropy_measure: str = "isotropy"
     fault_tolerance: int = 0
     fault_tolerance_mode: str = "general"
+    payload_mass: float = 0.0
+    payload_com: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     @property
     def world_T_base(self) -> np.ndarray:

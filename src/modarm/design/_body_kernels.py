@@ -1,0 +1,116 @@
+"""Numba kernels of the physical requirements of one posture (issue 14).
+
+The posture penalty (:func:`modarm.design._kernels.posture_terms`) and the fault tolerant
+kernels add three terms when an assembly has a :class:`BodyProblem` that asks for them:
+
+* **obstacles** of the collision model: every robot shape (capsules of the paper's link
+  radius, a module's boxes, cylinders, spheres, capsules and convex pieces) against every
+  primitive and mesh obstacle, as a sum of penetration depths
+  (:func:`modarm.geometry.collision.posture_terms`). This replaces the skeleton-vs-boxes
+  term only when the task or the kit needs it (non-box obstacles or module bodies with
+  geometry); the paper's catalog with box obstacles keeps the skeleton kernel bit for bit;
+* **self-collision**: the sum of penetration depths over the model's pairs;
+* **torque**: ``char_length * sum_j max(0, |tau_j| / tau_max_j - 1)``, tau the joint torques
+  holding every body's weight and the payload (:mod:`modarm.kinematics.statics`) - a
+  dimensionless excess scaled to the penalty's length unit like the angle terms.
+
+All three are 0 when met and grow continuously with the violation.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from modarm.geometry import _collide as _c
+from modarm.geometry import _mesh as _m
+from modarm.geometry._gjk import make_workspace
+from modarm.geometry.collision import CollisionModel
+from modarm.geometry.collision import posture_terms as collision_terms
+from modarm.kinematics.statics import Loads, gravity_torques_posture
+
+
+class BodyProblem(NamedTuple):
+    """The physical side of one assembly's penalty (one value for the kernels).
+
+    ``collide`` 1 when the collision model replaces the skeleton obstacle term, 0 when only
+    its self-collision pairs (if any) are checked beside the skeleton term; ``collision``
+    the model (its obstacles are empty when ``collide`` is 0); ``torque`` 1 when the torque
+    requirement applies, with ``loads`` and ``tau_limit`` (dof,) (``inf``: no limit);
+    ``char_length`` the penalty's characteristic length.
+    """
+
+    collide: int
+    collision: CollisionModel
+    torque: int
+    loads: Loads
+    tau_limit: np.ndarray
+    char_length: float
+
+
+class BodyWork(NamedTuple):
+    """Scratch of :func:`body_terms`: placed shapes, GJK workspace, mesh stack, statics
+    accumulators ``acc`` (n+1, 4), torques ``tau`` (dof,), last values ``out`` (4,): obstacle
+    depth, self depth, torque term, max |tau| / tau_max."""
+
+    st: tuple
+    gjk: tuple
+    stack: np.ndarray
+    acc: np.ndarray
+    tau: np.ndarray
+    out: np.ndarray
+
+
+@njit(cache=True)
+def body_work(bp, n, dof):
+    """A :class:`BodyWork` for ``bp`` and a chain of n frames and dof free joints."""
+    return BodyWork(_c.make_state(bp.collision.robot.kind.shape[0]), make_workspace(),
+                    _m.make_stack(), np.zeros((n + 1, 4)), np.zeros(dof), np.zeros(4))
+
+
+@njit(cache=True)
+def active(bp):
+    """Whether any physical term must be computed."""
+    return (bp.collide != 0 or bp.collision.pairs.shape[0] > 0 or bp.torque != 0)
+
+
+@njit(cache=True)
+def body_terms(bp, F, bw):
+    """The physical terms of the posture with D-H frames ``F`` into ``bw.out``.
+
+    ``out[0]`` obstacle depth of the collision model (0 unless ``bp.collide``), ``out[1]``
+    self-collision depth, ``out[2]`` the torque term, ``out[3]`` max |tau| / tau_max (0 when
+    no torque requirement). A posture with non-finite frames gives NaN depths.
+    """
+    out = bw.out
+    out[0] = 0.0
+    out[1] = 0.0
+    out[2] = 0.0
+    out[3] = 0.0
+    cm = bp.collision
+    if bp.collide != 0 or cm.pairs.shape[0] > 0:
+        o, s = collision_terms(cm, F, bw.st, bw.gjk, bw.stack)
+        out[0] = o
+        out[1] = s
+    if bp.torque != 0:
+        tau = bw.tau
+        gravity_torques_posture(bp.loads, F, bw.acc, tau)
+        ex = 0.0
+        worst = 0.0
+        lim = bp.tau_limit
+        for j in range(tau.shape[0]):
+            if not math.isfinite(lim[j]):
+                continue
+            r = abs(tau[j]) / lim[j] if lim[j] > 0.0 else (math.inf if tau[j] != 0.0 else 0.0)
+            if r > worst:
+                worst = r
+            if r > 1.0:
+                ex += r - 1.0
+        if not math.isfinite(ex):
+            ex = 1e6
+        out[2] = bp.char_length * ex
+        out[3] = worst
+    return out
