@@ -1,0 +1,419 @@
+"""CoBRA solutions: a design, its module set and a timed trajectory, as timor-python checks them.
+
+:func:`export_cobra` (library) and :func:`export_design_file` (for ``modarm export
+design.json --cobra DIR``) write into ``DIR``:
+
+* ``DIR/<solution>.json``: the CoBRA solution -- ``taskID``, ``version``, the author fields
+  (``author``, ``email``, ``affiliation``, ``publication``, ``date``, ``computationTime``,
+  ``processorName``, ``notes``, ``tags``), ``costFunction``/``cost`` (``"cyc"``: the cycle
+  time), ``moduleSet``, ``moduleOrder``, ``moduleConnection`` ``[[i, connector, i + 1,
+  connector], ...]``, ``baseConnection`` ``[[0, base connector, 0]]``, ``basePose`` (timor's
+  base placement) and ``trajectory {t, q, dq, ddq, goal2time}``;
+* ``DIR/<moduleSet>/modules.json``: the module database it names (timor finds a set by its
+  folder's name), with the mesh files it refers to.
+
+**The module set.** A design over a module database names that database; its file is copied
+byte for byte, with its mesh files. Visual meshes that are not there (modarm ships IMPROV
+without its 5 MB of visual STLs) are left out of the copy's ``visual`` lists, which timor would
+otherwise refuse to load (a note says so; kinematics, dynamics and collision geometry are
+unchanged). A design over the paper's catalog names the catalog exported as a CoBRA module set
+(:func:`modarm.modules.paper_db` with ``expanded=True``: each mounting orientation a rotated
+copy of a link's output connector), ``modarm-paper-<digest>``.
+
+**Conventions bridged.** timor's base placement is its base connector's pose turned by
+``Rx(180 deg)``; the base body is ``placement . Rx(180 deg) . inverse(C_base)``, so the
+placement written is ``base body . C_base . Rx(180 deg)`` (the task's nominal base pose
+exactly when that is within 1e-12 of it). A joint that the chain passes from child to parent
+has modarm's joint value q and timor's ``-q`` (timor keeps the joint's axis); the trajectory is
+written in timor's values and planned within the limits both conventions allow.
+
+**The trajectory** is :func:`modarm.motion.plan_trajectory`: through the design's postures in
+the goals' order, on the task's time step, within the joints' position, velocity and
+acceleration limits, at rest at every goal, collision free against the task's obstacles.
+Torque limits and self-collision are not checked until issue 14 lands.
+"""
+
+from __future__ import annotations
+
+import datetime
+import hashlib
+import json
+import math
+import os
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from modarm._io import write_text_atomic
+from modarm._version import __version__
+from modarm.errors import RequestError, RobotFileError
+
+#: timor's cost function abbreviation of the cycle time
+CYCLE_TIME = "cyc"
+#: two base placements closer than this are the same (the task's nominal is written)
+SAME_BASE = 1e-12
+_RX180 = np.diag([1.0, -1.0, -1.0, 1.0])
+
+
+@dataclass(frozen=True, eq=False)
+class CobraSolution:
+    """A design as a CoBRA solution, ready to write (see the module docstring).
+
+    Attributes
+    ----------
+    data : dict
+        The solution JSON.
+    module_set : str
+        ``moduleSet``: the folder name of the module database.
+    db_file : Path or None
+        The database file to copy (None: ``db_json`` is written).
+    db_json : dict or None
+        The database JSON to write (the paper catalog, or a copy without missing meshes).
+    mesh_files : tuple of (Path, str)
+        Mesh files to copy: source and path relative to the database's folder.
+    trajectory : modarm.motion.Trajectory
+        In modarm's joint values.
+    signs : ndarray, shape (n,)
+        timor's joint value over modarm's (+1, or -1 for a joint passed child to parent).
+    notes : tuple of str
+    """
+
+    data: dict
+    module_set: str
+    db_file: Path | None
+    db_json: dict | None
+    mesh_files: tuple
+    trajectory: object
+    signs: np.ndarray
+    notes: tuple = field(default=())
+
+
+def _chain_and_db(task, assembly):
+    """(chain, db, module_set, db_file, db_json, meshes, notes) of a design."""
+    from modarm.modules import paper_chain, paper_db
+    from modarm.modules.cobra_db import db_to_json
+
+    if task.uses_module_db:
+        db = task.catalog.db
+        if db is None:
+            raise RequestError(f"{task.source}: the task's module database is not loaded")
+        if any(c.symmetry > 1 for m in db for c in m.connectors):
+            raise RequestError(f"{db.source}: connectors with mounting orientations (a symmetry "
+                               "table) cannot be named in a CoBRA solution; read the database "
+                               "without one")
+        src = Path(db.source)
+        name = src.parent.name
+        raw = json.loads(src.read_text(encoding="utf-8"))
+        meshes, dropped = _mesh_files(raw, src.parent)
+        notes = []
+        db_json = None
+        if dropped:
+            db_json = raw
+            notes.append(f"{src}: {dropped} visual mesh file(s) are not there; the exported "
+                         f"copy of {name} leaves them out (collision meshes, kinematics and "
+                         "dynamics unchanged)")
+        return assembly, db, name, (None if dropped else src), db_json, meshes, notes
+    db = paper_db(task.catalog, expanded=True)
+    chain = paper_chain(assembly, task.catalog, expanded=True)
+    data = db_to_json(db)
+    digest = hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:10]
+    return chain, db, f"modarm-paper-{digest}", None, data, (), []
+
+
+def _mesh_files(raw: dict, folder: Path) -> tuple[list, int]:
+    """Mesh files of a DB's JSON that exist, as (source, relative path); drops visual
+    geometries whose file is missing (in place) and returns how many were dropped."""
+    found = []
+    dropped = 0
+    for m in raw.get("modules", []):
+        for b in m.get("bodies", []):
+            for key in ("collision", "visual"):
+                geoms = b.get(key)
+                if geoms is None:
+                    continue
+                single = isinstance(geoms, dict)
+                items = [geoms] if single else list(geoms)
+                keep = []
+                for g in items:
+                    f = g.get("parameters", {}).get("file") if isinstance(g, dict) else None
+                    if not f:
+                        keep.append(g)
+                        continue
+                    rel = f.removeprefix("package://")
+                    path = folder / rel
+                    if path.exists():
+                        found.append((path, rel))
+                        keep.append(g)
+                    elif key == "visual":
+                        dropped += 1
+                    else:
+                        raise RequestError(f"{folder / 'modules.json'}: collision mesh {rel} is "
+                                           "not there; timor cannot load the set without it")
+                if key == "visual" and len(keep) != len(items):
+                    b[key] = keep if not single else (keep[0] if keep else [])
+    return found, dropped
+
+
+def _signs(chain, db) -> np.ndarray:
+    """+1 per joint the chain passes parent to child, -1 child to parent (chain order)."""
+    from modarm.modules.chain import validate_chain
+
+    out = []
+    for r in validate_chain(chain, db):
+        out += [1.0 if fwd else -1.0 for _, fwd in r.passage.movable()]
+    return np.array(out)
+
+
+def _placement(chain, db, body_pose, nominal) -> np.ndarray:
+    """timor's base placement for the base body at ``body_pose``."""
+    from modarm.modules.chain import world_connector
+
+    C = world_connector(db[chain[0].module]).pose
+    P = np.asarray(body_pose, dtype=float) @ C @ _RX180
+    N = np.asarray(nominal, dtype=float)
+    return N.copy() if np.max(np.abs(P - N)) <= SAME_BASE else P
+
+
+def _m(T) -> list:
+    return [[float(x) for x in row] for row in np.asarray(T, dtype=float)]
+
+
+def solution_for_design(task, assembly, postures, *, seed: int = 0, author=("modarm",),
+                        email=("",), affiliation=("",), computation_time: float = -1.0,
+                        date: str | None = None, notes: str = "") -> CobraSolution:
+    """A design as a CoBRA solution with its trajectory (not written; see :func:`export_cobra`).
+
+    Parameters
+    ----------
+    task : Task
+        The design's task (a CoBRA task, or a paper/TOML task: its ID is then the name of
+        the task file written beside the solution, see :func:`export_cobra`).
+    assembly : Assembly or Chain
+        The design: Table 1 rows (paper catalog) or a chain of the task's module database.
+    postures : array_like, shape (K, n)
+        A posture per task point, in the task's point order (radians; prismatic: length).
+    seed : int
+        Seeds the trajectory's detours.
+
+    Raises
+    ------
+    RequestError
+        The postures do not meet the task's points (a design that is not a solution), or
+        the design cannot be written as CoBRA.
+    TrajectoryError
+        No trajectory was found.
+    """
+    from modarm.kinematics.reference import fk_ref
+    from modarm.modules import compile_chain
+    from modarm.motion import Scene, TrajectoryError, plan_trajectory, skeleton_of
+    from modarm.task.tolerance import tolerance_excess
+
+    chain, db, module_set, db_file, db_json, meshes, out_notes = _chain_and_db(task, assembly)
+    model = compile_chain(chain, db, task.options.world_T_base)
+    Q = np.asarray(postures, dtype=float)
+    n = model.dof
+    if Q.shape != (len(task.points), n):
+        raise RequestError(f"expected a posture of {n} joint values per task point "
+                           f"({len(task.points)}), got shape {Q.shape}")
+    # the postures must meet the task's points (each with its own tolerance)
+    frames = task.frame_poses()
+    reached = fk_ref(model.dh, Q)
+    ids = task.point_ids
+    for k, p in enumerate(task.points):
+        ex = float(tolerance_excess(reached[k], p.world_T_point, p.tolerance_in(task.options),
+                                    task.options.characteristic_length, frames))
+        if ex > 0.0:
+            raise RequestError(f"point {ids[k]}: the design's posture misses it by {ex:.3g} "
+                               "(not a solution; nothing to export)")
+    signs = _signs(chain, db)
+    lo, hi = model.dh.q_min.copy(), model.dh.q_max.copy()
+    rev = signs < 0
+    lo[rev] = np.maximum(lo[rev], -model.dh.q_max[rev]) + 0.0
+    hi[rev] = np.minimum(hi[rev], -model.dh.q_min[rev]) + 0.0
+    order = task.point_order()
+    skel = skeleton_of(task, assembly)
+    try:
+        traj = plan_trajectory(skel, Scene.from_task(task), Q[list(order)],
+                               [ids[k] for k in order], dt=task.time_step, q_min=lo, q_max=hi,
+                               velocity=model.velocity, acceleration=model.acceleration,
+                               seed=seed)
+    except TrajectoryError as e:
+        if not rev.any():
+            raise
+        joints = ", ".join(str(j + 1) for j in np.flatnonzero(rev))
+        raise TrajectoryError(f"{e} (joints {joints} are passed child to parent: timor reads "
+                              "them as -q, so their limits are what both conventions allow)"
+                              ) from None
+    placement = _placement(chain, db, model.base_pose, task.world_T_base)
+    elements = list(chain)
+    base_conn = _base_connector(chain, db)
+    header = task.cobra.get("header", {}) if isinstance(task.cobra, dict) else {}
+    data = {
+        "taskID": task.task_id,
+        "version": header.get("version", "2023"),
+        "author": list(author), "email": list(email), "affiliation": list(affiliation),
+        "publication": "",
+        "date": date or datetime.date.today().strftime("%Y-%m-%d"),
+        "computationTime": float(computation_time),
+        "processorName": "",
+        "notes": notes or f"modarm {__version__}: design and trajectory (seed {seed})",
+        "tags": ["modarm"],
+        "costFunction": CYCLE_TIME,
+        "cost": traj.duration,
+        "moduleSet": module_set,
+        "moduleOrder": [e.module for e in elements],
+        "moduleConnection": [[i - 1, elements[i - 1].out_connector, i, elements[i].in_connector]
+                             for i in range(1, len(elements))],
+        "baseConnection": [[0, base_conn, 0]],
+        "basePose": [_m(placement)],
+        "trajectory": {"t": [float(x) for x in traj.t],
+                       "q": (traj.q * signs).tolist(),
+                       "dq": (traj.dq * signs).tolist(),
+                       "ddq": (traj.ddq * signs).tolist(),
+                       "goal2time": dict(traj.goal_times)},
+    }
+    out_notes += [f"not checked until issue 14: {u}" for u in task.requirements.unchecked]
+    return CobraSolution(data=data, module_set=module_set, db_file=db_file, db_json=db_json,
+                         mesh_files=tuple(meshes), trajectory=traj, signs=signs,
+                         notes=tuple(out_notes))
+
+
+def _base_connector(chain, db) -> str:
+    from modarm.modules.chain import world_connector
+
+    return world_connector(db[chain[0].module]).id
+
+
+def write_solution(sol: CobraSolution, out_dir, name: str | None = None) -> list[Path]:
+    """Write the solution and its module set into ``out_dir``; returns the files written."""
+    from modarm.task.cobra_format import dumps
+
+    out = Path(out_dir)
+    name = name or f"solution-{str(sol.data['taskID']).replace('/', '_')}"
+    written = [write_text_atomic(out / f"{name}.json", dumps(sol.data))]
+    db_dir = out / sol.module_set
+    db_path = db_dir / "modules.json"
+    if sol.db_file is not None:
+        db_dir.mkdir(parents=True, exist_ok=True)
+        if not (db_path.exists() and os.path.samefile(db_path, sol.db_file)):
+            tmp = db_dir / ".modules.json.tmp"
+            shutil.copyfile(sol.db_file, tmp)
+            os.replace(tmp, db_path)
+    else:
+        write_text_atomic(db_path, json.dumps(sol.db_json, indent=2, allow_nan=True) + "\n")
+    written.append(db_path)
+    for src, rel in sol.mesh_files:
+        dst = db_dir / rel
+        if dst.exists() and os.path.samefile(src, dst):
+            continue
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(src, dst)
+        written.append(dst)
+    return written
+
+
+def export_cobra(task, assembly, postures, out_dir, *, seed: int = 0, task_file: bool = True,
+                 **header) -> tuple[CobraSolution, list[Path]]:
+    """Write a design as a CoBRA solution into ``out_dir`` (see the module docstring).
+
+    With ``task_file`` the task is written beside it too, as ``out_dir/<ID>.json``
+    (:func:`modarm.task.write_cobra`; a CoBRA task gives back its file's values), so that
+    ``out_dir`` holds everything timor needs to check the solution. A task without a CoBRA ID
+    (a paper or TOML task) gets its file's name as ID. ``header`` goes to
+    :func:`solution_for_design` (author fields, computation time, date, notes).
+
+    Returns
+    -------
+    (CobraSolution, list of Path)
+        The solution and the files written.
+    """
+    import dataclasses
+
+    from modarm.task.cobra_format import write_cobra
+
+    written = []
+    if task.task_id is None:
+        stem = Path(task.source).stem
+        task = dataclasses.replace(task, task_id=stem if stem and stem != "<memory>" else "task")
+    if task_file:
+        if not isinstance(task.task_id, str):
+            raise RequestError(f"{task.source}: an integer taskID (older CoBRA files) cannot "
+                               "be written where timor 1.1.1 can load it")
+        written += write_cobra(task, Path(out_dir) / f"{task.task_id}.json", settings=False)
+    sol = solution_for_design(task, assembly, postures, seed=seed, **header)
+    return sol, written + write_solution(sol, out_dir)
+
+
+def _design_parts(doc: dict, source: str):
+    """(assembly or chain, postures in radians/lengths, modules_file or None) of a design."""
+    from modarm.export.results import assembly_from_list
+
+    a = doc.get("assembly")
+    postures = doc.get("postures")
+    if not isinstance(postures, list):
+        raise RobotFileError(f"{source}: postures: expected a list, got {postures!r}")
+    if isinstance(a, dict):
+        from modarm.modules import ChainError, assembly_from_json
+
+        try:
+            chain, modules_file, _ = assembly_from_json(a)
+        except ChainError as e:
+            raise RobotFileError(f"{source}: {e}") from None
+        rows = []
+        for i, p in enumerate(postures):
+            v = p.get("joint_values") if isinstance(p, dict) else None
+            if not isinstance(v, list):
+                raise RobotFileError(f"{source}: postures[{i}].joint_values: expected a list")
+            rows.append(v)
+        return chain, rows, modules_file, "file"
+    assembly = assembly_from_list(a, source)
+    rows = []
+    for i, p in enumerate(postures):
+        v = p.get("theta_deg") if isinstance(p, dict) else None
+        if not isinstance(v, list):
+            raise RobotFileError(f"{source}: postures[{i}].theta_deg: expected a list")
+        rows.append([math.radians(x) for x in v])
+    return assembly, rows, None, "radians"
+
+
+def export_design_file(design_file, out_dir, *, task=None, seed: int | None = None, **header
+                       ) -> tuple[CobraSolution, list[Path]]:
+    """``modarm export design.json --cobra DIR``: a ``modarm.design/1`` file as a CoBRA
+    solution. ``task`` (a path or Task) defaults to the design's ``task`` input; a module
+    database design reads its ``assembly.modules_file``."""
+    from modarm.export.results import read_document
+    from modarm.task import Task, load_task
+
+    source = str(design_file)
+    doc = read_document(design_file)
+    if doc.get("schema") != "modarm.design/1":
+        raise RobotFileError(f"{source}: expected a modarm.design/1 file, got schema "
+                             f"{doc.get('schema')!r}")
+    if not doc.get("success", False):
+        raise RequestError(f"{source}: the design is not a solution (success false): nothing "
+                           "to export")
+    assembly, rows, modules_file, unit = _design_parts(doc, source)
+    if not isinstance(task, Task):
+        path = task if task is not None else (doc.get("inputs") or {}).get("task", doc.get("task"))
+        if not path:
+            raise RobotFileError(f"{source}: names no task file; give the task")
+        kw = {"modules": modules_file} if str(path).lower().endswith(".json") and \
+            modules_file else {}
+        task = load_task(path, **kw)
+    if unit == "file":
+        from modarm.modules import compile_chain
+
+        model = compile_chain(assembly, task.catalog.db, task.options.world_T_base)
+        Q = np.array([model.q_from_file(r) for r in rows])
+    else:
+        Q = np.array(rows, dtype=float)
+    wall = doc.get("wall_s")
+    header.setdefault("computation_time", float(wall) if isinstance(wall, (int, float)) else -1.0)
+    return export_cobra(task, assembly, Q, out_dir,
+                        seed=int(doc.get("seed", 0)) if seed is None else seed, **header)
+
+
+__all__ = ["CYCLE_TIME", "CobraSolution", "export_cobra", "export_design_file",
+           "solution_for_design", "write_solution"]

@@ -1,0 +1,115 @@
+"""Trajectories through goal postures: timing, limits, rest at goals, collision-free detours."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+from motion_data import planar3  # noqa: E402
+
+from modarm.motion import (  # noqa: E402
+    PathChecker,
+    Scene,
+    TrajectoryError,
+    check_trajectory,
+    plan_trajectory,
+    quintic,
+)
+from modarm.task.model import Box  # noqa: E402
+
+A = np.array([0.3, 0.4, 0.2])
+B = np.array([-2.2, -0.6, 0.9])
+
+
+def _wall():
+    """A box across the straight joint-space path from A to B (it meets the outer links
+    half way), clear of both postures: the arm must fold to pass it."""
+    return Scene((Box((1.6, -1.3, 0.0), (0.0, 0.0, 0.0), (0.3, 0.3, 0.6)),), scale=3.0)
+
+
+def test_quintic_profile():
+    u = np.linspace(0, 1, 2001)
+    s, s1, s2 = quintic(u)
+    assert (s[0], s[-1], s1[0], s1[-1], s2[0], s2[-1]) == (0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
+    np.testing.assert_allclose(np.gradient(s, u), s1, atol=1e-5)
+    np.testing.assert_allclose(np.gradient(s1, u)[1:-1], s2[1:-1], atol=1e-3)
+    assert s1.max() == pytest.approx(15 / 8)
+    assert np.abs(s2).max() == pytest.approx(10 / math.sqrt(3), rel=1e-5)
+    assert np.all(np.diff(s) >= 0)       # monotone: a piece stays between its end points
+
+
+def test_straight_path_timing_limits_and_rest():
+    sk = planar3()
+    v = np.array([0.5, 1.0, 2.0])
+    a = np.array([1.0, 1.0, 1.0])
+    tr = plan_trajectory(sk, Scene(()), [A, B], ["a", "b"], dt=0.01, velocity=v,
+                         acceleration=a, margin=1.0)
+    assert tr.detours == 0 and len(tr.waypoints) == 2
+    # the duration is the shortest multiple of dt meeting both limits on every joint
+    d = np.abs(B - A)
+    T = max(np.max(15 / 8 * d / v), np.max(np.sqrt(10 / math.sqrt(3) * d / a)))
+    assert tr.duration == pytest.approx(math.ceil(T / 0.01 - 1e-9) * 0.01)
+    assert np.all(np.abs(tr.dq) <= v + 1e-12) and np.all(np.abs(tr.ddq) <= a + 1e-12)
+    np.testing.assert_array_equal(tr.t, np.arange(len(tr.t)) * 0.01)
+    assert tr.goal_times == {"a": 0.0, "b": tr.duration}
+    for g, k in tr.goal_index.items():
+        np.testing.assert_array_equal(tr.q[k], {"a": A, "b": B}[g])
+        assert not tr.dq[k].any() and not tr.ddq[k].any()
+    # the velocities are the derivative of the positions (central differences)
+    np.testing.assert_allclose(np.gradient(tr.q, 0.01, axis=0)[1:-1], tr.dq[1:-1], atol=2e-3)
+    # the path is the straight joint-space line
+    u = (tr.q - A) / (B - A)
+    np.testing.assert_allclose(u, u[:, :1] * np.ones((1, 3)), atol=1e-12)
+
+
+def _dense_min_clearance(tr, sk, sc, sub=40):
+    q = tr.q[:-1, None, :] + np.linspace(0, 1, sub + 1)[None, :, None] * \
+        (tr.q[1:] - tr.q[:-1])[:, None, :]
+    return float(sc.clearance(sk.points(q.reshape(-1, sk.n))).min())
+
+
+def test_detour_around_an_obstacle_is_collision_free():
+    sk, sc = planar3(), _wall()
+    ch = PathChecker(sk, sc)
+    assert ch.posture_free(A) and ch.posture_free(B)
+    assert not ch.segment_free(A, B)             # the straight path collides
+    tr = plan_trajectory(sk, sc, [A, B, A], ["1", "2", "3"], dt=0.01, seed=3)
+    assert tr.detours == 2
+    assert check_trajectory(tr, sk, sc) == []
+    # an independent check between the samples (NumPy reference, 40 sub-steps per step)
+    assert _dense_min_clearance(tr, sk, sc) > 0.0
+    # at rest at every corner (goals and detour corners)
+    for k in tr.goal_index.values():
+        assert not tr.dq[k].any()
+    assert list(tr.goal_index) == ["1", "2", "3"]
+    assert tr.goal_times["1"] < tr.goal_times["2"] < tr.goal_times["3"]
+
+
+def test_same_seed_same_trajectory():
+    sk, sc = planar3(), _wall()
+    t1 = plan_trajectory(sk, sc, [A, B], ["1", "2"], dt=0.01, seed=5)
+    t2 = plan_trajectory(sk, sc, [A, B], ["1", "2"], dt=0.01, seed=5)
+    np.testing.assert_array_equal(t1.q, t2.q)
+    np.testing.assert_array_equal(t1.waypoints, t2.waypoints)
+
+
+def test_refusals():
+    sk, sc = planar3(limits=2.0), _wall()
+    with pytest.raises(TrajectoryError, match=r"goal b: joint 1 at -2.2 is outside its limits"):
+        plan_trajectory(sk, Scene(()), [A, B], ["a", "b"], dt=0.01)
+    inside = np.array([math.atan2(-1.3, 1.6), 0.0, 0.0])      # straight at the box
+    with pytest.raises(TrajectoryError, match="goal x: the posture collides"):
+        plan_trajectory(planar3(), sc, [A, inside], ["a", "x"], dt=0.01)
+    # a radial wall at -0.8 rad that link 1 cannot pass, and joint 1 cannot go the other way
+    # round (limits -pi..pi): no path exists
+    a = -0.8
+    wall = Scene((Box((0.5 * math.cos(a), 0.5 * math.sin(a), 0.0), (0.0, 0.0, math.degrees(a)),
+                      (0.6, 0.05, 0.6)),), scale=3.0)
+    assert PathChecker(planar3(), wall).posture_free(A)
+    with pytest.raises(TrajectoryError, match="from goal a to goal b: no collision-free"):
+        plan_trajectory(planar3(), wall, [A, B], ["a", "b"], dt=0.01, max_nodes=60)
