@@ -37,6 +37,9 @@ import tempfile
 from pathlib import Path
 
 SCHEMAS = ("PoseSchema", "TaskSchema", "ModuleSchema", "SolutionSchema")
+# this folder holds benchmarks/cobra.py, which would shadow cobra-io's package ``cobra``
+_HERE = Path(__file__).resolve().parent
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 
 
 def setup_offline(home: Path, tasks: Path, robots: list[Path]) -> None:
@@ -93,7 +96,7 @@ def check_solution(solution: Path, task_file: Path) -> dict:
     sol = Solution.SolutionBase.from_json_file(solution, {task.id: task})
     out = {"task": task.id, "solution": str(solution), "module_set": sol.module_assembly.db.name,
            "modules": list(sol.module_assembly.original_module_ids), "dof": sol.robot.dof,
-           "duration_s": float(sol.time_steps[-1]), "samples": int(len(sol.time_steps))}
+           "duration_s": float(sol.time_steps[-1]), "samples": len(sol.time_steps)}
     out["goals"] = {g.id: bool(g.achieved(sol)) for g in task.goals}
     cons = {}
     details = {}

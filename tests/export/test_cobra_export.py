@@ -45,7 +45,7 @@ def ptp1_primitives(tmp_path_factory):
 
 
 def test_the_export_writes_task_solution_and_module_set(ptp1_primitives):
-    task, r, sol, files, out = ptp1_primitives
+    _, r, _, files, out = ptp1_primitives
     names = [f.relative_to(out).as_posix() for f in files]
     assert names == ["simple/PTP_1.json", "solution-simple_PTP_1.json",
                      "geometric_primitive_modules/modules.json"]
@@ -68,7 +68,7 @@ def test_the_export_writes_task_solution_and_module_set(ptp1_primitives):
 
 def test_the_trajectory_reaches_every_goal_at_its_time(ptp1_primitives):
     """An oracle independent of the D-H chain: the chain's FK composed from the module JSON."""
-    task, r, sol, files, out = ptp1_primitives
+    task, r, sol, _, out = ptp1_primitives
     data = json.loads((out / "solution-simple_PTP_1.json").read_text())
     tr = data["trajectory"]
     t = np.array(tr["t"])
@@ -78,7 +78,7 @@ def test_the_trajectory_reaches_every_goal_at_its_time(ptp1_primitives):
     db = task.catalog.db
     assert set(tr["goal2time"]) == {"1", "2"}
     for k, p in enumerate(task.points):
-        i = int(round(tr["goal2time"][task.point_ids[k]] / task.time_step))
+        i = round(tr["goal2time"][task.point_ids[k]] / task.time_step)
         T = chain_fk(r.assembly, db, q[i], base_pose=task.world_T_base)
         assert within(T, p.world_T_point, p.tolerance)
         if p.kind == "reach":
@@ -90,13 +90,13 @@ def test_the_trajectory_reaches_every_goal_at_its_time(ptp1_primitives):
 
 
 def test_the_same_seed_gives_the_same_solution(ptp1_primitives, tmp_path):
-    task, r, sol, files, out = ptp1_primitives
+    task, r, sol, _, _ = ptp1_primitives
     sol2, _ = export_cobra(task, r.assembly, r.breakdown.q, tmp_path, seed=1, date="2026-01-01")
     assert sol2.data == sol.data
 
 
-def test_a_design_that_misses_a_point_is_not_exported(ptp1_primitives, tmp_path):
-    task, r, sol, files, out = ptp1_primitives
+def test_a_design_that_misses_a_point_is_not_exported(ptp1_primitives):
+    task, r, _, _, _ = ptp1_primitives
     q = r.breakdown.q.copy()
     q[1, 0] += 0.05
     with pytest.raises(RequestError, match="point 2: the design's posture misses it by"):
@@ -105,7 +105,7 @@ def test_a_design_that_misses_a_point_is_not_exported(ptp1_primitives, tmp_path)
 
 def test_export_design_file_reads_the_module_db_contract(ptp1_primitives, tmp_path):
     """A modarm.design/1 file of a module-database design (issue 12's contract)."""
-    task, r, sol, files, out = ptp1_primitives
+    task, r, sol, _, _ = ptp1_primitives
     m = compile_chain(r.assembly, task.catalog.db, task.world_T_base)
     doc = {"schema": "modarm.design/1", "success": True, "seed": 1, "wall_s": 1.5,
            "assembly": assembly_to_json(r.assembly, sample_db_path("geometric_primitive_modules"),
@@ -154,7 +154,7 @@ def test_a_paper_design_exports_its_catalog_as_a_cobra_module_set(tmp_path):
     from modarm.modules import paper_chain
 
     task, a, Q = _paper_task_and_design()
-    sol, files = export_cobra(task, a, Q, tmp_path, seed=0)
+    sol, _ = export_cobra(task, a, Q, tmp_path, seed=0)
     data = sol.data
     assert data["taskID"] == "paper-two" and data["moduleSet"].startswith("modarm-paper-")
     db = read_db(tmp_path / data["moduleSet"] / "modules.json")

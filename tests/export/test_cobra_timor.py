@@ -55,7 +55,7 @@ def test_timor_accepts_a_paper_catalog_solution(tmp_path):
     from modarm.export.cobra import export_cobra
 
     task, a, Q = _paper_task_and_design()
-    sol, _ = export_cobra(task, a, Q, tmp_path, seed=0)
+    export_cobra(task, a, Q, tmp_path, seed=0)
     out = _timor("solution", tmp_path / "solution-paper-two.json",
                  "--task", tmp_path / "paper-two.json")
     assert out["valid"], out

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
-from motion_data import mixed_scene, planar3, pose, spatial_rp  # noqa: E402
+from motion_data import mixed_scene, planar3, pose, spatial_rp
 
-from modarm.motion import PathChecker, Scene  # noqa: E402
-from modarm.task.model import Box, Capsule, Cylinder, Mesh, Sphere  # noqa: E402
+from modarm.motion import PathChecker, Scene
+from modarm.task.model import Box, Capsule, Cylinder, Mesh, Sphere
 
 
 def _poly(*pts):
@@ -93,4 +93,4 @@ def test_shapes_refuse_to_be_read_as_boxes():
     for shape in (Sphere(pose(), 1.0), Cylinder(pose(), 1, 1), Capsule(pose(), 1, 1),
                   Mesh(pose(), "m.stl")):
         with pytest.raises(RequestError, match=f"a {shape.kind} obstacle is not handled"):
-            shape.world_T_box
+            _ = shape.world_T_box

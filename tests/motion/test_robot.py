@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
-from motion_data import planar3, spatial_rp  # noqa: E402
+from motion_data import planar3, spatial_rp
 
 
 def _path_lengths(sk, q0, dq, steps=400):

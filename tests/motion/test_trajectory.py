@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
-from motion_data import planar3  # noqa: E402
+from motion_data import planar3
 
-from modarm.motion import (  # noqa: E402
+from modarm.motion import (
     PathChecker,
     Scene,
     TrajectoryError,
@@ -20,7 +20,7 @@ from modarm.motion import (  # noqa: E402
     plan_trajectory,
     quintic,
 )
-from modarm.task.model import Box  # noqa: E402
+from modarm.task.model import Box
 
 A = np.array([0.3, 0.4, 0.2])
 B = np.array([-2.2, -0.6, 0.9])

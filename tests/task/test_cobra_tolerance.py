@@ -77,12 +77,12 @@ def test_frames_nominal_world_and_named():
     """delta = D^-1 T; 'world' turns it to world axes; a named frame F to F's."""
     D = _pose(_rz(math.pi / 2), (1, 2, 3))        # nominal turned 90 deg about z
     T = _pose(_rz(math.pi / 2), (1.5, 2, 3))      # real pose 0.5 further along world x
-    R, t = frame_delta(T, D)
+    _, t = frame_delta(T, D)
     np.testing.assert_allclose(t, [0, -0.5, 0], atol=1e-15)   # nominal axes: -y
-    R, t = frame_delta(T, D, "world")
+    _, t = frame_delta(T, D, "world")
     np.testing.assert_allclose(t, [0.5, 0, 0], atol=1e-15)
     F = _rz(-math.pi / 2)                                       # a frame turned -90 deg
-    R, t = frame_delta(T, D, F)
+    _, t = frame_delta(T, D, F)
     np.testing.assert_allclose(t, [0, 0.5, 0], atol=1e-15)
     # rotations: a real pose turned further by 0.2 about the world x axis
     T2 = _pose(Rotation.from_rotvec([0.2, 0, 0]).as_matrix() @ D[:3, :3], (1, 2, 3))

@@ -30,7 +30,10 @@ written in timor's values and planned within the limits both conventions allow.
 **The trajectory** is :func:`modarm.motion.plan_trajectory`: through the design's postures in
 the goals' order, on the task's time step, within the joints' position, velocity and
 acceleration limits, at rest at every goal, collision free against the task's obstacles.
-Torque limits and self-collision are not checked until issue 14 lands.
+When the task limits torques (``joint`` part ``tau``), every move is slowed down until the
+torques of timor's model (:mod:`modarm.motion.dynamics`) are within the modules' limits; a
+posture that already needs more at rest is reported in the notes (the design does not weigh
+torques until issue 14). Self-collision is not checked until issue 14 lands.
 """
 
 from __future__ import annotations
@@ -234,11 +237,17 @@ def solution_for_design(task, assembly, postures, *, seed: int = 0, author=("mod
     hi[rev] = np.minimum(hi[rev], -model.dh.q_min[rev]) + 0.0
     order = task.point_order()
     skel = skeleton_of(task, assembly)
+    torque = limit = None
+    if "tau" in task.requirements.joint and np.isfinite(model.peak_torque).any():
+        from modarm.motion.dynamics import Dynamics
+
+        torque = Dynamics.of_chain(model, db, task.gravity).torques
+        limit = model.peak_torque
     try:
         traj = plan_trajectory(skel, Scene.from_task(task), Q[list(order)],
                                [ids[k] for k in order], dt=task.time_step, q_min=lo, q_max=hi,
                                velocity=model.velocity, acceleration=model.acceleration,
-                               seed=seed)
+                               seed=seed, torque=torque, torque_limit=limit)
     except TrajectoryError as e:
         if not rev.any():
             raise
@@ -274,7 +283,15 @@ def solution_for_design(task, assembly, postures, *, seed: int = 0, author=("mod
                        "ddq": (traj.ddq * signs).tolist(),
                        "goal2time": dict(traj.goal_times)},
     }
-    out_notes += [f"not checked until issue 14: {u}" for u in task.requirements.unchecked]
+    unchecked = [u for u in task.requirements.unchecked if not (u == "joint tau" and torque)]
+    out_notes += [f"not checked until issue 14: {u}" for u in unchecked]
+    if torque is not None:
+        for t, j, r in traj.static_overload:
+            out_notes.append(f"joint {j + 1} needs {r:.2f} times its torque limit to hold the "
+                             f"posture at t = {t:.2f} s at rest: timor will reject the solution "
+                             "(torque-aware design comes with issue 14)")
+        if traj.torque_ratio is not None and traj.torque_ratio > 1.0 and not traj.static_overload:
+            out_notes.append(f"the torques reach {traj.torque_ratio:.2f} times a joint's limit")
     return CobraSolution(data=data, module_set=module_set, db_file=db_file, db_json=db_json,
                          mesh_files=tuple(meshes), trajectory=traj, signs=signs,
                          notes=tuple(out_notes))

@@ -157,8 +157,7 @@ def clearance_points(pts, kind, T, dims, radius):
                 d = _seg_seg(a0, a1, a2, b0, b1, b2, 0.0, 0.0, -h, 0.0, 0.0, h) - dims[s, 0]
             else:
                 d = _seg_cyl(a0, a1, a2, b0, b1, b2, dims[s, 0], dims[s, 1])
-            if d < best:
-                best = d
+            best = min(best, d)
     return best - radius
 
 

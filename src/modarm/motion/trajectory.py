@@ -79,6 +79,12 @@ class Trajectory:
         The corners of the joint-space path (goal postures and detour corners), in order.
     detours : int
         Legs between goals that needed a detour.
+    torque_ratio : float or None
+        The largest ``|tau_j| / limit_j`` over the samples (None: no torque model given).
+    static_overload : tuple of (float, int, float)
+        ``(t, joint, ratio)`` where holding a posture of the path at rest already needs more
+        than ``margin`` times a joint's torque limit (no timing can help: the design's
+        postures or path do).
     """
 
     t: np.ndarray
@@ -90,6 +96,8 @@ class Trajectory:
     goal_index: dict
     waypoints: np.ndarray
     detours: int = 0
+    torque_ratio: float | None = None
+    static_overload: tuple = ()
 
     @property
     def duration(self) -> float:
@@ -315,7 +323,8 @@ def _limits_per_joint(values, prismatic, defaults, margin):
 
 def plan_trajectory(skeleton: Skeleton, scene: Scene, postures, goal_ids, *, dt: float,
                     q_min=None, q_max=None, velocity=None, acceleration=None,
-                    margin: float = 0.9, seed=0, max_nodes: int = 3000) -> Trajectory:
+                    margin: float = 0.9, seed=0, max_nodes: int = 3000, torque=None,
+                    torque_limit=None) -> Trajectory:
     """A timed, collision-free joint trajectory through ``postures``, in their order.
 
     Parameters
@@ -335,6 +344,13 @@ def plan_trajectory(skeleton: Skeleton, scene: Scene, postures, goal_ids, *, dt:
         used times ``margin``.
     seed : int or numpy.random.Generator
         Seeds the detours.
+    torque : callable, optional
+        ``torque(q, dq, ddq) -> tau`` (arrays (..., n)), e.g.
+        :meth:`modarm.motion.dynamics.Dynamics.torques`. With ``torque_limit`` (n,), every
+        piece is slowed down (its duration grown by 25 % steps) until ``|tau_j| <= margin *
+        limit_j`` at each of its samples, unless holding its postures at rest already needs
+        more (then it keeps its speed and the overload is reported in
+        ``Trajectory.static_overload``).
 
     Raises
     ------
@@ -383,38 +399,87 @@ def plan_trajectory(skeleton: Skeleton, scene: Scene, postures, goal_ids, *, dt:
         goal_corner.append(len(corners) - 1)
     W = np.array(corners)
     # rest-to-rest quintic pieces on the time grid
-    steps = []
+    tl = None if torque is None or torque_limit is None else np.asarray(torque_limit, float)
+    pieces = []
+    overload = []
+    k0 = 0
     for i in range(1, len(W)):
-        d = np.abs(W[i] - W[i - 1])
+        qa, qb = W[i - 1], W[i]
+        d = np.abs(qb - qa)
         T = float(np.max(np.maximum(S1_MAX * d / v, np.sqrt(S2_MAX * d / a)), initial=0.0))
-        steps.append(0 if T == 0.0 else max(1, math.ceil(T / dt - 1e-9)))
-    N = sum(steps) + 1
+        m = 0 if T == 0.0 else max(1, math.ceil(T / dt - 1e-9))
+        piece = _piece(qa, qb, m, dt)
+        if tl is not None and m > 0:
+            piece, m, over = _slow_for_torque(piece, qa, qb, m, dt, torque, tl, margin)
+            overload += [(float((k0 + kk) * dt), j, r) for kk, j, r in over]
+        pieces.append(piece)
+        k0 += m
+    N = k0 + 1
     q = np.empty((N, n))
     dq = np.zeros((N, n))
     ddq = np.zeros((N, n))
     q[0] = W[0]
     k0 = 0
     corner_index = [0]
-    for i, m in enumerate(steps, start=1):
-        if m == 0:
-            corner_index.append(k0)
-            continue
-        qa, qb = W[i - 1], W[i]
-        T = m * dt
-        u = np.arange(1, m + 1) / m
-        s, s1, s2 = quintic(u)
-        q[k0 + 1:k0 + m + 1] = (1.0 - s)[:, None] * qa + s[:, None] * qb
-        dq[k0 + 1:k0 + m + 1] = (s1 / T)[:, None] * (qb - qa)
-        ddq[k0 + 1:k0 + m + 1] = (s2 / (T * T))[:, None] * (qb - qa)
+    for qs, dqs, ddqs in pieces:
+        m = qs.shape[0]
+        q[k0 + 1:k0 + m + 1] = qs
+        dq[k0 + 1:k0 + m + 1] = dqs
+        ddq[k0 + 1:k0 + m + 1] = ddqs
         k0 += m
         corner_index.append(k0)
     dq[corner_index] = 0.0      # exactly at rest at every corner
     ddq[corner_index] = 0.0
     t = np.arange(N) * dt
     gidx = {g: int(corner_index[c]) for g, c in zip(ids, goal_corner)}
+    ratio = None
+    if tl is not None:
+        tau = torque(q, dq, ddq)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = float(np.max(np.where(np.isfinite(tl), np.abs(tau) / tl, 0.0), initial=0.0))
     return Trajectory(t=t, q=q, dq=dq, ddq=ddq, dt=float(dt),
                       goal_times={g: float(t[i]) for g, i in gidx.items()}, goal_index=gidx,
-                      waypoints=W, detours=detours)
+                      waypoints=W, detours=detours, torque_ratio=ratio,
+                      static_overload=tuple(overload))
+
+
+def _piece(qa, qb, m, dt):
+    """Samples 1..m of the rest-to-rest move qa -> qb in m steps: (q, dq, ddq), (m, n) each."""
+    if m == 0:
+        z = np.zeros((0, qa.shape[0]))
+        return z, z, z
+    T = m * dt
+    s, s1, s2 = quintic(np.arange(1, m + 1) / m)
+    delta = qb - qa
+    return ((1.0 - s)[:, None] * qa + s[:, None] * qb, (s1 / T)[:, None] * delta,
+            (s2 / (T * T))[:, None] * delta)
+
+
+def _slow_for_torque(piece, qa, qb, m, dt, torque, limit, margin, grow=1.25, most=80.0):
+    """The piece stretched (duration x 1.25 steps, at most ``most`` times) until its torques
+    are within ``margin * limit``; with the samples where holding still is already over."""
+    finite = np.isfinite(limit)
+    if not finite.any():
+        return piece, m, []
+    qs = np.vstack([qa[None], piece[0]])
+    static = np.abs(torque(qs, np.zeros_like(qs), np.zeros_like(qs)))[:, finite] / limit[finite]
+    over = []
+    if np.any(static > margin):
+        kk, jj = np.nonzero(static > margin)
+        idx = np.flatnonzero(finite)
+        seen = set()
+        for k, j in zip(kk, jj):
+            if idx[j] not in seen:
+                seen.add(idx[j])
+                over.append((int(k), int(idx[j]), float(static[k, j])))
+        return piece, m, over
+    m0 = m
+    while True:
+        tau = np.abs(torque(*piece))[:, finite] / limit[finite]
+        if np.all(tau <= margin) or m > most * m0:
+            return piece, m, over
+        m = max(m + 1, math.ceil(m * grow))
+        piece = _piece(qa, qb, m, dt)
 
 
 def check_trajectory(traj: Trajectory, skeleton: Skeleton, scene: Scene, *, q_min=None,

@@ -637,9 +637,9 @@ def parse_cobra(data, source: str = "<memory>", *, folder=None, settings=None,
     # angles the settings file kept, used only while they give the file's 4x4 bit for bit
     for key, rot in angles.get("points", {}).items():
         k = int(key)
-        if k < len(points) and points[k].parent is None:
-            if _same_pose(points[k].position, rot, points[k].world_T_point):
-                points[k] = dataclasses.replace(points[k], rotation_deg=rot, matrix=None)
+        if (k < len(points) and points[k].parent is None
+                and _same_pose(points[k].position, rot, points[k].world_T_point)):
+            points[k] = dataclasses.replace(points[k], rotation_deg=rot, matrix=None)
     for key, rot in angles.get("obstacles", {}).items():
         k = int(key)
         o = obstacles[k] if k < len(obstacles) else None
@@ -1257,6 +1257,20 @@ def sample_task_path(name: str) -> Path:
     return Path(str(resources.files("modarm.data") / "tasks" / "cobra" / "simple" / f"{name}.json"))
 
 
-__all__ = ["COBRA_DOF", "COBRA_MI_MIN", "COBRA_OPTIONS", "CobraTaskError", "FIXED_BASE",
-           "SAMPLE_TASKS", "SETTINGS_SCHEMA", "check_writable", "cobra_document", "format_settings",
-           "parse_cobra", "read_cobra", "sample_task_path", "settings_path", "write_cobra"]
+__all__ = [
+    "COBRA_DOF",
+    "COBRA_MI_MIN",
+    "COBRA_OPTIONS",
+    "FIXED_BASE",
+    "SAMPLE_TASKS",
+    "SETTINGS_SCHEMA",
+    "CobraTaskError",
+    "check_writable",
+    "cobra_document",
+    "format_settings",
+    "parse_cobra",
+    "read_cobra",
+    "sample_task_path",
+    "settings_path",
+    "write_cobra",
+]
