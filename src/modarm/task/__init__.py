@@ -33,8 +33,8 @@ from modarm.task.model import (
     TaskPoint,
     WristModule,
 )
-from modarm.task.tolerance import PoseTolerance, ToleranceBound
 from modarm.task.paper_format import format_paper, parse_paper, read_paper, write_paper
+from modarm.task.tolerance import PoseTolerance, ToleranceBound
 from modarm.task.toml_format import format_toml, looks_like_toml, parse_toml, read_toml, write_toml
 from modarm.task.validate import read_text, validate_task
 
