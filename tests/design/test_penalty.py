@@ -86,7 +86,7 @@ def test_kernel_terms_equal_numpy_reference(fig4_task):
         for b in range(len(q)):
             terms = np.empty(4)
             raw = np.empty(4)
-            total = K.posture_terms(km, kp, pr.targets[point], q[b], ws, terms, raw)
+            total = K.posture_terms(km, kp, point, q[b], ws, terms, raw)
             np.testing.assert_allclose(terms, ref[b], rtol=1e-9, atol=1e-12)
             assert total == pytest.approx(ref[b].sum(), rel=1e-9, abs=1e-12)
     assert np.any(ref[:, 1] > 0) and np.any(ref[:, 2] > 0) and np.any(ref[:, 3] > 0)
@@ -178,7 +178,7 @@ def test_kernel_terms_equal_numpy_reference_with_prismatic_joints(fig4_task):
             seen |= np.any(ref > 0, axis=0)
             for b in range(len(q)):
                 terms, raw = np.empty(4), np.empty(4)
-                total = K.posture_terms(km, kp, pr.targets[point], q[b], ws, terms, raw)
+                total = K.posture_terms(km, kp, point, q[b], ws, terms, raw)
                 np.testing.assert_allclose(terms[:3], ref[b, :3], rtol=1e-9, atol=1e-12)
                 # isotropy: at (near) singular postures both measures are round-off, up to
                 # (1e-16)^(1/6) ~ 2e-3 for the kernel's Cholesky of J J^T

@@ -32,6 +32,7 @@ from modarm.kinematics._kernels import (
     pose_error_into,
     posture_into,
     project_joint,
+    rotation_log_into,
 )
 from modarm.kinematics.manipulability import isotropy_one, scale_into, sigma_ratio_one
 
@@ -43,6 +44,13 @@ class PenaltyProblem(NamedTuple):
     point in that frame); ``boxes_T`` (B, 4, 4), ``boxes_half`` (B, 3): the obstacles;
     ``radius``, ``rtol`` (touch tolerance), ``tol_pos``, ``tol_rot``, ``char_length``,
     ``mi_min`` floats; ``measure`` int (0 isotropy, 1 sigma ratio).
+
+    Each task point k's tolerance (:class:`modarm.design.penalty.PointTolerances`):
+    ``nominal`` (K, 4, 4) its nominal pose; ``tol_mode[k]`` 0: the spherical form with
+    ``tol_sph[k] = (position, angle)``; 1: the box of bounds ``tol_proj[k, i]`` (projection
+    index, -1 unused), ``tol_lo``, ``tol_hi``, measured in ``tol_frame[k, i]`` (0 nominal,
+    1 world, 2 the named frame of world rotation ``tol_R[k, i]``); ``ik_rows[k, :ik_nrows[k]]``
+    the IK rows of point k.
     """
 
     anchor_idx: np.ndarray
@@ -56,6 +64,16 @@ class PenaltyProblem(NamedTuple):
     char_length: float
     mi_min: float
     measure: int
+    nominal: np.ndarray
+    tol_mode: np.ndarray
+    tol_sph: np.ndarray
+    tol_proj: np.ndarray
+    tol_lo: np.ndarray
+    tol_hi: np.ndarray
+    tol_frame: np.ndarray
+    tol_R: np.ndarray
+    ik_rows: np.ndarray
+    ik_nrows: np.ndarray
 
 
 class Effort(NamedTuple):
@@ -111,21 +129,106 @@ def _measure(model, J, Jc, char_length, measure):
 
 
 @njit(cache=True)
-def posture_terms(model, prob, Tt, q, ws, terms, raw):
-    """The four requirement terms of one posture ``q`` (n,) for target ``Tt`` into ``terms``.
+def _projection(p, R, t, Rerr, v):
+    """Projection ``p`` (index into PROJECTION_NAMES) of the deviation ``(R, t)``; ``v`` (6,)
+    scratch (its rotation vector lands in ``v[3:6]``)."""
+    x, y, z = t[0], t[1] + 0.0, t[2]
+    if p < 3:
+        return t[p]
+    if p == 3 or p == 4:
+        r = math.sqrt(x * x + y * y)
+        if p == 3:
+            return r
+        if not r > 0.0:
+            return 0.0
+        phi = math.acos(min(1.0, max(-1.0, x / r)))
+        return phi if y >= 0.0 else -phi
+    if p < 8:
+        r = math.sqrt(x * x + y * y + z * z)
+        if p == 5:
+            return r
+        if not r > 0.0:
+            return 0.0
+        if p == 6:
+            return math.acos(min(1.0, max(-1.0, z / r)))
+        return math.atan2(y, x)
+    for i in range(3):
+        for j in range(3):
+            Rerr[i, j] = R[i, j]
+    rotation_log_into(Rerr, v, 3)
+    if p < 11:
+        return v[3 + p - 8]
+    return math.sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5])
+
+
+@njit(cache=True)
+def box_excess(prob, k, T, Rerr):
+    """Point k's tolerance-box excess of the tool pose ``T`` (4, 4) (see
+    :func:`modarm.task.tolerance.tolerance_excess`, the NumPy reference): ``sum over bounds
+    of max(0, lo - v, v - hi)``, angle projections times ``char_length``."""
+    D = prob.nominal[k]
+    Rn = np.empty((3, 3))       # delta = D^-1 T, in the nominal frame
+    tn = np.empty(3)
+    Rw = np.empty((3, 3))       # in world axes: R_T R_D^T, p_T - p_D
+    tw = np.empty(3)
+    Rf = np.empty((3, 3))
+    tf = np.empty(3)
+    v = np.empty(6)
+    for i in range(3):
+        tw[i] = T[i, 3] - D[i, 3]
+    for i in range(3):
+        tn[i] = D[0, i] * tw[0] + D[1, i] * tw[1] + D[2, i] * tw[2]
+        for j in range(3):
+            Rn[i, j] = D[0, i] * T[0, j] + D[1, i] * T[1, j] + D[2, i] * T[2, j]
+            Rw[i, j] = T[i, 0] * D[j, 0] + T[i, 1] * D[j, 1] + T[i, 2] * D[j, 2]
+    total = 0.0
+    for b in range(prob.tol_proj.shape[1]):
+        p = prob.tol_proj[k, b]
+        if p < 0:
+            break
+        f = prob.tol_frame[k, b]
+        if f == 0:
+            val = _projection(p, Rn, tn, Rerr, v)
+        elif f == 1:
+            val = _projection(p, Rw, tw, Rerr, v)
+        else:
+            F = prob.tol_R[k, b]          # R_F^T (world deviation) R_F
+            for i in range(3):
+                tf[i] = F[0, i] * tw[0] + F[1, i] * tw[1] + F[2, i] * tw[2]
+            for i in range(3):
+                for j in range(3):
+                    s = 0.0
+                    for a in range(3):
+                        for c in range(3):
+                            s += F[a, i] * Rw[a, c] * F[c, j]
+                    Rf[i, j] = s
+            val = _projection(p, Rf, tf, Rerr, v)
+        ex = max(0.0, max(prob.tol_lo[k, b] - val, val - prob.tol_hi[k, b]))
+        total += ex if p < 3 or p == 3 or p == 5 else prob.char_length * ex
+    return total
+
+
+@njit(cache=True)
+def posture_terms(model, prob, point, q, ws, terms, raw):
+    """The four requirement terms of one posture ``q`` (n,) at task ``point`` into ``terms``.
 
     ``terms`` (4,): reach, limits, obstacles, isotropy (see :mod:`modarm.design.penalty` for
-    the formulas); ``raw`` (4,): position error, rotation error (rad), isotropy measure,
-    penetration depth. ``ws`` is a :class:`PostureWork`. Returns the sum.
+    the formulas; the reach term is the point's: the spherical form or its tolerance box);
+    ``raw`` (4,): position error and rotation error (rad) from the nominal pose, isotropy
+    measure, penetration depth. ``ws`` is a :class:`PostureWork`. Returns the sum.
     """
     F = ws.F
     posture_into(model, q, F, ws.T, ws.J)
     e = ws.e
-    pose_error_into(Tt, ws.T, True, ws.Rerr, e)
+    pose_error_into(prob.nominal[point], ws.T, True, ws.Rerr, e)
     pe = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
     re = math.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5])
     char_length = prob.char_length
-    terms[REACH] = max(0.0, pe - prob.tol_pos) + char_length * max(0.0, re - prob.tol_rot)
+    if prob.tol_mode[point] == 0:
+        terms[REACH] = (max(0.0, pe - prob.tol_sph[point, 0])
+                        + char_length * max(0.0, re - prob.tol_sph[point, 1]))
+    else:
+        terms[REACH] = box_excess(prob, point, ws.T, ws.Rerr)
     q_min = model.lo
     q_max = model.hi
     lim = 0.0
@@ -163,7 +266,8 @@ def _other(terms):
 
 
 @njit(cache=True)
-def refine_posture(model, prob, Tt, rows, ik_tol, ik_iter, q, iters, ws, iw, terms, raw):
+def refine_posture(model, prob, point, Tt, rows, ik_tol, ik_iter, q, iters, ws, iw, terms,
+                   raw):
     """Improve a reached posture ``q`` (n,) in place on the posture penalty; returns it.
 
     Each iteration: the forward-difference gradient ``g`` of limits + obstacles + isotropy,
@@ -187,7 +291,7 @@ def refine_posture(model, prob, Tt, rows, ik_tol, ik_iter, q, iters, ws, iw, ter
     y = np.empty(6)
     Jg = np.empty((6, n))
     J = ws.J
-    cur = posture_terms(model, prob, Tt, q, ws, terms, raw)
+    cur = posture_terms(model, prob, point, q, ws, terms, raw)
     step = 0.3
     h = 1e-6
     for it in range(iters):
@@ -201,7 +305,7 @@ def refine_posture(model, prob, Tt, rows, ik_tol, ik_iter, q, iters, ws, iw, ter
             for i in range(n):
                 qt[i] = q[i]
             qt[j] = q[j] + h if q[j] + h <= q_max[j] else q[j] - h
-            posture_terms(model, prob, Tt, qt, ws, tt, rt)
+            posture_terms(model, prob, point, qt, ws, tt, rt)
             g[j] = (_other(tt) - base_other) / (qt[j] - q[j])
         # null-space projection of g
         for a_ in range(6):
@@ -258,7 +362,7 @@ def refine_posture(model, prob, Tt, rows, ik_tol, ik_iter, q, iters, ws, iw, ter
             qt[j] = project_joint(q[j] - step * g[j] / gn, q_min[j], q_max[j],
                                   model.prismatic[model.free[j]])
         ik_solve_one(model, Tt, qt, rows, ik_iter, ik_tol, ik_tol, qc, iw)
-        new = posture_terms(model, prob, Tt, qc, ws, tt, rt)
+        new = posture_terms(model, prob, point, qc, ws, tt, rt)
         if new < cur:
             for j in range(n):
                 q[j] = qc[j]
@@ -269,7 +373,7 @@ def refine_posture(model, prob, Tt, rows, ik_tol, ik_iter, q, iters, ws, iw, ter
             if step < 1e-4:
                 break
     # leave terms/raw describing q
-    cur = posture_terms(model, prob, Tt, q, ws, terms, raw)
+    cur = posture_terms(model, prob, point, q, ws, terms, raw)
     return cur
 
 
@@ -284,7 +388,9 @@ def conf_penalty(model, prob, targets, unit_starts, effort, bound, out_terms, ou
     prob : PenaltyProblem
         Skeleton, boxes and tolerances.
     targets : (K, 4, 4)
-        Task point poses.
+        The poses the IK aims at (the task points' nominal poses, or the deepest point of a
+        tolerance box that excludes its nominal pose); the IK of point k matches the rows
+        ``prob.ik_rows[k, :prob.ik_nrows[k]]``.
     unit_starts : (S, n)
         IK starts in the unit cube, mapped onto each joint's range (``[-pi, pi]`` for an
         unlimited revolute joint; a prismatic joint must have finite limits); the same for
@@ -318,7 +424,6 @@ def conf_penalty(model, prob, targets, unit_starts, effort, bound, out_terms, ou
     ik_tol = effort.ik_tol
     n_refine = effort.n_refine
     refine_iter = effort.refine_iter
-    rows = np.arange(6)
     ws = posture_work(n, P)
     iw = ik_work(n, n)
     terms = np.empty(4)
@@ -346,6 +451,7 @@ def conf_penalty(model, prob, targets, unit_starts, effort, bound, out_terms, ou
     qbest = np.empty(n)
     for k in range(K):
         Tt = targets[k]
+        rows = prob.ik_rows[k, :prob.ik_nrows[k]]
         best = np.inf
         nst = 0
         s0 = 0
@@ -355,7 +461,7 @@ def conf_penalty(model, prob, targets, unit_starts, effort, bound, out_terms, ou
                 for j in range(n):
                     q0[j] = lo[j] + unit_starts[s, j] * width[j]
                 ik_solve_one(model, Tt, q0, rows, max_iter, ik_tol, ik_tol, qs[s], iw)
-                p = posture_terms(model, prob, Tt, qs[s], ws, terms, raw)
+                p = posture_terms(model, prob, k, qs[s], ws, terms, raw)
                 ps[s] = p
                 reached[s] = terms[REACH] == 0.0
                 nst = s + 1
@@ -377,7 +483,7 @@ def conf_penalty(model, prob, targets, unit_starts, effort, bound, out_terms, ou
                         continue
                     for j in range(n):
                         qbest[j] = qs[s, j]
-                    p = refine_posture(model, prob, Tt, rows, ik_tol, effort.refine_ik_iter,
+                    p = refine_posture(model, prob, k, Tt, rows, ik_tol, effort.refine_ik_iter,
                                        qbest, refine_iter, ws, iw, terms, raw)
                     if p < best:
                         best = p

@@ -6,6 +6,12 @@ violation (lengths in the task's unit, angles in radians; ``L_c`` is
 
 * reachability  ``P_reach = max(0, |p_t - p| - tol_pos) + L_c max(0, angle(R_t R^T) - tol_rot)``
   (the pose error beyond the task's tolerances, DESIGN.md: 1e-3 and 0.5 degrees by default);
+  a point with its own tolerance box (a CoBRA goal, :mod:`modarm.task.tolerance`) has
+  ``P_reach`` = the excess over the box, ``sum over bounds of max(0, lo - v, v - hi)`` with
+  angle projections times ``L_c`` (a box ``r_sph in [0, a]``, ``Theta_R in [0, b]`` is the
+  formula above with ``a``, ``b``); its IK aims at the nominal pose (at the box's deepest
+  point when the box excludes the nominal) on the rows the box constrains (position,
+  orientation or both);
 * joint limits  ``P_lim = sum_i max(0, q_min_i - q_i) + max(0, q_i - q_max_i)``;
 * obstacles     ``P_obs = sum over skeleton segments and boxes of the penetration depth``
   ``max(0, r - dist(segment, box))``, ``r = options.link_radius``; the skeleton is the module
@@ -129,9 +135,37 @@ def isotropy_penalty(J, mi_min: float, char_length: float = 1.0,
 # the compiled problem
 
 
+@dataclass(frozen=True, eq=False)
+class PointTolerances:
+    """Every task point's tolerance as kernel arrays (K points, at most M bounds each).
+
+    ``mode`` (K,) 0: the spherical form with ``sph`` (K, 2) = (position, angle) tolerance
+    (DESIGN.md's reach term); 1: a box of bounds ``proj`` (K, M) (index into
+    :data:`modarm.task.tolerance.PROJECTION_NAMES`, -1 unused), ``lo``, ``hi`` (K, M),
+    ``frame`` (K, M) (0 nominal, 1 world, 2 the named frame of rotation ``R`` (K, M, 3, 3)).
+    ``rows`` (K, 6) / ``nrows`` (K,): the IK rows each point's IK matches.
+    """
+
+    mode: np.ndarray
+    sph: np.ndarray
+    proj: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    frame: np.ndarray
+    R: np.ndarray
+    rows: np.ndarray
+    nrows: np.ndarray
+    boxes: tuple     # the PoseTolerance of each box-mode point (None for spherical ones)
+
+
 @dataclass(frozen=True)
 class Problem:
-    """The task's arrays, prepared once for the kernel."""
+    """The task's arrays, prepared once for the kernel.
+
+    ``targets`` (K, 4, 4) are the poses the IK aims at, ``nominal`` (K, 4, 4) the points'
+    nominal poses (the same unless a point's tolerance box excludes its nominal pose);
+    ``tolerances`` every point's tolerance; ``frames`` the task's named frames' world poses.
+    """
 
     targets: np.ndarray      # (K, 4, 4)
     boxes_T: np.ndarray      # (B, 4, 4)
@@ -143,6 +177,117 @@ class Problem:
     mi_min: float
     measure: int
     world_T_base: np.ndarray
+    nominal: np.ndarray = None
+    tolerances: PointTolerances = None
+    frames: dict = None
+
+
+def _spherical(tol):
+    """``(a, b)`` when a tolerance is exactly ``r_sph in [0, a]``, ``Theta_R in [0, b]``
+    (nominal frames), else None."""
+    b = tol.bounds
+    if (len(b) == 2 and b[0].projection == "r_sph" and b[1].projection == "Theta_R"
+            and b[0].lo == 0.0 and b[1].lo == 0.0 and b[0].frame == b[1].frame == "nominal"):
+        return float(b[0].hi), float(b[1].hi)
+    return None
+
+
+def _vacuous(bound) -> bool:
+    from modarm.task.tolerance import PROJECTIONS
+
+    _, lo, hi = PROJECTIONS[bound.projection]
+    return bound.lo <= lo and bound.hi >= hi
+
+
+def _deepest_delta(nominal, tol, frames) -> np.ndarray:
+    """The deviation (4x4, in the nominal frame) deepest inside a tolerance box that excludes
+    the nominal pose: the maximum over deviations of the smallest margin to a bound, each
+    margin relative to its bound's width (Nelder-Mead over translation and rotation vector,
+    from the nominal)."""
+    from scipy.optimize import minimize
+    from scipy.spatial.transform import Rotation
+
+    from modarm.task.tolerance import bound_values
+
+    lo = np.array([b.lo for b in tol.bounds])
+    hi = np.array([b.hi for b in tol.bounds])
+
+    def delta(x):
+        D = np.eye(4)
+        D[:3, :3] = Rotation.from_rotvec(x[3:]).as_matrix()
+        D[:3, 3] = x[:3]
+        return D
+
+    width = hi - lo
+    finite = np.isfinite(width)
+    width = np.where(finite & (width > 0), width, 1.0)
+
+    def neg_margin(x):                  # margins relative to each bound's width
+        v = bound_values(nominal @ delta(x), nominal, tol, frames)
+        m = np.minimum(v - lo, hi - v) / width
+        return -float(np.min(m[finite], initial=np.inf))
+
+    scale = max(1e-3, float(np.max(np.abs(np.concatenate([lo, hi])[np.isfinite(
+        np.concatenate([lo, hi]))]), initial=1e-3)))
+    x0 = np.zeros(6)
+    res = minimize(neg_margin, x0, method="Nelder-Mead",
+                   options={"initial_simplex": np.vstack([x0, scale * np.eye(6)]),
+                            "xatol": 1e-12, "fatol": 1e-14, "maxiter": 4000})
+    return delta(res.x)
+
+
+def point_tolerances(task, targets) -> tuple[PointTolerances, np.ndarray]:
+    """Each point's tolerance as kernel arrays, and the IK target of each point."""
+    from modarm.task.tolerance import (
+        POSITION_PROJECTIONS,
+        PROJECTION_NAMES,
+        ROTATION_PROJECTIONS,
+        tolerance_excess,
+    )
+
+    o = task.options
+    K = len(task.points)
+    frames = task.frame_poses() if task.frames else {"world": np.eye(4)}
+    tols = [p.tolerance_in(o) if p.tolerance is not None else None for p in task.points]
+    M = max([len(t.bounds) for t in tols if t is not None and _spherical(t) is None] + [1])
+    mode = np.zeros(K, dtype=np.int64)
+    sph = np.empty((K, 2))
+    proj = np.full((K, M), -1, dtype=np.int64)
+    lo = np.zeros((K, M))
+    hi = np.zeros((K, M))
+    frame = np.zeros((K, M), dtype=np.int64)
+    R = np.zeros((K, M, 3, 3))
+    rows = np.tile(np.arange(6, dtype=np.int64), (K, 1))
+    nrows = np.full(K, 6, dtype=np.int64)
+    boxes = []
+    aims = np.array(targets, dtype=float, copy=True)
+    for k, t in enumerate(tols):
+        s = (float(o.tolerance_position), float(o.tolerance_angle)) if t is None else _spherical(t)
+        if s is not None:
+            sph[k] = s
+            boxes.append(None)
+            continue
+        mode[k] = 1
+        sph[k] = (float(o.tolerance_position), float(o.tolerance_angle))
+        boxes.append(t)
+        for i, b in enumerate(t.bounds):
+            proj[k, i] = PROJECTION_NAMES.index(b.projection)
+            lo[k, i], hi[k, i] = b.lo, b.hi
+            if b.frame == "world":
+                frame[k, i] = 1
+            elif b.frame != "nominal":
+                frame[k, i] = 2
+                R[k, i] = frames[b.frame][:3, :3]
+        pos = any(b.projection in POSITION_PROJECTIONS and not _vacuous(b) for b in t.bounds)
+        rot = any(b.projection in ROTATION_PROJECTIONS and not _vacuous(b) for b in t.bounds)
+        if pos != rot:
+            r = [0, 1, 2] if pos else [3, 4, 5]
+            rows[k, :3] = r
+            nrows[k] = 3
+        D = np.asarray(targets[k], dtype=float)
+        if tolerance_excess(D, D, t, 1.0, frames) > 0.0:
+            aims[k] = D @ _deepest_delta(D, t, frames)
+    return PointTolerances(mode, sph, proj, lo, hi, frame, R, rows, nrows, tuple(boxes)), aims
 
 
 def make_problem(task) -> Problem:
@@ -152,13 +297,16 @@ def make_problem(task) -> Problem:
                            f"got dims {task.dims}")
     o = task.options
     boxes_T, boxes_half = boxes_from_task(task)
-    targets = stack_poses([p.world_T_point for p in task.points])
+    nominal = stack_poses([p.world_T_point for p in task.points])
+    tolerances, aims = point_tolerances(task, nominal)
+    targets = np.ascontiguousarray(aims) if not np.array_equal(aims, nominal) else nominal
     return Problem(targets=targets, boxes_T=np.ascontiguousarray(boxes_T, dtype=float).reshape(-1, 4, 4),
                    boxes_half=np.ascontiguousarray(boxes_half, dtype=float).reshape(-1, 3),
                    radius=float(o.link_radius), tol_pos=float(o.tolerance_position),
                    tol_rot=float(o.tolerance_angle), char_length=float(o.characteristic_length),
                    mi_min=float(task.mi_min), measure=_MEASURES[o.isotropy_measure],
-                   world_T_base=o.world_T_base)
+                   world_T_base=o.world_T_base, nominal=nominal, tolerances=tolerances,
+                   frames=task.frame_poses() if task.frames else None)
 
 
 def posture_terms_ref(chain: DHChain, anchors, problem: Problem, point: int, q) -> np.ndarray:
@@ -177,8 +325,18 @@ def posture_terms_ref(chain: DHChain, anchors, problem: Problem, point: int, q) 
     pts = np.einsum("...kij,kj->...ki", Fk[..., :3, :3], local) + Fk[..., :3, 3]
     J = jacobian_ref(chain, q)
     pr = problem
+    tl = pr.tolerances
+    if tl is None or tl.mode[point] == 0:
+        tp, tr = (pr.tol_pos, pr.tol_rot) if tl is None else tl.sph[point]
+        nominal = pr.targets[point] if pr.nominal is None else pr.nominal[point]
+        reach = reach_penalty(T, nominal, tp, tr, pr.char_length)
+    else:
+        from modarm.task.tolerance import tolerance_excess
+
+        reach = tolerance_excess(T, pr.nominal[point], tl.boxes[point], pr.char_length,
+                                 pr.frames)
     return np.stack([
-        reach_penalty(T, pr.targets[point], pr.tol_pos, pr.tol_rot, pr.char_length),
+        reach,
         limit_penalty(q, chain.q_min, chain.q_max),
         obstacle_penalty(pts, pr.boxes_T, pr.boxes_half, pr.radius),
         isotropy_penalty(J, pr.mi_min, pr.char_length,
@@ -190,12 +348,25 @@ def kernel_problem(anchors, problem: Problem) -> K.PenaltyProblem:
     """The kernels' :class:`~modarm.design._kernels.PenaltyProblem` of one assembly's skeleton
     ``anchors = (frame_index (P,), local_points (P, 3))`` in a task's :class:`Problem`."""
     idx, local = anchors
+    tl = problem.tolerances
+    if tl is None:                           # a Problem built in code: the task-wide form
+        Kp = problem.targets.shape[0]
+        tl = PointTolerances(np.zeros(Kp, dtype=np.int64),
+                             np.tile([problem.tol_pos, problem.tol_rot], (Kp, 1)),
+                             np.full((Kp, 1), -1, dtype=np.int64), np.zeros((Kp, 1)),
+                             np.zeros((Kp, 1)), np.zeros((Kp, 1), dtype=np.int64),
+                             np.zeros((Kp, 1, 3, 3)), np.tile(np.arange(6), (Kp, 1)),
+                             np.full(Kp, 6, dtype=np.int64), (None,) * Kp)
+    nominal = problem.targets if problem.nominal is None else problem.nominal
     return K.PenaltyProblem(np.ascontiguousarray(idx, dtype=np.int64),
                             np.ascontiguousarray(local, dtype=np.float64),
                             problem.boxes_T, problem.boxes_half, float(problem.radius),
                             float(TOUCH_RTOL), float(problem.tol_pos), float(problem.tol_rot),
                             float(problem.char_length), float(problem.mi_min),
-                            int(problem.measure))
+                            int(problem.measure), np.ascontiguousarray(nominal, dtype=float),
+                            tl.mode, np.ascontiguousarray(tl.sph, dtype=float), tl.proj,
+                            np.ascontiguousarray(tl.lo), np.ascontiguousarray(tl.hi), tl.frame,
+                            np.ascontiguousarray(tl.R), tl.rows.astype(np.int64), tl.nrows)
 
 
 def conf_penalty(chain: DHChain, anchors, problem: Problem, settings, unit_starts,
