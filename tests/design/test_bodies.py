@@ -126,3 +126,81 @@ def test_torque_limits_bind_with_a_payload(kit):
     np.testing.assert_allclose(out[3], r.max(), rtol=1e-12)
     np.testing.assert_allclose(out[2], task.options.characteristic_length
                                * np.maximum(r - 1.0, 0.0).sum(), rtol=1e-12)
+
+
+# ------------------------------------------------------------------ designs with volume
+
+
+def _skeleton_design(task, seed, budget, monkeypatch):
+    """The design search under the pre-issue-14 model: the chain's skeleton only."""
+    from modarm.design.kit import KitPenaltyModel
+    from modarm.design.search import design
+
+    with monkeypatch.context() as m:
+        m.setattr(KitPenaltyModel, "body", lambda self, a, chain, anchors: None)
+        return design(task, seed=seed, budget=budget)
+
+
+def _improv_task(obstacles):
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_kit import _reachable_points, _task
+
+    return _task(_reachable_points(3), obstacles=obstacles)
+
+
+@pytest.mark.parametrize("case", ["self-collision", "volume in an obstacle"])
+def test_a_skeleton_design_fails_with_volume_and_the_search_finds_another(case, monkeypatch):
+    """A chain the skeleton model calls a solution collides once its bodies' volume counts
+    (with itself, or with a floor slab the skeleton never enters); the search over the
+    physical model then finds another chain, and coal - on bodies placed by the module
+    DB's own transforms - confirms the first collides and the second does not."""
+    coal = pytest.importorskip("coal")
+    from coal_oracle import collides, min_distance, world_bodies
+
+    from modarm.design.penalty import conf_model
+    from modarm.design.search import design
+
+    if case == "self-collision":
+        box = Box((0.6, 0.6, 0.2), (0.0, 0.0, 0.0), (0.2, 0.2, 0.4))
+        seed, budget, term = 2, 400, 4
+    else:
+        box = Box((0.0, 0.0, -0.05), (0.0, 0.0, 0.0), (2.0, 2.0, 0.1))  # top face at z = 0
+        seed, budget, term = 1, 1500, 2
+    task = _improv_task([box])
+    skel = _skeleton_design(task, seed, budget, monkeypatch)
+    assert skel.success
+    model = conf_model(task)
+    bd = model.breakdown(skel.assembly)
+    assert bd.total > 0.0 and bd.terms[:, term].sum() > 0.0
+
+    good = design(task, seed=seed, budget=budget)
+    assert good.success and good.assembly != skel.assembly
+    db = task.catalog.db
+    box_geom = coal.Box(*box.size)
+    box_T = box.world_T_box
+
+    def worst(assembly, q_rows):
+        """(deepest obstacle distance, any self-collision of the checked shape pairs) over
+        the postures, by coal."""
+        cm = model.model(assembly)
+        bp = model.body(assembly, cm.dh, None)
+        dmin, self_hit = np.inf, False
+        for q in q_rows:
+            shapes = [gT for geoms in world_bodies(cm, db, q) for gT in geoms]
+            assert len(shapes) == bp.collision.robot.n   # packed in the same order
+            for g, T in shapes:
+                dmin = min(dmin, min_distance(coal, g, T, box_geom, box_T))
+            self_hit |= any(collides(coal, *shapes[i], *shapes[j])
+                            for i, j in bp.collision.pairs)
+        return dmin, self_hit
+
+    d_good, self_good = worst(good.assembly, good.breakdown.q)
+    assert d_good > -1e-6 and not self_good
+    d_bad, self_bad = worst(skel.assembly, bd.q)
+    if case == "self-collision":
+        assert self_bad
+    else:
+        assert d_bad < 0.0

@@ -80,12 +80,12 @@ def test_kernel_terms_equal_numpy_reference(fig4_task):
     q[:5] *= 1.2  # some beyond the limits
     km = chain.kernel_model()
     kp = kernel_problem((idx, local), pr)
-    ws = K.posture_work(chain.n, len(idx))
+    ws = K.posture_work(chain.n, len(idx), kp.body)
     for point in (0, 5):
         ref = posture_terms_ref(chain, (idx, local), pr, point, q)
         for b in range(len(q)):
-            terms = np.empty(4)
-            raw = np.empty(4)
+            terms = np.empty(K.N_TERMS)
+            raw = np.empty(K.N_TERMS)
             total = K.posture_terms(km, kp, point, q[b], ws, terms, raw)
             np.testing.assert_allclose(terms, ref[b], rtol=1e-9, atol=1e-12)
             assert total == pytest.approx(ref[b].sum(), rel=1e-9, abs=1e-12)
@@ -172,12 +172,12 @@ def test_kernel_terms_equal_numpy_reference_with_prismatic_joints(fig4_task):
         q = rng.uniform(chain.q_min, chain.q_max, (30, n)) * 1.15  # some beyond the limits
         km = chain.kernel_model()
         kp = kernel_problem((idx, local), pr)
-        ws = K.posture_work(n, len(idx))
+        ws = K.posture_work(n, len(idx), kp.body)
         for point in (0, 3):
             ref = posture_terms_ref(chain, (idx, local), pr, point, q)
             seen |= np.any(ref > 0, axis=0)
             for b in range(len(q)):
-                terms, raw = np.empty(4), np.empty(4)
+                terms, raw = np.empty(K.N_TERMS), np.empty(K.N_TERMS)
                 total = K.posture_terms(km, kp, point, q[b], ws, terms, raw)
                 np.testing.assert_allclose(terms[:3], ref[b, :3], rtol=1e-9, atol=1e-12)
                 # isotropy: at (near) singular postures both measures are round-off, up to

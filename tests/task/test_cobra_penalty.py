@@ -56,7 +56,7 @@ def test_box_reach_term_kernel_equals_the_numpy_excess():
     assert list(pr.tolerances.mode[:4]) == [1, 1, 1, 0]
     km = chain.kernel_model()
     kp = kernel_problem((idx, local), pr)
-    ws = K.posture_work(chain.n, len(idx))
+    ws = K.posture_work(chain.n, len(idx), kp.body)
     rng = np.random.default_rng(8)
     q = rng.uniform(chain.q_min, chain.q_max, (60, chain.n))
     frames = task.frame_poses()
@@ -69,7 +69,7 @@ def test_box_reach_term_kernel_equals_the_numpy_excess():
                                 BOXES[point], task.options.characteristic_length, frames)
         np.testing.assert_allclose(ref[:, 0], want, atol=1e-12)
         for b in range(len(q)):
-            terms, raw = np.empty(4), np.empty(4)
+            terms, raw = np.empty(K.N_TERMS), np.empty(K.N_TERMS)
             K.posture_terms(km, kp, point, q[b], ws, terms, raw)
             assert terms[0] == pytest.approx(ref[b, 0], rel=1e-9, abs=1e-12)
             seen_pos += terms[0] > 0.0

@@ -54,7 +54,8 @@ class BodyProblem(NamedTuple):
 class BodyWork(NamedTuple):
     """Scratch of :func:`body_terms`: placed shapes, GJK workspace, mesh stack, statics
     accumulators ``acc`` (n+1, 4), torques ``tau`` (dof,), last values ``out`` (4,): obstacle
-    depth, self depth, torque term, max |tau| / tau_max."""
+    depth, self depth, torque term, max |tau| / tau_max; ``locked`` (n,) the joints a failure
+    froze (their brakes hold them: no torque asked of them; all False without a failure)."""
 
     st: tuple
     gjk: tuple
@@ -62,13 +63,15 @@ class BodyWork(NamedTuple):
     acc: np.ndarray
     tau: np.ndarray
     out: np.ndarray
+    locked: np.ndarray
 
 
 @njit(cache=True)
 def body_work(bp, n, dof):
     """A :class:`BodyWork` for ``bp`` and a chain of n frames and dof free joints."""
     return BodyWork(_c.make_state(bp.collision.robot.kind.shape[0]), make_workspace(),
-                    _m.make_stack(), np.zeros((n + 1, 4)), np.zeros(dof), np.zeros(4))
+                    _m.make_stack(), np.zeros((n + 1, 4)), np.zeros(dof), np.zeros(4),
+                    np.zeros(n, dtype=np.bool_))
 
 
 @njit(cache=True)
@@ -101,8 +104,9 @@ def body_terms(bp, F, bw):
         ex = 0.0
         worst = 0.0
         lim = bp.tau_limit
+        free = bp.loads.free
         for j in range(tau.shape[0]):
-            if not math.isfinite(lim[j]):
+            if not math.isfinite(lim[j]) or bw.locked[free[j]]:
                 continue
             r = abs(tau[j]) / lim[j] if lim[j] > 0.0 else (math.inf if tau[j] != 0.0 else 0.0)
             if r > worst:

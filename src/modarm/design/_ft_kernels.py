@@ -18,6 +18,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from modarm.design._body_kernels import active as body_active
+from modarm.design._body_kernels import body_terms, body_work
 from modarm.geometry._kernels import skeleton_penetration_posture
 from modarm.kinematics._kernels import (
     frames_into,
@@ -50,8 +52,13 @@ class FTOut(NamedTuple):
 
 
 @njit(cache=True)
-def _score(rod, prob, Tt, q, F, T, Rerr, e, pts, raw):
-    """Reach + obstacle score of one ROD posture q (dof,); raw = (pos err, rot err, depth)."""
+def _score(rod, prob, Tt, q, F, T, Rerr, e, pts, raw, bw):
+    """Reach + obstacle score of one ROD posture q (dof,); raw = (pos err, rot err, depth).
+
+    With the assembly's physical model (``prob.body``, scratch ``bw`` whose ``locked`` marks
+    the failed joints) the obstacle depth is the collision model's where it replaces the
+    skeleton, plus the self-collision depth, and the torque term of the joints still free is
+    added: after a failure the arm must still avoid itself and hold its load."""
     n = rod.params.shape[0]
     frames_into(rod, q, F)
     tool_into(F[n], rod.tool, T)
@@ -60,7 +67,19 @@ def _score(rod, prob, Tt, q, F, T, Rerr, e, pts, raw):
     re = math.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5])
     reach = max(0.0, pe - prob.tol_pos) + prob.char_length * max(0.0, re - prob.tol_rot)
     pen = 0.0
-    if prob.boxes_T.shape[0] > 0:
+    extra = 0.0
+    skeleton = True
+    body = prob.body
+    if body_active(body):
+        bo = body_terms(body, F, bw)
+        if body.collide != 0:
+            skeleton = False
+            pen = bo[0]
+        pen += bo[1]
+        extra = bo[2]
+        if math.isnan(pen):
+            pen = 1e3
+    if skeleton and prob.boxes_T.shape[0] > 0:
         anchor_idx = prob.anchor_idx
         anchor_local = prob.anchor_local
         for k in range(anchor_idx.shape[0]):
@@ -77,7 +96,7 @@ def _score(rod, prob, Tt, q, F, T, Rerr, e, pts, raw):
     raw[0] = pe
     raw[1] = re
     raw[2] = pen
-    return reach + pen
+    return reach + pen + extra
 
 
 @njit(cache=True)
@@ -154,6 +173,7 @@ def ft_kernel(model, prob, targets, postures, reached, sets, angles, unit_starts
     ik_tp = 0.1 * tol_pos
     ik_tr = 0.1 * tol_rot
     nfail = Fn * A
+    bw = body_work(prob.body, n, prob.body.tau_limit.shape[0])
     for p in range(K):
         out_point[p] = np.nan
         out_worst_set[p] = -1
@@ -183,6 +203,8 @@ def ft_kernel(model, prob, targets, postures, reached, sets, angles, unit_starts
                 locked[i] = False
             for c in range(k):
                 locked[sets[f, c]] = True
+            for i in range(n):
+                bw.locked[i] = locked[i]
             rod = with_locks(model, locked, locked_q)  # locked_q is set per angle below
             lo = rod.lo
             hi = rod.hi
@@ -224,7 +246,7 @@ def ft_kernel(model, prob, targets, postures, reached, sets, angles, unit_starts
                             q0[m] = postures[p, i]
                             m += 1
                 ik_solve_one(rod, Tt, q0, rows, max_iter, ik_tp, ik_tr, qb, iw)
-                best = _score(rod, prob, Tt, qb, F, T, Rerr, e, pts, raw)
+                best = _score(rod, prob, Tt, qb, F, T, Rerr, e, pts, raw, bw)
                 s = -1 if (w >= 0 and okA[w]) else 0
                 while best > 0.0 and s < S:
                     m = 0
@@ -238,7 +260,7 @@ def ft_kernel(model, prob, targets, postures, reached, sets, angles, unit_starts
                                 q0[m] = lo[m] + (hi[m] - lo[m]) * unit_starts[s, i]
                             m += 1
                     ik_solve_one(rod, Tt, q0, rows, max_iter, ik_tp, ik_tr, qt, iw)
-                    v = _score(rod, prob, Tt, qt, F, T, Rerr, e, pts, raw)
+                    v = _score(rod, prob, Tt, qt, F, T, Rerr, e, pts, raw, bw)
                     if v < best:
                         best = v
                         for i in range(dof):
@@ -254,7 +276,7 @@ def ft_kernel(model, prob, targets, postures, reached, sets, angles, unit_starts
                     record = sc > worst
                 elif worst <= 0.0:
                     if detail:
-                        _score(rod, prob, Tt, qb, F, T, Rerr, e, pts, raw)
+                        _score(rod, prob, Tt, qb, F, T, Rerr, e, pts, raw, bw)
                         sg = _rod_sigma_min(F, rod, T, J, Jc, prob.char_length)
                         if sg < wsig:
                             wsig = sg

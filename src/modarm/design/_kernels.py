@@ -35,6 +35,8 @@ from modarm.kinematics._kernels import (
     rotation_log_into,
 )
 from modarm.kinematics.manipulability import isotropy_one, scale_into, sigma_ratio_one
+from modarm.design._body_kernels import active as body_active
+from modarm.design._body_kernels import body_terms, body_work
 
 
 class PenaltyProblem(NamedTuple):
@@ -74,6 +76,7 @@ class PenaltyProblem(NamedTuple):
     tol_R: np.ndarray
     ik_rows: np.ndarray
     ik_nrows: np.ndarray
+    body: tuple
 
 
 class Effort(NamedTuple):
@@ -97,7 +100,8 @@ class Effort(NamedTuple):
 class PostureWork(NamedTuple):
     """Scratch of :func:`posture_terms`: frames ``F`` (n+1, 4, 4), tool pose ``T`` (4, 4),
     Jacobians ``J``, ``Jc`` (6, n), ``Rerr`` (3, 3), pose error ``e`` (6,), skeleton points
-    ``pts`` (P, 3)."""
+    ``pts`` (P, 3), the physical terms' scratch ``bw``
+    (:class:`~modarm.design._body_kernels.BodyWork`)."""
 
     F: np.ndarray
     T: np.ndarray
@@ -106,17 +110,23 @@ class PostureWork(NamedTuple):
     Rerr: np.ndarray
     e: np.ndarray
     pts: np.ndarray
+    bw: tuple
 
 
 @njit(cache=True)
-def posture_work(n, P):
-    """A :class:`PostureWork` for n joints and P skeleton points."""
+def posture_work(n, P, body):
+    """A :class:`PostureWork` for n joints, P skeleton points and the assembly's
+    :class:`~modarm.design._body_kernels.BodyProblem` ``body``."""
     return PostureWork(np.empty((n + 1, 4, 4)), np.empty((4, 4)), np.empty((6, n)),
-                       np.empty((6, n)), np.empty((3, 3)), np.empty(6), np.empty((P, 3)))
+                       np.empty((6, n)), np.empty((3, 3)), np.empty(6), np.empty((P, 3)),
+                       body_work(body, n, body.tau_limit.shape[0]))
 
 
-#: indices of the four requirement terms in a breakdown row
-REACH, LIMITS, OBSTACLES, ISOTROPY = 0, 1, 2, 3
+#: indices of the requirement terms in a breakdown row (DESIGN.md's four, then issue 14's
+#: self-collision and joint torque; both 0 where the task and kit do not ask for them)
+REACH, LIMITS, OBSTACLES, ISOTROPY, SELF, TORQUE = 0, 1, 2, 3, 4, 5
+#: the number of terms (and of raw values) per posture
+N_TERMS = 6
 
 
 @njit(cache=True)
@@ -212,7 +222,7 @@ def box_excess(prob, k, T, Rerr):
 def posture_terms(model, prob, point, q, ws, terms, raw):
     """The four requirement terms of one posture ``q`` (n,) at task ``point`` into ``terms``.
 
-    ``terms`` (4,): reach, limits, obstacles, isotropy (see :mod:`modarm.design.penalty` for
+    ``terms`` (6,): reach, limits, obstacles, isotropy, self-collision, torque (see :mod:`modarm.design.penalty` for
     the formulas; the reach term is the point's: the spherical form or its tolerance box);
     ``raw`` (4,): position error and rotation error (rad) from the nominal pose, isotropy
     measure, penetration depth. ``ws`` is a :class:`PostureWork`. Returns the sum.
@@ -238,31 +248,50 @@ def posture_terms(model, prob, point, q, ws, terms, raw):
         elif q[j] > q_max[j]:
             lim += q[j] - q_max[j]
     terms[LIMITS] = lim
-    anchor_idx = prob.anchor_idx
-    anchor_local = prob.anchor_local
-    pts = ws.pts
-    for k in range(anchor_idx.shape[0]):
-        Fk = F[anchor_idx[k]]
-        x = anchor_local[k, 0]
-        y = anchor_local[k, 1]
-        z = anchor_local[k, 2]
-        for r in range(3):
-            pts[k, r] = Fk[r, 0] * x + Fk[r, 1] * y + Fk[r, 2] * z + Fk[r, 3]
-    pen = skeleton_penetration_posture(pts, prob.boxes_T, prob.boxes_half, prob.radius,
-                                       prob.rtol)
+    body = prob.body
+    slf = 0.0
+    tq = 0.0
+    ratio = 0.0
+    pen = 0.0
+    skeleton = True
+    if body_active(body):
+        out = body_terms(body, F, ws.bw)
+        slf = out[1]
+        tq = out[2]
+        ratio = out[3]
+        if body.collide != 0:
+            skeleton = False
+            pen = out[0]
+    if skeleton:
+        anchor_idx = prob.anchor_idx
+        anchor_local = prob.anchor_local
+        pts = ws.pts
+        for k in range(anchor_idx.shape[0]):
+            Fk = F[anchor_idx[k]]
+            x = anchor_local[k, 0]
+            y = anchor_local[k, 1]
+            z = anchor_local[k, 2]
+            for r in range(3):
+                pts[k, r] = Fk[r, 0] * x + Fk[r, 1] * y + Fk[r, 2] * z + Fk[r, 3]
+        pen = skeleton_penetration_posture(pts, prob.boxes_T, prob.boxes_half, prob.radius,
+                                           prob.rtol)
     terms[OBSTACLES] = pen
+    terms[SELF] = slf
+    terms[TORQUE] = tq
     mi = _measure(model, ws.J, ws.Jc, char_length, prob.measure)
     terms[ISOTROPY] = max(0.0, prob.mi_min - mi)
     raw[0] = pe
     raw[1] = re
     raw[2] = mi
     raw[3] = pen
-    return terms[0] + terms[1] + terms[2] + terms[3]
+    raw[4] = slf
+    raw[5] = ratio
+    return terms[0] + terms[1] + terms[2] + terms[3] + terms[4] + terms[5]
 
 
 @njit(cache=True)
 def _other(terms):
-    return terms[LIMITS] + terms[OBSTACLES] + terms[ISOTROPY]
+    return terms[LIMITS] + terms[OBSTACLES] + terms[ISOTROPY] + terms[SELF] + terms[TORQUE]
 
 
 @njit(cache=True)
@@ -285,8 +314,8 @@ def refine_posture(model, prob, point, Tt, rows, ik_tol, ik_iter, q, iters, ws, 
     g = np.empty(n)
     qt = np.empty(n)
     qc = np.empty(n)
-    tt = np.empty(4)
-    rt = np.empty(4)
+    tt = np.empty(N_TERMS)
+    rt = np.empty(N_TERMS)
     A = np.empty((6, 6))
     y = np.empty(6)
     Jg = np.empty((6, n))
@@ -424,10 +453,10 @@ def conf_penalty(model, prob, targets, unit_starts, effort, bound, out_terms, ou
     ik_tol = effort.ik_tol
     n_refine = effort.n_refine
     refine_iter = effort.refine_iter
-    ws = posture_work(n, P)
+    ws = posture_work(n, P, prob.body)
     iw = ik_work(n, n)
-    terms = np.empty(4)
-    raw = np.empty(4)
+    terms = np.empty(N_TERMS)
+    raw = np.empty(N_TERMS)
     q0 = np.empty(n)
     qs = np.empty((S, n))
     ps = np.empty(S)
@@ -442,7 +471,7 @@ def conf_penalty(model, prob, targets, unit_starts, effort, bound, out_terms, ou
             lo[j] = q_min[j]
             width[j] = q_max[j] - q_min[j]
     for k in range(K):
-        for c in range(4):
+        for c in range(N_TERMS):
             out_terms[k, c] = np.nan
             out_raw[k, c] = np.nan
         for j in range(n):
@@ -467,7 +496,7 @@ def conf_penalty(model, prob, targets, unit_starts, effort, bound, out_terms, ou
                 nst = s + 1
                 if p < best:
                     best = p
-                    for c in range(4):
+                    for c in range(N_TERMS):
                         out_terms[k, c] = terms[c]
                         out_raw[k, c] = raw[c]
                     for j in range(n):
@@ -487,7 +516,7 @@ def conf_penalty(model, prob, targets, unit_starts, effort, bound, out_terms, ou
                                        qbest, refine_iter, ws, iw, terms, raw)
                     if p < best:
                         best = p
-                        for c in range(4):
+                        for c in range(N_TERMS):
                             out_terms[k, c] = terms[c]
                             out_raw[k, c] = raw[c]
                         for j in range(n):

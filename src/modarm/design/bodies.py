@@ -243,16 +243,17 @@ def _loads(task, dh, chain_model):
 # ----------------------------------------------------------------------------- kernel value
 
 
-def inactive_body(dh) -> "BodyProblem":
+def inactive_body():
     """The :class:`~modarm.design._body_kernels.BodyProblem` that checks nothing (the paper's
     skeleton with box obstacles, radius 0, no loads): the kernels skip every physical term,
     so results are bit-identical to the skeleton model."""
     from modarm.design._body_kernels import BodyProblem
-    from modarm.kinematics.statics import make_loads
+    from modarm.kinematics.statics import Loads
 
     cm = collision_model([], (), (), None)
-    loads = make_loads(dh, np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0))
-    return BodyProblem(0, cm, 0, loads, np.full(dh.dof, np.inf), 1.0)
+    loads = Loads(np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0), 0.0, np.zeros(3),
+                  np.eye(4), np.zeros(0, np.bool_), np.zeros(0, np.int64), np.zeros(3))
+    return BodyProblem(0, cm, 0, loads, np.zeros(0), 1.0)
 
 
 def needs_bodies(task) -> bool:
@@ -275,7 +276,7 @@ def body_problem(task, dh, *, anchors=None, chain_model=None, db=None):
     from modarm.design._body_kernels import BodyProblem
 
     if not needs_bodies(task):
-        return inactive_body(dh)
+        return inactive_body()
     char = float(task.options.characteristic_length)
     shapes, meshes = task_obstacles(task)
     home = fk_frames_ref(dh, np.zeros(dh.dof))
@@ -295,8 +296,7 @@ def body_problem(task, dh, *, anchors=None, chain_model=None, db=None):
     cm = collision_model(bodies, shapes if collide else (), meshes if collide else (), pairs)
     loads, limit = _loads(task, dh, chain_model)
     if loads is None or not np.isfinite(limit).any():
-        return BodyProblem(collide, cm, 0, inactive_body(dh).loads, np.full(dh.dof, np.inf),
-                           char)
+        return BodyProblem(collide, cm, 0, inactive_body().loads, np.zeros(0), char)
     return BodyProblem(collide, cm, 1, loads, np.ascontiguousarray(limit, float), char)
 
 

@@ -144,7 +144,8 @@ class FTPenaltyModel:
             tot = total + self.ft_settings.cap * self.problem.targets.shape[0]
             return tot, dc_replace(bd, total=tot)
         ft = ft_penalty(chain, anchors, self.problem, bd.q, breakdown_reached(bd), self.order,
-                        self.mode, self.ft_settings, bound=bound - total, detail=False)
+                        self.mode, self.ft_settings, bound=bound - total, detail=False,
+                        body=self._body(assembly, chain, anchors))
         tot = total + ft.total
         if not ft.complete:
             return tot, None
@@ -174,4 +175,12 @@ class FTPenaltyModel:
         bd = self.breakdown(assembly)
         chain, anchors = self.compiled(assembly)
         return ft_penalty(chain, anchors, self.problem, bd.q, breakdown_reached(bd),
-                          self.order, self.mode, self.ft_settings, detail=detail)
+                          self.order, self.mode, self.ft_settings, detail=detail,
+                          body=self._body(assembly, chain, anchors))
+
+    def _body(self, assembly, chain, anchors):
+        """The assembly's physical side (cached with its compiled chain)."""
+        key = ("body", assembly)
+        if key not in self._compiled:
+            self._compiled[key] = self.base.body(assembly, chain, anchors)
+        return self._compiled[key]

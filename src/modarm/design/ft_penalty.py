@@ -213,7 +213,7 @@ class FTTerm:
 def ft_penalty(chain: DHChain, anchors, problem, postures, reached, order: int,
                mode: str = "general", settings: FTSettings | None = None, *,
                bound: float = math.inf, detail: bool = False, n_angles: int | None = None,
-               n_starts: int | None = None) -> FTTerm:
+               n_starts: int | None = None, body=None) -> FTTerm:
     """The fifth penalty term of one assembly (module docstring).
 
     Parameters
@@ -236,6 +236,10 @@ def ft_penalty(chain: DHChain, anchors, problem, postures, reached, order: int,
     detail : bool
         Compute the margins.
     n_angles, n_starts : override the settings (the dense confirmation).
+    body : BodyProblem, optional
+        The assembly's physical side (:func:`modarm.design.bodies.body_problem`): every ROD
+        posture must also avoid obstacles with the bodies' volume, avoid itself, and hold
+        the load with the joints still free.
 
     Returns
     -------
@@ -253,7 +257,7 @@ def ft_penalty(chain: DHChain, anchors, problem, postures, reached, order: int,
     S = int(st.n_starts if n_starts is None else n_starts)
     total, complete, out_point, ws, wa, wsc, mg, wq = _run_ft_kernel(
         chain, anchors, problem, postures, reached, sets, angles, S, st.max_iter, st.cap,
-        bound, detail)
+        bound, detail, body)
     wj = np.where(ws[:, None] >= 0, sets[np.maximum(ws, 0)], -1)
     return FTTerm(prismatic=chain.prismatic.copy(), total=float(total), complete=bool(complete),
                   point=out_point,
@@ -262,7 +266,7 @@ def ft_penalty(chain: DHChain, anchors, problem, postures, reached, order: int,
 
 
 def _run_ft_kernel(chain, anchors, problem, postures, reached, sets, angles, n_starts,
-                   max_iter, cap, bound, detail):
+                   max_iter, cap, bound, detail, body=None):
     """Call :func:`~modarm.design._ft_kernels.ft_kernel` for one chain and problem with
     fresh output buffers.
 
@@ -276,7 +280,7 @@ def _run_ft_kernel(chain, anchors, problem, postures, reached, sets, angles, n_s
     out = FK.FTOut(np.empty(Kp), np.empty(Kp, dtype=np.int64), np.empty((Kp, k)),
                    np.empty(Kp), np.empty(Kp), np.empty((Kp, n - k)))
     total, complete = FK.ft_kernel(
-        chain.kernel_model(), kernel_problem(anchors, problem), problem.targets, postures,
+        chain.kernel_model(), kernel_problem(anchors, problem, body), problem.targets, postures,
         reached, sets, angles, unit_starts(n, n_starts), int(max_iter), float(cap),
         float(bound), bool(detail), out)
     return (total, complete, out.point, out.worst_set, out.worst_angles, out.worst_score,
@@ -306,6 +310,7 @@ def task_ft_penalty(task, assembly, breakdown=None, settings: FTSettings | None 
     model = conf_model(task)
     chain, anchors = model.compiled(assembly)
     bd = breakdown if breakdown is not None else model.breakdown(assembly)
+    kw.setdefault("body", model.body(assembly, chain, anchors))
     return ft_penalty(chain, anchors, model.problem, bd.q, breakdown_reached(bd),
                       o.fault_tolerance, o.fault_tolerance_mode, settings, **kw)
 

@@ -304,8 +304,14 @@ class KitPenaltyModel(PenaltyModel):
         self.db = kit_db(self.task)
 
     def model(self, chain: Chain) -> ChainModel:
-        """The compiled chain at the task's base pose."""
-        return compile_chain(chain, self.db, self.problem.world_T_base)
+        """The compiled chain at the task's base pose (the last ones kept)."""
+        cache = self.__dict__.setdefault("_models", {})
+        m = cache.get(chain)
+        if m is None:
+            if len(cache) >= 64:
+                cache.clear()
+            m = cache[chain] = compile_chain(chain, self.db, self.problem.world_T_base)
+        return m
 
     def chain(self, assembly):
         """The chain's D-H chain in this task (base pose, joint limits)."""
@@ -315,3 +321,9 @@ class KitPenaltyModel(PenaltyModel):
         m = self.model(assembly)
         return m.dh, (np.ascontiguousarray(m.skeleton_frame, dtype=np.int64),
                       np.ascontiguousarray(m.skeleton_local, dtype=float))
+
+    def body(self, assembly, chain, anchors):
+        """The chain's bodies (collision geometry, masses, torque limits) in the task."""
+        from modarm.design.bodies import body_problem
+
+        return body_problem(self.task, chain, chain_model=self.model(assembly), db=self.db)

@@ -41,6 +41,7 @@ the assembly alone; :class:`PenaltyModel` caches it per assembly.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -58,8 +59,10 @@ from modarm.kinematics.manipulability import scale_jacobian
 from modarm.kinematics.reference import fk_frames_ref, jacobian_ref
 from modarm.kinematics.targets import stack_poses
 
-#: names of the four requirement terms, in breakdown order
-REQUIREMENTS = ("reachability", "joint limits", "obstacles", "isotropy")
+#: names of the requirement terms, in breakdown order: DESIGN.md's four, then issue 14's
+#: self-collision and joint torques (0 unless the task's bodies and loads ask for them)
+REQUIREMENTS = ("reachability", "joint limits", "obstacles", "isotropy", "self-collision",
+                "joint torques")
 #: seed of the fixed IK start set (the penalty must not depend on the search's seed)
 PENALTY_SEED = 20260
 _MEASURES = {"isotropy": 0, "sigma_ratio": 1}
@@ -296,7 +299,9 @@ def make_problem(task) -> Problem:
         raise RequestError(f"{task.source}: design search supports 3-D tasks (dims 3), "
                            f"got dims {task.dims}")
     o = task.options
-    boxes_T, boxes_half = boxes_from_task(task)
+    # the skeleton term's boxes; other obstacle kinds go to the collision model
+    # (modarm.design.bodies), which then replaces the skeleton term
+    boxes_T, boxes_half = boxes_from_task(_box_obstacles(task))
     nominal = stack_poses([p.world_T_point for p in task.points])
     tolerances, aims = point_tolerances(task, nominal)
     targets = np.ascontiguousarray(aims) if not np.array_equal(aims, nominal) else nominal
@@ -309,13 +314,25 @@ def make_problem(task) -> Problem:
                    frames=task.frame_poses() if task.frames else None)
 
 
+def _box_obstacles(task):
+    """The task with its box obstacles only (itself when all are boxes)."""
+    import dataclasses
+
+    from modarm.task.model import Box
+
+    boxes = tuple(o for o in task.obstacles if isinstance(o, Box))
+    return task if len(boxes) == len(task.obstacles) else dataclasses.replace(task,
+                                                                              obstacles=boxes)
+
+
 def posture_terms_ref(chain: DHChain, anchors, problem: Problem, point: int, q) -> np.ndarray:
     """Plain NumPy reference of the four terms of postures q (..., n) at one task point.
 
     Returns
     -------
-    ndarray, shape (..., 4)
-        reach, limits, obstacles, isotropy.
+    ndarray, shape (..., 6)
+        reach, limits, obstacles, isotropy, then 0, 0 (the skeleton model has no self-collision
+        or torque term).
     """
     idx, local = anchors
     q = np.asarray(q, dtype=float)
@@ -341,12 +358,16 @@ def posture_terms_ref(chain: DHChain, anchors, problem: Problem, point: int, q) 
         obstacle_penalty(pts, pr.boxes_T, pr.boxes_half, pr.radius),
         isotropy_penalty(J, pr.mi_min, pr.char_length,
                          "isotropy" if pr.measure == 0 else "sigma_ratio", chain.prismatic),
+        np.zeros(q.shape[:-1]),     # self-collision and torques: the skeleton model has
+        np.zeros(q.shape[:-1]),     # neither (modarm.design.bodies adds them)
     ], axis=-1)
 
 
-def kernel_problem(anchors, problem: Problem) -> K.PenaltyProblem:
+def kernel_problem(anchors, problem: Problem, body=None) -> K.PenaltyProblem:
     """The kernels' :class:`~modarm.design._kernels.PenaltyProblem` of one assembly's skeleton
-    ``anchors = (frame_index (P,), local_points (P, 3))`` in a task's :class:`Problem`."""
+    ``anchors = (frame_index (P,), local_points (P, 3))`` in a task's :class:`Problem`;
+    ``body`` its physical side (:func:`modarm.design.bodies.body_problem`; None: the
+    skeleton model only)."""
     idx, local = anchors
     tl = problem.tolerances
     if tl is None:                           # a Problem built in code: the task-wide form
@@ -366,25 +387,34 @@ def kernel_problem(anchors, problem: Problem) -> K.PenaltyProblem:
                             int(problem.measure), np.ascontiguousarray(nominal, dtype=float),
                             tl.mode, np.ascontiguousarray(tl.sph, dtype=float), tl.proj,
                             np.ascontiguousarray(tl.lo), np.ascontiguousarray(tl.hi), tl.frame,
-                            np.ascontiguousarray(tl.R), tl.rows.astype(np.int64), tl.nrows)
+                            np.ascontiguousarray(tl.R), tl.rows.astype(np.int64), tl.nrows,
+                            _inactive_body() if body is None else body)
+
+
+@functools.lru_cache(maxsize=1)
+def _inactive_body():
+    from modarm.design.bodies import inactive_body
+
+    return inactive_body()
 
 
 def conf_penalty(chain: DHChain, anchors, problem: Problem, settings, unit_starts,
-                 bound: float = math.inf):
+                 bound: float = math.inf, body=None):
     """P_conf of one chain by the kernel (:func:`modarm.design._kernels.conf_penalty`).
 
-    Returns ``(total, complete, terms (K, 4), raw (K, 4), q (K, n))``.
+    Returns ``(total, complete, terms (K, 6), raw (K, 6), q (K, n))``; ``body`` as in
+    :func:`kernel_problem`.
     """
     check_sampleable(chain, "the penalty's IK starts")
     st = settings
     n = chain.n
     Kp = problem.targets.shape[0]
-    terms = np.empty((Kp, 4))
-    raw = np.empty((Kp, 4))
+    terms = np.empty((Kp, K.N_TERMS))
+    raw = np.empty((Kp, K.N_TERMS))
     q = np.empty((Kp, n))
     effort = K.Effort(int(st.starts), float(st.close), int(st.max_iter), float(st.ik_tol),
                       int(st.n_refine), int(st.refine_iter), int(st.refine_ik_iter))
-    total, complete = K.conf_penalty(chain.kernel_model(), kernel_problem(anchors, problem),
+    total, complete = K.conf_penalty(chain.kernel_model(), kernel_problem(anchors, problem, body),
                                      problem.targets, np.ascontiguousarray(unit_starts), effort,
                                      float(bound), terms, raw, q)
     return float(total), bool(complete), terms, raw, q
@@ -402,12 +432,16 @@ class Breakdown:
     ----------
     total : float
         P_conf (Eq. 5).
-    terms : ndarray, shape (K, 4)
-        Per point: reachability, joint limits, obstacles, isotropy of the best posture.
+    terms : ndarray, shape (K, 6)
+        Per point: reachability, joint limits, obstacles, isotropy, self-collision, joint
+        torques of the best posture (:data:`REQUIREMENTS`).
     q : ndarray, shape (K, n)
         Best posture per point (module joint angles, radians).
     pos_err, rot_err, isotropy, penetration : ndarray, shape (K,)
         Raw values at the best posture (length, radians, measure, depth).
+    self_depth, torque_ratio : ndarray, shape (K,), optional
+        Self-collision depth and the largest ``|tau| / tau_max`` of the joints (0 where not
+        checked).
     """
 
     total: float
@@ -417,6 +451,8 @@ class Breakdown:
     rot_err: np.ndarray
     isotropy: np.ndarray
     penetration: np.ndarray
+    self_depth: np.ndarray | None = None
+    torque_ratio: np.ndarray | None = None
 
     @property
     def point_penalty(self) -> np.ndarray:
@@ -425,7 +461,7 @@ class Breakdown:
 
     @property
     def is_solution(self) -> bool:
-        """Every point has a posture meeting all four requirements (P_conf == 0)."""
+        """Every point has a posture meeting all requirements (P_conf == 0)."""
         return bool(self.total == 0.0)
 
     def failures(self) -> list[str]:
@@ -446,8 +482,12 @@ class Breakdown:
                     detail = f"excess {math.degrees(v):.3g} deg"
                 elif r == 2:
                     detail = f"penetration {self.penetration[k]:.3g}"
-                else:
+                elif r == 3:
                     detail = f"isotropy {self.isotropy[k]:.3g}"
+                elif r == 4:
+                    detail = f"penetration {self.self_depth[k]:.3g}"
+                else:
+                    detail = f"torque {self.torque_ratio[k]:.3g} x the joint's limit"
                 out.append(f"point {k + 1}: {name} ({detail}; penalty {v:.3g})")
         return out
 
@@ -507,11 +547,20 @@ class PenaltyModel:
         return chain, (np.ascontiguousarray(idx, dtype=np.int64),
                        np.ascontiguousarray(local, dtype=float))
 
+    def body(self, assembly, chain, anchors):
+        """The assembly's physical side (:func:`modarm.design.bodies.body_problem`), or None
+        when the task needs only the skeleton model."""
+        from modarm.design.bodies import body_problem, needs_bodies
+
+        if not needs_bodies(self.task):
+            return None
+        return body_problem(self.task, chain, anchors=anchors)
+
     def _run(self, assembly, bound: float):
         chain, anchors = self.compiled(assembly)
         total, complete, terms, raw, q = conf_penalty(chain, anchors, self.problem,
                                                       self.settings, self._unit_starts(chain.n),
-                                                      bound)
+                                                      bound, self.body(assembly, chain, anchors))
         self.evaluations += 1
         return total, complete, terms, raw, q
 
@@ -521,7 +570,8 @@ class PenaltyModel:
         if not complete:
             return total, None
         return total, Breakdown(total=total, terms=terms, q=q, pos_err=raw[:, 0],
-                                rot_err=raw[:, 1], isotropy=raw[:, 2], penetration=raw[:, 3])
+                                rot_err=raw[:, 1], isotropy=raw[:, 2], penetration=raw[:, 3],
+                                self_depth=raw[:, 4], torque_ratio=raw[:, 5])
 
     def breakdown(self, assembly) -> Breakdown:
         """The full P_conf with its breakdown (cached)."""
