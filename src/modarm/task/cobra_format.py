@@ -843,6 +843,10 @@ def _options_from_json(d, fail) -> TaskOptions:
         elif isinstance(default, float):
             ok = _is_number(v) and math.isfinite(v)
             v = float(v) if ok else v
+        elif isinstance(default, tuple):      # a vector option (payload_com)
+            ok = (isinstance(v, list) and len(v) == len(default)
+                  and all(_is_number(x) and math.isfinite(x) for x in v))
+            v = tuple(float(x) for x in v) if ok else v
         else:
             ok = isinstance(v, str)
         if not ok:

@@ -51,6 +51,8 @@ line of the key (found by scanning the text). Layout (3-D)::
     isotropy_measure = "isotropy"                # or "sigma_ratio"
     fault_tolerance = 0
     fault_tolerance_mode = "general"             # or "task"
+    payload_mass = 0.0                           # kg held at the tool (torque requirement)
+    payload_com = [0.0, 0.0, 0.0]                # its centre of mass in the tool frame
 
 In 2-D (``dims = 2``) a point is ``position = [x, y]`` and ``heading_deg = h``; an obstacle
 is ``center = [x, y]``, ``rotation_deg = a`` (a number) and ``size = [xdim, ydim]``; they are
@@ -365,11 +367,13 @@ def _parse_options(t: Any, dof: int, loc: _Locator, file: str) -> TaskOptions:
     where = _keys(t, ("options",), _OPTION_KEYS, (), loc, file)
     kwargs: dict[str, Any] = {}
     for key in ("tolerance_position", "tolerance_angle_deg", "characteristic_length",
-                "link_radius"):
+                "link_radius", "payload_mass"):
         if key in t:
             kwargs[key] = _float(t[key], where, key)
     if "base_pose" in t:
         kwargs["base_pose"] = _vec(t, "base_pose", 6, where)
+    if "payload_com" in t:
+        kwargs["payload_com"] = _vec(t, "payload_com", 3, where)
     if "first_joint_vertical" in t:
         if not isinstance(t["first_joint_vertical"], bool):
             value = t["first_joint_vertical"]
@@ -466,7 +470,9 @@ def format_toml(task: Task) -> str:
              "  # first joint module of type 0 or 1"),
             f"isotropy_measure = {_s(o.isotropy_measure)}  # or \"sigma_ratio\"",
             f"fault_tolerance = {o.fault_tolerance}  # order k (0: none)",
-            f"fault_tolerance_mode = {_s(o.fault_tolerance_mode)}  # \"general\" or \"task\""]
+            f"fault_tolerance_mode = {_s(o.fault_tolerance_mode)}  # \"general\" or \"task\"",
+            f"payload_mass = {_f(o.payload_mass)}  # kg at the tool (0: none)",
+            f"payload_com = {_arr(o.payload_com)}  # its centre of mass in the tool frame"]
     return "\n".join(out) + "\n"
 
 

@@ -347,6 +347,9 @@ def check_options(options: TaskOptions, dof: int, where: Where) -> None:
     if options.fault_tolerance_mode not in FAULT_TOLERANCE_MODES:
         where.fail("fault_tolerance_mode", " or ".join(map(repr, FAULT_TOLERANCE_MODES)),
                    show(options.fault_tolerance_mode))
+    _length(options.payload_mass, where, "payload_mass (kg)", "payload_mass")
+    _vector(options.payload_com, 3, where, "payload_com (x, y, z in the tool frame)",
+            "payload_com")
 
 
 def task_extent(task: Task) -> float:
