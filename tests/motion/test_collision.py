@@ -82,15 +82,16 @@ def test_a_mesh_obstacle_is_refused_in_one_line():
     from modarm.task.cobra_format import sample_task_path
 
     task = load_task(sample_task_path("PTP_3"))
-    with pytest.raises(RequestError, match=r"obstacle 1 is a mesh \(assets/QUASER.*issue 14"):
+    with pytest.raises(RequestError, match=r"obstacle 1 is a mesh \(assets/QUASER.*body="):
         Scene.from_task(task)
 
 
 def test_shapes_refuse_to_be_read_as_boxes():
-    """Code that handles only boxes (the design penalty) stops with one line on others."""
+    """Code that handles only boxes (the skeleton's box arrays) stops with one line on
+    others."""
     from modarm.errors import RequestError
 
     for shape in (Sphere(pose(), 1.0), Cylinder(pose(), 1, 1), Capsule(pose(), 1, 1),
                   Mesh(pose(), "m.stl")):
-        with pytest.raises(RequestError, match=f"a {shape.kind} obstacle is not handled"):
+        with pytest.raises(RequestError, match=f"a {shape.kind} obstacle is not a box"):
             _ = shape.world_T_box

@@ -93,8 +93,7 @@ def test_ptp3_mesh_order_and_notes():
     assert t.point_order() == (0, 1, 2)
     assert [p.kind for p in t.points] == ["reach"] * 3
     text = "\n".join(t.notes)
-    assert "constraints[0].parts: tau limits are not checked until issue 14" in text
-    assert "constraints[1]: self-collision is not checked" in text
+    assert "tau" not in text and "self-collision" not in text   # both design requirements
     assert "constraints[4]: the goal order 1, 2 is not checked by the design" in text
     assert all(n.startswith(str(sample_task_path("PTP_3"))) for n in t.notes)
 

@@ -32,8 +32,11 @@ the goals' order, on the task's time step, within the joints' position, velocity
 acceleration limits, at rest at every goal, collision free against the task's obstacles.
 When the task limits torques (``joint`` part ``tau``), every move is slowed down until the
 torques of timor's model (:mod:`modarm.motion.dynamics`) are within the modules' limits; a
-posture that already needs more at rest is reported in the notes (the design does not weigh
-torques until issue 14). Self-collision is not checked until issue 14 lands.
+posture that already needs more at rest is reported in the notes (the design's torque
+requirement holds its postures at rest with the task's payload). When the design counts its
+bodies (:func:`modarm.design.bodies.needs_bodies`), every check of the trajectory is the
+bodies' against every obstacle (meshes included) and against each other
+(:mod:`modarm.motion.bodies`, sampled), and each time sample is re-checked.
 """
 
 from __future__ import annotations
@@ -243,11 +246,16 @@ def solution_for_design(task, assembly, postures, *, seed: int = 0, author=("mod
 
         torque = Dynamics.of_chain(model, db, task.gravity).torques
         limit = model.peak_torque
+    from modarm.design.bodies import body_problem, needs_bodies
+
+    body = (body_problem(task, model.dh, chain_model=model, db=db) if needs_bodies(task)
+            else None)
     try:
-        traj = plan_trajectory(skel, Scene.from_task(task), Q[list(order)],
+        traj = plan_trajectory(skel, Scene.from_task(task) if body is None else None,
+                               Q[list(order)],
                                [ids[k] for k in order], dt=task.time_step, q_min=lo, q_max=hi,
                                velocity=model.velocity, acceleration=model.acceleration,
-                               seed=seed, torque=torque, torque_limit=limit)
+                               seed=seed, torque=torque, torque_limit=limit, body=body)
     except TrajectoryError as e:
         if not rev.any():
             raise
@@ -283,13 +291,13 @@ def solution_for_design(task, assembly, postures, *, seed: int = 0, author=("mod
                        "ddq": (traj.ddq * signs).tolist(),
                        "goal2time": dict(traj.goal_times)},
     }
-    unchecked = [u for u in task.requirements.unchecked if not (u == "joint tau" and torque)]
-    out_notes += [f"not checked until issue 14: {u}" for u in unchecked]
+    if "tau" in task.requirements.joint and torque is None:
+        out_notes.append("the task limits joint torques but the modules give no torque limit: "
+                         "not checked")
     if torque is not None:
         for t, j, r in traj.static_overload:
             out_notes.append(f"joint {j + 1} needs {r:.2f} times its torque limit to hold the "
-                             f"posture at t = {t:.2f} s at rest: timor will reject the solution "
-                             "(torque-aware design comes with issue 14)")
+                             f"posture at t = {t:.2f} s at rest: timor will reject the solution")
         if traj.torque_ratio is not None and traj.torque_ratio > 1.0 and not traj.static_overload:
             out_notes.append(f"the torques reach {traj.torque_ratio:.2f} times a joint's limit")
     return CobraSolution(data=data, module_set=module_set, db_file=db_file, db_json=db_json,
@@ -358,9 +366,48 @@ def export_cobra(task, assembly, postures, out_dir, *, seed: int = 0, task_file:
         if not isinstance(task.task_id, str):
             raise RequestError(f"{task.source}: an integer taskID (older CoBRA files) cannot "
                                "be written where timor 1.1.1 can load it")
-        written += write_cobra(task, Path(out_dir) / f"{task.task_id}.json", settings=False)
+        task_path = Path(out_dir) / f"{task.task_id}.json"
+        written += write_cobra(task, task_path, settings=False)
+        written += _task_meshes(task, task_path, Path(out_dir))
     sol = solution_for_design(task, assembly, postures, seed=seed, **header)
     return sol, written + write_solution(sol, out_dir)
+
+
+def _task_meshes(task, task_path: Path, out_dir: Path) -> list[Path]:
+    """Copy the task's mesh obstacles beside the written task (``out_dir/<file>``, where
+    timor looks for them) and drop the visual meshes that are not there from the written
+    file (the collision mesh is what timor checks). Returns the files copied."""
+    import shutil
+
+    copied = []
+    for ob in task.obstacles:
+        if getattr(ob, "kind", None) != "mesh":
+            continue
+        src = Path(ob.path or ob.file)
+        dst = out_dir / ob.file
+        if src.exists() and src.resolve() != dst.resolve():
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(src, dst)
+            copied.append(dst)
+    doc = json.loads(task_path.read_text(encoding="utf-8"))
+    changed = False
+    for o in doc.get("obstacles", []):
+        vis = o.get("visual")
+        if vis is None:
+            continue
+        items = [vis] if isinstance(vis, dict) else list(vis)
+        keep = [g for g in items if not (isinstance(g, dict) and g.get("type") == "mesh"
+                                         and not (out_dir / g.get("parameters", {})
+                                                  .get("file", "")).exists())]
+        if len(keep) != len(items):
+            changed = True
+            if keep:
+                o["visual"] = keep if isinstance(vis, list) else keep[0]
+            else:
+                o.pop("visual")
+    if changed:
+        write_text_atomic(task_path, json.dumps(doc, indent=2) + "\n")
+    return copied
 
 
 def _design_parts(doc: dict, source: str):

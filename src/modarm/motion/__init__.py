@@ -8,7 +8,9 @@
   segments, RRT-connect detours, rest-to-rest quintic timing on the task's time step) and
   :func:`check_trajectory`.
 
-Self-collision is not checked until issue 14 (physical realism) lands.
+* :mod:`~modarm.motion.bodies`: :class:`BodyChecker`, the sampled checks of a design's bodies
+  (obstacles of any kind, meshes included, and self-collision) used when the design counts
+  its bodies.
 """
 
 from modarm.motion.collision import Scene

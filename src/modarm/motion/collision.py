@@ -14,7 +14,8 @@ exact for the segment (not sampled along it):
   convex function along the segment, found by golden-section search to ``1e-12`` of the
   segment (the distance is then exact to rounding times the segment length).
 
-Meshes are not handled (issue 14): :class:`Scene` refuses them with one line.
+Meshes are not handled here: :class:`Scene` refuses them with one line (the bodies' checks,
+:mod:`modarm.motion.bodies`, take them).
 
 As in the design penalty, touching is not a collision: :meth:`Scene.collides` allows a depth
 up to :data:`modarm.geometry.boxes.TOUCH_RTOL` times the scene's coordinate scale.
@@ -128,13 +129,15 @@ class Scene:
 
     @classmethod
     def from_task(cls, task) -> Scene:
-        """The task's obstacles; a mesh is refused (issue 14 brings mesh collision)."""
+        """The task's obstacles for the skeleton's certified checks; a mesh is refused (the
+        bodies' checks of :mod:`modarm.motion.bodies` handle meshes)."""
         obs = tuple(task.obstacles)
         scale = 1.0
         for i, o in enumerate(obs):
             if isinstance(o, Mesh):
                 raise RequestError(f"{task.source}: obstacle {i + 1} is a mesh "
-                                   f"({o.file}); mesh collision comes with issue 14")
+                                   f"({o.file}): the skeleton's checks take primitive shapes; "
+                                   "plan with the design's bodies (plan_trajectory(body=...))")
             if not isinstance(o, (Box, Sphere, Cylinder, Capsule)):
                 raise RequestError(f"{task.source}: obstacle {i + 1}: unknown shape {o!r}")
             T = o.world_T

@@ -324,7 +324,7 @@ def _limits_per_joint(values, prismatic, defaults, margin):
 def plan_trajectory(skeleton: Skeleton, scene: Scene, postures, goal_ids, *, dt: float,
                     q_min=None, q_max=None, velocity=None, acceleration=None,
                     margin: float = 0.9, seed=0, max_nodes: int = 3000, torque=None,
-                    torque_limit=None) -> Trajectory:
+                    torque_limit=None, body=None) -> Trajectory:
     """A timed, collision-free joint trajectory through ``postures``, in their order.
 
     Parameters
@@ -351,6 +351,11 @@ def plan_trajectory(skeleton: Skeleton, scene: Scene, postures, goal_ids, *, dt:
         limit_j`` at each of its samples, unless holding its postures at rest already needs
         more (then it keeps its speed and the overload is reported in
         ``Trajectory.static_overload``).
+    body : modarm.design._body_kernels.BodyProblem, optional
+        The design's bodies (:func:`modarm.design.bodies.body_problem`): every check is then
+        the bodies' against every obstacle and each other (:class:`modarm.motion.bodies.
+        BodyChecker`, sampled; ``scene`` is not used), and every sample of the result is
+        re-checked (:func:`modarm.motion.bodies.check_bodies`).
 
     Raises
     ------
@@ -374,7 +379,12 @@ def plan_trajectory(skeleton: Skeleton, scene: Scene, postures, goal_ids, *, dt:
                           DEFAULT_SPEED, margin)
     a = _limits_per_joint(np.full(n, np.inf) if acceleration is None else acceleration, pris,
                           DEFAULT_ACCELERATION, margin)
-    checker = PathChecker(skeleton, scene)
+    if body is not None:
+        from modarm.motion.bodies import BodyChecker
+
+        checker = BodyChecker(skeleton, body)
+    else:
+        checker = PathChecker(skeleton, scene)
     for k, q in enumerate(P):
         bad = np.flatnonzero((q < lo) | (q > hi))
         if bad.size:
@@ -382,8 +392,11 @@ def plan_trajectory(skeleton: Skeleton, scene: Scene, postures, goal_ids, *, dt:
             raise TrajectoryError(f"goal {ids[k]}: joint {j + 1} at {q[j]:.6g} is outside its "
                                   f"limits [{lo[j]:.6g}, {hi[j]:.6g}]")
         if not checker.posture_free(q):
-            raise TrajectoryError(f"goal {ids[k]}: the posture collides with an obstacle "
-                                  f"(clearance {float(checker.clearance(q)):.3g})")
+            what = ("an obstacle or itself (depth " if body is not None
+                    else "an obstacle (clearance ")
+            c = float(checker.clearance(q))
+            raise TrajectoryError(f"goal {ids[k]}: the posture collides with {what}"
+                                  f"{abs(c) if body is not None else c:.3g})")
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     planner = Planner(checker, lo, hi, rng, max_nodes=max_nodes)
     corners = [P[0]]
@@ -437,10 +450,18 @@ def plan_trajectory(skeleton: Skeleton, scene: Scene, postures, goal_ids, *, dt:
         tau = torque(q, dq, ddq)
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = float(np.max(np.where(np.isfinite(tl), np.abs(tau) / tl, 0.0), initial=0.0))
-    return Trajectory(t=t, q=q, dq=dq, ddq=ddq, dt=float(dt),
+    traj = Trajectory(t=t, q=q, dq=dq, ddq=ddq, dt=float(dt),
                       goal_times={g: float(t[i]) for g, i in gidx.items()}, goal_index=gidx,
                       waypoints=W, detours=detours, torque_ratio=ratio,
                       static_overload=tuple(overload))
+    if body is not None:
+        from modarm.motion.bodies import check_bodies
+
+        problems = check_bodies(traj, skeleton, body)
+        if problems:
+            raise TrajectoryError("the planned trajectory's samples collide: "
+                                  + "; ".join(problems))
+    return traj
 
 
 def _piece(qa, qb, m, dt):

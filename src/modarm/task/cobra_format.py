@@ -35,8 +35,9 @@ duplicate IDs).
 
 **Notes** (returned in ``Task.notes``; the command line prints them on stderr, one line each):
 dropped goals (``pause``, ``returnTo``), the goal order (not checked by the design: postures
-are found point by point; an exported trajectory follows it), and what is not checked until
-issue 14 lands (``dq``/``ddq``/``tau`` limits, self-collision).
+are found point by point; an exported trajectory follows it). Joint ``tau`` limits and
+self-collision are requirements of the design (:mod:`modarm.design.bodies`) and of exported
+trajectories; ``dq``/``ddq`` limits bound the exported trajectories.
 
 **What CoBRA cannot hold**: the catalog, the DOF, ``mi_min``, the dimension and modarm's
 options. A task read from CoBRA alone gets DOF 6, ``mi_min`` 0, 3-D, ``TaskOptions`` with
@@ -525,18 +526,12 @@ class _Reader:
                                                      f"{_show(part)}")
                     if part.lower() not in parts:
                         parts.append(part.lower())
-                unchecked = [x for x in _JOINT_PARTS if x in parts and x != "q"]
-                if unchecked:
-                    self.note(f"{p}.parts", f"{' and '.join(unchecked)} limits are not checked "
-                                            "until issue 14 (physical realism) lands")
                 metas.append({"type": t, "raw": copy.deepcopy(c)})
             elif t in ("selfCollisionFree", "collisionFree", "allGoalsFulfilled", "alwaysTrue",
                        "validAssembly"):
                 self.obj(c, p, ("type",))
                 if t == "selfCollisionFree":
                     flags["self_collision_free"] = True
-                    self.note(p, "self-collision is not checked until issue 14 (physical "
-                                 "realism) lands")
                 elif t == "collisionFree":
                     flags["collision_free"] = True
                 elif t == "allGoalsFulfilled":

@@ -320,9 +320,9 @@ class _NotABox:
     def world_T_box(self):
         from modarm.errors import RequestError
 
-        raise RequestError(f"a {self.kind} obstacle is not handled here yet (only boxes are); "
-                           "spheres, cylinders and capsules come with the obstacle kernels, "
-                           "meshes with issue 14")
+        raise RequestError(f"a {self.kind} obstacle is not a box: this computation handles "
+                           "boxes only (the design penalty checks every kind through "
+                           "modarm.design.bodies)")
 
     half_extents = world_T_box
 
@@ -382,8 +382,8 @@ class Capsule(_NotABox):
 class Mesh(_NotABox):
     """A mesh obstacle: file (as the task file writes it), scale per axis and pose.
 
-    ``path`` is the file resolved against the task's folder (not part of the value). Mesh
-    collision comes with issue 14.
+    ``path`` is the file resolved against the task's folder (not part of the value); the
+    design and exported trajectories check it (:mod:`modarm.design.bodies`).
     """
 
     kind: ClassVar[str] = "mesh"
@@ -417,12 +417,13 @@ class Requirements:
     """What a task demands besides reaching its points (CoBRA's constraints).
 
     joint
-        The joint constraint's parts, of ``q dq ddq tau`` (``q``, the position limits of the
-        modules, is always checked; ``dq``, ``ddq`` and ``tau`` are not until issue 14).
+        The joint constraint's parts, of ``q dq ddq tau`` (``q`` and ``tau``, the position and
+        torque limits of the modules, are requirements of every design posture; ``dq`` and
+        ``ddq`` bound exported trajectories).
     collision_free
         No collision with obstacles (modarm's designs always avoid them).
     self_collision_free
-        No self-collision (not checked until issue 14).
+        No self-collision (modarm's designs with bodies always avoid it).
     all_goals
         Every goal must be reached (modarm's designs always reach every point).
     """
@@ -434,11 +435,9 @@ class Requirements:
 
     @property
     def unchecked(self) -> tuple[str, ...]:
-        """The demands modarm does not check yet."""
-        out = [f"joint {p}" for p in self.joint if p != "q"]
-        if self.self_collision_free:
-            out.append("selfCollisionFree")
-        return tuple(out)
+        """The demands modarm does not check (none since issue 14: torques and self-collision
+        are design requirements, velocity and acceleration limits bound trajectories)."""
+        return ()
 
 
 @dataclass(frozen=True)
