@@ -238,3 +238,32 @@ def test_spatial_counterexample_with_joint_limits():
                            np.ascontiguousarray(q0), space_rows("position"), max_iter=300,
                            tol_pos=1e-6, tol_rot=1e-5, stop_first=True))
     assert not r.success[0] and r.pos_err[0] > 1e-5
+
+
+def test_ft_check_prints_certified_and_catches_the_counterexample(tmp_path, capsys):
+    from modarm.cli import main
+    R, psi = 1.5 + 1e-4, math.radians(1.2)
+    pts = tmp_path / "p.csv"
+    pts.write_text(f"x,y\n1.0,0.2\n{R * math.cos(psi)!r},{R * math.sin(psi)!r}\n")
+    # --method numeric: the closed form would decide exactly and need no certificate
+    rc = main(["ft-check", "planar:1.5,1,1,1", str(pts), "--method", "numeric"])
+    out = capsys.readouterr().out
+    assert rc == 1
+    assert "point 1 (1, 0.2): fault tolerant (certified for every frozen value: " \
+           "sigma margin >= " in out
+    assert "point 2 " in out and "NOT fault tolerant: joint 1 frozen at -179." in out
+    assert "found by the certified check" in out
+    assert "1 of 2 points fault tolerant (order 1, planar-position)" in out
+    assert "certified for every frozen value: 1 of 1 fault tolerant points (0 sampled" in out
+
+
+def test_check_points_certify_flag_and_fields():
+    chain = planar_chain([1.5, 1.0, 1.0, 1.0])
+    pts = np.array([[1.0, 0.2], [0.1, 0.0]])
+    plain = check_points(chain, pts, 1)
+    assert plain.certified is None and plain.verdicts == ()
+    res = check_points(chain, pts, 1, certify=True)
+    assert res.certified.tolist() == [True, False]
+    assert res.margin[0] > 0 and np.isnan(res.margin[1])
+    assert res.verdicts[0] == "certified" and res.verdicts[1].startswith("fails")
+    assert res.fault_tolerant.tolist() == [True, False]

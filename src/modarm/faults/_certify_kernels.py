@@ -405,7 +405,8 @@ def certify_block(model, targets, rows, rlo, rhi, Lc, L, h_max, u_max, floor, ma
         none).
     out_status, out_reason, out_cells : (P, dof) int64; out_sig, out_slack, out_worst,
         out_stop : (P, dof) float (certified margins, the frozen value of the smallest
-        sigma bound, the frozen value where the pair failed or stopped being certified).
+        sigma bound, the frozen value where the pair failed or stopped being certified);
+        out_x : (P, dof, dof) the posture where a pair stopped being certified (NaN else).
     A target's remaining joints are skipped (status -1) once one joint fails.
     """
     n = model.params.shape[0]

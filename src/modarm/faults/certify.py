@@ -214,7 +214,7 @@ def certify_points(chain: DHChain, targets, *, space: str | None = None,
     ----------
     chain : DHChain
     targets : array_like
-        As for :func:`modarm.faults.ftcheck.check_points`.
+        As for :func:`modarm.faults.ftcheck.check_points`, or world poses (P, 4, 4).
     space : str, optional
         Default :func:`modarm.faults.robots.robot_space_default`.
     joint_limits : bool
@@ -238,7 +238,9 @@ def certify_points(chain: DHChain, targets, *, space: str | None = None,
     from modarm.faults.ftcheck import targets_4x4
 
     space = space or robot_space_default(chain)
-    Tt = np.ascontiguousarray(targets_4x4(targets, space))
+    t = np.asarray(targets, dtype=float)
+    Tt = np.ascontiguousarray(t if t.ndim == 3 and t.shape[1:] == (4, 4)
+                              else targets_4x4(t, space))
     rows = space_rows(space)
     base = chain if joint_limits else chain.without_limits()
     free = np.asarray(base.free, dtype=int)
@@ -282,3 +284,90 @@ def certify_points(chain: DHChain, targets, *, space: str | None = None,
                     st, rs, sig, sl, worst, stop, cells, xstop)
     settings["stop_postures"] = xstop
     return Certification(free, st, rs, sig, sl, worst, stop, cells, settings)
+
+
+def attach_certificate(chain: DHChain, targets, fc, *, space: str,
+                       joint_limits: bool = False, rng=0, **kw):
+    """A :class:`~modarm.faults.ftcheck.FaultCheck` with the certificate added.
+
+    Every target the sampled check passed is certified (:func:`certify_points`, order 1):
+    ``certified`` (P,) says which are proved, ``margin`` (P,) their sigma margin (nan
+    otherwise), ``verdicts`` one phrase each. A target where the certified check finds a
+    frozen value without ROD posture (between the samples) becomes not fault tolerant, with
+    that joint and value, and ``miss`` the best residual of 64 IK starts there.
+    Order k != 1: nothing is certified (verdict "sampled").
+    """
+    from dataclasses import replace
+
+    from modarm.kinematics.ik import best_start, ik_flat, random_q
+
+    ft = np.asarray(fc.fault_tolerant).copy()
+    P = ft.size
+    k = fc.failing_joints.shape[-1]
+    certified = np.zeros(P, bool)
+    margin = np.full(P, np.nan)
+    verdicts = ["fails (sampled)" if not t else "sampled" for t in ft]
+    settings = {**fc.settings, "certify": True}
+    if k != 1:
+        verdicts = [v if v != "sampled" else "sampled, not certified: order k != 1"
+                    for v in verdicts]
+        return replace(fc, certified=certified, margin=margin, verdicts=tuple(verdicts),
+                       settings=settings)
+    Tt = _targets(targets, space)
+    todo = np.flatnonzero(ft)
+    fj, fa, miss = fc.failing_joints.copy(), fc.failing_angles.copy(), fc.miss.copy()
+    if todo.size:
+        res = certify_points(chain, Tt[todo], space=space, joint_limits=joint_limits,
+                             rng=rng, **kw)
+        settings["lipschitz"] = res.settings.get("lipschitz")
+        base = chain if joint_limits else chain.without_limits()
+        rows = space_rows(space)
+        for c, i in enumerate(todo):
+            verdicts[i] = res.verdict(c)
+            if res.certified[c]:
+                certified[i] = True
+                margin[i] = res.margin[c]
+            elif res.failed[c]:
+                col = int(np.flatnonzero(res.status[c] == FAILED)[0])
+                j, th = int(res.joints[col]), float(res.stop[c, col])
+                ft[i] = False
+                fj[i] = [j]
+                fa[i] = [th]
+                rod = base.lock([j], [th])
+                q0 = random_q(rod, (1, 64), 0)
+                r = best_start(ik_flat(rod.kernel_model(), np.ascontiguousarray(Tt[i:i + 1]),
+                                       np.ascontiguousarray(q0), rows, max_iter=100,
+                                       stop_first=True))
+                miss[i] = float(np.hypot(r.pos_err[0], r.rot_err[0]))
+                verdicts[i] += " (between the samples: found by the certified check)"
+    return replace(fc, fault_tolerant=ft, failing_joints=fj, failing_angles=fa, miss=miss,
+                   certified=certified, margin=margin, verdicts=tuple(verdicts),
+                   settings=settings)
+
+
+def _targets(targets, space):
+    from modarm.faults.ftcheck import targets_4x4
+    return np.ascontiguousarray(targets_4x4(targets, space))
+
+
+def cert_note(fc, i: int) -> str:
+    """The CLI's note for target i of a certified :class:`FaultCheck` ("" without one):
+    ``" (certified: sigma margin >= 0.044)"``, ``" (sampled, not certified: ...)"``."""
+    if getattr(fc, "certified", None) is None or not fc.verdicts:
+        return ""
+    if fc.certified[i]:
+        return f" (certified for every frozen value: sigma margin >= {fc.margin[i]:.3g})"
+    v = fc.verdicts[i]
+    if v.startswith("fails (sampled)"):
+        return ""
+    if v.startswith("fails"):
+        return " (between the samples: found by the certified check)"
+    return f" ({v})"
+
+
+def cert_summary(fc) -> str:
+    """The CLI's last line: how many targets are certified, how many only sampled."""
+    n_ok = int(np.sum(fc.fault_tolerant))
+    n_c = int(np.sum(fc.certified))
+    return (f"certified for every frozen value: {n_c} of {n_ok} fault tolerant points "
+            f"({n_ok - n_c} sampled, not certified)")

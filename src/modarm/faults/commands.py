@@ -291,6 +291,7 @@ def run_ft_check(args) -> int:
 
     from modarm.cli_inputs import load_robot
     from modarm.faults import planar as P
+    from modarm.faults.certify import cert_note, cert_summary
     from modarm.faults.robots import robot_space_default
     from modarm.faults.rod import check_order
     from modarm.faults.workspace import check_points, planar_failing, planar_lengths
@@ -322,19 +323,23 @@ def run_ft_check(args) -> int:
             kw["n_angles"] = args.angles
         with _executor(args) as ex:
             res = check_points(chain, targets, k, space=space, joint_limits=args.joint_limits,
-                               rng=args.seed, executor=ex, **kw)
+                               rng=args.seed, executor=ex, certify=True, **kw)
         ft, fj, fa, miss = res.fault_tolerant, res.failing_joints, res.failing_angles, res.miss
     for i, row in enumerate(rows):
         where = ", ".join(f"{v:g}" for v in row)
+        note = "" if closed else cert_note(res, i)
         if ft[i]:
-            print(f"point {i + 1} ({where}): fault tolerant")
+            print(f"point {i + 1} ({where}): fault tolerant{note}")
         else:
             why = _describe_failure(fj[i], fa[i]) if fj[i].size and fj[i][0] >= 0 \
                 else "outside the FTWS"
-            print(f"point {i + 1} ({where}): NOT fault tolerant: {why} (misses by {miss[i]:.3g})")
+            print(f"point {i + 1} ({where}): NOT fault tolerant: {why} (misses by {miss[i]:.3g})"
+                  f"{note}")
     bad = int((~ft).sum())
     print(f"{len(rows) - bad} of {len(rows)} points fault tolerant (order {k}, {space}"
           f"{', closed form' if closed else ''})")
+    if not closed:
+        print(cert_summary(res))
     return 0 if bad == 0 else 1
 
 

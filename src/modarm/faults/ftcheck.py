@@ -60,6 +60,15 @@ class FaultCheck:
         order, space, n_angles, n_starts, joint_limits, max_iter, seed.
     prismatic : ndarray of bool, shape (n,), or None
         Which joints of the chain are prismatic (their frozen values are lengths).
+    certified : ndarray of bool, shape (P,), or None
+        With ``certify``: the targets whose fault tolerance is proved for every frozen value
+        (:mod:`modarm.faults.certify`); None when not asked.
+    margin : ndarray, shape (P,), or None
+        Their certified margin: a lower bound, over every frozen value, of the smallest
+        singular value of the ROD Jacobian at a proved posture (nan where not certified).
+    verdicts : tuple of str
+        Per target "certified", "sampled, not certified: <reason>", or "fails ..." (empty
+        without ``certify``).
 
     ``success``, ``status`` and ``message`` summarise the check like scipy's
     ``OptimizeResult``: success when every target is fault tolerant (status 0), else status 1.
@@ -71,6 +80,9 @@ class FaultCheck:
     miss: np.ndarray
     settings: dict = field(default_factory=dict)
     prismatic: np.ndarray | None = None
+    certified: np.ndarray | None = None
+    margin: np.ndarray | None = None
+    verdicts: tuple = ()
 
     @property
     def success(self) -> bool:
@@ -89,7 +101,9 @@ class FaultCheck:
         k = self.settings.get("order", self.failing_joints.shape[-1])
         bad = np.flatnonzero(~np.asarray(self.fault_tolerant))
         if bad.size == 0:
-            return f"all {P} targets are {k}-fault tolerant"
+            cert = "" if self.certified is None else \
+                f" ({int(np.sum(self.certified))} certified, the others sampled)"
+            return f"all {P} targets are {k}-fault tolerant{cert}"
         i = int(bad[0])
         what = ", ".join(_frozen_phrase(int(j), float(a), self.prismatic)
                          for j, a in zip(self.failing_joints[i], self.failing_angles[i]))
@@ -178,7 +192,7 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
                  refine: bool = True, workers: int | None = 1, parallel: bool = False,
                  continuation: bool = True, symmetry: bool = True,
                  rng: np.random.Generator | int | None = 0,
-                 executor: Executor | None = None) -> FaultCheck:
+                 executor: Executor | None = None, certify: bool = False) -> FaultCheck:
     """Decide k-th order general-purpose fault tolerance of targets, numerically.
 
     Parameters
@@ -227,12 +241,25 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
     executor : concurrent.futures.Executor or None
         Run the target blocks on this executor (:mod:`modarm.scale.executor`; 4 blocks per
         slot, for balance) instead of ``workers`` local processes. Same result.
+    certify : bool
+        Then certify every target the sampling passed, for order 1
+        (:func:`modarm.faults.certify.attach_certificate`): the result's ``certified``,
+        ``margin`` and ``verdicts``; a failure the certified check finds between the samples
+        makes the target not fault tolerant.
 
     Returns
     -------
     FaultCheck
     """
     space = space or robot_space_default(chain)
+    if certify:
+        from modarm.faults.certify import attach_certificate
+        res = check_points(chain, targets, order, space=space, joint_limits=joint_limits,
+                           n_angles=n_angles, n_starts=n_starts, max_iter=max_iter,
+                           tol_pos=tol_pos, tol_rot=tol_rot, refine=refine, workers=workers,
+                           parallel=parallel, continuation=continuation, symmetry=symmetry,
+                           rng=rng, executor=executor)
+        return attach_certificate(chain, targets, res, space=space, joint_limits=joint_limits)
     k = check_order(chain, order)
     Tt = targets_4x4(targets, space)
     rng = np.random.default_rng(rng)
