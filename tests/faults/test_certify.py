@@ -214,7 +214,7 @@ def test_certificate_with_joint_limits_agrees_with_a_dense_ik_sweep_within_them(
 
 def test_spatial_counterexample_with_joint_limits():
     """Table 3's 5-DOF template with every joint limited to +-178 degrees: the sampled check
-    (61 frozen values per joint) passes the point, the certified check finds a frozen value
+    (72 frozen values per joint, its default) passes the point, the certified check finds a frozen value
     of joint 2 between two samples where no ROD posture exists; 2000 IK starts of 300
     iterations there confirm it."""
     from modarm.faults.robots import template_5dof
@@ -230,7 +230,7 @@ def test_spatial_counterexample_with_joint_limits():
     assert res.failed[0]
     c = int(np.flatnonzero(res.status[0] == FAILED)[0])
     j, th = int(res.joints[c]), float(res.stop[0, c])
-    grid = frozen_angle_grid(chain, [j], 61, joint_limits=True)[:, 0]
+    grid = frozen_angle_grid(chain, [j], 72, joint_limits=True)[:, 0]
     assert np.min(np.abs(grid - th)) > math.radians(0.5)
     rod = chain.lock([j], [th])
     q0 = random_q(rod, (1, 2000), 11)
