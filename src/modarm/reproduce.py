@@ -18,6 +18,7 @@ CLAIM_MODULES = (
     "modarm.design.ft_claims",
     "modarm.faults.claims",
     "modarm.faults.traj_claims",
+    "modarm.faults.cert_claims",
 )
 
 

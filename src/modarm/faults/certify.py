@@ -204,7 +204,7 @@ class Certification:
 
 def certify_points(chain: DHChain, targets, *, space: str | None = None,
                    joint_limits: bool = False, Lc: float = 1.0, floor: float = 1e-7,
-                   max_cells: int = 200_000, n_init: int = 72, n_starts: int = 16,
+                   max_cells: int = 50_000, n_init: int = 72, n_starts: int = 16,
                    n_more: int = 512,
                    ik_iter: int = 100, h_max: float = 0.45, u_max: float = 0.5,
                    warm=None, rng: np.random.Generator | int | None = 0) -> Certification:

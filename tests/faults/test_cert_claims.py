@@ -1,0 +1,41 @@
+"""The claims rows of issue 17 (modarm.faults.cert_claims): each computed and passing, and
+their helpers checked against independent counts."""
+
+import math
+
+import numpy as np
+
+from modarm.faults import cert_claims as C
+from modarm.reproduce import CLAIM_MODULES, collect
+
+
+def test_rows_are_registered_and_pass():
+    assert "modarm.faults.cert_claims" in CLAIM_MODULES
+    fns = collect()
+    for fn in C.CLAIMS:
+        assert fn in fns
+        row = fn()
+        assert row.status == "PASS", (row.name, row.measured)
+
+
+def test_eq1_enumeration_counts_sequences_by_hand():
+    # N = 2, R = 3: 2 singletons, 2 ordered pairs with 3 orientations each
+    assert C._eq1_enumerated(2, 3) == 2 + 2 * 3
+    assert C._eq1_enumerated(3, 1) == 3 + 6 + 6
+    from modarm.assembly import eq1_configurations
+    assert eq1_configurations(4, 3) == C._eq1_enumerated(4, 3) == 4 + 12 * 3 + 24 * 9 + 24 * 27
+
+
+def test_duplicated_chain_has_the_same_kinematics_with_twin_joints_summed():
+    from modarm.kinematics.dh import DHChain
+    from modarm.kinematics.fk import fk
+    g = np.random.default_rng(3)
+    chain = DHChain(d=g.uniform(-0.5, 0.5, 3), a=g.uniform(0.3, 1, 3),
+                    alpha=g.uniform(-2, 2, 3), theta_offset=g.uniform(-1, 1, 3))
+    dup = C._duplicated_chain(chain, 2)
+    assert dup.dof == 9
+    q = g.uniform(-3, 3, (5, 9))
+    summed = q.reshape(5, 3, 3).sum(axis=2)
+    np.testing.assert_allclose(fk(dup, q), fk(chain, summed), atol=1e-12)
+    assert C._duplicated([1.0, 2.0], 1) == [0.0, 1.0, 0.0, 2.0]
+    assert math.isclose(sum(C._duplicated([1.0, 2.0], 2)), 3.0)
