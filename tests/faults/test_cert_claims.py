@@ -15,7 +15,7 @@ def test_rows_are_registered_and_pass():
     for fn in C.CLAIMS:
         assert fn in fns
         row = fn()
-        assert row.status == "PASS", (row.name, row.measured)
+        assert row.status == ("DEVIATES" if row.deviation else "PASS"), (row.name, row.measured)
 
 
 def test_eq1_enumeration_counts_sequences_by_hand():
@@ -39,3 +39,27 @@ def test_duplicated_chain_has_the_same_kinematics_with_twin_joints_summed():
     np.testing.assert_allclose(fk(dup, q), fk(chain, summed), atol=1e-12)
     assert C._duplicated([1.0, 2.0], 1) == [0.0, 1.0, 0.0, 2.0]
     assert math.isclose(sum(C._duplicated([1.0, 2.0], 2)), 3.0)
+
+
+def test_circular_intervals_wrap_around():
+    deg = np.arange(-180.0, 180.0, 10.0)
+    mask = (np.abs(deg) <= 20) | (np.abs(deg) >= 170)
+    assert C._circular_intervals(deg, mask) == "[-20, 20] U [170, 190]"
+    assert C._circular_intervals(deg, np.ones(deg.size, bool)) == "every angle"
+
+
+def test_joint7_band_failures_at_zero_are_confirmed_without_ik():
+    from modarm.faults.templates import wrist_pitch_straight_residual
+    T, grid, fail = C.joint7_band(30, 5.0, 1)
+    at0 = np.flatnonzero(fail[np.argmin(np.abs(grid))])
+    assert at0.size >= 1
+    for i in at0[:3]:
+        assert wrist_pitch_straight_residual(T[i], grid=41) > 1e-3
+    # the poses reachable at 0 deg are reachable by the exhaustive search too
+    ok0 = np.flatnonzero(~fail[np.argmin(np.abs(grid))])
+    assert wrist_pitch_straight_residual(T[ok0[0]], grid=41) < 1e-6
+    # the band is where the wrist folds: it holds 0 and 180 deg, not 90
+    band = fail.any(axis=1)
+    deg = np.degrees(grid)
+    assert band[np.argmin(np.abs(deg))] and band[np.argmin(np.abs(np.abs(deg) - 180))]
+    assert not band[np.argmin(np.abs(deg - 90))]

@@ -123,5 +123,106 @@ def claim_issue17_between_samples() -> Claim:
                  f"(closed form: {'unreachable' if exact else 'reachable'})", ok)
 
 
+def joint7_band(n: int = 100, step_deg: float = 2.5, rng=1):
+    """Table 4 (8-DOF template, a = 0.3, b = 0.2) with joint 7 (the wrist pitch) frozen on
+    a grid of angles: random dextrous poses (positions uniform in Table 3's FTWS, uniform
+    orientations), each ROD solved by the IK from the previous angle's posture, then 16 and
+    64 fixed random starts (200 iterations). Returns ``(poses (n, 4, 4), grid (G,) radians,
+    fail (G, n) bool)``."""
+    from modarm.faults.robots import template_8dof
+    from modarm.faults.templates import sample_table3_ftws
+    from modarm.faults.workspace import random_rotations
+    from modarm.kinematics.ik import best_start, ik_flat, random_q
+    from modarm.kinematics.jacobian import space_rows
+
+    g = np.random.default_rng(rng)
+    T = np.tile(np.eye(4), (n, 1, 1))
+    T[:, :3, 3] = sample_table3_ftws(n, g)
+    T[:, :3, :3] = random_rotations(n, g)
+    chain = template_8dof()
+    rows = space_rows("pose")
+    grid = np.radians(np.arange(-180.0, 180.0, step_deg))
+    fail = np.zeros((grid.size, n), bool)
+    template = chain.lock([6], [0.0])
+    sa = random_q(template, (16,), 2)
+    sb = random_q(template, (64,), 3)
+    warm = None
+    for k, th in enumerate(grid):
+        rod = chain.lock([6], [th])
+        km = rod.kernel_model()
+        ok = np.zeros(n, bool)
+        q = random_q(rod, (n,), 10 + k)
+        todo = np.arange(n)
+        stages = ([] if warm is None else [warm[:, None, :]]) + \
+            [np.broadcast_to(sa, (n,) + sa.shape), np.broadcast_to(sb, (n,) + sb.shape)]
+        for st in stages:
+            if todo.size == 0:
+                break
+            r = best_start(ik_flat(km, np.ascontiguousarray(T[todo]),
+                                   np.ascontiguousarray(st[todo]), rows, max_iter=200,
+                                   stop_first=True))
+            q[todo[r.success]] = r.q[r.success]
+            ok[todo[r.success]] = True
+            todo = todo[~r.success]
+        fail[k] = ~ok
+        warm = q
+    return T, grid, fail
+
+
+def _circular_intervals(grid_deg, mask) -> str:
+    """Runs of True of a circular grid as ``[a, b]`` degree intervals (b may exceed 180)."""
+    G = mask.size
+    if mask.all():
+        return "every angle"
+    start = int(np.flatnonzero(~mask)[0])
+    runs, cur = [], None
+    for s in range(1, G + 1):
+        i = (start + s) % G
+        if mask[i] and cur is None:
+            cur = [i, i]
+        elif mask[i]:
+            cur[1] = i
+        elif cur is not None:
+            runs.append(cur)
+            cur = None
+    if cur is not None:
+        runs.append(cur)
+    out = []
+    for a, b in runs:
+        lo, hi = grid_deg[a], grid_deg[b]
+        if hi < lo:
+            hi += 360.0
+        out.append(f"[{lo:g}, {hi:g}]")
+    return " U ".join(out)
+
+
+def claim_table4_joint7_band() -> Claim:
+    """Table 4's DEVIATES row as a band: which frozen angles of joint 7 fail, and the
+    fraction of the dextrous FTWS (random poses) that is lost."""
+    from dataclasses import replace
+
+    from modarm.faults.templates import wrist_pitch_straight_residual
+
+    step = 2.5
+    T, grid, fail = joint7_band(100, step, 1)
+    deg = np.degrees(grid)
+    band = fail.any(axis=1)
+    lost = fail.any(axis=0)
+    at0 = np.flatnonzero(fail[np.argmin(np.abs(grid))])
+    confirmed = [wrist_pitch_straight_residual(T[i], grid=41) for i in at0[:2]]
+    conf = (f"; at 0 deg {at0.size} poses fail, residual >= {min(confirmed):.2g} by "
+            "exhaustive search" if confirmed else "")
+    c = Claim("Table 4, joint 7 (wrist pitch) frozen: the failure band (100 random dextrous "
+              f"poses, {step:g} deg grid)",
+              "all reachable, every frozen angle",
+              f"failing angles {_circular_intervals(deg, band)} deg; "
+              f"{int(lost.sum())}/{lost.size} poses ({lost.mean():.0%}) not 1-fault tolerant "
+              f"for joint 7{conf}", bool(not band.any()))
+    return replace(c, deviation=(
+        "near 0 and 180 deg the wrist pitch folds joints 6 and 8 onto one axis; the band of "
+        "frozen angles where some dextrous pose is unreachable is measured, on a grid "
+        "(sampled, IK-based), with the poses at 0 deg confirmed without IK"))
+
+
 CLAIMS = [claim_eq1_lookup_table_count, claim_sec41_joint_duplication,
-          claim_issue17_between_samples]
+          claim_issue17_between_samples, claim_table4_joint7_band]
