@@ -214,9 +214,9 @@ def test_certificate_with_joint_limits_agrees_with_a_dense_ik_sweep_within_them(
 
 def test_spatial_counterexample_with_joint_limits():
     """Table 3's 5-DOF template with every joint limited to +-178 degrees: the sampled check
-    (72 frozen values per joint, its default) passes the point, the certified check finds a frozen value
-    of joint 2 between two samples where no ROD posture exists; 2000 IK starts of 300
-    iterations there confirm it."""
+    (72 frozen values per joint, its default) passes the point, the certified check finds a
+    frozen value of joint 2 between two samples where no ROD posture exists; 2000 IK starts
+    of 300 iterations there confirm it."""
     from modarm.faults.robots import template_5dof
     from modarm.kinematics.ik import best_start, ik_flat, random_q
     t = template_5dof()

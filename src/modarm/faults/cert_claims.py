@@ -95,7 +95,8 @@ def claim_sec41_joint_duplication() -> Claim:
                  f"planar closed form: k-FTWS of the duplicated chain = workspace of the "
                  f"original for {n_planar} random chains (k = 1, 2); spatial 3R position "
                  f"chains doubled: {n_cert}/{n_pts} workspace points certified 1-fault "
-                 f"tolerant for every frozen value (the undoubled chains fail at {n_orig_fail}/{n_pts})",
+                 f"tolerant for every frozen value (the undoubled chains fail at "
+                 f"{n_orig_fail}/{n_pts})",
                  ok)
 
 
