@@ -63,3 +63,13 @@ def test_joint7_band_failures_at_zero_are_confirmed_without_ik():
     deg = np.degrees(grid)
     assert band[np.argmin(np.abs(deg))] and band[np.argmin(np.abs(np.abs(deg) - 180))]
     assert not band[np.argmin(np.abs(deg - 90))]
+
+
+def test_section_holes_counts_enclosed_complement_only():
+    v, u = np.mgrid[-10:11, 0:15]
+    disk = u ** 2 + v ** 2 <= 64
+    assert C._section_holes(disk) == 0
+    ring = disk & (((u - 4) ** 2 + v ** 2) > 4)       # a hole off the axis: a torus void
+    assert C._section_holes(ring) == 1
+    notch = disk & ~((u <= 2) & (np.abs(v) <= 2))      # a gap on the axis: a void too
+    assert C._section_holes(notch) == 1

@@ -225,5 +225,41 @@ def claim_table4_joint7_band() -> Claim:
         "(sampled, IK-based), with the poses at 0 deg confirmed without IK"))
 
 
+def _section_holes(ft) -> int:
+    """Holes of an axisymmetric FTWS from its half-plane section ``ft`` (v rows, u columns,
+    column 0 on the axis): components of the complement that reach neither the first or
+    last row nor the last column (revolved, each is a hole or a void; the axis is no
+    border)."""
+    from scipy import ndimage
+    lab, n_out = ndimage.label(~np.asarray(ft, bool))
+    border = set(np.concatenate([lab[0], lab[-1], lab[:, -1]]).tolist())
+    return len(set(range(1, n_out + 1)) - border)
+
+
+def claim_template_ftws_no_holes_and_scaling() -> Claim:
+    """Sec. 4.5 / Table 3: the template's FTWS has no holes or voids, and scaling the
+    template by lambda > 1 contains it (numerically, on the x-z cross-section)."""
+    from scipy import ndimage
+
+    from modarm.faults.robots import template_5dof
+    from modarm.faults.workspace import ftws_grid
+
+    kw = {"plane": "xz", "grid": 31, "bounds": ((0, 3), (-3, 3)), "n_angles": 36}
+    g1 = ftws_grid(template_5dof(0.3, 0.2), 1, **kw)
+    lam = 1.25
+    g2 = ftws_grid(template_5dof(0.3, 0.2, lam), 1, **kw)
+    ft1, ft2 = np.asarray(g1.fault_tolerant, bool), np.asarray(g2.fault_tolerant, bool)
+    holes = _section_holes(ft1)
+    _, n_in = ndimage.label(ft1)
+    lost = int(np.sum(ft1 & ~ft2))
+    ok = holes == 0 and n_in == 1 and lost == 0 and ft2.sum() > ft1.sum()
+    return Claim("Table 3: the template's FTWS has no holes or voids; scaled by "
+                 f"lambda = {lam:g} it contains the unscaled one (x-z section, 31x31 grid)",
+                 "no holes or voids; FTWS(lambda template) contains FTWS(template)",
+                 f"{int(ft1.sum())} FT samples in {n_in} component(s), {holes} holes; scaled: "
+                 f"{int(ft2.sum())} FT samples, {lost} of the unscaled ones lost", bool(ok))
+
+
 CLAIMS = [claim_eq1_lookup_table_count, claim_sec41_joint_duplication,
-          claim_issue17_between_samples, claim_table4_joint7_band]
+          claim_issue17_between_samples, claim_table4_joint7_band,
+          claim_template_ftws_no_holes_and_scaling]
