@@ -267,3 +267,15 @@ def test_check_points_certify_flag_and_fields():
     assert res.margin[0] > 0 and np.isnan(res.margin[1])
     assert res.verdicts[0] == "certified" and res.verdicts[1].startswith("fails")
     assert res.fault_tolerant.tolist() == [True, False]
+
+
+def test_certification_does_not_depend_on_the_worker_count():
+    from modarm.faults.certify import attach_certificate
+    chain = planar_chain([1.5, 1.0, 1.0, 1.0])
+    pts = _on_circle(np.array([0.6, 0.9, 1.2, 1.4, 0.7]), 9)
+    fc = check_points(chain, pts, 1)
+    one = attach_certificate(chain, pts, fc, space="planar-position", workers=1)
+    two = attach_certificate(chain, pts, fc, space="planar-position", workers=2)
+    assert one.verdicts == two.verdicts
+    np.testing.assert_array_equal(one.margin, two.margin)
+    assert one.certified.all()

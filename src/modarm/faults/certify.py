@@ -287,7 +287,8 @@ def certify_points(chain: DHChain, targets, *, space: str | None = None,
 
 
 def attach_certificate(chain: DHChain, targets, fc, *, space: str,
-                       joint_limits: bool = False, rng=0, **kw):
+                       joint_limits: bool = False, rng=0, workers: int | None = 1,
+                       executor=None, **kw):
     """A :class:`~modarm.faults.ftcheck.FaultCheck` with the certificate added.
 
     Every target the sampled check passed is certified (:func:`certify_points`, order 1):
@@ -295,7 +296,9 @@ def attach_certificate(chain: DHChain, targets, fc, *, space: str,
     otherwise), ``verdicts`` one phrase each. A target where the certified check finds a
     frozen value without ROD posture (between the samples) becomes not fault tolerant, with
     that joint and value, and ``miss`` the best residual of 64 IK starts there.
-    Order k != 1: nothing is certified (verdict "sampled").
+    Order k != 1: nothing is certified (verdict "sampled"). ``workers``/``executor`` as
+    for :func:`~modarm.faults.ftcheck.check_points` (blocks of targets; the result does not
+    depend on them: every target uses the same seeded restarts).
     """
     from dataclasses import replace
 
@@ -317,8 +320,8 @@ def attach_certificate(chain: DHChain, targets, fc, *, space: str,
     todo = np.flatnonzero(ft)
     fj, fa, miss = fc.failing_joints.copy(), fc.failing_angles.copy(), fc.miss.copy()
     if todo.size:
-        res = certify_points(chain, Tt[todo], space=space, joint_limits=joint_limits,
-                             rng=rng, **kw)
+        res = _certify_blocks(chain, Tt[todo], space, joint_limits, rng, workers, executor,
+                              kw)
         settings["lipschitz"] = res.settings.get("lipschitz")
         base = chain if joint_limits else chain.without_limits()
         rows = space_rows(space)
@@ -343,6 +346,40 @@ def attach_certificate(chain: DHChain, targets, fc, *, space: str,
     return replace(fc, fault_tolerant=ft, failing_joints=fj, failing_angles=fa, miss=miss,
                    certified=certified, margin=margin, verdicts=tuple(verdicts),
                    settings=settings)
+
+
+def _certify_job(job) -> Certification:
+    chain, Tt, space, joint_limits, rng, kw = job
+    return certify_points(chain, Tt, space=space, joint_limits=joint_limits, rng=rng, **kw)
+
+
+def _certify_blocks(chain, Tt, space, joint_limits, rng, workers, executor, kw):
+    """:func:`certify_points` over blocks of targets on ``executor`` (else ``workers``
+    local processes, :func:`modarm.faults.ftcheck._groups`), merged in target order."""
+    import contextlib
+
+    from modarm.faults.ftcheck import _groups
+    from modarm.scale.executor import executor_slots, get_executor, map_ordered
+
+    P = Tt.shape[0]
+    n_blocks = workers if executor is None else 4 * executor_slots(executor)
+    groups = [g for g in _groups(P, n_blocks) if g.size]
+    if len(groups) == 1:
+        return _certify_job((chain, Tt, space, joint_limits, rng, kw))
+    with (contextlib.nullcontext(executor) if executor is not None
+          else get_executor(None, len(groups))) as ex:
+        parts = map_ordered(_certify_job, [(chain, Tt[g], space, joint_limits, rng, kw)
+                                           for g in groups], ex)
+    def merged(name):
+        first = getattr(parts[0], name)
+        out = np.empty((P,) + first.shape[1:], dtype=first.dtype)
+        for g, part in zip(groups, parts):
+            out[g] = getattr(part, name)
+        return out
+    settings = dict(parts[0].settings)
+    settings.pop("stop_postures", None)
+    return Certification(parts[0].joints, *(merged(f) for f in (
+        "status", "reason", "sigma", "slack", "worst", "stop", "cells")), settings=settings)
 
 
 def _targets(targets, space):

@@ -259,7 +259,8 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
                            tol_pos=tol_pos, tol_rot=tol_rot, refine=refine, workers=workers,
                            parallel=parallel, continuation=continuation, symmetry=symmetry,
                            rng=rng, executor=executor)
-        return attach_certificate(chain, targets, res, space=space, joint_limits=joint_limits)
+        return attach_certificate(chain, targets, res, space=space, joint_limits=joint_limits,
+                                  workers=workers, executor=executor)
     k = check_order(chain, order)
     Tt = targets_4x4(targets, space)
     rng = np.random.default_rng(rng)
