@@ -73,3 +73,50 @@ def test_section_holes_counts_enclosed_complement_only():
     assert C._section_holes(ring) == 1
     notch = disk & ~((u <= 2) & (np.abs(v) <= 2))      # a gap on the axis: a void too
     assert C._section_holes(notch) == 1
+
+
+def _fig3_postures(L1, L2):
+    """Every posture modarm's IK finds for the 2-link design (elbow within its limit), and
+    whether each keeps its links (densely sampled) out of the wall."""
+    from modarm.kinematics.dh import DHChain
+    from modarm.kinematics.fk import fk_frames
+    from modarm.kinematics.ik import ik_flat, random_q
+    from modarm.kinematics.jacobian import space_rows
+    chain = DHChain(d=np.zeros(2), a=np.array([L1, L2]), alpha=np.zeros(2),
+                    theta_offset=np.zeros(2), q_min=np.array([-np.inf, -C.FIG3_ELBOW]),
+                    q_max=np.array([np.inf, C.FIG3_ELBOW]))
+    T = np.eye(4)
+    T[:2, 3] = C.FIG3_TARGET
+    q0 = random_q(chain, (1, 32), 0)
+    r = ik_flat(chain.kernel_model(), T[None], q0, space_rows("planar-position"),
+                max_iter=100)
+    qs = r.q[0][r.success[0]]
+    (lo_x, lo_y), (hi_x, hi_y) = C.FIG3_BOX
+    free = []
+    for q in qs:
+        F = fk_frames(chain, q)
+        pts = np.concatenate([F[i, :2, 3] + t[:, None] * (F[i + 1, :2, 3] - F[i, :2, 3])
+                              for i in range(2) for t in [np.linspace(0, 1, 400)]])
+        inside = (pts[:, 0] >= lo_x) & (pts[:, 0] <= hi_x) & (pts[:, 1] >= lo_y) & \
+            (pts[:, 1] <= hi_y)
+        free.append(not inside.any())
+    return qs, free
+
+
+def test_fig3_region_agrees_with_ik_and_dense_collision_sampling():
+    g = np.random.default_rng(4)
+    L = g.uniform(0.3, 1.6, (400, 2))
+    code = C.fig3_classify(L[:, 0], L[:, 1])
+    checked = {0: 0, 2: 0, 3: 0, 4: 0}       # solved, elbow limit, link 1 / link 2 on wall
+    for (l1, l2), c in zip(L, code):
+        if c not in checked or checked[c] >= 4:
+            continue
+        qs, free = _fig3_postures(l1, l2)
+        if c == 0:
+            assert any(free), (l1, l2)
+        elif c == 2:
+            assert len(qs) == 0, (l1, l2)       # no posture within the elbow limit
+        else:
+            assert len(qs) and not any(free), (l1, l2, c)
+        checked[c] += 1
+    assert all(v == 4 for v in checked.values()), checked

@@ -225,6 +225,87 @@ def claim_table4_joint7_band() -> Claim:
         "(sampled, IK-based), with the poses at 0 deg confirmed without IK"))
 
 
+#: Fig. 3 reconstructed (the figure is lost): a planar 2-link arm, base at the origin, must
+#: reach the point FIG3_TARGET behind the wall FIG3_BOX (x in [0.4, 0.6], y in [-1, 0.3]),
+#: its elbow within +-FIG3_ELBOW (joint 1 free)
+FIG3_TARGET = (1.0, 0.0)
+FIG3_BOX = ((0.4, -1.0), (0.6, 0.3))
+FIG3_ELBOW = math.radians(120.0)
+
+
+def _segment_meets_box(p0, p1, lo, hi) -> np.ndarray:
+    """Liang-Barsky: does each segment p0-p1 (N, 2) meet the closed box [lo, hi]?"""
+    d = p1 - p0
+    t0 = np.zeros(p0.shape[0])
+    t1 = np.ones(p0.shape[0])
+    for a in range(2):
+        par = d[:, a] == 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ta = (lo[a] - p0[:, a]) / d[:, a]
+            tb = (hi[a] - p0[:, a]) / d[:, a]
+        inside = (p0[:, a] >= lo[a]) & (p0[:, a] <= hi[a])
+        t0 = np.maximum(t0, np.where(par, np.where(inside, -np.inf, np.inf),
+                                     np.minimum(ta, tb)))
+        t1 = np.minimum(t1, np.where(par, np.where(inside, np.inf, -np.inf),
+                                     np.maximum(ta, tb)))
+    return t0 <= t1
+
+
+def fig3_classify(L1, L2) -> np.ndarray:
+    """Per design (L1, L2) (arrays of one shape): 0 when some elbow posture reaches the
+    target within the elbow limit without touching the wall, else the requirement that
+    stops the elbow posture that gets furthest, checked in the order 1 reach, 2 elbow limit,
+    3 link 1 meets the wall, 4 link 2 does (closed-form 2R IK, exact segment-box test)."""
+    L1 = np.asarray(L1, dtype=float)
+    L2 = np.asarray(L2, dtype=float)
+    p = np.asarray(FIG3_TARGET)
+    lo, hi = (np.asarray(v) for v in FIG3_BOX)
+    c2 = (p @ p - L1 ** 2 - L2 ** 2) / (2 * L1 * L2)
+    reach = np.abs(c2) <= 1
+    worst = np.zeros(L1.shape, dtype=int)
+    solved = np.zeros(L1.shape, dtype=bool)
+    for s in (1.0, -1.0):
+        q2 = s * np.arccos(np.clip(c2, -1, 1))
+        q1 = math.atan2(p[1], p[0]) - np.arctan2(L2 * np.sin(q2), L1 + L2 * np.cos(q2))
+        elbow = np.stack([L1 * np.cos(q1), L1 * np.sin(q1)], -1).reshape(-1, 2)
+        h1 = _segment_meets_box(np.zeros_like(elbow), elbow, lo, hi).reshape(L1.shape)
+        h2 = _segment_meets_box(elbow, np.broadcast_to(p, elbow.shape), lo,
+                                hi).reshape(L1.shape)
+        c = np.where(~reach, 1, np.where(np.abs(q2) > FIG3_ELBOW, 2,
+                                         np.where(h1, 3, np.where(h2, 4, 0))))
+        solved |= c == 0
+        worst = np.maximum(worst, c)
+    return np.where(solved, 0, worst)
+
+
+def claim_fig3_two_link_region() -> Claim:
+    """Fig. 3: the two-link design's solution region, bounded by curves (reconstructed)."""
+    from scipy import ndimage
+
+    g = np.linspace(0.01, 3.0, 300)
+    A, B = np.meshgrid(g, g, indexing="ij")
+    code = fig3_classify(A, B)
+    ok = code == 0
+    _, n_comp = ndimage.label(ok)
+    bounded = not (ok[0].any() or ok[-1].any() or ok[:, 0].any() or ok[:, -1].any())
+    kinds = {}
+    for ax in (0, 1):
+        for sh in (1, -1):
+            nb = np.roll(code, sh, ax)
+            for c in (1, 2, 3, 4):
+                kinds[c] = kinds.get(c, 0) + int(np.sum(ok & (nb == c)))
+    names = {1: "reach", 2: "elbow limit", 3: "link 1 on the wall", 4: "link 2 on the wall"}
+    curves = [f"{names[c]} ({kinds[c]} cells)" for c in (3, 4, 2, 1) if kinds[c]]
+    ok_all = bool(n_comp == 1 and bounded and len(curves) == 3)
+    return Claim("Fig. 3: a 2-link planar design reaching behind an obstacle (reconstructed: "
+                 "target (1, 0), wall x 0.4-0.6 up to y 0.3, elbow +-120 deg)",
+                 "the solutions fill a region of the (L1, L2) plane bounded by curves c, d, e",
+                 f"{int(ok.sum())} of {ok.size} designs on a 300x300 grid of L1, L2 in "
+                 f"[0.01, 3] solve it: one bounded region (L1 {A[ok].min():.2f}-"
+                 f"{A[ok].max():.2f}, L2 {B[ok].min():.2f}-{B[ok].max():.2f}) bounded by "
+                 + ", ".join(curves), ok_all)
+
+
 def _section_holes(ft) -> int:
     """Holes of an axisymmetric FTWS from its half-plane section ``ft`` (v rows, u columns,
     column 0 on the axis): components of the complement that reach neither the first or
@@ -260,6 +341,7 @@ def claim_template_ftws_no_holes_and_scaling() -> Claim:
                  f"{int(ft2.sum())} FT samples, {lost} of the unscaled ones lost", bool(ok))
 
 
-CLAIMS = [claim_eq1_lookup_table_count, claim_sec41_joint_duplication,
+CLAIMS = [claim_fig3_two_link_region, claim_eq1_lookup_table_count,
+          claim_sec41_joint_duplication,
           claim_issue17_between_samples, claim_table4_joint7_band,
           claim_template_ftws_no_holes_and_scaling]
