@@ -174,3 +174,20 @@ def test_ft_model_counts_one_evaluation_per_assembly(task, ft_result):
     assert m.breakdown(a).total == 0.0 and m.evaluations == 1
     term = m.ft_term(a)  # the dense confirmation's term, with margins
     assert term.n_angles == m.ft_settings.dense_angles and np.all(term.margin > 0)
+
+
+def test_ft_design_record_says_certified_or_sampled_per_point(task, ft_result):
+    """The dense confirmation certifies (modarm.faults.certify): every point of the
+    record says whether its fault tolerance is proved for every frozen value, and the
+    certified margin agrees with an independent certification of the returned chain."""
+    from modarm.faults.certify import certify_points
+
+    ft = ft_result.fault_tolerance
+    targets = np.stack([p.world_T_point for p in task.points])
+    res = certify_points(ft_result.chain, targets, space="pose", joint_limits=True)
+    for i, p in enumerate(ft["points"]):
+        assert p["certificate"] == res.verdict(i)
+        assert p["certified"] == bool(res.certified[i])
+        if p["certified"]:
+            assert p["certified_margin"] == pytest.approx(res.margin[i], rel=1e-9)
+            assert p["certified_margin"] > 0

@@ -53,7 +53,11 @@ def confirm(task, assembly, breakdown=None, settings: FTSettings | None = None, 
     The fifth term on ``settings.dense_angles`` frozen angles per joint with
     ``settings.dense_starts`` fallback starts, and in general mode also ft-check's
     :func:`~modarm.faults.ftcheck.check_points` (pose space, joint limits on, its default
-    5 degree grid and refinement near failures; reachability only, with its own random starts).
+    5 degree grid and refinement near failures; reachability only, with its own random starts)
+    followed by its certification (order 1, :mod:`modarm.faults.certify`): a failure found
+    between the samples fails the confirmation, and ``dense.extra["certificate"]`` records
+    per point whether it is certified or only sampled (``certified``, ``margin``,
+    ``verdicts``).
     """
     st = settings or FTSettings()
     dense = task_ft_penalty(task, assembly, breakdown, st, detail=True,
@@ -68,8 +72,11 @@ def confirm(task, assembly, breakdown=None, settings: FTSettings | None = None, 
         fc = check_points(model.chain(assembly), model.problem.targets,
                           task.options.fault_tolerance, space="pose", joint_limits=True,
                           tol_pos=0.1 * task.options.tolerance_position,
-                          tol_rot=0.1 * task.options.tolerance_angle)
+                          tol_rot=0.1 * task.options.tolerance_angle, certify=True)
         ok = ok and bool(np.all(fc.fault_tolerant))
+        dense.extra["certificate"] = {"certified": [bool(v) for v in fc.certified],
+                                      "margin": [float(v) for v in fc.margin],
+                                      "verdicts": list(fc.verdicts)}
     return Confirmation(fault_tolerant=ok, dense=dense, ft_check=fc)
 
 

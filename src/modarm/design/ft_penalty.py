@@ -363,7 +363,10 @@ def ft_summary(term: FTTerm, confirmed: bool) -> dict:
     ``margin`` (sigma_min of the worst survived ROD's Jacobian, or minus the worst score).
     When the worst failure freezes a prismatic joint, its ``angles_deg`` entry is null and the
     failure also lists ``values`` (degrees for revolute joints, the task's length unit for
-    prismatic ones) and ``prismatic`` (per frozen joint).
+    prismatic ones) and ``prismatic`` (per frozen joint). After the dense confirmation (general
+    mode) each point also has ``certified`` (its fault tolerance proved for every frozen
+    value, :mod:`modarm.faults.certify`), ``certified_margin`` (the proved sigma margin, or
+    null) and ``certificate`` ("certified", "sampled, not certified: ...", "fails ...").
     """
     ok = bool(confirmed and term.complete and term.total == 0.0)
     points = []
@@ -379,6 +382,11 @@ def ft_summary(term: FTTerm, confirmed: bool) -> dict:
             "score": _f(term.worst_score[p]),
             "margin": _f(term.margin[p]),
         })
+        cert = term.extra.get("certificate") if term.extra else None
+        if cert is not None:
+            points[-1].update({"certified": bool(cert["certified"][p]),
+                               "certified_margin": _f(cert["margin"][p]),
+                               "certificate": cert["verdicts"][p]})
     return {"order": int(term.order), "mode": term.mode, "achieved": int(term.order) if ok else 0,
             "confirmed": ok, "n_angles": int(term.n_angles), "penalty": _f(term.total),
             "points": points}
