@@ -120,3 +120,28 @@ def test_fig3_region_agrees_with_ik_and_dense_collision_sampling():
             assert len(qs) and not any(free), (l1, l2, c)
         checked[c] += 1
     assert all(v == 4 for v in checked.values()), checked
+
+
+def test_sec5_witness_postures_each_lose_a_path_point_by_the_closed_form():
+    """Independent of the trajectory code's sigma: at the witness sample every posture has a
+    joint whose ROD (closed-form annulus of modarm.faults.planar) misses some path point."""
+    from modarm.faults import planar
+    from modarm.faults import trajectory as T
+    from modarm.faults.robots import planar_chain
+    from modarm.faults.traj_claims import example_path
+
+    chain = planar_chain([1.0, 1.0, 1.0])
+    path = T.resample_closed(example_path("planar-circle-impossible"), 120)
+    res = T.fault_tolerant_trajectory(chain, path, nb=360)
+    m = T.planar3r_of(chain)
+    q = T.planar3r_preimage(m, path[res.empty_column:res.empty_column + 1],
+                            3600).q.reshape(-1, 3)
+    from modarm.kinematics.fk import fk
+    np.testing.assert_allclose(fk(chain, q[::100])[:, :2, 3],
+                               np.broadcast_to(path[res.empty_column], (36, 2)), atol=1e-9)
+    for qq in q[::37]:
+        lost = [not planar.planar_rod_reaches([1, 1, 1], [j], [qq[j]], path).all()
+                for j in range(3)]
+        assert any(lost), qq
+    row = C.claim_sec5_witness_survives_refinement()
+    assert row.ok, row.measured

@@ -341,7 +341,38 @@ def claim_template_ftws_no_holes_and_scaling() -> Claim:
                  f"{int(ft2.sum())} FT samples, {lost} of the unscaled ones lost", bool(ok))
 
 
+def claim_sec5_witness_survives_refinement() -> Claim:
+    """Sec. 5's impossibility witness (the example path of traj_claims) refined to a 0.001
+    degree beta step: still no posture survives, and not by the tolerance: at every beta
+    some ROD's sigma_min is exactly 0 somewhere on the path (it cannot reach that point)."""
+    from modarm.faults import trajectory as T
+    from modarm.faults.robots import planar_chain
+    from modarm.faults.traj_claims import example_path
+
+    chain = planar_chain([1.0, 1.0, 1.0])
+    path = T.resample_closed(example_path("planar-circle-impossible"), 120)
+    res = T.fault_tolerant_trajectory(chain, path, nb=360)
+    name = ("Sec. 5: the impossibility witness survives refinement (unit 3R, example circle, "
+            "beta step 1 -> 0.1 -> 0.01 -> 0.001 deg)")
+    if res.fault_tolerant or res.empty_column is None:
+        return Claim(name, "no fault tolerant trajectory", "no empty column found", False)
+    m = T.planar3r_of(chain)
+    i = res.empty_column
+    pb = m.to_base(path)
+    counts, best = [], 0.0
+    for nb in (3600, 36000, 360000):
+        q = T.planar3r_preimage(m, path[i:i + 1], nb).q.reshape(-1, 3)
+        sig = T.planar3r_rod_sigma(m, q, pb)
+        counts.append(int((sig > res.acc.sigma_tol).all(axis=1).sum()))
+        best = max(best, float(sig.min(axis=1).max()))
+    ok = all(c == 0 for c in counts) and best == 0.0
+    return Claim(name, "no continuous beta(alpha) avoids the gray set",
+                 f"sample {i} of 120: surviving postures {counts[0]}/3,600, {counts[1]}/36,000, "
+                 f"{counts[2]}/360,000; at every beta some ROD misses a path point "
+                 f"(best worst-ROD sigma_min {best:g}, tolerance {res.acc.sigma_tol:g})", ok)
+
+
 CLAIMS = [claim_fig3_two_link_region, claim_eq1_lookup_table_count,
           claim_sec41_joint_duplication,
           claim_issue17_between_samples, claim_table4_joint7_band,
-          claim_template_ftws_no_holes_and_scaling]
+          claim_template_ftws_no_holes_and_scaling, claim_sec5_witness_survives_refinement]
