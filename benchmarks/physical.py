@@ -12,7 +12,9 @@ thread, best of ``R`` repeats:
 
 * **full**: the collision bodies of the modules against the mesh, self-collision, torques;
 * **no torque**: the same without the torque term (its share of an evaluation is
-  ``1 - no_torque / full``; the issue's target is at most 10 %);
+  ``1 - no_torque / full``; the issue's target is at most 10 %; the column "torque term"
+  says for how many chains the term applies: geometric_primitive_modules gives no torque
+  limits, so there the difference is noise);
 * **skeleton**: the pre-issue-14 model (the chain's skeleton, no obstacles it can check, no
   self-collision, no torques): the baseline the physical model is a ratio of.
 
@@ -56,11 +58,13 @@ def run(kit: str, chains: int, repeat: int, seed: int = 0) -> dict:
     space = KitSpace.for_task(task)
     rng = np.random.default_rng(seed)
     rows = []
+    limited = 0
     for _ in range(chains):
         c = space.random(rng)
         cm = model.model(c)
         chain, anchors = model.compiled(c)
         full = body_problem(task, chain, chain_model=cm, db=model.db)
+        limited += int(full.torque)
         no_tau = full._replace(torque=0)
         skel = inactive_body()
         units = model._unit_starts(chain.n)
@@ -73,7 +77,7 @@ def run(kit: str, chains: int, repeat: int, seed: int = 0) -> dict:
             ev(b)
         rows.append([_time(lambda b=b: ev(b), repeat) for b in (full, no_tau, skel)])
     t = np.array(rows)
-    return {"kit": kit, "chains": chains, "full_ms": 1e3 * t[:, 0].mean(),
+    return {"kit": kit, "chains": chains, "with_torque": limited, "full_ms": 1e3 * t[:, 0].mean(),
             "no_torque_ms": 1e3 * t[:, 1].mean(), "skeleton_ms": 1e3 * t[:, 2].mean(),
             "torque_share": float(1.0 - t[:, 1].sum() / t[:, 0].sum()),
             "full_over_skeleton": float(t[:, 0].sum() / t[:, 2].sum())}
@@ -85,11 +89,12 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=3)
     a = ap.parse_args(argv)
     print("PTP_3, random 6-DOF chains, CPU time per P_conf evaluation (one thread)")
-    print(f"{'module set':30s} {'full ms':>9s} {'no torque':>10s} {'skeleton':>9s} "
-          f"{'torque share':>13s} {'full/skeleton':>14s}")
+    print(f"{'module set':30s} {'torque term':>12s} {'full ms':>9s} {'no torque':>10s} "
+          f"{'skeleton':>9s} {'torque share':>13s} {'full/skeleton':>14s}")
     for kit in ("geometric_primitive_modules", "IMPROV"):
         r = run(kit, a.chains, a.repeat)
-        print(f"{kit:30s} {r['full_ms']:9.2f} {r['no_torque_ms']:10.2f} "
+        tt = f"{r['with_torque']}/{r['chains']}"
+        print(f"{kit:30s} {tt:>12s} {r['full_ms']:9.2f} {r['no_torque_ms']:10.2f} "
               f"{r['skeleton_ms']:9.2f} {100 * r['torque_share']:12.1f}% "
               f"{r['full_over_skeleton']:13.2f}x")
 
