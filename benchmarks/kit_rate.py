@@ -21,9 +21,9 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")  # before numba is imported: one
 
 import argparse
 import dataclasses
-import time
 
 import numpy as np
+from _timing import best_cpu_time  # benchmarks/_timing.py, beside this script
 
 from modarm.design.kit import KitSpace
 from modarm.design.moves import MoveSpace
@@ -31,15 +31,6 @@ from modarm.design.penalty import PenaltyModel, conf_model, conf_penalty
 from modarm.modules import sample_db_path
 from modarm.task import load_task
 from modarm.task.model import load_module_catalog
-
-
-def _time(fn, repeat):
-    best = np.inf
-    for _ in range(repeat):
-        t0 = time.process_time()
-        fn()
-        best = min(best, time.process_time() - t0)
-    return best
 
 
 def _rate(model, assemblies, repeat, bodies):
@@ -54,7 +45,7 @@ def _rate(model, assemblies, repeat, bodies):
             conf_penalty(chain, anchors, model.problem, model.settings, units, body=body)
 
         ev()
-        total += _time(ev, repeat)
+        total += best_cpu_time(ev, repeat)
     return len(assemblies) / total
 
 

@@ -29,9 +29,9 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")  # before numba is imported: one
 
 import argparse
 import dataclasses
-import time
 
 import numpy as np
+from _timing import best_cpu_time  # benchmarks/_timing.py, beside this script
 
 from modarm.design.bodies import body_problem, inactive_body
 from modarm.design.kit import KitSpace
@@ -40,15 +40,6 @@ from modarm.modules import sample_db_path
 from modarm.task import load_task
 from modarm.task.cobra_format import sample_task_path
 from modarm.task.model import load_module_catalog
-
-
-def _time(fn, repeat):
-    best = np.inf
-    for _ in range(repeat):
-        t0 = time.process_time()
-        fn()
-        best = min(best, time.process_time() - t0)
-    return best
 
 
 def run(kit: str, chains: int, repeat: int, seed: int = 0) -> dict:
@@ -75,7 +66,7 @@ def run(kit: str, chains: int, repeat: int, seed: int = 0) -> dict:
 
         for b in (full, no_tau, skel):   # compile and warm up
             ev(b)
-        rows.append([_time(lambda b=b: ev(b), repeat) for b in (full, no_tau, skel)])
+        rows.append([best_cpu_time(lambda b=b: ev(b), repeat) for b in (full, no_tau, skel)])
     t = np.array(rows)
     return {"kit": kit, "chains": chains, "with_torque": limited, "full_ms": 1e3 * t[:, 0].mean(),
             "no_torque_ms": 1e3 * t[:, 1].mean(), "skeleton_ms": 1e3 * t[:, 2].mean(),

@@ -290,30 +290,9 @@ def random_shapes(rng, n, centre_lo, centre_hi):
 
 
 def coal_geometry(coal, s):
-    if s.kind == gs.SPHERE:
-        return coal.Sphere(s.params[0]), s.pose
-    if s.kind == gs.CAPSULE:
-        a, b = s.params[1:4], s.params[4:7]
-        z = b - a
-        L = np.linalg.norm(z)
-        R = np.eye(3)
-        if L > 0:
-            z = z / L
-            x = np.cross(z, [1.0, 0, 0] if abs(z[0]) < 0.9 else [0, 1.0, 0])
-            x /= np.linalg.norm(x)
-            R = np.stack([x, np.cross(z, x), z], axis=1)
-        T = np.eye(4)
-        T[:3, :3] = R
-        T[:3, 3] = (a + b) / 2
-        return coal.Capsule(s.params[0], L), T
-    if s.kind == gs.BOX:
-        return coal.Box(*(2 * s.params[:3])), s.pose
-    if s.kind == gs.CYLINDER:
-        return coal.Cylinder(s.params[0], 2 * s.params[1]), s.pose
-    v = coal.StdVec_Vec3s()
-    for x in s.vertices:
-        v.append(x)
-    return coal.Convex.convexHull(v, False, ""), s.pose
+    from coal_oracle import coal_shape
+
+    return coal_shape(coal, s)
 
 
 @pytest.mark.filterwarnings("ignore:.*encountered in divide:RuntimeWarning")  # trimesh, 0 volume

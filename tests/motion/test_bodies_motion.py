@@ -8,7 +8,6 @@ from __future__ import annotations
 import json
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -17,8 +16,6 @@ import pytest
 from modarm.modules import sample_db_path
 from modarm.task import load_task
 from modarm.task.cobra_format import sample_task_path
-
-sys.path.insert(0, str(Path(__file__).parents[1] / "design"))
 
 TIMOR = os.environ.get("MODARM_TIMOR_PYTHON")
 CHECK = Path(__file__).parents[2] / "benchmarks" / "timor_check.py"
