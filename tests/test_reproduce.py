@@ -1,63 +1,83 @@
-"""``modarm reproduce``: every row computed now; a FAIL exits 1, a documented DEVIATES does not."""
+"""``modarm reproduce``: every row computed now; a FAIL exits 1, a documented DEVIATES does not.
 
-import types
+The runner is tested on the real fast claims (Eq. 6, Table 2, the planar annuli); the only
+claim functions written here are the ones that must fail or deviate, which no real claim
+does, passed to :func:`modarm.reproduce.measure` as an argument (no monkeypatching).
+"""
 
 from modarm import reproduce
-from modarm.reproduce import Claim
-
-
-def _run(monkeypatch, capsys, claims):
-    monkeypatch.setattr(reproduce, "collect", lambda modules=None: claims)
-    code = reproduce.run(types.SimpleNamespace(match=None, markdown=False))
-    return code, capsys.readouterr().out
-
-
-def test_pass_fail_and_deviation_statuses(monkeypatch, capsys):
-    ok = lambda: Claim("a", "1", "1", True)
-    dev = lambda: Claim("b", "2", "3", False, deviation="measured otherwise")
-    bad = lambda: Claim("c", "4", "5", False)
-    boom = lambda: 1 / 0
-    code, out = _run(monkeypatch, capsys, [ok, dev])
-    assert code == 0 and "[PASS]" in out and "[DEVIATES]" in out and "measured otherwise" in out
-    assert "1 passed, 0 failed, 1 deviate" in out
-    code, out = _run(monkeypatch, capsys, [ok, bad])
-    assert code == 1 and "[FAIL]" in out
-    code, out = _run(monkeypatch, capsys, [boom])  # a crashing claim is a failure, not a skip
-    assert code == 1 and "ZeroDivisionError" in out
+from modarm.assembly.claims import CLAIMS as ASSEMBLY_CLAIMS
+from modarm.claim import Claim
+from modarm.cli import main
+from modarm.faults.claims import claim_unit_3r, claim_unit_4r
 
 
 def test_foundation_claims_pass():
     """Eq. 6 and Table 2 rows, computed by the real code."""
-    from modarm.assembly.claims import CLAIMS
-
-    rows = [fn() for fn in CLAIMS]
+    rows = [fn() for fn in ASSEMBLY_CLAIMS]
     assert [c.status for c in rows] == ["PASS", "PASS"]
-    assert "4,398,046,511,104" in rows[0].measured
+    assert rows[0].measured == "4,398,046,511,104"
+    assert rows[1].measured.startswith("d=1.1, 0.1, 1.8, 0.1, 1.6, 0, 0.05 a=1.6, 0, 0")
 
 
-def test_k_filter_skips_claims_that_cannot_match(monkeypatch, capsys):
-    calls = []
-
-    def claim_table2():
-        """Table 1 -> Table 2."""
-        calls.append("t2")
-        return Claim("Table 1 -> Table 2", "x", "x", True)
-
-    def claim_slow():
-        calls.append("slow")
-        return Claim("Sec. 2.4 slow", "x", "x", True)
-
-    monkeypatch.setattr(reproduce, "collect", lambda modules=None: [claim_table2, claim_slow])
-    assert reproduce.run(types.SimpleNamespace(match="table 2")) == 0
-    assert calls == ["t2"] and "Table 1 -> Table 2" in capsys.readouterr().out
+def test_every_claim_is_listed_once_in_the_papers_order():
+    fns = reproduce.all_claims()
+    assert len(fns) == len(set(fns)) >= 19
+    assert fns[:2] == list(ASSEMBLY_CLAIMS)
+    assert [f.__module__ for f in fns] == sorted(
+        (f.__module__ for f in fns), key=["modarm.assembly.claims", "modarm.design.claims",
+                                         "modarm.design.ft_claims", "modarm.faults.claims",
+                                         "modarm.faults.traj_claims"].index)
 
 
-def test_markdown_table(monkeypatch, capsys):
-    monkeypatch.setattr(reproduce, "collect",
-                        lambda modules=None: [lambda: Claim("a|b", "1", "1", True)])
-    assert reproduce.run(types.SimpleNamespace(match=None, markdown=True)) == 0
+def test_pass_fail_and_deviation_statuses():
+    dev = lambda: Claim("b", "2", "3", False, deviation="measured otherwise")
+    bad = lambda: Claim("c", "4", "5", False)
+
+    def boom():
+        return 1 / 0
+
+    text, code = reproduce.report(reproduce.measure([claim_unit_3r, dev]))
+    assert code == 0
+    assert "[PASS]" in text and "[DEVIATES]" in text and "DEVIATES: b: measured otherwise" in text
+    assert text.endswith("1 passed, 0 failed, 1 deviate from the paper (measured, documented)")
+    text, code = reproduce.report(reproduce.measure([claim_unit_3r, bad]))
+    assert code == 1 and "[FAIL]" in text and text.endswith("1 passed, 1 failed")
+    text, code = reproduce.report(reproduce.measure([boom]))  # a crash is a FAIL, not a skip
+    assert code == 1 and "error: ZeroDivisionError" in text
+    assert reproduce.report([]) == ("no claims", 1)
+
+
+def test_k_filter_runs_only_matching_claims(capsys):
+    """``-k`` matches the claim's name, docstring or module; the others are not run."""
+    ran = []
+
+    def spy(fn):
+        def wrapped():
+            ran.append(fn.__name__)
+            return fn()
+        wrapped.__name__, wrapped.__doc__ = fn.__name__, fn.__doc__
+        return wrapped
+
+    claims = [spy(f) for f in (*ASSEMBLY_CLAIMS, claim_unit_3r, claim_unit_4r)]
+    rows = reproduce.measure(claims, "table 2")
+    assert [c.name for c, _ in rows] == ["Table 1 -> Table 2: D-H of the 7-DOF design"]
+    assert ran == ["claim_table2"]
+    assert main(["reproduce", "-k", "unit 4R"]) == 0
     out = capsys.readouterr().out
-    assert "| claim | paper |" in out and "| a\\|b | 1 | 1 | PASS |" in out
+    assert "Sec. 4.3 planar FTWS, unit 4R, k=1" in out and "[PASS]" in out
+    assert "unit 3R" not in out and out.rstrip().endswith("1 passed, 0 failed")
+
+
+def test_markdown_table(capsys):
+    assert main(["reproduce", "-k", "eq. 6", "--markdown"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[:2] == ["| claim | paper | modarm, measured now | status | time |",
+                         "|---|---|---|---|---|"]
+    assert lines[2].startswith("| Eq. 6: assemblies of the Fig. 4 task | 16^5 4^3 2 1 8^5 = "
+                               "4,398,046,511,104 | 4,398,046,511,104 | PASS | ")
+    text, _ = reproduce.report([(Claim("a|b", "1", "1", True), 0.0)], markdown=True)
+    assert "| a\\|b | 1 | 1 | PASS | 0.0 s |" in text
 
 
 def test_shipped_example_tasks_equal_the_examples_folder():

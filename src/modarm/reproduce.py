@@ -7,55 +7,20 @@ cites the paper's section, table or equation in its name.
 
 from __future__ import annotations
 
-import importlib
 import time
-from dataclasses import dataclass
 
-#: modules with a CLAIMS list, in the paper's order
-CLAIM_MODULES = (
-    "modarm.assembly.claims",
-    "modarm.design.claims",
-    "modarm.design.ft_claims",
-    "modarm.faults.claims",
-    "modarm.faults.traj_claims",
-)
+from modarm.claim import Claim
 
 
-@dataclass(frozen=True)
-class Claim:
-    """One row: what the paper says, what modarm measures now, and whether they agree.
+def all_claims() -> list:
+    """Every claim function, in the paper's order (each capability's ``CLAIMS`` list)."""
+    from modarm.assembly.claims import CLAIMS as assembly
+    from modarm.design.claims import CLAIMS as design
+    from modarm.design.ft_claims import CLAIMS as ft_design
+    from modarm.faults.claims import CLAIMS as faults
+    from modarm.faults.traj_claims import CLAIMS as trajectories
 
-    ``deviation`` is set only for a claim that modarm has measured to be *false as the paper
-    states it*, and says why (documented in the README). Such a row prints ``DEVIATES``
-    when the measurement still disagrees with the paper, and does not fail the run. A
-    claim without it that disagrees is a ``FAIL`` and the run exits 1.
-    """
-
-    name: str
-    paper: str
-    measured: str
-    ok: bool
-    deviation: str = ""
-
-    @property
-    def status(self) -> str:
-        if self.ok:
-            return "PASS"
-        return "DEVIATES" if self.deviation else "FAIL"
-
-
-def collect(modules=CLAIM_MODULES):
-    """All claim functions of the modules that exist (a capability not built yet has none)."""
-    fns = []
-    for name in modules:
-        try:
-            mod = importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name and (name == exc.name or name.startswith(exc.name + ".")):
-                continue
-            raise
-        fns.extend(mod.CLAIMS)
-    return fns
+    return [*assembly, *design, *ft_design, *faults, *trajectories]
 
 
 def _may_match(fn, text: str, name: str = "") -> bool:
@@ -78,41 +43,57 @@ def register(sub) -> None:
     p.set_defaults(run=run)
 
 
-def run(args) -> int:
+def measure(claims, match: str | None = None) -> list[tuple[Claim, float]]:
+    """Run each claim function (those that may match ``match``); ``(claim, seconds)`` rows.
+
+    A claim that raises is a FAIL row naming the error, not a crash.
+    """
     rows = []
-    for fn in collect():
-        if args.match and not _may_match(fn, args.match):
+    for fn in claims:
+        if match and not _may_match(fn, match):
             continue  # do not pay for a claim that cannot match
         t0 = time.perf_counter()
         try:
             claim = fn()
         except Exception as exc:  # noqa: BLE001 - a crashing claim is a FAIL row, not a crash
             claim = Claim(getattr(fn, "__name__", "?"), "-", f"error: {exc!r}", False)
-        if args.match and not _may_match(fn, args.match, claim.name):
+        if match and not _may_match(fn, match, claim.name):
             continue
         rows.append((claim, time.perf_counter() - t0))
+    return rows
+
+
+def report(rows, markdown: bool = False) -> tuple[str, int]:
+    """The printed table of :func:`measure`'s rows and the exit status (1 on any FAIL)."""
     if not rows:
-        print("no claims")
-        return 1
-    if getattr(args, "markdown", False):
+        return "no claims", 1
+    out = []
+    if markdown:
         cell = lambda t: str(t).replace("|", "\\|")
-        print("| claim | paper | modarm, measured now | status | time |")
-        print("|---|---|---|---|---|")
+        out.append("| claim | paper | modarm, measured now | status | time |")
+        out.append("|---|---|---|---|---|")
         for c, dt in rows:
-            print(f"| {cell(c.name)} | {cell(c.paper)} | {cell(c.measured)} | {c.status} | "
-                  f"{dt:.1f} s |")
+            out.append(f"| {cell(c.name)} | {cell(c.paper)} | {cell(c.measured)} | "
+                       f"{c.status} | {dt:.1f} s |")
     else:
         w = max(len(c.name) for c, _ in rows)
         wp = max(len(c.paper) for c, _ in rows)
-        print(f"{'claim':<{w}}  {'paper':<{wp}}  measured")
+        out.append(f"{'claim':<{w}}  {'paper':<{wp}}  measured")
         for c, dt in rows:
-            print(f"{c.name:<{w}}  {c.paper:<{wp}}  {c.measured}  [{c.status}]  ({dt:.1f} s)")
+            out.append(f"{c.name:<{w}}  {c.paper:<{wp}}  {c.measured}  [{c.status}]  "
+                       f"({dt:.1f} s)")
     for c, _ in rows:
         if c.status == "DEVIATES":
-            print(f"\nDEVIATES: {c.name}: {c.deviation}")
+            out.append(f"\nDEVIATES: {c.name}: {c.deviation}")
     failed = sum(c.status == "FAIL" for c, _ in rows)
     deviates = sum(c.status == "DEVIATES" for c, _ in rows)
     passed = len(rows) - failed - deviates
     tail = f", {deviates} deviate from the paper (measured, documented)" if deviates else ""
-    print(f"\n{passed} passed, {failed} failed{tail}")
-    return 1 if failed else 0
+    out.append(f"\n{passed} passed, {failed} failed{tail}")
+    return "\n".join(out), 1 if failed else 0
+
+
+def run(args) -> int:
+    text, status = report(measure(all_claims(), args.match), getattr(args, "markdown", False))
+    print(text)
+    return status

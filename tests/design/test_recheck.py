@@ -1,4 +1,4 @@
-"""Acceptance (issue 3): designs for the paper's Fig. 4 task, rechecked from the JSON alone.
+"""Designs for the paper's Fig. 4 task, rechecked from the JSON alone.
 
 The recheck uses none of the search's code: its own D-H product from the JSON rows, its own
 composition of DESIGN.md's module transforms for the skeleton (from the JSON's assembly and
@@ -197,12 +197,12 @@ def test_recheck_rejects_paper_table1(fig4_task):
     """The recheck is not vacuous: Table 1's own postures found by the search's penalty fail it."""
     from modarm.assembly import parse_assembly
     from modarm.design.penalty import PenaltyModel
-    from modarm.export.results import assembly_to_list, chain_to_dict
+    from modarm.export.results import chain_to_dict
 
     model = PenaltyModel(fig4_task)
     a = parse_assembly("10/4/1 14/4/3 3/3/0 12/6/3 14/0/W")
     bd = model.breakdown(a)
-    doc = {"assembly": assembly_to_list(a), **chain_to_dict(model.chain(a)),
+    doc = {"assembly": a.to_json(), **chain_to_dict(model.chain(a)),
            "postures": [{"theta_deg": np.degrees(q).tolist(), "isotropy": float(mi)}
                         for q, mi in zip(bd.q, bd.isotropy)]}
     with pytest.raises(AssertionError):

@@ -1,4 +1,4 @@
-"""Moves, search determinism and accounting, and the ``modarm design`` command (issue 3)."""
+"""Moves, search determinism and accounting, and the ``modarm design`` command."""
 
 import json
 

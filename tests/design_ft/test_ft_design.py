@@ -1,4 +1,4 @@
-"""Fault tolerance as a design requirement inside the annealing search (issue 6).
+"""Fault tolerance as a design requirement inside the annealing search.
 
 The acceptance run of 10 seeds is benchmarks/ftdesign.py; here one seed end to end, checked
 by the independent dense check (``modarm ft-check``'s machinery), the fault-free design of the

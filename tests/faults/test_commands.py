@@ -1,4 +1,4 @@
-"""CLI: modarm ftws, ft-check, template (issue 4 item 5)."""
+"""CLI: modarm ftws, ft-check, template."""
 
 import json
 

@@ -1,4 +1,4 @@
-"""The execution layer: executors by spec, ordered maps, blocks and seeds (issue 7, item 1)."""
+"""The execution layer: executors by spec, ordered maps, blocks and seeds."""
 
 from __future__ import annotations
 

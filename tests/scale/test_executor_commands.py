@@ -1,5 +1,5 @@
 """``--executor`` on ``modarm design`` and ``modarm ftws``: the same answer wherever it runs
-(issue 7: work is split by seed and block, never by timing)."""
+(work is split by seed and block, never by timing)."""
 
 import json
 from pathlib import Path

@@ -1,4 +1,4 @@
-"""``modarm sweep``: same results on every executor, resume, retries, dead workers (issue 7).
+"""``modarm sweep``: same results on every executor, resume, retries, dead workers.
 
 The jobs are real design searches (:func:`modarm.scale.sweep.design_job`) on two small
 4-DOF tasks (tests/data/scale), a fraction of a second each. The Dask tests run a real

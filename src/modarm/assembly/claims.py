@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from modarm.reproduce import Claim
+from modarm.claim import Claim
 
 
 def _fig4_task():

@@ -12,5 +12,5 @@ def paper_fig4_path() -> Path:
 
 
 def ft_task_path() -> Path:
-    """Path of the fault tolerant design example (``examples/ft-task.toml``, issue 6)."""
+    """Path of the fault tolerant design example (``examples/ft-task.toml``)."""
     return Path(str(resources.files("modarm.data") / "ft-task.toml"))

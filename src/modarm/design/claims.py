@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from modarm.reproduce import Claim
+from modarm.claim import Claim
 
 #: seeds of the claim (the full 20-seed run is benchmarks/design.py)
 CLAIM_SEEDS = (1, 2, 3, 4, 5)

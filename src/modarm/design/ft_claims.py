@@ -14,7 +14,7 @@ import dataclasses
 
 import numpy as np
 
-from modarm.reproduce import Claim
+from modarm.claim import Claim
 
 #: seeds of the claim (the 10-seed run is benchmarks/ftdesign.py)
 CLAIM_SEEDS = (1, 2)

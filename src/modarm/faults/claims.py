@@ -12,7 +12,7 @@ import numpy as np
 
 
 def _claim(name, paper, measured, ok):
-    from modarm.reproduce import Claim
+    from modarm.claim import Claim
 
     return Claim(name, paper, measured, bool(ok))
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from modarm.reproduce import Claim
+from modarm.claim import Claim
 
 #: name -> (centre, radius, number of CSV points) of the documented example circles
 EXAMPLES = {
