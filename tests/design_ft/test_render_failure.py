@@ -11,7 +11,7 @@ import pytest
 from modarm.assembly import parse_assembly, to_dh
 from modarm.cli import main
 from modarm.errors import RequestError
-from modarm.export.results import assembly_to_list, chain_to_dict, write_json_atomic
+from modarm.export.results import chain_to_dict, write_json_atomic
 from modarm.kinematics.reference import fk_ref
 from modarm.render.robot import failure_result, parse_failure
 from modarm.task import load_task
@@ -36,7 +36,7 @@ def _result(task, spec):
     post = [{"point": k + 1, "theta_deg": np.degrees(bd.q[k]).tolist(), "penalty": 0.0}
             for k in range(len(task.points))]
     return {"schema": "modarm.design/1", "success": bool(bd.total == 0), "penalty": bd.total,
-            "inputs": {"task": str(TASK)}, "assembly": assembly_to_list(a),
+            "inputs": {"task": str(TASK)}, "assembly": a.to_json(),
             **chain_to_dict(chain), "postures": post}
 
 

@@ -60,8 +60,15 @@ def test_atomic_write_gives_the_mode_of_a_plain_open(tmp_path):
     ('{"schema": "modarm.ftws/1", "dh": {}}', "schema"),
     ('{"dh": {"rows": []}}', "non-empty list"),
     ('{"dh": {"rows": [{"d": "x"}]}}', "expected a number"),
-    ('{"dh": {"rows": [{"d": 1, "bogus": 2}]}}', "unknown key"),
-    ('{"dh": {"rows": [{"theta_min_deg": 5, "theta_max_deg": 1}]}}', "theta_min_deg 5"),
+    ('{"dh": {"rows": [{"d": 1, "bogus": 2}]}}', r"dh.rows\[0\]: expected keys d, a, .*got 'bogus'"),
+    ('{"dh": {"rows": [{"theta_min_deg": 5, "theta_max_deg": 1}]}}',
+     "expected theta_min_deg <= theta_max_deg, got 5 > 1"),
+    ('{"dh": {"rows": [{"prismatic": true, "q_min": 0.5, "q_max": 0.1}]}}',
+     "expected q_min <= q_max, got 0.5 > 0.1"),
+    ('{"dh": {"rows": [{"prismatic": true, "theta_min_deg": 0}]}}', "got 'theta_min_deg'"),
+    ('{"dh": {"rows": [{"prismatic": 1}]}}', r"prismatic: expected true or false, got 1"),
+    (('{"dh": {"rows": [{"d": 1}]}, "base": [[1, 2, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], '
+      '[0, 0, 0, 1]]}'), "base: expected a rigid transform"),
     ('{"dh": {"rows": [{"d": 1}]}, "base": [[1, 0], [0, 1]]}', "4x4"),
 ])
 def test_bad_robot_files(tmp_path, text, msg):
@@ -77,6 +84,21 @@ def test_missing_and_binary_files(tmp_path):
     (tmp_path / "b.json").write_bytes(b"\xff\xfe\x00garbage")
     with pytest.raises(RobotFileError, match="binary"):
         load_robot_file(tmp_path / "b.json")
+
+
+def test_prismatic_rows_round_trip_with_lengths(tmp_path):
+    """A prismatic joint's limits and frozen value are lengths, written as they are."""
+    c = DHChain(d=[0.1, 0.2, 0.0], a=[0.3, 0.0, 0.1], alpha=[0.5, -1.0, 0.0],
+                theta_offset=[0.0, 0.7, 0.0], q_min=[-1.0, 0.05, -np.inf],
+                q_max=[1.0, 0.4, np.inf], prismatic=[False, True, False]).lock([1], [0.25])
+    doc = chain_to_dict(c)
+    assert doc["dh"]["rows"][1] == {"d": 0.2, "a": 0.0, "alpha_deg": pytest.approx(-57.29578),
+                                    "theta_offset_deg": pytest.approx(40.10705),
+                                    "prismatic": True, "q_min": 0.05, "q_max": 0.4,
+                                    "locked": 0.25}
+    assert "prismatic" not in doc["dh"]["rows"][0]
+    p = write_json_atomic(tmp_path / "p.json", robot_payload(c))
+    assert load_robot_file(p) == c
 
 
 def test_toml_robot(tmp_path):

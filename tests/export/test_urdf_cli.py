@@ -13,7 +13,6 @@ import pytest
 from modarm.assembly import module_skeleton, parse_assembly, skeleton_anchors, to_dh
 from modarm.cli import main
 from modarm.export.results import (
-    assembly_to_list,
     chain_from_dict,
     chain_to_dict,
     write_json_atomic,
@@ -35,7 +34,7 @@ def design_file(tmp_path, task):
     asm = parse_assembly(TABLE1)
     chain = to_dh(asm, task.catalog, task.options.world_T_base)
     doc = {"schema": "modarm.design/1", "success": True, "penalty": 0.0,
-           "inputs": {"task": str(task.source)}, "assembly": assembly_to_list(asm),
+           "inputs": {"task": str(task.source)}, "assembly": asm.to_json(),
            **chain_to_dict(chain),
            "postures": [{"point": 1, "theta_deg": [0.0] * 7}]}
     return write_json_atomic(tmp_path / "design.json", doc)

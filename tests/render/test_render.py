@@ -13,11 +13,12 @@ import pytest
 
 from modarm.assembly import module_skeleton, parse_assembly, to_dh
 from modarm.cli import main
-from modarm.export.results import assembly_to_list, chain_to_dict, write_json_atomic
+from modarm.export.results import chain_to_dict, write_json_atomic
 from modarm.kinematics.reference import fk_frames_ref, fk_ref
 from modarm.render.history import first_zero, normalize_history
 from modarm.render.robot import (
     arm_geometry,
+    as_robot,
     box_faces,
     clip_polygon,
     figure_design,
@@ -57,7 +58,7 @@ def synthetic_result(task, *, history=True, task_path=TASK_PATH) -> dict:
                                          ).tolist(),
                  "isotropy": 0.61, "penalty": 0.0} for k in range(len(task.points))]
     doc = {"schema": "modarm.design/1", "success": True, "penalty": 0.0, "evaluations": 300,
-           "seed": 4, "inputs": {"task": str(task_path)}, "assembly": assembly_to_list(asm),
+           "seed": 4, "inputs": {"task": str(task_path)}, "assembly": asm.to_json(),
            **chain_to_dict(chain), "postures": postures}
     if history:
         doc["history"] = synthetic_history()
@@ -77,9 +78,11 @@ def test_arm_geometry_is_the_module_model(task):
     """The drawn polyline is the module skeleton, the tool is FK's, and every joint dot lies
     on its D-H joint axis (z of frame i-1) with the drawn axis parallel to it."""
     asm = parse_assembly(TABLE1)
-    chain = to_dh(asm, task.catalog, task.options.world_T_base)
+    robot = as_robot(synthetic_result(task))
+    chain = robot.chain
+    anchors = robot.skeleton_anchors(task), robot.joint_anchors(task)
     for q in np.random.default_rng(1).uniform(chain.q_min, chain.q_max, (4, chain.n)):
-        g = arm_geometry(chain, q, asm, task.catalog)
+        g = arm_geometry(chain, q, *anchors)
         np.testing.assert_allclose(g["skeleton"], module_skeleton(asm, task.catalog, q),
                                    atol=1e-9)
         np.testing.assert_allclose(g["tool"], fk_ref(chain, q), atol=1e-12)
@@ -207,7 +210,8 @@ def test_cli_render_without_task_notes_it(tmp_path, task, capsys):
     ("[1, 2]", "expected a JSON object"),
     ('{"schema": "modarm.design/1", "dh": {"rows": [{"d": 1}]}}', "no postures"),
     (('{"schema": "modarm.design/1", "dh": {"rows": [{"d": 1}]}, '
-     '"postures": [{"point": 1, "theta_deg": [1, 2]}]}'), "expected 1 angles"),
+     '"postures": [{"point": 1, "theta_deg": [1, 2]}]}'),
+     "postures[0].theta_deg: expected 1 joint values, got 2"),
     (('{"schema": "modarm.design/1", "dh": {"rows": [{"d": 1}]}, '
      '"postures": [{"point": 1, "theta_deg": [1]}], "assembly": [{"link": 1}]}'),
      "assembly[0]"),

@@ -3,6 +3,7 @@
 from modarm.assembly.assembly import (
     Assembly,
     Row,
+    assembly_from_json,
     parse_assembly,
     validate_assembly,
     validate_for_task,
@@ -10,6 +11,7 @@ from modarm.assembly.assembly import (
 from modarm.assembly.space import eq1_configurations, eq6_configurations
 from modarm.assembly.to_dh import (
     joint_limits,
+    joint_points,
     module_fk,
     module_ops,
     module_skeleton,
@@ -21,9 +23,11 @@ from modarm.assembly.to_dh import (
 __all__ = [
     "Assembly",
     "Row",
+    "assembly_from_json",
     "eq1_configurations",
     "eq6_configurations",
     "joint_limits",
+    "joint_points",
     "module_fk",
     "module_ops",
     "module_skeleton",

@@ -44,12 +44,61 @@ class Assembly:
         """Degrees of freedom: one per joint module, three per wrist."""
         return sum(3 if r.is_wrist else 1 for r in self.rows)
 
+    def to_json(self) -> list[dict]:
+        """The ``assembly`` list of a ``modarm.design/1`` file (docs/DESIGN.md):
+        ``[{"link", "orientation", "joint"}, ...]``; the wrist row has ``"joint": "wrist"``
+        (and ``"wrist": number`` when it is not 0)."""
+        out = []
+        for row in self.rows:
+            item = {"link": row.link, "orientation": row.orientation}
+            if row.is_wrist:
+                item["joint"] = "wrist"
+                if row.joint != 0:
+                    item["wrist"] = row.joint
+            else:
+                item["joint"] = row.joint
+            out.append(item)
+        return out
+
     def replace_row(self, index: int, **changes) -> Assembly:
         """A copy with row ``index`` changed (pure)."""
         rows = list(self.rows)
         old = rows[index]
         rows[index] = Row(**{**old.__dict__, **changes})
         return Assembly(tuple(rows))
+
+
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def assembly_from_json(items, source: str = "<list>") -> Assembly:
+    """The inverse of :meth:`Assembly.to_json`; a bad item is one AssemblyError line
+    ``SOURCE: assembly[i].key: expected ..., got ...``."""
+    if not isinstance(items, list) or not items:
+        raise AssemblyError(f"{source}: assembly: expected a non-empty list of rows, got "
+                            f"{items!r:.40}")
+    rows = []
+    for i, it in enumerate(items):
+        where = f"{source}: assembly[{i}]"
+        if not isinstance(it, dict) or not {"link", "orientation", "joint"} <= set(it):
+            raise AssemblyError(f"{where}: expected {{link, orientation, joint}}, got "
+                                f"{it!r:.60}")
+        link, orient, joint = it["link"], it["orientation"], it["joint"]
+        for key, v in (("link", link), ("orientation", orient)):
+            if not _is_int(v) or v < 0:
+                raise AssemblyError(f"{where}.{key}: expected an integer >= 0, got {v!r:.40}")
+        if joint == "wrist":
+            w = it.get("wrist", 0)
+            if not _is_int(w) or w < 0:
+                raise AssemblyError(f"{where}.wrist: expected an integer >= 0, got {w!r:.40}")
+            rows.append(Row(link, orient, w, True))
+        elif _is_int(joint) and joint >= 0:
+            rows.append(Row(link, orient, joint, False))
+        else:
+            raise AssemblyError(f"{where}.joint: expected an integer or 'wrist', got "
+                                f"{joint!r:.40}")
+    return Assembly(tuple(rows))
 
 
 _ROW_RE = re.compile(r"^(\d+)/(\d+)/(\d+|[Ww]\d*)$")

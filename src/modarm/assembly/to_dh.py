@@ -191,6 +191,15 @@ def skeleton_anchors(assembly: Assembly, catalog, world_T_base=None, chain: DHCh
     return idx, local
 
 
+def joint_points(assembly: Assembly, catalog, world_T_base=None) -> np.ndarray:
+    """World position of each joint at q = 0 where the module model turns by ``q_i`` (on the
+    hardware, unlike a D-H origin), shape (n, 3)."""
+    base = np.eye(4) if world_T_base is None else np.asarray(world_T_base, dtype=float)
+    pts = [T[:3, 3].copy() for op, T in _walk(module_ops(assembly, catalog), base)
+           if op[0] == "J"]
+    return np.array(pts).reshape(-1, 3)
+
+
 def skeleton_from_frames(frames, frame_index, local_points) -> np.ndarray:
     """World skeleton points from D-H frames (..., n+1, 4, 4) and anchors -> (..., P, 3)."""
     F = np.take(np.asarray(frames), frame_index, axis=-3)  # (..., P, 4, 4)

@@ -8,11 +8,17 @@ search over assemblies that wires them together.
 
 The names are loaded lazily, so that ``modarm --help`` (which imports
 :mod:`modarm.design.commands`) does not import numba.
+
+``modarm.design`` is also the public function of :mod:`modarm.api`: the package is callable,
+``modarm.design(task, seed=1)`` is :func:`modarm.api.design` (the package and the API name
+coincide, and Python binds a loaded subpackage to its parent's attribute).
 """
 
 from __future__ import annotations
 
 import importlib
+import sys
+import types
 
 _NAMES = {
     "AnnealResult": "annealing", "Geometric": "annealing", "StopAnnealing": "annealing",
@@ -47,6 +53,19 @@ __all__ = [
     "reach_penalty",
     "run_chain",
 ]
+
+
+class _CallablePackage(types.ModuleType):
+    """The ``modarm.design`` package, callable as the API function ``modarm.design``."""
+
+    def __call__(self, *args, **kwargs):
+        """:func:`modarm.api.design` (see its docstring)."""
+        from modarm.api import design
+
+        return design(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallablePackage
 
 
 def __getattr__(name):

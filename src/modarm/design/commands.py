@@ -24,6 +24,18 @@ def register(sub) -> None:
                                    "obstacles, isotropy) by simulated annealing on the penalty "
                                    "of paper Sec. 2.3.")
     p.add_argument("task", help="task file (paper format or TOML)")
+    p.add_argument("--modules", default=None, metavar="DB.json",
+                   help="a module database (CoBRA/timor modules.json) to design with instead "
+                        "of the task's catalog")
+    p.add_argument("--base", default=None, metavar="ID",
+                   help="module database: the base module (default: the task's, else any "
+                        "base of the database)")
+    p.add_argument("--end-effector", default=None, metavar="ID",
+                   help="module database: the end effector module (default: the task's, "
+                        "else any end effector of the database)")
+    p.add_argument("--max-modules", type=int, default=None, metavar="N",
+                   help="module database: most modules in a chain, base and end effector "
+                        "included (default: the task's, else 2 * DOF + 2)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--budget", type=int, default=20_000,
                    help="maximum penalty evaluations (default 20000)")
@@ -85,192 +97,56 @@ class Progress:
             self.stream.flush()
 
 
-def breakdown_table(bd) -> str:
-    """Per task point: P_task and its four terms, with the raw values."""
-    head = (f"{'point':>5}  {'penalty':>9}  {'reach':>9}  {'limits':>9}  {'obstacles':>9}  "
-            f"{'isotropy':>9}  {'mi':>6}  {'pos err':>9}  {'rot err':>8}")
-    lines = [head]
-    for k in range(bd.terms.shape[0]):
-        t = bd.terms[k]
-        lines.append(f"{k + 1:>5}  {t.sum():>9.3g}  {t[0]:>9.3g}  {t[1]:>9.3g}  {t[2]:>9.3g}  "
-                     f"{t[3]:>9.3g}  {bd.isotropy[k]:>6.3f}  {bd.pos_err[k]:>9.2e}  "
-                     f"{math.degrees(bd.rot_err[k]):>7.2e}d")
-    return "\n".join(lines)
-
-
-def result_payload(result, task, inputs: dict) -> dict:
-    """DESIGN.md's ``modarm.design/1`` document for a :class:`~modarm.design.search.DesignResult`."""
-    from modarm.design.penalty import REQUIREMENTS
-    from modarm.export.results import assembly_to_list, chain_to_dict
-
-    bd = result.breakdown
-    postures = []
-    per_point = []
-    for k in range(bd.terms.shape[0]):
-        postures.append({"point": k + 1, "theta_deg": [math.degrees(v) for v in bd.q[k]],
-                         "isotropy": float(bd.isotropy[k]),
-                         "penalty": float(bd.terms[k].sum())})
-        row = {"point": k + 1, "penalty": float(bd.terms[k].sum())}
-        row.update({name: float(bd.terms[k, r]) for r, name in enumerate(REQUIREMENTS)})
-        row.update({"pos_err": float(bd.pos_err[k]), "rot_err_deg": math.degrees(bd.rot_err[k]),
-                    "isotropy_value": float(bd.isotropy[k]),
-                    "penetration": float(bd.penetration[k])})
-        per_point.append(row)
-    h = result.history
-    return {
-        "schema": "modarm.design/1",
-        "success": bool(result.success),
-        "penalty": float(result.penalty),
-        "evaluations": int(result.evaluations),
-        "seed": int(result.seed),
-        "wall_s": round(float(result.wall_s), 3),
-        "assembly": assembly_to_list(result.assembly),
-        **chain_to_dict(result.chain),
-        "postures": postures,
-        "task": inputs.get("task"),
-        "inputs": inputs,
-        "stop_reason": result.message,
-        "trials": int(result.trials),
-        "chains": int(result.chains),
-        "mi_min": float(task.mi_min),
-        "tolerance": {"position": task.options.tolerance_position,
-                      "angle_deg": task.options.tolerance_angle_deg},
-        "breakdown": per_point,
-        "failures": bd.failures() + ft_failures(getattr(result, "fault_tolerance", None)),
-        "fault_tolerance": getattr(result, "fault_tolerance", None),
-        "annealing": {"objective": result.objective,
-                      "temperature": "of the objective (history.temperature)"},
-        "history": {"evaluation": h["evaluation"], "current": h["current"],
-                    "best": h["best"], "temperature": h["temperature"], "chain": h["chain"]},
-    }
-
-
-def ft_failures(summary: dict | None) -> list[str]:
-    """One phrase per task point that a design's fault tolerance record marks as failing."""
-    out = []
-    for p in (summary or {}).get("points", []):
-        if p["fault_tolerant"]:
-            continue
-        wf = p.get("worst_failure")
-        what = ("; ".join(f"joint {j} frozen at {a:.1f} deg"
-                          for j, a in zip(wf["joints"], wf["angles_deg"]))
-                if wf else "the fault-free posture does not reach the point")
-        out.append(f"point {p['point']}: fault tolerance ({what}; score {p['score']:.3g})")
-    if summary and not out and not summary.get("confirmed"):
-        out.append("fault tolerance: not confirmed by the dense check")
-    return out
-
-
-def ft_table(summary: dict) -> str:
-    """Per task point: fault tolerant or not, the worst failure, its score and margin."""
-    lines = [f"{'point':>5}  {'tolerant':>8}  {'worst failure':>28}  {'score':>9}  {'margin':>8}"]
-    for p in summary["points"]:
-        wf = p.get("worst_failure")
-        what = (", ".join(f"joint {j} at {a:.1f} deg" for j, a in zip(wf["joints"],
-                                                                       wf["angles_deg"]))
-                if wf else "-")
-        sc = "-" if p["score"] is None else f"{p['score']:.3g}"
-        mg = "-" if p["margin"] is None else f"{p['margin']:.3g}"
-        lines.append(f"{p['point']:>5}  {'yes' if p['fault_tolerant'] else 'NO':>8}  "
-                     f"{what:>28}  {sc:>9}  {mg:>8}")
-    return "\n".join(lines)
-
-
-def task_with_fault_tolerance(task, order, mode):
-    """The task with the command line's fault tolerance options applied (validated)."""
-    import dataclasses
-
-    from modarm.errors import RequestError
-
-    o = task.options
-    k = o.fault_tolerance if order is None else int(order)
-    if k < 0:
-        raise RequestError(f"--fault-tolerance: expected an order k >= 0, got {k}")
-    m = mode or o.fault_tolerance_mode
-    if (k, m) == (o.fault_tolerance, o.fault_tolerance_mode):
-        return task
-    return dataclasses.replace(task, options=dataclasses.replace(
-        o, fault_tolerance=k, fault_tolerance_mode=m))
-
-
 def _bounds():
     """The bounds of the numeric options (:mod:`modarm.limits`)."""
     from modarm import limits as L
     from modarm.cli_inputs import BUDGET, SEED, WORKERS, Bound
 
     return {"seed": SEED, "budget": BUDGET, "workers": WORKERS,
-            "fault_tolerance": Bound(None, L.MAX_DOF - 1), "max_dof": Bound(1, L.MAX_DOF)}
+            "fault_tolerance": Bound(None, L.MAX_DOF - 1), "max_dof": Bound(1, L.MAX_DOF),
+            "max_modules": Bound(2, 10_000)}
 
 
 def run(args) -> int:
+    from modarm import api
     from modarm._io import check_outputs
-    from modarm.assembly.tables import format_assembly_table, format_dh_table
-    from modarm.cli_inputs import check_bounds
-    from modarm.design.search import SearchOptions, design, max_dof_for
+    from modarm.cli_inputs import check_bounds, task_inputs
+    from modarm.design.search import SearchOptions, max_dof_for
     from modarm.errors import ModarmError, RequestError
-    from modarm.export.results import write_json_atomic
-    from modarm.scale.executor import cli_spec, get_executor, stop_now
-    from modarm.task import load_task
+    from modarm.scale.executor import cli_spec
 
     check_bounds(args, _bounds())
-    check_outputs([("TASK", args.task)], [("-o", args.output)])
-    task = task_with_fault_tolerance(load_task(args.task), args.fault_tolerance, args.ft_mode)
+    check_outputs([("TASK", args.task), ("--modules", args.modules)], [("-o", args.output)])
+    task = api.load_task(args.task, modules=args.modules, base=args.base,
+                         end_effector=args.end_effector, max_modules=args.max_modules)
+    check_outputs(task_inputs(args.task, task), [("-o", args.output)])
+    task = api.task_with_fault_tolerance(task, args.fault_tolerance, args.ft_mode)
     if args.max_dof is not None and args.max_dof < task.dof:
         raise RequestError(f"--max-dof: expected at least the task's dof {task.dof}, "
                            f"got {args.max_dof}")
-    options = SearchOptions(max_dof=args.max_dof)
-    max_dof = max_dof_for(task, options)
+    max_dof_for(task, SearchOptions(max_dof=args.max_dof))  # the bound is valid
     args.result_file = (args.output, "modarm.design/1")  # what a bug below still writes
     progress = None if args.quiet else Progress(args.budget)
-    inputs = {"task": str(args.task), "seed": args.seed, "budget": args.budget,
-              "workers": args.workers}
-    if task.options.fault_tolerance > 0 or args.max_dof is not None:
-        inputs.update({"fault_tolerance": int(task.options.fault_tolerance),
-                       "ft_mode": task.options.fault_tolerance_mode, "max_dof": max_dof})
     try:
-        spec = cli_spec(args.executor)
-        with get_executor(spec, args.workers) as ex:
-            own = spec is None and args.workers == 1  # sequential chains, live progress
-            result = design(task, seed=args.seed, budget=args.budget, workers=args.workers,
-                            progress=progress, options=options,
-                            executor=None if own else ex)
-            if result.message == "interrupted":
-                stop_now(ex)  # Ctrl-C: the speculative chains still running are not waited for
+        result = api.design(task, seed=args.seed, budget=args.budget, workers=args.workers,
+                            executor=cli_spec(args.executor), max_dof=args.max_dof,
+                            progress=progress)
     except Exception as exc:
         partial = getattr(exc, "design_result", None)
         if partial is not None and not isinstance(exc, ModarmError):
             # the chains that finished before the failure: written, marked as a failure
-            payload = result_payload(partial, task, inputs)
-            payload.update(success=False, stop_reason="error",
-                           error=f"{type(exc).__name__}: {' '.join(str(exc).split())}")
-            write_json_atomic(args.output, payload)
+            partial.write(args.output)
             args.result_file = None
             args.result_written = args.output
         raise
     finally:
         if progress is not None:
             progress.close()
-    path = write_json_atomic(args.output, result_payload(result, task, inputs))
+    path = result.write(args.output)
     args.result_file = None  # written: a later failure must not replace it
-    status = "solution" if result.success else "no solution"
-    print(f"{status}: assembly {result.assembly}  penalty {result.penalty:.4g}  "
-          f"after {result.evaluations} evaluations ({result.chains} chain(s), "
-          f"{result.wall_s:.1f} s, stop: {result.message})\n")
-    print("Table 1: modules")
-    print(format_assembly_table(result.assembly))
-    print("\nTable 2: D-H parameters (degrees)")
-    print(format_dh_table(result.chain))
-    print("\nPenalty per task point")
-    print(breakdown_table(result.breakdown))
-    ft = result.fault_tolerance
-    if ft is not None:
-        print(f"\nFault tolerance ({ft['mode']}, order {ft['order']}): achieved order "
-              f"{ft['achieved']} ({'confirmed by the dense check' if ft['confirmed'] else 'not confirmed'}; "
-              f"{ft['n_angles']} frozen angles per joint)")
-        print(ft_table(ft))
+    print(result.report())
     print(f"\nwrote {path}")
     if result.success:
         return 0
-    fails = result.breakdown.failures() + ft_failures(ft)
-    print("not a solution: " + "; ".join(fails), file=sys.stderr)
+    print("not a solution: " + "; ".join(result.failures()), file=sys.stderr)
     return 130 if result.message == "interrupted" else 1

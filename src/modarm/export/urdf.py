@@ -16,20 +16,31 @@ are the D-H frames themselves (``frame_0`` is the robot base), so that
 ``world_T_frame_i(q) == fk_frames(chain, q)[i]`` and ``world_T_tool(q) == fk(chain, q)``
 for a URDF consumer with joint values ``q`` (radians, the module joint angles).
 
-Joints with finite limits are ``revolute`` with ``lower/upper = q_min/q_max``; joints with
-an infinite limit are ``continuous``. Locked joints (a reduced-order derivative) become
-``fixed`` joints at their frozen angle, so the URDF's actuated joints are the chain's free
-joints in order. modarm designs kinematics only: the ``effort`` and ``velocity`` of every
-limit are placeholders (:data:`PLACEHOLDER_EFFORT` N m, :data:`PLACEHOLDER_VELOCITY`
-rad/s), and links carry no inertia.
+Revolute joints with finite limits are ``revolute`` with ``lower/upper = q_min/q_max``;
+with an infinite limit they are ``continuous``. Prismatic joints are ``prismatic`` along the
+same z axis (``A_i = Tz(q_i) F_i``), their limits lengths. Locked joints (a reduced-order
+derivative) become ``fixed`` joints at their frozen value, so the URDF's actuated joints
+are the chain's free joints in order. The paper's catalog designs kinematics only: the
+``effort`` and ``velocity`` of its limits are placeholders (:data:`PLACEHOLDER_EFFORT`,
+:data:`PLACEHOLDER_VELOCITY`), and its links carry no inertia.
 
 With a module skeleton (:func:`modarm.assembly.skeleton_anchors`), every non-degenerate
 skeleton segment becomes a cylinder ``<visual>`` on the D-H frame link it is rigid with.
+
+A chain of a module database (:func:`model_to_urdf`) adds one link per module body, named
+``<chain index>_<module ID>_<body ID>`` and fixed to the D-H frame it moves with at its
+pose there (so ``world_T_link(q)`` is the body's pose for every q), with the body's mass,
+centre of mass and inertia, its collision shapes and its visual shapes (boxes, cylinders,
+spheres and meshes; a capsule is written as a cylinder and two spheres); the joints'
+effort and velocity limits are the database's where it gives them.
 """
 
 from __future__ import annotations
 
 import math
+import os
+import re
+from dataclasses import dataclass
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -171,14 +182,80 @@ def _cylinder_visuals(chain: DHChain, skeleton, radius: float) -> dict[int, list
 # --------------------------------------------------------------------------------------
 # public API
 # --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class UrdfBody:
+    """A rigid body written as a URDF link fixed to a D-H frame.
+
+    ``frame`` is the D-H frame (0..n) the body moves with and ``frame_T_body`` its pose
+    there; ``r_com`` and ``inertia`` (about the centre of mass, body axes) as in a CoBRA
+    module; ``collision`` and ``visual`` are :class:`modarm.modules.Geometry` values.
+    """
+
+    name: str
+    frame: int
+    frame_T_body: np.ndarray
+    mass: float = 0.0
+    r_com: np.ndarray = None
+    inertia: np.ndarray = None
+    collision: tuple = ()
+    visual: tuple = ()
+
+
+def _geometry_xml(g, tag: str, index: int, mesh_dir) -> list[str]:
+    """``<collision>``/``<visual>`` elements of one shape (a capsule is three of them)."""
+    T = np.asarray(g.pose, dtype=float)
+    if g.type == "box":
+        shapes = [(T, f'<box size="{" ".join(_f(v) for v in g.size)}"/>')]
+    elif g.type == "cylinder":
+        shapes = [(T, f'<cylinder radius="{_f(g.size[0])}" length="{_f(g.size[1])}"/>')]
+    elif g.type == "sphere":
+        shapes = [(T, f'<sphere radius="{_f(g.size[0])}"/>')]
+    elif g.type == "capsule":
+        r, length = g.size
+        ends = []
+        for z in (-0.5 * length, 0.5 * length):
+            E = T.copy()
+            E[:3, 3] = T[:3, 3] + z * T[:3, 2]
+            ends.append((E, f'<sphere radius="{_f(r)}"/>'))
+        shapes = [(T, f'<cylinder radius="{_f(r)}" length="{_f(length)}"/>'), *ends]
+    elif g.type == "mesh":
+        path = g.path or g.file
+        if mesh_dir is not None and path:
+            try:
+                path = os.path.relpath(path, mesh_dir)
+            except ValueError:  # another drive
+                path = os.path.abspath(path)
+        scale = " ".join(_f(v) for v in g.scale)
+        shapes = [(T, f"<mesh filename={quoteattr(str(path))} scale={quoteattr(scale)}/>")]
+    else:  # "empty"
+        shapes = []
+    return [f'    <{tag} name="{tag}_{index}_{k}">\n      {_origin(E)}\n'
+            f"      <geometry>{xml}</geometry>\n    </{tag}>"
+            for k, (E, xml) in enumerate(shapes)]
+
+
+def _inertial_xml(b: UrdfBody) -> list[str]:
+    if not b.mass > 0.0:
+        return []
+    com = np.eye(4)
+    com[:3, 3] = np.zeros(3) if b.r_com is None else b.r_com
+    inertia = np.zeros((3, 3)) if b.inertia is None else np.asarray(b.inertia, dtype=float)
+    (ixx, ixy, ixz), (_, iyy, iyz), (_, _, izz) = inertia
+    tensor = (f'      <inertia ixx="{_f(ixx)}" ixy="{_f(ixy)}" ixz="{_f(ixz)}" '
+              f'iyy="{_f(iyy)}" iyz="{_f(iyz)}" izz="{_f(izz)}"/>')
+    return ["    <inertial>", f"      {_origin(com)}", f'      <mass value="{_f(b.mass)}"/>',
+            tensor, "    </inertial>"]
+
+
 def chain_to_urdf(chain: DHChain, name: str = "modarm_robot", skeleton=None,
-                  radius: float = 0.03) -> str:
+                  radius: float = 0.03, bodies=(), effort=None, velocity=None,
+                  mesh_dir=None) -> str:
     """A URDF document (string) of a D-H chain.
 
     Parameters
     ----------
     chain : DHChain
-        The robot; locked joints become fixed joints at their frozen angle.
+        The robot; locked joints become fixed joints at their frozen value.
     name : str
         The ``<robot name>``.
     skeleton : tuple (frame_index (P,), local_points (P, 3)), optional
@@ -186,19 +263,27 @@ def chain_to_urdf(chain: DHChain, name: str = "modarm_robot", skeleton=None,
         cylinder visuals of ``radius``. Without it the URDF has no geometry.
     radius : float
         Cylinder radius of the skeleton visuals (length unit).
+    bodies : sequence of UrdfBody
+        Rigid bodies, each a link fixed to its D-H frame (a module database's bodies).
+    effort, velocity : array_like, shape (n,), optional
+        Joint limits (``inf`` or absent: the placeholders).
+    mesh_dir : path, optional
+        Mesh file names are written relative to this folder (the URDF's).
 
     Returns
     -------
     str
         The URDF XML. Link names: ``world``, ``frame_0`` .. ``frame_n`` (the D-H frames),
-        ``link_1`` .. ``link_n`` (joint bodies), ``tool``; joint names ``joint_1`` ..
-        ``joint_n`` (1-based, as the paper's tables).
+        ``link_1`` .. ``link_n`` (joint bodies), ``tool`` and the bodies' names; joint
+        names ``joint_1`` .. ``joint_n`` (1-based, as the paper's tables).
     """
     n = chain.n
     visuals = _cylinder_visuals(chain, skeleton, radius) if skeleton is not None else {}
+    eff = np.full(n, np.inf) if effort is None else np.asarray(effort, dtype=float)
+    vel = np.full(n, np.inf) if velocity is None else np.asarray(velocity, dtype=float)
     lines = ['<?xml version="1.0"?>',
              (f"<!-- written by modarm: standard D-H chain, {n} joints ({chain.dof} free); "
-              f"effort/velocity limits are placeholders -->"),
+              "effort/velocity limits not given by the modules are placeholders -->"),
              f"<robot name={quoteattr(str(name))}>"]
     if visuals:
         lines.append('  <material name="module"><color rgba="0.35 0.45 0.75 1"/></material>')
@@ -212,7 +297,7 @@ def chain_to_urdf(chain: DHChain, name: str = "modarm_robot", skeleton=None,
         else:
             lines.append(f'  <link name="{lname}"/>')
 
-    def joint(jname, jtype, parent, child, T, axis=False, limits=None):
+    def joint(jname, jtype, parent, child, T, axis=False, limits=None, i=None):
         lines.append(f'  <joint name="{jname}" type="{jtype}">')
         lines.append(f'    <parent link="{parent}"/>')
         lines.append(f'    <child link="{child}"/>')
@@ -222,8 +307,9 @@ def chain_to_urdf(chain: DHChain, name: str = "modarm_robot", skeleton=None,
         if limits is not None:
             lo, hi = limits
             bounds = "" if lo is None else f'lower="{_f(lo)}" upper="{_f(hi)}" '
-            lines.append(f'    <limit {bounds}effort="{_f(PLACEHOLDER_EFFORT)}" '
-                         f'velocity="{_f(PLACEHOLDER_VELOCITY)}"/>')
+            e = eff[i] if math.isfinite(eff[i]) else PLACEHOLDER_EFFORT
+            v = vel[i] if math.isfinite(vel[i]) else PLACEHOLDER_VELOCITY
+            lines.append(f'    <limit {bounds}effort="{_f(e)}" velocity="{_f(v)}"/>')
         lines.append("  </joint>")
 
     link("world")
@@ -232,31 +318,85 @@ def chain_to_urdf(chain: DHChain, name: str = "modarm_robot", skeleton=None,
     parent, origin = "frame_0", np.eye(4)
     for i in range(n):
         jname, body = f"joint_{i + 1}", f"link_{i + 1}"
+        prismatic = bool(chain.prismatic[i])
         link(body)
+        lo, hi = float(chain.q_min[i]), float(chain.q_max[i])
         if chain.locked[i]:
-            joint(jname, "fixed", parent, body, origin @ _rot_z4(chain.locked_q[i]))
+            move = _trans_z4(chain.locked_q[i]) if prismatic else _rot_z4(chain.locked_q[i])
+            joint(jname, "fixed", parent, body, origin @ move)
+        elif prismatic:
+            lo = lo if math.isfinite(lo) else -UNLIMITED_STROKE
+            hi = hi if math.isfinite(hi) else UNLIMITED_STROKE
+            joint(jname, "prismatic", parent, body, origin, axis=True, limits=(lo, hi), i=i)
+        elif math.isfinite(lo) and math.isfinite(hi):
+            joint(jname, "revolute", parent, body, origin, axis=True, limits=(lo, hi), i=i)
         else:
-            lo, hi = float(chain.q_min[i]), float(chain.q_max[i])
-            if math.isfinite(lo) and math.isfinite(hi):
-                joint(jname, "revolute", parent, body, origin, axis=True, limits=(lo, hi))
-            else:
-                joint(jname, "continuous", parent, body, origin, axis=True,
-                      limits=(None, None))
+            joint(jname, "continuous", parent, body, origin, axis=True, limits=(None, None),
+                  i=i)
         F = _fixed_part(chain, i)
         link(f"frame_{i + 1}", i + 1)
         joint(f"frame_{i + 1}_joint", "fixed", body, f"frame_{i + 1}", F)
         parent, origin = body, F
     link("tool")
     joint("tool_joint", "fixed", f"frame_{n}", "tool", chain.n_T_tool)
+    for b in bodies:
+        lines.append(f"  <link name={quoteattr(b.name)}>")
+        lines.extend(_inertial_xml(b))
+        for k, g in enumerate(b.visual):
+            lines.extend(_geometry_xml(g, "visual", k, mesh_dir))
+        for k, g in enumerate(b.collision):
+            lines.extend(_geometry_xml(g, "collision", k, mesh_dir))
+        lines.append("  </link>")
+        joint(f"{b.name}_joint", "fixed", f"frame_{b.frame}", b.name, b.frame_T_body)
     lines.append("</robot>")
     return "\n".join(lines) + "\n"
 
 
-def write_urdf(chain: DHChain, path, name: str = "modarm_robot", skeleton=None,
-               radius: float = 0.03) -> Path:
-    """Write :func:`chain_to_urdf` to ``path`` atomically (temporary file, then rename).
+#: the stroke written for a prismatic joint without finite limits (URDF requires limits)
+UNLIMITED_STROKE = 1e9
 
-    Returns the path written.
-    """
-    return write_text_atomic(path, chain_to_urdf(chain, name=name, skeleton=skeleton,
-                                                 radius=radius))
+
+def _trans_z4(z: float) -> np.ndarray:
+    T = np.eye(4)
+    T[2, 3] = z
+    return T
+
+
+def link_name(index: int, module: str, body: str) -> str:
+    """The URDF link of a module body: ``<chain index>_<module>_<body>`` (characters other
+    than letters, digits, ``_`` and ``-`` become ``_``)."""
+    return re.sub(r"[^A-Za-z0-9_\-]", "_", f"{index}_{module}_{body}")
+
+
+def model_bodies(model, db) -> list[UrdfBody]:
+    """The bodies of a compiled module chain (:class:`modarm.modules.ChainModel`) as URDF
+    links, with their inertia and shapes from the module database."""
+    out = []
+    for b in range(len(model.body_ids)):
+        i = int(model.body_element[b])
+        module = model.chain[i].module
+        body = db[module].body(model.body_ids[b])
+        out.append(UrdfBody(name=link_name(i, module, body.id), frame=int(model.body_frame[b]),
+                            frame_T_body=np.asarray(model.frame_T_body[b]), mass=body.mass,
+                            r_com=body.r_com, inertia=body.inertia,
+                            collision=tuple(body.collision), visual=tuple(body.visual)))
+    return out
+
+
+def model_to_urdf(model, db, name: str = "modarm_robot", mesh_dir=None) -> str:
+    """A URDF of a compiled chain of a module database: its D-H chain (the same joints,
+    frames and tool as :func:`chain_to_urdf`), every module body as a link with inertia and
+    shapes, and the database's effort (peak torque) and velocity limits."""
+    return chain_to_urdf(model.dh, name=name, bodies=model_bodies(model, db),
+                         effort=model.peak_torque, velocity=model.velocity, mesh_dir=mesh_dir)
+
+
+def write_urdf(chain: DHChain, path, name: str = "modarm_robot", skeleton=None,
+               radius: float = 0.03, model=None, db=None) -> Path:
+    """Write :func:`chain_to_urdf` (or, with a compiled module chain ``model`` and its
+    ``db``, :func:`model_to_urdf`) to ``path`` atomically; returns the path written."""
+    if model is not None:
+        text = model_to_urdf(model, db, name=name, mesh_dir=Path(path).resolve().parent)
+    else:
+        text = chain_to_urdf(chain, name=name, skeleton=skeleton, radius=radius)
+    return write_text_atomic(path, text)

@@ -9,7 +9,6 @@ angles are degrees.
 from __future__ import annotations
 
 import argparse
-import time
 
 SPACE_CHOICES = ("position", "pose", "planar-position", "planar-pose")
 
@@ -53,24 +52,6 @@ def _common(p: argparse.ArgumentParser) -> None:
                         "dask://local (default $MODARM_EXECUTOR, else --workers processes)")
     p.add_argument("--method", choices=("auto", "numeric", "closed-form"), default="auto",
                    help="closed form for planar positional chains without limits (auto)")
-
-
-def _executor(args):
-    """``--executor`` (or $MODARM_EXECUTOR) as a context manager giving an Executor, or a
-    null context giving None (then ``--workers`` local processes are used)."""
-    import contextlib
-
-    from modarm.scale.executor import cli_spec, get_executor
-
-    spec = cli_spec(getattr(args, "executor", None))
-    if spec is None:
-        return contextlib.nullcontext()
-    workers = args.workers
-    if workers is None:  # one per usable core for a cluster started here, as without one
-        import os
-
-        workers = len(os.sched_getaffinity(0)) if spec.strip() == "dask://local" else 1
-    return get_executor(spec, workers)
 
 
 def register(subparsers) -> None:
@@ -132,53 +113,10 @@ def register(subparsers) -> None:
 
 
 def read_points(path, space: str):
-    """Points of a CSV/whitespace file for a task space (:func:`modarm.task.tables.read_points`).
+    """:func:`modarm.api.read_points` (targets and the rows as read)."""
+    from modarm.api import read_points as read
 
-    One point per line; ``#`` starts a comment; a first line without numbers is a header.
-    Columns: ``x,y,z`` (position; ``x,y`` allowed for planar-position),
-    ``x,y,z,Xrot,Yrot,Zrot`` in degrees (pose, fixed-axis X then Y then Z, DESIGN.md),
-    ``x,y,heading_deg`` (planar-pose). Every problem is one TableFileError with its line.
-
-    Returns
-    -------
-    targets : ndarray, (P, 3), (P, 2) or (P, 4, 4)
-        As :func:`modarm.faults.workspace.check_points` takes them (headings in radians).
-    rows : ndarray, shape (P, c)
-        The numbers as read (for printing).
-    """
-    import numpy as np
-
-    from modarm.geometry.rotations import pose_matrix
-    from modarm.task.tables import read_points as read_table
-
-    arr, _ = read_table(path, space)
-    if space == "pose":
-        return pose_matrix(arr[:, :3], np.radians(arr[:, 3:])), arr
-    if space == "planar-pose":
-        return np.column_stack([arr[:, :2], np.radians(arr[:, 2])]), arr
-    if space == "planar-position":
-        return arr[:, :2], arr
-    return arr, arr
-
-
-def _describe_failure(joints, angles) -> str:
-    import numpy as np
-
-    parts = [f"joint {int(j) + 1} frozen at {np.degrees(a):.1f} deg" for j, a in zip(joints, angles)]
-    return " and ".join(parts)
-
-
-def _failing_list(fj, fa):
-    import numpy as np
-
-    out = []
-    for j, a in zip(fj.reshape(-1, fj.shape[-1]), fa.reshape(-1, fa.shape[-1])):
-        if j.size == 0 or j[0] < 0:
-            out.append(None)
-        else:
-            out.append({"joints": [int(x) + 1 for x in j],
-                        "angles_deg": [float(np.degrees(x)) for x in a]})
-    return out
+    return read(path, space)
 
 
 # ------------------------------------------------------------------------------------------
@@ -186,12 +124,10 @@ def _failing_list(fj, fa):
 
 
 def run_ftws(args) -> int:
+    from modarm import api
     from modarm._io import atomic_path, check_outputs
-    from modarm.cli_inputs import load_robot
     from modarm.errors import RequestError
-    from modarm.export.results import chain_to_dict, write_json_atomic
-    from modarm.faults.robots import robot_space_default
-    from modarm.faults.workspace import critical_values, ftws_grid
+    from modarm.scale.executor import cli_spec
 
     _check_common(args)
     if args.png:
@@ -202,76 +138,38 @@ def run_ftws(args) -> int:
                   [("-o", args.output, "json"), ("--png", args.png, "picture")])
     if args.output and args.png and _same_target(args.output, args.png):
         raise RequestError(f"-o and --png: expected two different files, got {args.png} twice")
-    chain = load_robot(args.robot)
+    robot = api.load_robot(args.robot)
     if args.output:
         args.result_file = (args.output, "modarm.ftws/1")  # what a bug below still writes
-    space = args.space or robot_space_default(chain)
-    if space not in SPACE_CHOICES:
-        raise RequestError(f"unknown space {space!r}; expected one of {', '.join(SPACE_CHOICES)}")
-    plane = args.plane or ("xy" if space.startswith("planar") else "xz")
     bounds = None
     if args.bounds is not None:
         u0, u1, v0, v1 = args.bounds
-        if not (u1 > u0 and v1 > v0):
-            raise RequestError(f"--bounds: expected U0 < U1 and V0 < V1, got {args.bounds}")
         bounds = ((u0, u1), (v0, v1))
-    grid = args.grid or (25 if space in ("pose", "planar-pose") else 101)
-    t0 = time.perf_counter()
-    kw = {"n_starts": args.starts, "workers": args.workers}
-    if args.angles is not None:
-        kw["n_angles"] = args.angles
-    with _executor(args) as ex:
-        g = ftws_grid(chain, args.order, plane=plane, grid=grid, bounds=bounds,
-                      offset=args.offset, space=space, joint_limits=args.joint_limits,
-                      method=args.method, n_orientations=args.orientations, rng=args.seed,
-                      executor=ex, **kw)
-    wall = time.perf_counter() - t0
-    n_in = int(g.fault_tolerant.sum())
-    n_all = int(g.fault_tolerant.size)
-    print(f"{args.robot}: order-{args.order} FTWS ({space}, plane {plane}, {g.method}): "
-          f"{n_in} of {n_all} samples fault tolerant, {wall:.1f} s "
-          f"({n_all / max(wall, 1e-9):.0f} points/s)")
-    if g.annulus is not None:
-        print(f"  annulus R_min = {g.annulus[0]:.6g}, R_max = {g.annulus[1]:.6g}")
-    elif g.settings.get("radii"):
-        print(f"  radii {g.settings['radii']}")
-    if g.axisymmetric and plane == "xz":
-        print("  symmetric about the first joint axis: the x >= 0 half-section determines it")
-    crit = None
-    if args.png and not args.no_critical:
-        crit = critical_values(chain, space, plane=plane, rng=args.seed)
+    result = api.ftws(robot, order=args.order, plane=args.plane, grid=args.grid, bounds=bounds,
+                      offset=args.offset, space=args.space, joint_limits=args.joint_limits,
+                      n_angles=args.angles, n_starts=args.starts,
+                      n_orientations=args.orientations, seed=args.seed, method=args.method,
+                      workers=args.workers, executor=cli_spec(args.executor),
+                      critical=bool(args.png) and not args.no_critical)
+    lines = result.lines()
+    print(f"{args.robot}: {lines[0]}")
+    for line in lines[1:]:
+        print(line)
     if args.output:
-        payload = {
-            "schema": "modarm.ftws/1",
-            "robot": {"spec": args.robot, **chain_to_dict(chain)},
-            "order": int(args.order),
-            "space": space,
-            "seed": args.seed,
-            "sampling": {**g.settings, "grid": grid, "plane": plane},
-            "method": g.method,
-            "axisymmetric": g.axisymmetric,
-            "wall_s": wall,
-            "points": g.points.reshape(-1, 3),
-            "fault_tolerant": g.fault_tolerant.reshape(-1),
-            "margin": g.margin.reshape(-1),
-            "failing": _failing_list(g.failing_joints, g.failing_angles),
-            "boundary": g.boundary,
-            "summary": {"inside": n_in, "total": n_all},
-        }
-        if g.annulus is not None:
-            payload["annulus"] = list(g.annulus)
-        write_json_atomic(args.output, payload)
+        result.write(args.output)
         args.result_file = None  # written: a later failure must not replace it
         print(f"  wrote {args.output}")
     if args.png:
         from modarm.render.ftws import render_ftws
 
+        g, chain = result.grid, result.chain
         overlay = None
-        if args.robot.startswith("template:") and plane == "xz" and space in ("position", "pose"):
+        if (args.robot.startswith("template:") and g.plane == "xz"
+                and result.space in ("position", "pose")):
             overlay = ("table3", float(chain.a[0]))  # the template's scale: a_1 = scale
         with atomic_path(args.png) as tmp:  # the picture appears whole or not at all
-            render_ftws(g, tmp, critical=crit, overlay=overlay,
-                        title=f"{args.robot}  order {args.order}  ({space})")
+            render_ftws(g, tmp, critical=result.critical, overlay=overlay,
+                        title=f"{args.robot}  order {args.order}  ({result.space})")
         print(f"  wrote {args.png}")
     return 0
 
@@ -287,55 +185,18 @@ def _same_target(a, b) -> bool:
 
 
 def run_ft_check(args) -> int:
-    import numpy as np
-
-    from modarm.cli_inputs import load_robot
-    from modarm.faults import planar as P
-    from modarm.faults.robots import robot_space_default
-    from modarm.faults.rod import check_order
-    from modarm.faults.workspace import check_points, planar_failing, planar_lengths
+    from modarm import api
+    from modarm.scale.executor import cli_spec
 
     _check_common(args)
-    chain = load_robot(args.robot)
-    space = args.space or robot_space_default(chain)
-    if space not in SPACE_CHOICES:
-        from modarm.errors import RequestError
-        raise RequestError(f"unknown space {space!r}; expected one of {', '.join(SPACE_CHOICES)}")
-    k = check_order(chain, args.order)
-    targets, rows = read_points(args.points, space)
-    lengths = planar_lengths(chain)
-    closed = (lengths is not None and space == "planar-position" and not args.joint_limits
-              and args.method != "numeric")
-    if args.method == "closed-form" and not closed:
-        from modarm.errors import RequestError
-        raise RequestError("the closed form applies only to planar positional chains "
-                           "without joint limits")
-    if closed:
-        radii = P.ftws_radii(lengths, k)
-        r = np.linalg.norm(targets[:, :2], axis=1)
-        ft = P.contains(radii, r)
-        fj, fa = planar_failing(lengths, k, targets[:, :2], ft)
-        miss = -P.radial_margin(radii, r)
-    else:
-        kw = {"n_starts": args.starts, "workers": args.workers}
-        if args.angles is not None:
-            kw["n_angles"] = args.angles
-        with _executor(args) as ex:
-            res = check_points(chain, targets, k, space=space, joint_limits=args.joint_limits,
-                               rng=args.seed, executor=ex, **kw)
-        ft, fj, fa, miss = res.fault_tolerant, res.failing_joints, res.failing_angles, res.miss
-    for i, row in enumerate(rows):
-        where = ", ".join(f"{v:g}" for v in row)
-        if ft[i]:
-            print(f"point {i + 1} ({where}): fault tolerant")
-        else:
-            why = _describe_failure(fj[i], fa[i]) if fj[i].size and fj[i][0] >= 0 \
-                else "outside the FTWS"
-            print(f"point {i + 1} ({where}): NOT fault tolerant: {why} (misses by {miss[i]:.3g})")
-    bad = int((~ft).sum())
-    print(f"{len(rows) - bad} of {len(rows)} points fault tolerant (order {k}, {space}"
-          f"{', closed form' if closed else ''})")
-    return 0 if bad == 0 else 1
+    result = api.ft_check(api.load_robot(args.robot), args.points, order=args.order,
+                          space=args.space, joint_limits=args.joint_limits,
+                          n_angles=args.angles, n_starts=args.starts, seed=args.seed,
+                          method=args.method, workers=args.workers,
+                          executor=cli_spec(args.executor))
+    for line in result.lines():
+        print(line)
+    return result.status
 
 
 # ------------------------------------------------------------------------------------------

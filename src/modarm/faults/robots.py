@@ -16,16 +16,22 @@ anything else
     read by :func:`modarm.export.results.load_robot_file`.
 
 Templates and planar chains have no joint limits (the paper's fault tolerance theory).
+:func:`load_robot` gives the D-H chain only; :func:`modarm.load_robot` gives the whole
+robot (a design's assembly, postures and task too) and uses this module for built-ins.
 """
 
 from __future__ import annotations
 
+import math
+import os
 from pathlib import Path
 from urllib.parse import parse_qsl
 
 import numpy as np
 
+from modarm import limits as L
 from modarm.errors import RobotFileError
+from modarm.export.results import load_robot_file
 from modarm.kinematics.dh import DHChain
 
 #: default offsets of the Table 3/4 templates (any values give the same FTWS)
@@ -127,39 +133,120 @@ def _parse_planar(spec: str) -> DHChain:
     return planar_chain(lengths)
 
 
-def load_robot(spec: str) -> DHChain:
-    """The robot a command-line spec names (see the module docstring for the forms).
+def _show(value: object, limit: int = 40) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def check_builtin(spec: str) -> None:
+    """Bounds of ``planar:...`` and ``template:...`` (:mod:`modarm.limits`) beyond what
+    their parsers check: at most ``MAX_DOF`` links, lengths within ``MAX_MAGNITUDE``,
+    Table 3's offsets ``a``, ``b`` >= 0 and a scale > 0."""
+    if spec.startswith("planar:"):
+        cells = [c for c in spec[len("planar:"):].split(",") if c.strip()]
+        if len(cells) > L.MAX_DOF:
+            raise RobotFileError(f"robot {_show(spec)}: expected at most {L.MAX_DOF} link "
+                                 f"lengths, got {len(cells)}")
+        for c in cells:
+            try:
+                x = float(c)
+            except ValueError:
+                return  # the parser names it
+            if math.isfinite(x) and abs(x) > L.MAX_MAGNITUDE:
+                raise RobotFileError(f"robot {_show(spec)}: expected link lengths within "
+                                     f"{L.MAX_MAGNITUDE:g}, got {c.strip()}")
+        return
+    if spec.startswith("template:"):
+        _, _, query = spec.partition("?")
+        for key, value in parse_qsl(query, keep_blank_values=True):
+            try:
+                x = float(value)
+            except ValueError:
+                return  # the parser names it
+            if key in ("a", "b") and not 0.0 <= x <= L.MAX_MAGNITUDE:
+                raise RobotFileError(f"robot {_show(spec)}: expected the offset {key} of "
+                                     f"paper Table 3 from 0 to {L.MAX_MAGNITUDE:g}, got "
+                                     f"{value}")
+            if key == "scale" and not 0.0 < x <= L.MAX_MAGNITUDE:
+                raise RobotFileError(f"robot {_show(spec)}: expected a scale > 0 and <= "
+                                     f"{L.MAX_MAGNITUDE:g}, got {value}")
+
+
+def is_builtin(spec) -> bool:
+    """``planar:...`` or ``template:...`` (not a file)."""
+    return str(spec).strip().startswith(("planar:", "template:"))
+
+
+def builtin_robot(spec: str) -> DHChain:
+    """The chain of a built-in spec (``planar:...``, ``template:...``), bounds checked."""
+    spec = str(spec).strip()
+    check_builtin(spec)
+    if spec.startswith("planar:"):
+        chain = _parse_planar(spec)
+    elif spec.startswith("template:"):
+        chain = _parse_template(spec)
+    else:
+        raise RobotFileError(f"robot {_show(spec)}: expected planar:L1,L2,..., template:5dof "
+                             "or template:8dof")
+    check_chain(chain, spec)
+    return chain
+
+
+def robot_file(spec) -> Path:
+    """The file a robot spec that is not a built-in names (RobotFileError if there is none)."""
+    text = str(os.fspath(spec)).strip()
+    path = Path(text)
+    try:
+        is_file, is_dir = path.is_file(), path.is_dir()
+    except (OSError, ValueError):  # a name too long for the system, a NUL byte
+        is_file = is_dir = False
+    if not is_file:
+        name = text if len(text) <= 80 else text[:77] + "..."
+        raise RobotFileError(f"{name}: expected a robot file or a built-in robot "
+                             f"(planar:L1,L2,..., template:5dof, template:8dof), got "
+                             f"{'a directory' if is_dir else 'no such file'}")
+    return path
+
+
+def load_robot(spec) -> DHChain:
+    """The D-H chain a robot spec names (see the module docstring for the forms).
 
     Parameters
     ----------
-    spec : str
+    spec : str or path
         ``planar:1,1,1,1``, ``template:5dof?a=0.3&b=0.2``, ``template:8dof`` or a path to a
         ``modarm.robot/1`` / ``modarm.design/1`` file.
 
     Returns
     -------
     DHChain
+        Checked by :func:`check_chain` (a free joint, some length).
 
     Raises
     ------
     RobotFileError
         Unknown built-in, bad parameters, missing or malformed file (one line).
     """
-    spec = str(spec).strip()
-    if spec.startswith("planar:"):
-        return _parse_planar(spec)
-    if spec.startswith("template:"):
-        return _parse_template(spec)
-    path = Path(spec)
-    if not path.is_file():
-        raise RobotFileError(f"{spec}: expected a robot file or a built-in robot "
-                             f"(planar:L1,L2,..., template:5dof, template:8dof), "
-                             f"got no such file")
-    try:
-        from modarm.export.results import load_robot_file
-    except ImportError as exc:  # pragma: no cover - until export/results.py lands
-        raise RobotFileError(f"{spec}: robot files need modarm.export.results ({exc})") from None
-    return load_robot_file(path)
+    if is_builtin(spec):
+        return builtin_robot(spec)
+    path = robot_file(spec)
+    chain = load_robot_file(path)
+    check_chain(chain, str(spec).strip())
+    return chain
+
+
+def check_chain(chain: DHChain, source: str) -> None:
+    """A chain the analyses can use: a free joint, and some length > 0 (a reach)."""
+    if chain.dof < 1:
+        raise RobotFileError(f"{source}: expected a robot with a free joint, got every joint "
+                             "locked")
+    reach = (np.abs(chain.a).sum() + np.abs(chain.d).sum()
+             + np.linalg.norm(np.asarray(chain.n_T_tool)[:3, 3])
+             + sum(max(abs(lo), abs(hi)) for lo, hi, p in
+                   zip(chain.q_min, chain.q_max, chain.prismatic) if p and np.isfinite(lo + hi)))
+    if not reach > 0.0:
+        raise RobotFileError(f"{source}: expected a robot that reaches beyond its base (some "
+                             "link length, offset or tool length > 0), got every length 0")
 
 
 def is_planar(chain: DHChain, tol: float = 1e-12) -> bool:

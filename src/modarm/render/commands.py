@@ -34,61 +34,34 @@ def run(args: argparse.Namespace) -> int:
 
     from modarm import limits as L
     from modarm._io import atomic_path, check_outputs
-    from modarm.cli_inputs import (
-        Bound,
-        check_bounds,
-        check_picture_suffix,
-        check_robot_document,
-        check_task_reference,
-        read_document,
-    )
+    from modarm.cli_inputs import Bound, check_bounds, check_picture_suffix
     from modarm.errors import RequestError
-    from modarm.render.robot import (
-        check_result,
-        parse_failure,
-        render_design,
-        resolve_task,
-    )
+    from modarm.render.robot import check_result, parse_failure, render_design
+    from modarm.robot import check_task_reference, read_robot_file
 
     if args.point is not None and args.point < 1:
         raise RequestError(f"--point: expected a task point number >= 1, got {args.point}")
     check_bounds(args, {"point": Bound(1, L.MAX_POINTS), "dpi": Bound(L.MIN_DPI, L.MAX_DPI)})
     check_picture_suffix(args.output, "-o")
-    doc = read_document(args.result)
-    check_robot_document(doc, str(args.result))
+    robot = read_robot_file(args.result)
     if args.task is None:  # the task the design names will be looked up
-        check_task_reference(doc, str(args.result))
-    check_result(doc, str(args.result))
+        check_task_reference(robot.document, str(args.result))
+    check_result(robot)
     check_outputs([("RESULT", args.result), ("--task", args.task),
-                   ("the result's task", _task_file(doc, args.result, args.task))],
+                   ("the result's task", None if args.task else robot.task_file),
+                   ("the design's module database", robot.modules_file)],
                   [("-o", args.output, "picture")])
-    task = resolve_task(doc, args.result, args.task)
+    task = robot.load_task(args.task)
     if task is None:
         print("modarm render: note: task file not found (give --task); obstacles and task "
               "points are not drawn", file=sys.stderr)
     elif args.point is not None and args.point > len(task.points):
         raise RequestError(f"--point: expected 1..{len(task.points)}, got {args.point}")
-    failure = parse_failure(args.failure) if args.failure else None
+    failure = parse_failure(args.failure, robot.chain) if args.failure else None
     if failure is not None and task is None:
         raise RequestError("--failure needs the task file (give --task)")
     with atomic_path(args.output) as tmp:  # the picture appears whole or not at all
-        render_design(args.result, tmp, point=args.point, task=task, dpi=args.dpi,
+        render_design(robot, tmp, point=args.point, task=task, dpi=args.dpi,
                       failure=failure)
     print(f"wrote {args.output}")
     return 0
-
-
-def _task_file(doc, result_path, task):
-    """The task file the picture will read (given, or the result's ``inputs.task``)."""
-    from pathlib import Path
-
-    if task is not None:
-        return task
-    inputs = doc.get("inputs")
-    raw = inputs.get("task") if isinstance(inputs, dict) else None
-    if not isinstance(raw, str) or "\x00" in raw:
-        return None
-    for cand in (Path(raw), Path(result_path).parent / raw):
-        if cand.is_file():
-            return cand
-    return None

@@ -5,13 +5,15 @@ Geometry is computed with NumPy (:func:`arm_geometry`); matplotlib is imported i
 drawing functions only, and always through the object-oriented API with the Agg canvas
 (``matplotlib.figure.Figure`` + ``FigureCanvasAgg``): no pyplot, no window, no global state.
 
-What is drawn for a posture:
+What is drawn for a posture, all of it from the library (:class:`modarm.robot.Robot`: the
+design's anchors on the D-H frames, moved by :func:`modarm.kinematics.fk_frames`):
 
-- the module skeleton (:func:`modarm.assembly.skeleton_anchors` moved by
-  :func:`modarm.kinematics.fk_frames`) as thick segments; a robot file without an assembly
-  draws the D-H frame origins instead (and says so);
-- the joints as dots on the hardware (where the module model turns by ``q_i``), each with a
-  short stroke along its axis;
+- the module skeleton (:meth:`~modarm.robot.Robot.skeleton_anchors`: the paper catalog's
+  module model, or a module database's connector and joint origins) as thick segments; a
+  robot file without an assembly, or whose task is not found, draws the D-H frame origins
+  instead (and says so);
+- the joints as dots on the hardware (:meth:`~modarm.robot.Robot.joint_anchors`), each with
+  a short stroke along its axis;
 - the tool frame (x red, y green, z blue; z is the approach direction);
 - every task point with its approach axis (an arrow along the point's z axis ending at the
   point), the drawn point highlighted; obstacle boxes as translucent faces in their true
@@ -36,113 +38,40 @@ TARGET_COLOR = "#d62728"
 
 
 # --------------------------------------------------------------------------------------
-# reading a result
+# the robot drawn
 # --------------------------------------------------------------------------------------
-def load_result(path) -> dict:
-    """Read a ``modarm.design/1`` (or ``modarm.robot/1``) file as a dict (RobotFileError)."""
-    from modarm.export.results import read_document
+def as_robot(result, source: str = "<result>"):
+    """A :class:`~modarm.robot.Robot` from a Robot, a result file or a result dict (checked
+    value by value, RobotFileError naming ``source``)."""
+    from modarm.robot import Robot, check_robot_document, load_robot
 
-    doc = read_document(path)
-    if not isinstance(doc, dict):
-        raise RobotFileError(f"{path}: expected a JSON object, got {type(doc).__name__}")
-    schema = doc.get("schema", "modarm.robot/1")
-    if not isinstance(schema, str) or schema.split("/")[0] not in ("modarm.design",
-                                                                     "modarm.robot"):
-        raise RobotFileError(
-            f"{path}: schema: expected 'modarm.design/1' or 'modarm.robot/1', got {schema!r}")
-    return doc
+    if isinstance(result, Robot):
+        return result
+    if isinstance(result, dict):
+        from modarm.export.results import chain_from_dict
 
-
-def check_result(doc: dict, source: str = "<result>") -> None:
-    """Raise RobotFileError (one line, naming ``source``) unless ``doc`` can be drawn: a
-    valid chain and at least one posture with the chain's number of angles."""
-    chain = result_chain(doc, source)
-    try:
-        entries = posture_entries(doc)
-        if not entries:
-            raise RobotFileError("the result has no postures to draw (expected 'postures')")
-        for e in entries:
-            posture_q(doc, chain, e["point"])
-        result_assembly(doc, source)
-    except RobotFileError as exc:
-        msg = str(exc)
-        raise RobotFileError(msg if msg.startswith(source) else f"{source}: {msg}") from None
+        check_robot_document(result, source)
+        kind = "design" if str(result.get("schema", "")).startswith("modarm.design") else "robot"
+        return Robot(chain_from_dict(result, source), source, kind, result)
+    return load_robot(result)
 
 
-def resolve_task(doc: dict, result_path=None, task=None):
-    """The Task of a result: ``task`` (a Task or a path) if given, else the file named by
-    the result's ``inputs.task`` (as written, or relative to the result's folder).
+def check_result(robot) -> None:
+    """Raise RobotFileError (one line, naming the file) unless the robot can be drawn: at
+    least one posture with the chain's number of values, and a readable assembly."""
+    if not robot.posture_entries():
+        raise RobotFileError(f"{robot.source}: the result has no postures to draw (expected "
+                             "'postures')")
+    for p in robot.points:
+        robot.posture(p)
+    robot.assembly  # noqa: B018 - parses it (one line if it is malformed)
 
-    Returns None when no task is given or found. A task file that exists but is malformed
-    raises TaskFileError.
+
+def parse_failure(text: str, chain=None) -> tuple[list[int], list[float]]:
+    """``"J:ANGLE[,J:ANGLE...]"`` (joints 1-based, degrees) -> (0-based joints, radians).
+
+    With the ``chain``, the value of a prismatic joint is a length (kept as it is).
     """
-    from modarm.task import load_task
-
-    if task is not None and not isinstance(task, (str, Path)):
-        return task
-    if task is not None:
-        return load_task(task)
-    inputs = doc.get("inputs")
-    raw = inputs.get("task") if isinstance(inputs, dict) else None
-    if not isinstance(raw, str):
-        return None
-    cands = [Path(raw)]
-    if result_path is not None:
-        cands.append(Path(result_path).parent / raw)
-    for cand in cands:
-        if cand.is_file():
-            return load_task(cand)
-    return None
-
-
-def result_chain(doc: dict, source: str = "<result>"):
-    """The DHChain of a result dict (its ``dh``, ``base``, ``tool`` keys)."""
-    from modarm.export.results import chain_from_dict
-
-    return chain_from_dict(doc, source)
-
-
-def result_assembly(doc: dict, source: str = "<result>"):
-    """The Assembly of a design result, or None for a robot file without one."""
-    from modarm.export.results import assembly_from_list
-
-    if "assembly" not in doc:
-        return None
-    return assembly_from_list(doc["assembly"], source)
-
-
-def posture_entries(doc: dict) -> list[dict]:
-    """The result's ``postures`` (dicts with ``point``, ``theta_deg``...), in point order."""
-    post = doc.get("postures") or []
-    if not isinstance(post, list):
-        raise RobotFileError("postures: expected a list")
-    out = []
-    for i, p in enumerate(post):
-        if not isinstance(p, dict) or "theta_deg" not in p:
-            raise RobotFileError(f"postures[{i}]: expected an object with 'theta_deg'")
-        out.append({**p, "point": int(p.get("point", i + 1))})
-    return sorted(out, key=lambda p: p["point"])
-
-
-def posture_q(doc: dict, chain, point: int) -> tuple[np.ndarray, dict]:
-    """Joint angles (radians, free joints, shape (dof,)) of the posture for task point
-    ``point`` (1-based, as the paper numbers them) and its posture entry."""
-    entries = posture_entries(doc)
-    for p in entries:
-        if p["point"] == point:
-            q = np.radians(np.asarray(p["theta_deg"], dtype=float))
-            if q.shape == (chain.n,) and chain.dof != chain.n:
-                q = q[chain.free]
-            if q.shape != (chain.dof,):
-                raise RobotFileError(f"postures (point {point}): expected {chain.dof} angles "
-                                     f"in theta_deg, got {q.size}")
-            return q, p
-    have = [p["point"] for p in entries]
-    raise RobotFileError(f"no posture for task point {point} (the result has points {have})")
-
-
-def parse_failure(text: str) -> tuple[list[int], list[float]]:
-    """``"J:ANGLE[,J:ANGLE...]"`` (joints 1-based, degrees) -> (0-based joints, radians)."""
     from modarm.errors import RequestError
 
     joints, angles = [], []
@@ -152,7 +81,9 @@ def parse_failure(text: str) -> tuple[list[int], list[float]]:
             if not sep:
                 raise ValueError
             joints.append(int(j) - 1)
-            angles.append(math.radians(float(a)))
+            prismatic = (chain is not None and 0 <= joints[-1] < chain.n
+                         and bool(chain.prismatic[joints[-1]]))
+            angles.append(float(a) if prismatic else math.radians(float(a)))
         except ValueError:
             raise RequestError(f"--failure: expected J:ANGLE (joint number, degrees), got "
                                f"{part!r}") from None
@@ -161,49 +92,34 @@ def parse_failure(text: str) -> tuple[list[int], list[float]]:
     return joints, angles
 
 
-def failure_result(doc: dict, task, joints, angles, source: str = "<result>") -> dict:
-    """A copy of a design result whose postures are the ROD postures for one failure.
+def failure_result(result, task, joints, values, source: str = "<result>") -> dict:
+    """A copy of a design's document whose postures are the ROD postures for one failure.
 
-    The ``joints`` (0-based) are frozen at ``angles`` (radians); at every task point the best
-    reduced-order posture is searched from the design's own posture (reach and obstacles,
-    :func:`modarm.design.ft_penalty.failure_postures`). Each posture entry's ``penalty`` is that
-    posture's reach + obstacle score (0: the failure is survived there); ``"failure"`` records
-    the failure for the title.
+    The ``joints`` (0-based) are frozen at ``values`` (radians; lengths for prismatic
+    joints); the postures come from :meth:`modarm.robot.Robot.failure_postures`. Each
+    posture's ``penalty`` is its reach + obstacle score (0: the failure is survived there);
+    ``"failure"`` records the failure for the title.
     """
-    from modarm.assembly import skeleton_anchors
-    from modarm.design.ft_penalty import failure_postures
-    from modarm.design.penalty import make_problem
     from modarm.errors import RequestError
 
     if task is None:
         raise RequestError("--failure needs the task file (give --task)")
-    chain = result_chain(doc, source)
-    if chain.locked.any():
-        raise RequestError(f"{source}: --failure needs a design without locked joints")
-    for j in joints:
-        if not 0 <= j < chain.n:
-            raise RequestError(f"--failure: joint {j + 1} out of range 1..{chain.n}")
-    for j, a in zip(joints, angles):
-        lo, hi = chain.q_min[j], chain.q_max[j]
-        if not lo - 1e-9 <= a <= hi + 1e-9:
-            raise RequestError(f"--failure: joint {j + 1} cannot freeze at "
-                               f"{math.degrees(a):.4g} deg, outside its range "
-                               f"[{math.degrees(lo):.4g}, {math.degrees(hi):.4g}]")
-    assembly = result_assembly(doc, source)
-    if assembly is not None:
-        idx, local = skeleton_anchors(assembly, task.catalog, chain.world_T_base, chain=chain)
-    else:
-        idx, local = np.arange(chain.n + 1), np.zeros((chain.n + 1, 3))
-    q0 = np.full((len(task.points), chain.n), np.nan)
-    for e in posture_entries(doc):
-        if 1 <= e["point"] <= len(task.points):
-            q0[e["point"] - 1] = posture_q(doc, chain, e["point"])[0]
-    q, score = failure_postures(chain, (idx, local), make_problem(task), q0, joints, angles)
-    out = dict(doc)
-    out["postures"] = [{"point": p + 1, "theta_deg": np.degrees(q[p]).tolist(),
-                        "penalty": float(score[p])} for p in range(len(task.points))]
+    robot = as_robot(result, source)
+    q, score = robot.failure_postures(task, joints, values)
+    chain = robot.chain
+    out = dict(robot.document or {})
+    posts = []
+    for p in range(len(task.points)):
+        entry = {"point": p + 1, "penalty": float(score[p])}
+        if robot.uses_module_db:
+            entry["joint_values"] = np.where(chain.prismatic, q[p], np.degrees(q[p])).tolist()
+        else:
+            entry["theta_deg"] = np.degrees(q[p]).tolist()
+        posts.append(entry)
+    out["postures"] = posts
     out["failure"] = {"joints": [j + 1 for j in joints],
-                      "angles_deg": [math.degrees(a) for a in angles],
+                      "angles_deg": [float(v) if chain.prismatic[j] else math.degrees(v)
+                                     for j, v in zip(joints, values)],
                       "survived": [bool(s == 0.0) for s in score]}
     return out
 
@@ -211,38 +127,20 @@ def failure_result(doc: dict, task, joints, angles, source: str = "<result>") ->
 # --------------------------------------------------------------------------------------
 # geometry (NumPy only)
 # --------------------------------------------------------------------------------------
-def _walk_joints(assembly, catalog, world_T_base, q_full):
-    """World position and axis of each joint where the module model turns by q_i."""
-    from modarm.assembly import module_ops
-    from modarm.assembly.to_dh import S4
-    from modarm.geometry.rotations import hom_rot_z, trans_z
-
-    T = np.asarray(world_T_base, dtype=float)
-    pos, axis = [], []
-    for op in module_ops(assembly, catalog):
-        if op[0] == "T":
-            T = T @ trans_z(op[1])
-        elif op[0] == "R":
-            T = T @ hom_rot_z(op[1])
-        elif op[0] == "S":
-            T = T @ S4
-        else:
-            pos.append(T[:3, 3].copy())
-            axis.append(T[:3, 2].copy())
-            T = T @ hom_rot_z(q_full[op[1]])
-    return np.array(pos), np.array(axis)
-
-
-def arm_geometry(chain, q, assembly=None, catalog=None) -> dict:
+def arm_geometry(chain, q, skeleton=None, joints=None) -> dict:
     """Everything drawn for one posture.
 
     Parameters
     ----------
     chain : DHChain
     q : array_like, shape (dof,)
-        Module joint angles of the free joints, radians.
-    assembly, catalog : optional
-        The design's modules; without them the polyline is the D-H frame origins.
+        Joint values of the free joints (radians, lengths).
+    skeleton : (frame_index (P,), local_points (P, 3)), optional
+        The module skeleton on the D-H frames (:meth:`modarm.robot.Robot.skeleton_anchors`);
+        without it the polyline is the D-H frame origins.
+    joints : (frame_index (n,), local_points (n, 3)), optional
+        Where each joint sits on the hardware (:meth:`modarm.robot.Robot.joint_anchors`);
+        default: the D-H origins.
 
     Returns
     -------
@@ -251,23 +149,23 @@ def arm_geometry(chain, q, assembly=None, catalog=None) -> dict:
         ``"axes"`` (n, 3) unit joint axes; ``"tool"`` (4, 4) world_T_tool; ``"frames"``
         (n+1, 4, 4) D-H frames; ``"kind"``: ``"module skeleton"`` or ``"D-H origins"``.
     """
+    from modarm.assembly import skeleton_from_frames
     from modarm.kinematics import fk_frames
 
     q = np.asarray(q, dtype=float)
     F = fk_frames(chain, q)
     tool = F[-1] @ chain.n_T_tool
-    if assembly is not None and catalog is not None:
-        from modarm.assembly import skeleton_anchors, skeleton_from_frames
-
-        idx, local = skeleton_anchors(assembly, catalog, chain.world_T_base, chain=chain)
-        skel = skeleton_from_frames(F, idx, local)
-        joints, axes = _walk_joints(assembly, catalog, chain.world_T_base, chain.full_q(q))
+    if skeleton is not None:
+        skel = skeleton_from_frames(F, *skeleton)
         kind = "module skeleton"
     else:
         skel = np.concatenate([F[:, :3, 3], tool[None, :3, 3]])
-        joints, axes = F[:-1, :3, 3], F[:-1, :3, 2]
         kind = "D-H origins"
-    return {"skeleton": skel, "joints": joints, "axes": axes, "tool": tool, "frames": F,
+    if joints is not None:
+        pos = skeleton_from_frames(F, *joints)
+    else:
+        pos = F[:-1, :3, 3]
+    return {"skeleton": skel, "joints": pos, "axes": F[:-1, :3, 2], "tool": tool, "frames": F,
             "kind": kind}
 
 
@@ -405,11 +303,20 @@ def _legend_handles(kind: str):
             Patch(facecolor=BOX_COLOR, alpha=0.3, edgecolor="0.35", label="obstacles")]
 
 
-def _scene_points(doc, chain, assembly, catalog, task) -> tuple[list, np.ndarray]:
+def _anchors(robot, task):
+    """(skeleton, joints) anchors of a robot for a task (None, None without an assembly or
+    its task)."""
+    skeleton = robot.skeleton_anchors(task)
+    joints = robot.joint_anchors(task) if skeleton is not None else None
+    return skeleton, joints
+
+
+def _scene_points(robot, anchors, task) -> tuple[list, np.ndarray]:
+    chain = robot.chain
     geoms = []
-    for p in posture_entries(doc):
-        q, entry = posture_q(doc, chain, p["point"])
-        geoms.append((p["point"], entry, arm_geometry(chain, q, assembly, catalog)))
+    for p in robot.posture_entries():
+        q = robot.posture(p["point"])
+        geoms.append((p["point"], p, arm_geometry(chain, q, *anchors)))
     pts = [chain.world_T_base[:3, 3][None]]
     pts += [g["skeleton"] for _, _, g in geoms]
     if task is not None:
@@ -417,7 +324,7 @@ def _scene_points(doc, chain, assembly, catalog, task) -> tuple[list, np.ndarray
     return geoms, np.concatenate(pts)
 
 
-def _posture_note(chain, entry, geom, task, point) -> str:
+def _posture_note(entry, geom, task, point) -> str:
     bits = []
     if task is not None and 1 <= point <= len(task.points):
         from modarm.geometry.rotations import rotation_error
@@ -432,8 +339,10 @@ def _posture_note(chain, entry, geom, task, point) -> str:
     return ", ".join(bits)
 
 
-def _title(doc, assembly) -> str:
-    head = f"assembly {assembly}" if assembly is not None else "robot (D-H file)"
+def _title(robot) -> str:
+    doc = robot.document or {}
+    text = robot.assembly_text
+    head = f"assembly {text}" if text is not None else "robot (D-H file)"
     bits = []
     if "success" in doc:
         bits.append("solution" if doc["success"] else "not a solution")
@@ -454,14 +363,14 @@ def _title(doc, assembly) -> str:
     return out
 
 
-def draw_design(result: dict, task=None, point: int = 1, ax=None, *, elev: float = 18.0,
-                azim: float = -25.0, bounds=None, legend: bool = True):
+def draw_design(result, task=None, point: int = 1, ax=None, *, elev: float = 18.0,
+                azim: float = -25.0, bounds=None, legend: bool = True, anchors=None):
     """Draw the design in its posture for task point ``point`` on a 3-D axes.
 
     Parameters
     ----------
-    result : dict
-        A ``modarm.design/1`` document (or ``modarm.robot/1`` with ``postures``).
+    result : Robot, path or dict
+        A ``modarm.design/1`` result (or ``modarm.robot/1`` with ``postures``).
     task : Task or None
         Its task (obstacles, task points, catalog); None draws the arm only.
     point : int
@@ -474,26 +383,30 @@ def draw_design(result: dict, task=None, point: int = 1, ax=None, *, elev: float
         Fig. 4 obstacles, where the arm works (the paper's Fig. 5).
     bounds : (lo (3,), hi (3,)), optional
         View box; default: every posture's skeleton, the task points and the base, padded.
+    anchors : (skeleton, joints), optional
+        The robot's anchors for this task (computed if not given).
 
     Returns
     -------
     ax : the 3-D axes drawn on.
     """
-    chain = result_chain(result)
-    assembly = result_assembly(result)
-    catalog = task.catalog if task is not None else None
-    geoms, scene = _scene_points(result, chain, assembly, catalog, task)
+    robot = as_robot(result)
+    chain = robot.chain
+    anchors = _anchors(robot, task) if anchors is None else anchors
+    geoms, scene = _scene_points(robot, anchors, task)
     if ax is None:
         ax = _new_figure((8, 7)).add_subplot(projection="3d")
     lo, hi = view_bounds(scene) if bounds is None else bounds
-    q, entry = posture_q(result, chain, point)
-    geom = arm_geometry(chain, q, assembly, catalog)
+    entry = next(e for p, e, _ in geoms if p == point) if point in robot.points else None
+    if entry is None:
+        robot.posture(point)  # raises: no posture for that point
+    geom = arm_geometry(chain, robot.posture(point), *anchors)
     if task is not None:
         draw_environment(ax, task, lo, hi, highlight=point)
     draw_arm(ax, geom)
     _style_3d(ax, lo, hi, elev, azim)
     n_pts = len(task.points) if task is not None else len(geoms)
-    note = _posture_note(chain, entry, geom, task, point)
+    note = _posture_note(entry, geom, task, point)
     ax.set_title(f"task point {point} of {n_pts}" + (f"\n{note}" if note else ""),
                  fontsize=10)
     if task is None:
@@ -505,7 +418,7 @@ def draw_design(result: dict, task=None, point: int = 1, ax=None, *, elev: float
     return ax
 
 
-def figure_design(result: dict, task=None, point: int | None = None):
+def figure_design(result, task=None, point: int | None = None):
     """The whole picture as a matplotlib Figure (Agg canvas attached).
 
     With ``point`` given: one large 3-D view of that posture (the paper's Fig. 5) beside the
@@ -515,20 +428,19 @@ def figure_design(result: dict, task=None, point: int | None = None):
     """
     from modarm.render.history import draw_history
 
-    assembly = result_assembly(result)
-    entries = posture_entries(result)
-    if not entries:
-        raise RobotFileError("the result has no postures to draw (expected 'postures')")
-    chain = result_chain(result)
-    catalog = task.catalog if task is not None else None
-    _, scene = _scene_points(result, chain, assembly, catalog, task)
+    robot = as_robot(result)
+    check_result(robot)
+    anchors = _anchors(robot, task)
+    entries = robot.posture_entries()
+    _, scene = _scene_points(robot, anchors, task)
     bounds = view_bounds(scene)
+    history = (robot.document or {}).get("history")
     if point is not None:
         fig = _new_figure((14, 6.8))
         gs = fig.add_gridspec(1, 2, width_ratios=[1.35, 1])
         ax = fig.add_subplot(gs[0, 0], projection="3d")
-        draw_design(result, task, point, ax, bounds=bounds)
-        draw_history(fig.add_subplot(gs[0, 1]), result.get("history"))
+        draw_design(robot, task, point, ax, bounds=bounds, anchors=anchors)
+        draw_history(fig.add_subplot(gs[0, 1]), history)
     else:
         k = len(entries)
         cols = min(4, k)
@@ -537,49 +449,50 @@ def figure_design(result: dict, task=None, point: int | None = None):
         gs = fig.add_gridspec(rows + 1, cols, height_ratios=[3.3] * rows + [3.6])
         for i, e in enumerate(entries):
             ax = fig.add_subplot(gs[i // cols, i % cols], projection="3d")
-            draw_design(result, task, e["point"], ax, bounds=bounds, legend=False)
+            draw_design(robot, task, e["point"], ax, bounds=bounds, legend=False,
+                        anchors=anchors)
             ax.set_title(f"point {e['point']}", fontsize=9)
             ax.tick_params(labelsize=6)
             for lab in (ax.xaxis.label, ax.yaxis.label, ax.zaxis.label):
                 lab.set_fontsize(7)
         hax = fig.add_subplot(gs[rows, :])
-        draw_history(hax, result.get("history"))
-        kind = "module skeleton" if assembly is not None and task is not None else "D-H origins"
+        draw_history(hax, history)
+        kind = "module skeleton" if anchors[0] is not None else "D-H origins"
         fig.legend(handles=_legend_handles(kind), loc="outside lower center", ncols=6,
                    fontsize=8)
-    fig.suptitle(_title(result, assembly), fontsize=12)
+    fig.suptitle(_title(robot), fontsize=12)
     return fig
 
 
-def render_design(result_path, out_png, point: int | None = None, task=None,
+def render_design(result, out_png, point: int | None = None, task=None,
                   dpi: int = 110, failure=None) -> Path:
-    """Read a result file and write its picture as PNG.
+    """Draw a result and write its picture (PNG, or the suffix's format).
 
     Parameters
     ----------
-    result_path : path
+    result : path, Robot or dict
         ``modarm.design/1`` result (or ``modarm.robot/1`` with postures).
     out_png : path
-        Image to write (format from the suffix; PNG by default).
+        Image to write.
     point : int or None
         1-based task point; None draws all postures as small multiples.
     task : path or Task, optional
-        Default: the result's ``inputs.task``.
+        Default: the result's ``inputs.task`` (as written, or beside the result).
     dpi : int
-    failure : (joints, angles) or None
-        Draw the ROD postures for this failure (0-based joints, radians; see
+    failure : (joints, values) or None
+        Draw the ROD postures for this failure (0-based joints, radians or lengths; see
         :func:`failure_result`) instead of the design's own postures.
 
     Returns
     -------
     Path of the image written.
     """
-    doc = load_result(result_path)
-    check_result(doc, str(result_path))
-    t = resolve_task(doc, result_path, task)
+    robot = as_robot(result)
+    check_result(robot)
+    t = robot.load_task(task)
     if failure is not None:
-        doc = failure_result(doc, t, failure[0], failure[1], str(result_path))
-    fig = figure_design(doc, t, point)
+        robot = as_robot(failure_result(robot, t, failure[0], failure[1]), robot.source)
+    fig = figure_design(robot, t, point)
     out = Path(out_png)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=dpi)

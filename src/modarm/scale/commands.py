@@ -34,13 +34,14 @@ def run(args: argparse.Namespace) -> int:
     """Run the sweep; exit status 0 when every job is done, 1 when some failed."""
     import sys
 
+    from modarm import api
     from modarm.cli_inputs import BUDGET, WORKERS, check_bounds
     from modarm.scale.executor import cli_spec
-    from modarm.scale.sweep import parse_seeds, run_sweep
+    from modarm.scale.sweep import parse_seeds
 
     check_bounds(args, {"budget": BUDGET, "workers": WORKERS})
     seeds = parse_seeds(args.seeds)
-    res = run_sweep(args.tasks, seeds, args.output, budget=args.budget,
+    res = api.sweep(args.tasks, seeds, args.output, budget=args.budget,
                     executor=cli_spec(args.executor), workers=args.workers,
                     progress=None if args.quiet else sys.stderr)
-    return 0 if res.ok else 1
+    return res.status

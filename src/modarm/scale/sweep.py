@@ -160,50 +160,18 @@ def load_tasks(paths: Sequence[str | os.PathLike]) -> dict[str, tuple[str, str, 
 # the job
 
 def design_job(task, seed: int, budget: int | None) -> dict:
-    """Run one design search and return its ``modarm.design/1`` payload (no file written).
+    """Run one design search and return its ``modarm.design/1`` document (no file written).
 
-    Runs in a worker: one search with ``workers=1`` (the sweep's parallelism is across jobs).
+    Runs in a worker: one search with ``workers=1`` (the sweep's parallelism is across jobs);
+    the document is :meth:`DesignResult.to_dict`, the same as ``modarm design TASK --seed S
+    --budget N`` writes.
     """
     from modarm.design import search
 
     kwargs: dict[str, Any] = {"seed": int(seed), "workers": 1}
     if budget is not None:
         kwargs["budget"] = int(budget)
-    result = search.design(task, **kwargs)
-    return design_payload(task, result, seed=seed, budget=budget)
-
-
-def design_payload(task, result, *, seed: int, budget: int | None) -> dict:
-    """The ``modarm.design/1`` document (DESIGN.md) of a :class:`DesignResult`.
-
-    Built by the design command's own :func:`modarm.design.commands.result_payload`, so that
-    sweep files and ``modarm design`` files are the same; its ``inputs`` are those of
-    ``modarm design TASK --seed S --budget N --workers 1``.
-    """
-    inputs = {"task": str(getattr(task, "source", "")), "seed": int(seed),
-              "budget": int(budget) if budget is not None else int(result.budget),
-              "workers": 1}
-    try:
-        from modarm.design.commands import result_payload
-    except ImportError:  # the design command is not built: DESIGN.md's keys
-        result_payload = None
-    if result_payload is not None:
-        return result_payload(result, task, inputs)
-    import numpy as np
-
-    from modarm.export.results import assembly_to_list, chain_to_dict
-
-    bd = result.breakdown
-    q = np.asarray(bd.q)
-    postures = [{"point": k + 1, "theta_deg": np.degrees(q[k]).tolist(),
-                 "isotropy": float(bd.isotropy[k]), "penalty": float(bd.point_penalty[k])}
-                for k in range(q.shape[0])]
-    return {"schema": DESIGN_SCHEMA, "success": bool(result.success),
-            "penalty": float(result.penalty), "evaluations": int(result.evaluations),
-            "seed": int(seed), "wall_s": float(result.wall_s), "task": inputs["task"],
-            "inputs": inputs, "stop_reason": str(result.message),
-            "assembly": assembly_to_list(result.assembly), **chain_to_dict(result.chain),
-            "postures": postures}
+    return search.design(task, **kwargs).to_dict()
 
 
 def _run_job(job_fn: JobFn, task, seed: int, budget: int | None,
@@ -313,6 +281,33 @@ class SweepResult:
     def ok(self) -> bool:
         """Every job of the sweep is done."""
         return self.summary["counts"]["done"] == self.summary["counts"]["jobs"]
+
+    @property
+    def success(self) -> bool:
+        """Every job is done (scipy's name of :attr:`ok`)."""
+        return self.ok
+
+    @property
+    def status(self) -> int:
+        """0 when every job is done, 1 when some failed (the exit status of the command)."""
+        return 0 if self.ok else 1
+
+    @property
+    def message(self) -> str:
+        """``"40 of 40 jobs done (12 in this run, 28 before), 0 failed"``."""
+        c = self.summary["counts"]
+        return (f"{c['done']} of {c['jobs']} jobs done ({len(self.ran)} in this run, "
+                f"{len(self.skipped)} before), {c['failed']} failed")
+
+    def to_dict(self) -> dict:
+        """The ``modarm.sweep/1`` summary (what ``summary.json`` holds)."""
+        return dict(self.summary)
+
+    def write(self, path) -> Path:
+        """Write :meth:`to_dict` atomically; returns the path."""
+        from modarm.export.results import write_json_atomic
+
+        return write_json_atomic(path, self.to_dict())
 
 
 def _describe_error(exc: BaseException) -> tuple[str, bool]:
@@ -630,5 +625,4 @@ class _quiet:
 
 
 __all__ = ["DESIGN_SCHEMA", "SWEEP_SCHEMA", "SweepJob", "SweepResult", "design_job",
-           "design_payload", "load_tasks", "parse_seeds", "read_done", "run_sweep",
-           "summary_markdown"]
+           "load_tasks", "parse_seeds", "read_done", "run_sweep", "summary_markdown"]

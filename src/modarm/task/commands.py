@@ -14,26 +14,62 @@ def register(subparsers) -> None:
                     "summary. A malformed file gives one line 'FILE:LINE: expected ..., got "
                     "...' and exit status 2.")
     p.add_argument("task", metavar="TASK", help="task file (.task paper format or .toml)")
+    p.add_argument("--modules", default=None, metavar="DB.json",
+                   help="check the task with this module database (CoBRA/timor modules.json) "
+                        "as its catalog")
     p.set_defaults(run=run)
 
 
-def summary(task, fmt: str) -> str:
-    """The text printed by ``modarm check`` for a loaded task."""
+def _catalog_rows(task) -> tuple[list[tuple[str, str]], int]:
+    """(rows, number of modules) describing the task's catalog."""
     from modarm.task.model import JOINT_TYPES
 
     cat = task.catalog
-    o = task.options
+    if task.uses_module_db:
+        db = cat.db
+        joints = [m for m in db.modules if m.dof > 0]
+        kinds = Counter(j.type for m in db.modules for j in m.joints if j.movable)
+        n_links = len(db.modules) - len(joints) - len(db.bases) - len(db.end_effectors)
+        sym = ", ".join(f"{t}: {r}" for t, r in cat.symmetry) or "1 for every connector type"
+        rows = [
+            ("module database", str(cat.file)),
+            ("base modules", _ids(db.bases, cat.base)),
+            ("end effectors", _ids(db.end_effectors, cat.end_effector)),
+            ("joint modules", f"{len(joints)} ("
+             + ", ".join(f"{kinds[k]} {k}" for k in sorted(kinds)) + " joints)"),
+            ("link modules", str(max(n_links, 0))),
+            ("mounting orientations", sym),
+            ("max modules", "2 * DOF + 2" if cat.max_modules is None else str(cat.max_modules)),
+        ]
+        return rows, len(db.modules)
     types = Counter(j.type for j in cat.joints)
     by_type = ", ".join(f"{types[k]} {name}" for k, name in JOINT_TYPES.items() if types[k])
-    fault = (f"order {o.fault_tolerance} ({o.fault_tolerance_mode})" if o.fault_tolerance
-             else "none")
     rows = [
-        ("degrees of freedom", str(task.dof)),
-        ("dimensions", str(task.dims)),
         ("relative orientations", f"{cat.orientations} (steps of {360 / cat.orientations:g} deg)"),
         ("link modules", str(len(cat.links))),
         ("joint modules", f"{len(cat.joints)}" + (f" ({by_type})" if by_type else "")),
         ("wrist modules", str(len(cat.wrists))),
+    ]
+    return rows, len(cat.links) + len(cat.joints) + len(cat.wrists)
+
+
+def _ids(modules, chosen) -> str:
+    ids = [m.id for m in modules]
+    if chosen is not None:
+        return f"{chosen} (chosen; the database has {', '.join(ids)})"
+    return ", ".join(ids) + (" (the search may use any)" if len(ids) > 1 else "")
+
+
+def summary(task, fmt: str) -> str:
+    """The text printed by ``modarm check`` for a loaded task."""
+    o = task.options
+    fault = (f"order {o.fault_tolerance} ({o.fault_tolerance_mode})" if o.fault_tolerance
+             else "none")
+    cat_rows, n_modules = _catalog_rows(task)
+    rows = [
+        ("degrees of freedom", str(task.dof)),
+        ("dimensions", str(task.dims)),
+        *cat_rows,
         ("task points", str(len(task.points))),
         ("obstacles", str(len(task.obstacles))),
         ("mi_min", f"{task.mi_min:g} ({o.isotropy_measure})"),
@@ -45,7 +81,6 @@ def summary(task, fmt: str) -> str:
         ("fault tolerance", fault),
     ]
     width = max(len(k) for k, _ in rows)
-    n_modules = len(cat.links) + len(cat.joints) + len(cat.wrists)
     lines = [f"{task.source}: valid task ({fmt} format), {n_modules} modules"]
     lines += [f"  {k.ljust(width)}  {val}" for k, val in rows]
     return "\n".join(lines)
@@ -53,10 +88,19 @@ def summary(task, fmt: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Load and validate ``args.task``; print the summary. TaskFileError propagates."""
+    import dataclasses
+
     from modarm.task import detect_format, parse_paper, parse_toml, read_text
 
     text = read_text(args.task)
     fmt = detect_format(args.task, text)
     task = parse_toml(text, args.task) if fmt == "toml" else parse_paper(text, args.task)
+    if args.modules is not None:
+        from modarm.api import check_module_catalog
+        from modarm.task.model import load_module_catalog
+
+        catalog = load_module_catalog(args.modules)
+        check_module_catalog(catalog, task.source)
+        task = dataclasses.replace(task, catalog=catalog)
     print(summary(task, "TOML" if fmt == "toml" else "paper"))
     return 0

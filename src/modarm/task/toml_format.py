@@ -52,6 +52,16 @@ line of the key (found by scanning the text). Layout (3-D)::
     fault_tolerance = 0
     fault_tolerance_mode = "general"             # or "task"
 
+A module database (a CoBRA/timor ``modules.json``) may be the catalog instead: the design
+then searches chains of its modules::
+
+    [catalog]
+    modules = "kit/modules.json"   # relative to this file's folder
+    base = "1"                     # optional: module IDs of the base and end effector
+    end_effector = "12"            #   (default: any the database has)
+    max_modules = 9                # optional: modules in a chain, both ends included
+    symmetry = { schunk = 4 }      # optional: mounting orientations per connector type
+
 In 2-D (``dims = 2``) a point is ``position = [x, y]`` and ``heading_deg = h``; an obstacle
 is ``center = [x, y]``, ``rotation_deg = a`` (a number) and ``size = [xdim, ydim]``; they are
 stored as in the paper format (z = 0, rotation about z, z size 0).
@@ -277,6 +287,9 @@ def parse_toml(text: str, source: str = "<string>") -> Task:
     v.check_mi_min(mi_min, where)
 
     cat_t = data["catalog"]
+    if isinstance(cat_t, dict) and "modules" in cat_t:
+        catalog = _module_catalog(cat_t, loc, file)
+        return _finish(data, dof, dims, mi_min, catalog, loc, file, source)
     where = _keys(cat_t, ("catalog",), ("orientations", "links", "joints", "wrists"),
                   ("orientations",), loc, file)
     orientations = _int(cat_t, "orientations", where)
@@ -317,7 +330,69 @@ def parse_toml(text: str, source: str = "<string>") -> Task:
         v.check_wrist(wrist, where)
         wrists.append((wrist, where))
     v.check_unique(((m.number, w) for m, w in wrists), "wrist")
+    catalog = Catalog(orientations, tuple(m for m, _ in links), tuple(m for m, _ in joints),
+                      tuple(m for m, _ in wrists))
+    return _finish(data, dof, dims, mi_min, catalog, loc, file, source)
 
+
+#: keys of a module database catalog (``modules`` required)
+_MODULE_CATALOG_KEYS = ("modules", "base", "end_effector", "max_modules", "symmetry")
+
+
+def _module_catalog(cat_t: dict, loc: _Locator, file: str):
+    """A :class:`~modarm.task.model.ModuleCatalog` from ``[catalog] modules = ...``; the
+    path is relative to the task file's folder."""
+    from modarm import limits as L
+    from modarm.task.model import load_module_catalog
+
+    where = _keys(cat_t, ("catalog",), _MODULE_CATALOG_KEYS, ("modules",), loc, file)
+    name = _str(cat_t, "modules", where)
+    folder = os.path.dirname(file) if file not in ("<string>", "") else ""
+    path = os.path.normpath(os.path.join(folder, name)) if not os.path.isabs(name) else name
+    try:
+        found = os.path.isfile(path)
+    except (OSError, ValueError):
+        found = False
+    if not name or not found:
+        where.fail("modules", "modules: a module database file (relative to the task file)",
+                   f"{v.show(name, 80)}, which is not there ({path})")
+    ids = {}
+    for key in ("base", "end_effector"):
+        if key in cat_t:
+            ids[key] = _str(cat_t, key, where)
+    max_modules = None
+    if "max_modules" in cat_t:
+        max_modules = _int(cat_t, "max_modules", where)
+        if not 2 <= max_modules <= 10_000:
+            where.fail("max_modules", "max_modules: an integer from 2 to 10,000",
+                       v.show(max_modules))
+    symmetry = {}
+    if "symmetry" in cat_t:
+        table = cat_t["symmetry"]
+        if not isinstance(table, dict):
+            where.fail("symmetry", "symmetry: a table of connector type = R",
+                       f"{_type_name(table)} {v.show(table)}")
+        for ctype, r in table.items():
+            if isinstance(r, bool) or not isinstance(r, int) or not 1 <= r <= L.MAX_ORIENTATIONS:
+                where.fail("symmetry", f"symmetry.{ctype}: an integer R from 1 to "
+                                       f"{L.MAX_ORIENTATIONS:,}", v.show(r))
+            symmetry[str(ctype)] = r
+    catalog = load_module_catalog(path, base=ids.get("base"),
+                                  end_effector=ids.get("end_effector"), symmetry=symmetry,
+                                  max_modules=max_modules)
+    db = catalog.db
+    for key, kind, members in (("base", "a base", db.bases),
+                               ("end_effector", "an end effector", db.end_effectors)):
+        want = ids.get(key)
+        if want is not None and want not in {m.id for m in members}:
+            got = (f"{v.show(want)}, which is not in {path}" if want not in db
+                   else f"{v.show(want)}, which is not {kind}")
+            where.fail(key, f"{key}: the ID of {kind} module of the database", got)
+    return catalog
+
+
+def _finish(data, dof, dims, mi_min, catalog, loc, file, source) -> Task:
+    """The points, obstacles and options of a TOML task, and the Task."""
     points = []
     keys = ("position", "rotation_deg") if dims == 3 else ("position", "heading_deg")
     for i, t in enumerate(_array_of_tables(data, "points", ("points",), loc, file,
@@ -349,8 +424,6 @@ def parse_toml(text: str, source: str = "<string>") -> Task:
         obstacles.append(box)
 
     options = _parse_options(data.get("options", {}), dof, loc, file)
-    catalog = Catalog(orientations, tuple(m for m, _ in links), tuple(m for m, _ in joints),
-                      tuple(m for m, _ in wrists))
     task = Task(dof=dof, dims=dims, catalog=catalog, mi_min=mi_min, points=tuple(points),
                 obstacles=tuple(obstacles), options=options, source=source)
     v.check_scale(task, _options_where(data.get("options", {}), loc, file))
@@ -416,26 +489,49 @@ def _arr(values) -> str:
     return "[" + ", ".join(_f(x) for x in values) + "]"
 
 
-def format_toml(task: Task) -> str:
+def _module_catalog_lines(cat, folder) -> list[str]:
+    path = cat.file
+    if folder is not None:
+        try:
+            path = os.path.relpath(os.path.abspath(path), os.path.abspath(folder))
+        except ValueError:  # another drive
+            path = os.path.abspath(path)
+    out = ["[catalog]", f"modules = {_s(path)}  # a module database, relative to this file"]
+    for key in ("base", "end_effector"):
+        if getattr(cat, key) is not None:
+            out.append(f"{key} = {_s(getattr(cat, key))}")
+    if cat.max_modules is not None:
+        out.append(f"max_modules = {int(cat.max_modules)}")
+    if cat.symmetry:
+        items = ", ".join(f"{_s(t)} = {int(r)}" for t, r in cat.symmetry)
+        out.append(f"symmetry = {{ {items} }}  # mounting orientations per connector type")
+    return out
+
+
+def format_toml(task: Task, folder=None) -> str:
     """The TOML text of a task (every option written out); :func:`parse_toml` reads it back
-    to an equal Task."""
+    to an equal Task. A module database's path is written relative to ``folder`` (the
+    folder of the file written; default: as the task holds it)."""
     v.validate_task(task)
     cat = task.catalog
     o = task.options
     out = ["# modarm task file (TOML). Lengths in the task's length unit, angles in degrees.",
            "# Rotations (Xrot, Yrot, Zrot) are fixed-axis: R = Rz(Zrot) Ry(Yrot) Rx(Xrot).",
            "", "[task]", f"dof = {task.dof}", f"dims = {task.dims}",
-           f"mi_min = {_f(task.mi_min)}  # minimum measure of isotropy", "",
-           "[catalog]",
-           f"orientations = {cat.orientations}  # relative orientations k * 360/R degrees"]
-    for m in cat.links:
+           f"mi_min = {_f(task.mi_min)}  # minimum measure of isotropy", ""]
+    if task.uses_module_db:
+        out += _module_catalog_lines(cat, folder)
+    else:
+        out += ["[catalog]",
+                f"orientations = {cat.orientations}  # relative orientations k * 360/R degrees"]
+    for m in getattr(cat, "links", ()):
         out += ["", "[[catalog.links]]", f"number = {m.number}", f"length = {_f(m.length)}"]
-    for m in cat.joints:
+    for m in getattr(cat, "joints", ()):
         out += ["", "[[catalog.joints]]", f"number = {m.number}",
                 f"type = {m.type}  # 0 roll, 1 turret, 2 elbow-out, 3 pivot",
                 f"l1 = {_f(m.l1)}", f"d = {_f(m.d)}", f"l2 = {_f(m.l2)}",
                 f"th_min_deg = {_f(m.th_min_deg)}", f"th_max_deg = {_f(m.th_max_deg)}"]
-    for m in cat.wrists:
+    for m in getattr(cat, "wrists", ()):
         limits = ", ".join(_arr(pair) for pair in m.limits_deg)
         out += ["", "[[catalog.wrists]]", f"number = {m.number}", f"l1 = {_f(m.l1)}",
                 f"l2 = {_f(m.l2)}", f"limits_deg = [{limits}]"]
@@ -471,8 +567,9 @@ def format_toml(task: Task) -> str:
 
 
 def write_toml(task: Task, path: str | os.PathLike) -> None:
-    """Write a task as TOML (atomically); see :func:`format_toml`."""
-    write_text_atomic(path, format_toml(task))
+    """Write a task as TOML (atomically); see :func:`format_toml` (a module database's path
+    is written relative to the file's folder)."""
+    write_text_atomic(path, format_toml(task, os.path.dirname(os.fspath(path)) or "."))
 
 
 def looks_like_toml(text: str) -> bool:

@@ -356,9 +356,9 @@ def task_extent(task: Task) -> float:
     sizes and the base position; 0 for a task with nothing but zeros.
     """
     cat = task.catalog
-    values = [m.length for m in cat.links]
-    values += [x for m in cat.joints for x in (m.l1, m.d, m.l2)]
-    values += [x for m in cat.wrists for x in (m.l1, m.l2)]
+    values = [m.length for m in getattr(cat, "links", ())]
+    values += [x for m in getattr(cat, "joints", ()) for x in (m.l1, m.d, m.l2)]
+    values += [x for m in getattr(cat, "wrists", ()) for x in (m.l1, m.l2)]
     values += [x for p in task.points for x in p.position]
     values += [x for b in task.obstacles for x in b.center + b.size]
     values += list(task.options.base_pose[:3])
@@ -388,7 +388,8 @@ def check_scale(task: Task, where: Where) -> None:
 def check_counts(task: Task, where: Where) -> None:
     """At most ``MAX_MODULES`` modules of a kind, ``MAX_POINTS`` points, ``MAX_OBSTACLES``."""
     cat = task.catalog
-    for kind, rows in (("link", cat.links), ("joint", cat.joints), ("wrist", cat.wrists),
+    for kind, rows in (("link", getattr(cat, "links", ())), ("joint", getattr(cat, "joints", ())),
+                       ("wrist", getattr(cat, "wrists", ())),
                        ("task point", task.points), ("obstacle", task.obstacles)):
         check_count(len(rows), where, f"number of {kind}s", None, MAX_ROWS[kind])
 
@@ -398,16 +399,17 @@ def validate_task(task: Task) -> None:
     where = Where(task.source)
     check_dof(task.dof, where)
     check_dims(task.dims, where)
-    check_orientations(task.catalog.orientations, where)
-    for link in task.catalog.links:
-        check_link(link, where)
-    for joint in task.catalog.joints:
-        check_joint(joint, where)
-    for wrist in task.catalog.wrists:
-        check_wrist(wrist, where)
-    for kind, modules in (("link", task.catalog.links), ("joint", task.catalog.joints),
-                          ("wrist", task.catalog.wrists)):
-        check_unique(((m.number, where) for m in modules), kind)
+    if not task.uses_module_db:  # a module database was checked when it was read
+        check_orientations(task.catalog.orientations, where)
+        for link in task.catalog.links:
+            check_link(link, where)
+        for joint in task.catalog.joints:
+            check_joint(joint, where)
+        for wrist in task.catalog.wrists:
+            check_wrist(wrist, where)
+        for kind, modules in (("link", task.catalog.links), ("joint", task.catalog.joints),
+                              ("wrist", task.catalog.wrists)):
+            check_unique(((m.number, where) for m in modules), kind)
     check_mi_min(task.mi_min, where)
     for point in task.points:
         check_point(point, task.dims, where)
