@@ -7,7 +7,7 @@ import pytest
 
 from modarm.assembly import validate_for_task
 from modarm.cli import main
-from modarm.design.annealing import anneal
+from modarm.design.annealing import Stop, anneal
 from modarm.design.moves import MoveSpace
 from modarm.design.search import SearchOptions, design, run_chain
 
@@ -51,9 +51,10 @@ def test_bounded_annealing_equals_exact_annealing():
         y[i] += int(rng.choice((-1, 1)))
         return tuple(y)
 
-    exact = anneal(lambda x, bound: f(x), (9, 9, 9), nb, rng=4, budget=600, bounded=True)
+    exact = anneal(lambda x, bound: f(x), (9, 9, 9), nb, rng=4, stop=Stop(budget=600),
+                   bounded=True)
     early = anneal(lambda x, bound: min(f(x), bound) if f(x) >= bound else f(x), (9, 9, 9), nb,
-                   rng=4, budget=600, bounded=True)
+                   rng=4, stop=Stop(budget=600), bounded=True)
     assert exact.x == early.x and exact.fun == early.fun
     assert exact.history["current"] == early.history["current"]
 
@@ -64,9 +65,8 @@ def test_same_seed_same_result_and_budget(fig4_task):
     assert str(a.assembly) == str(b.assembly) and a.penalty == b.penalty
     assert a.evaluations == b.evaluations
     np.testing.assert_equal(a.history, b.history)
-    assert a.evaluations <= 60
-    if not a.success:
-        assert a.evaluations == 60 and a.message == "budget"
+    # a 60-evaluation search of the Fig. 4 task ends with its budget spent, not solved
+    assert not a.success and a.evaluations == 60 and a.message == "budget" and a.status == 2
     assert a.history["evaluation"][-1] == a.evaluations
     assert a.penalty == pytest.approx(a.breakdown.terms.sum())
 

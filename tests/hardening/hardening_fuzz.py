@@ -257,22 +257,21 @@ def _load_result(path):
     check_robot_document(doc, str(path))
     check_task_reference(doc, str(path))
     if doc.get("schema", "").startswith("modarm.design"):
-        from modarm.render.robot import check_result
+        from modarm.render.robot import as_robot, check_result
 
-        check_result(doc, str(path))
+        check_result(as_robot(doc, str(path)))
     return chain
 
 
 def design_seed() -> bytes:
     """A small ``modarm.design/1`` document (a short search on the paper's task)."""
-    from modarm.design.commands import result_payload
     from modarm.design.search import SearchOptions, design
     from modarm.export.results import _jsonable
     from modarm.task import load_task
 
     task = load_task(FIG4)
     res = design(task, seed=1, budget=2, options=SearchOptions(chain_budget=2))
-    doc = result_payload(res, task, {"task": str(FIG4), "seed": 1, "budget": 2})
+    doc = res.to_dict()
     return (json.dumps(_jsonable({**doc, "modarm_version": "0"}), indent=1) + "\n").encode()
 
 

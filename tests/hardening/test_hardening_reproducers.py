@@ -273,7 +273,6 @@ def test_all_infinite_penalties_give_a_result_not_a_crash(monkeypatch):
     import dataclasses
     import math
 
-    from modarm.design.commands import result_payload
     from modarm.design.search import SearchOptions, design
     from modarm.task import TaskPoint, load_task
 
@@ -286,7 +285,7 @@ def test_all_infinite_penalties_give_a_result_not_a_crash(monkeypatch):
         assert not r.success and math.isinf(r.penalty)
         assert r.evaluations == 4 and r.message == "budget"
         assert r.breakdown.failures()[0].startswith("point 1: reachability (position error inf")
-    doc = result_payload(r, task, {})
+    doc = r.to_dict()
     assert doc["success"] is False and doc["failures"] and math.isinf(doc["penalty"])
 
 

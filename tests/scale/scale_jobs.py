@@ -104,3 +104,19 @@ def worker_setup() -> tuple[bool, bool]:
 
     return ("modarm.scale.preload" in sys.modules,
             bool(dask.config.get("distributed.worker.profile.enabled")))
+
+
+def after_cancel(token, log_file, fn, *args):
+    """``fn(*args)`` once ``token`` is set: a speculative chain that starts only after the
+    search asked it to stop, so that a test can tell, without timing, that the request
+    reaches the worker (give up waiting after two minutes: the test then fails, not hangs).
+    The chain's stop reason and evaluations are written to ``log_file`` as it returns."""
+    import json
+
+    deadline = time.monotonic() + 120.0
+    while not token.is_set() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    r = fn(*args)
+    Path(log_file).write_text(json.dumps({"message": r.message, "evaluations": r.evaluations,
+                                          "index": r.index}))
+    return r

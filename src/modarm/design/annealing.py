@@ -5,22 +5,27 @@ A trial state ``y`` drawn by ``neighbour(x, rng)`` replaces the current state ``
     dF = F(y) - F(x) <= 0                       -> accept
     exp(-dF / T) > u,   u ~ uniform[0, 1)       -> accept
 
-The temperature ``T`` starts at ``t0`` and follows a cooling schedule; the run stops when
+The temperature ``T`` starts at ``t0`` and follows a cooling schedule. The run ends when
+the search is frozen: ``patience`` trials in a row were rejected while ``T`` is below
+``t0 * frozen_fraction`` ("frozen"; with ``restarts`` left the run instead restarts from
+``restart(rng)``, or from the best state, and reheats to ``t0``), or earlier, for one of the
+reasons a :class:`Stop` value holds (the one stop mechanism):
 
-* a trial reaches ``F <= stop_at`` (the paper stops at zero penalty, "zero penalty"),
-* the search is frozen: ``patience`` trials in a row were rejected while ``T`` is below
-  ``t0 * frozen_fraction`` ("frozen"; with ``restarts`` left the run instead restarts from
-  ``restart(rng)``, or from the best state, and reheats to ``t0``),
-* the objective has been called ``budget`` times, or raised :class:`StopAnnealing`
-  (an objective with its own budget, e.g. one that does not count cache hits) ("budget"),
-* ``callback`` returned True or the user pressed Ctrl-C ("interrupted").
+* a trial reaches ``F <= stop.at`` (the paper stops at zero penalty, "zero penalty"),
+* the evaluations that count are spent: ``stop.budget`` of them (``stop.costs(x, bound)``
+  says whether an evaluation counts: an objective with a cache makes revisits free), or
+  ``stop.calls`` objective calls in all ("budget"),
+* ``stop.cancel()`` is true after a trial (the caller's Ctrl-C, another annealing chain
+  that already won, an executor cancelling its jobs), or Ctrl-C in the objective
+  ("interrupted").
 
 ``t0=None`` estimates the start temperature from the initial spread of penalties (after
 Kirkpatrick / Johnson et al.): ``n_t0`` neighbours of the start are evaluated (they count as
 evaluations and may end the run at once) and ``t0 = mean(dF+) / ln(1 / chi0)``, so that an
 average uphill step is accepted with probability ``chi0`` at the start.
 
-Every call of ``objective`` is one evaluation: ``nfev`` equals the number of calls.
+Every call of ``objective`` is one call: ``nfev`` equals the number of calls, and
+``evaluations`` the number of those that counted toward ``stop.budget``.
 
 With ``bounded=True`` the objective is called as ``objective(y, bound)`` and may stop early:
 it returns the exact value when that is below ``bound``, else any value ``>= bound``. The
@@ -56,6 +61,33 @@ class Geometric:
 
 
 @dataclass(frozen=True)
+class Stop:
+    """When a run of :func:`anneal` ends early: every such reason in one value.
+
+    Attributes
+    ----------
+    budget : int
+        Evaluations that count (``>= 1``): the next one that would count ends the run
+        ("budget") instead.
+    at : float
+        A value ``<= at`` ends the run at once ("zero penalty", a success).
+    calls : int or None
+        Objective calls allowed in all, free ones included (None: ``budget``).
+    costs : callable ``(x, bound) -> bool`` or None
+        Whether evaluating ``x`` (with the acceptance ``bound`` of a bounded run) counts
+        toward ``budget``; None: every call counts.
+    cancel : callable ``() -> bool`` or None
+        Polled after every trial; True ends the run ("interrupted"). It must be cheap.
+    """
+
+    budget: int = 10_000
+    at: float = 0.0
+    calls: int | None = None
+    costs: Callable[[Any, float], bool] | None = None
+    cancel: Callable[[], bool] | None = None
+
+
+@dataclass(frozen=True)
 class AnnealResult(Generic[X]):
     """Outcome of :func:`anneal`, named like scipy's ``OptimizeResult``.
 
@@ -66,13 +98,15 @@ class AnnealResult(Generic[X]):
     fun : float
         Its objective value.
     success : bool
-        ``fun <= stop_at``.
+        ``fun <= stop.at``.
     status : int
         Key of :data:`STATUS`.
     message : str
         The stop reason: "zero penalty", "frozen", "budget" or "interrupted".
     nfev : int
-        Objective calls (evaluations).
+        Objective calls.
+    evaluations : int
+        Those of them that counted toward ``stop.budget`` (``nfev`` when every call counts).
     nit : int
         Annealing trials (neighbour moves tried; the t0 samples are not trials).
     restarts : int
@@ -94,10 +128,7 @@ class AnnealResult(Generic[X]):
     restarts: int
     t0: float
     history: dict = field(repr=False)
-
-
-class StopAnnealing(Exception):
-    """Raised by an objective to end the run with status "budget" (its own budget is spent)."""
+    evaluations: int = 0
 
 
 class _Stop(Exception):
@@ -106,9 +137,9 @@ class _Stop(Exception):
 
 
 def anneal(objective: Callable[[X], float], x0: X, neighbour: Callable[[X, np.random.Generator], X],
-           *, rng: np.random.Generator | int | None = None, budget: int = 10_000,
+           *, rng: np.random.Generator | int | None = None, stop: Stop | None = None,
            t0: float | None = None, schedule: Callable[[float, int], float] = Geometric(),
-           stop_at: float = 0.0, callback: Callable[[dict], bool | None] | None = None,
+           callback: Callable[[dict], None] | None = None,
            patience: int = 100, frozen_fraction: float = 1e-2, restarts: int = 0,
            restart: Callable[[np.random.Generator], X] | None = None, n_t0: int = 8,
            chi0: float = 0.8, bounded: bool = False, reheat: float = 1.0) -> AnnealResult:
@@ -124,17 +155,15 @@ def anneal(objective: Callable[[X], float], x0: X, neighbour: Callable[[X, np.ra
         A random state near ``x``; must not modify ``x``.
     rng : numpy Generator, int or None
         Randomness (normalised once with ``np.random.default_rng``).
-    budget : int
-        Maximum number of objective calls, ``>= 1``.
+    stop : Stop or None
+        When the run ends early (budget, target value, cancellation); default ``Stop()``.
     t0 : float or None
         Start temperature; ``None`` estimates it from the initial spread of penalties.
     schedule : callable ``(t0, k) -> T``
         Temperature after ``k`` trials since the last (re)start.
-    stop_at : float
-        Stop as soon as a value ``<= stop_at`` is seen (the paper: zero penalty).
-    callback : callable ``info -> bool`` or None
+    callback : callable ``info -> None`` or None
         Called after every trial with ``{"nfev", "nit", "fun", "best", "temperature", "x",
-        "best_x"}``; returning True stops the run ("interrupted").
+        "best_x"}`` (progress, bookkeeping; ``stop.cancel`` stops a run).
     patience : int
         Consecutive rejections at low temperature that mean "frozen".
     frozen_fraction : float
@@ -156,20 +185,26 @@ def anneal(objective: Callable[[X], float], x0: X, neighbour: Callable[[X, np.ra
     -------
     AnnealResult
     """
-    if budget < 1:
-        raise ValueError(f"budget must be >= 1, got {budget}")
+    stop = Stop() if stop is None else stop
+    if stop.budget < 1:
+        raise ValueError(f"budget must be >= 1, got {stop.budget}")
+    calls = stop.budget if stop.calls is None else stop.calls
+    stop_at = stop.at
+    costs, cancel = stop.costs, stop.cancel
     rng = np.random.default_rng(rng)
     hist = {"nfev": [], "fun": [], "current": [], "best": [], "temperature": []}
-    state = {"nfev": 0, "best_x": x0, "best": math.inf, "cur": math.inf, "T": math.nan}
+    state = {"nfev": 0, "spent": 0, "best_x": x0, "best": math.inf, "cur": math.inf,
+             "T": math.nan}
 
     def evaluate(x, bound=math.inf):
-        if state["nfev"] >= budget:
+        if state["nfev"] >= calls:
             raise _Stop(2)
-        try:
-            f = float(objective(x, bound) if bounded else objective(x))
-        except StopAnnealing:
-            raise _Stop(2) from None
+        counts = True if costs is None else bool(costs(x, bound))
+        if counts and state["spent"] >= stop.budget:
+            raise _Stop(2)
+        f = float(objective(x, bound) if bounded else objective(x))
         state["nfev"] += 1
+        state["spent"] += counts
         if f < state["best"]:
             state["best"], state["best_x"] = f, x
         return f
@@ -228,9 +263,10 @@ def anneal(objective: Callable[[X], float], x0: X, neighbour: Callable[[X, np.ra
             record(fy)
             if fy <= stop_at:
                 raise _Stop(0)
-            if callback is not None and callback({
-                    "nfev": state["nfev"], "nit": nit, "fun": fx, "best": state["best"],
-                    "temperature": T, "x": x, "best_x": state["best_x"]}):
+            if callback is not None:
+                callback({"nfev": state["nfev"], "nit": nit, "fun": fx, "best": state["best"],
+                          "temperature": T, "x": x, "best_x": state["best_x"]})
+            if cancel is not None and cancel():
                 raise _Stop(3)
             if rejected >= patience and T < t_run * frozen_fraction:
                 if n_restarts >= restarts:
@@ -252,4 +288,5 @@ def anneal(objective: Callable[[X], float], x0: X, neighbour: Callable[[X, np.ra
     best = state["best"]
     return AnnealResult(x=state["best_x"], fun=best, success=bool(best <= stop_at),
                         status=status, message=STATUS[status], nfev=state["nfev"], nit=nit,
-                        restarts=n_restarts, t0=t_start, history=hist)
+                        restarts=n_restarts, t0=t_start, history=hist,
+                        evaluations=state["spent"])

@@ -22,10 +22,8 @@ full evaluation; such a rejected trial's penalty is never reported as a penalty.
 
 from __future__ import annotations
 
+import contextlib
 import math
-import os
-import shutil
-import tempfile
 import time
 from concurrent.futures import Executor
 from dataclasses import dataclass, field, replace
@@ -33,11 +31,12 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from modarm import _signals
-from modarm.design.annealing import AnnealResult, Geometric, StopAnnealing, anneal
+from modarm.design.annealing import AnnealResult, Geometric, Stop, anneal
 from modarm.design.moves import MoveSpace
 from modarm.design.penalty import Breakdown, PenaltyModel, Settings
+from modarm.design.result import STATUS_OF, DesignResult
 from modarm.errors import RequestError
-from modarm.scale.executor import executor_slots, process_pool
+from modarm.scale.executor import cancel_token, executor_slots, process_pool
 
 
 @dataclass(frozen=True)
@@ -134,100 +133,47 @@ def penalty_model(task, options: SearchOptions):
     return PenaltyModel(task, options.settings)
 
 
-@dataclass(frozen=True)
-class DesignResult:
-    """Outcome of :func:`design`.
+class _Objective:
+    """P_conf of one chain's assemblies, cached (a revisit is free), on the annealer's scale.
 
-    Attributes
-    ----------
-    success : bool
-        The assembly is a solution (P_conf == 0).
-    assembly : Assembly
-        Best assembly (of the succeeding chain, else the lowest penalty seen).
-    chain : DHChain
-        Its D-H chain in the task (base pose, joint limits).
-    penalty : float
-        Its P_conf.
-    breakdown : Breakdown
-        Per point and requirement; ``breakdown.q`` the posture per point (radians).
-    evaluations : int
-        P_conf computations of chains ``0..winner`` (see the module docstring).
-    trials : int
-        Annealing trials of those chains (revisits included).
-    message : str
-        Stop reason: "zero penalty", "budget", "frozen" (last chain) or "interrupted".
-    chains : int
-        Chains counted.
-    seed : int
-    budget : int
-    history : dict of str to list
-        Per evaluation over the counted chains: ``"evaluation"`` (running count), ``"fun"``,
-        ``"current"``, ``"best"`` (over all chains so far), ``"temperature"``, ``"chain"``.
-    wall_s : float
-    objective : str
-        What the annealer minimised (its temperatures refer to it).
-    fault_tolerance : dict or None
-        When the task asks for fault tolerance: the order and mode asked, the order achieved
-        (confirmed by the dense checks), and per point the worst failure (1-based joints,
-        degrees), its score and margin (:func:`modarm.design.ft_penalty.ft_summary`).
+    With ``log_eps``, the annealer minimises ``F = log(P_conf + log_eps)`` (P_conf == 0 ->
+    -inf, the stop); bounds (:func:`modarm.design.annealing.anneal` with ``bounded=True``)
+    are mapped back to the penalty's scale.
     """
 
-    success: bool
-    assembly: object
-    chain: object
-    penalty: float
-    breakdown: Breakdown
-    evaluations: int
-    trials: int
-    message: str
-    chains: int
-    seed: int
-    budget: int
-    history: dict
-    wall_s: float
-    workers: int = 1
-    objective: str = "log(P_conf + tolerance_position)"
-    fault_tolerance: dict | None = None
-
-    @property
-    def postures(self) -> np.ndarray:
-        """Posture per task point, module joint angles in radians, shape (K, n)."""
-        return self.breakdown.q
-
-
-class _Objective:
-    """P_conf with a distinct-evaluation budget (cache hits are free)."""
-
-    def __init__(self, model: PenaltyModel, budget: int, log_eps: float | None):
+    def __init__(self, model: PenaltyModel, log_eps: float | None):
         self.model = model
-        self.budget = budget
         self.log_eps = log_eps
         self.counts: list[int] = []  # evaluations so far after each call
         self.values: list[float] = []  # P_conf (or its lower bound) of each call
 
+    def _bound(self, bound: float) -> float:
+        """An acceptance bound of the annealer's objective on the penalty's scale."""
+        if self.log_eps is None or bound == math.inf:
+            return bound
+        return max(math.exp(bound) - self.log_eps, 0.0)
+
     def __call__(self, a, bound=math.inf):
+        m = self.model
+        f = m(a, self._bound(bound))
+        self.counts.append(m.evaluations)
+        self.values.append(f)
         eps = self.log_eps
         if eps is None:
-            return self._penalty(a, bound)
-        # F = log(P + eps); P == 0 -> -inf (the stop)
-        p_bound = math.inf if bound == math.inf else max(math.exp(bound) - eps, 0.0)
-        f = self._penalty(a, p_bound)
+            return f
         if f == 0.0:
             return -math.inf
         F = math.log(f + eps)
-        if a not in self.model._cache:  # a lower bound: keep it >= bound despite rounding
+        if a not in m._cache:  # a lower bound: keep it >= bound despite rounding
             F = max(F, bound)
         return F
 
-    def _penalty(self, a, bound):
+    def costs(self, a, bound=math.inf) -> bool:
+        """Whether evaluating ``a`` computes P_conf (an evaluation that counts) rather than
+        answering from the cache: the budget of :class:`modarm.design.annealing.Stop`."""
         m = self.model
-        known = a in m._cache or (a in m._bounds and m._bounds[a] >= bound)
-        if not known and m.evaluations >= self.budget:
-            raise StopAnnealing()
-        f = m(a, bound)
-        self.counts.append(m.evaluations)
-        self.values.append(f)
-        return f
+        p_bound = self._bound(bound)
+        return not (a in m._cache or (a in m._bounds and m._bounds[a] >= p_bound))
 
     def penalty_of(self, a) -> float:
         """P_conf of an evaluated assembly (its cached exact value or lower bound)."""
@@ -239,18 +185,19 @@ class _Objective:
 
 
 def run_chain(task, seed: int, index: int, budget: int, options: SearchOptions = SearchOptions(),
-              progress=None, stop_file: str | None = None) -> ChainResult:
+              progress=None, cancel=None) -> ChainResult:
     """Run annealing chain ``index`` of the search for ``seed`` with ``budget`` evaluations.
 
     Picklable entry point for worker processes; deterministic in ``(task, seed, index, budget,
-    options)``. When the file ``stop_file`` appears the chain stops ("interrupted"): the search
-    creates it once an earlier chain has succeeded, so that speculative chains end early.
+    options)``. ``cancel`` (a :class:`modarm.scale.executor.CancelToken`, or None) stops the
+    chain when set ("interrupted"): the search sets it once an earlier chain has succeeded,
+    so that speculative chains end early wherever they run; so does a Ctrl-C of this process.
     """
     rng = np.random.default_rng([int(seed), int(index)])
     space = move_space(task, options)
     model = penalty_model(task, options)
-    obj = _Objective(model, budget,
-                     float(task.options.tolerance_position) if options.log_scale else None)
+    obj = _Objective(model, float(task.options.tolerance_position) if options.log_scale
+                     else None)
 
     def neighbour(a, r):
         b = space.neighbour(a, r)
@@ -264,15 +211,14 @@ def run_chain(task, seed: int, index: int, budget: int, options: SearchOptions =
 
     def callback(info):
         best_x[:] = [info["best_x"]]
-        if _signals.requested():  # a Ctrl-C that something swallowed still stops the chain
-            return True
-        if stop_file is not None and info["nit"] % 10 == 0 and os.path.exists(stop_file):
-            return True
         if progress is not None:
             progress({"chain": index, "evaluations": model.evaluations,
                       "best": obj.penalty_of(info["best_x"]),
                       "current": obj.penalty_of(info["x"]), "temperature": info["temperature"]})
-        return False
+
+    def cancelled() -> bool:
+        # a Ctrl-C that something swallowed, or the search's (or executor's) token
+        return _signals.requested() or (cancel is not None and cancel.is_set())
 
     def restart(r):
         """Iterated local search: the best so far, kicked by ``options.kick`` random moves."""
@@ -281,15 +227,16 @@ def run_chain(task, seed: int, index: int, budget: int, options: SearchOptions =
             a = space.neighbour(a, r)
         return a
 
-    res: AnnealResult = anneal(obj, space.random(rng), neighbour, rng=rng,
-                               budget=20 * options.chain_budget + 100, schedule=Geometric(options.alpha),
+    stop = Stop(budget=budget, at=-math.inf if options.log_scale else 0.0,
+                calls=20 * options.chain_budget + 100, costs=obj.costs, cancel=cancelled)
+    res: AnnealResult = anneal(obj, space.random(rng), neighbour, rng=rng, stop=stop,
+                               schedule=Geometric(options.alpha),
                                patience=options.patience, t0=options.t0,
                                frozen_fraction=options.frozen_fraction, n_t0=options.n_t0,
                                chi0=options.chi0, callback=callback, bounded=True,
-                               stop_at=-math.inf if options.log_scale else 0.0,
                                restarts=options.restarts, reheat=options.reheat,
                                restart=restart if options.kick > 0 else None)
-    if (stop_file is None and res.message == "interrupted" and res.x not in model._cache
+    if (cancel is None and res.message == "interrupted" and res.x not in model._cache
             and not math.isfinite(res.fun)):
         raise KeyboardInterrupt  # Ctrl-C before any evaluation finished: nothing to report
     # a cache hit: the best value is always a full evaluation, unless every penalty was
@@ -376,6 +323,7 @@ def design(task, *, seed: int = 0, budget: int = 20_000, workers: int = 1,
         if task.options.fault_tolerance >= max_dof_for(task, options):
             raise RequestError(f"fault tolerance order {task.options.fault_tolerance} needs "
                                f"more than {max_dof_for(task, options)} DOF (raise --max-dof)")
+    inputs = design_inputs(task, seed, budget, workers, options)
     t_start = time.perf_counter()
     done: list[ChainResult] = []
     interrupted = False
@@ -409,11 +357,24 @@ def design(task, *, seed: int = 0, budget: int = 20_000, workers: int = 1,
         # travels on the exception for the command to write (``success: false``)
         if done:
             wall = time.perf_counter() - t_start
-            exc.design_result = _assemble(task, seed, budget, done, True, wall, workers)
+            error = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
+            exc.design_result = _assemble(task, seed, budget, done, True, wall, workers,
+                                          inputs, options, error=error)
         raise
     wall = time.perf_counter() - t_start
-    res = _assemble(task, seed, budget, done, interrupted, wall, workers)
-    return res if options.log_scale else replace(res, objective="P_conf")
+    return _assemble(task, seed, budget, done, interrupted, wall, workers, inputs, options)
+
+
+def design_inputs(task, seed: int, budget: int, workers: int, options: SearchOptions) -> dict:
+    """The ``inputs`` a design file records: what ``modarm design`` was given (the task file,
+    seed, budget, workers; the fault tolerance options when the search uses them)."""
+    inputs = {"task": str(task.source), "seed": int(seed), "budget": int(budget),
+              "workers": int(workers)}
+    if task.options.fault_tolerance > 0 or options.max_dof is not None:
+        inputs.update({"fault_tolerance": int(task.options.fault_tolerance),
+                       "ft_mode": task.options.fault_tolerance_mode,
+                       "max_dof": max_dof_for(task, options)})
+    return inputs
 
 
 def _best_so_far(done) -> float:
@@ -421,10 +382,15 @@ def _best_so_far(done) -> float:
 
 
 def _run_parallel(task, seed, budget, options, workers, executor, progress):
-    """Speculative parallel chains with sequential accounting (see the module docstring)."""
+    """Speculative parallel chains with sequential accounting (see the module docstring).
+
+    Chains run on the executor with a cancellation token (:func:`~modarm.scale.executor.
+    cancel_token`): once the answer is known (a chain succeeded, the budget is spent, or
+    Ctrl-C), the token is set, pending chains are cancelled and running ones stop at their
+    next trial, wherever they run (processes or a Dask cluster); the search waits for them
+    to stop (at most :data:`SETTLE_S` seconds) before it returns.
+    """
     own = executor is None
-    stop_dir = tempfile.mkdtemp(prefix="modarm-design-")
-    stop_file = os.path.join(stop_dir, "stop")
     ex = executor or process_pool(workers)
     slots = workers if own else executor_slots(ex)  # chains in flight
     futures = {}
@@ -432,48 +398,61 @@ def _run_parallel(task, seed, budget, options, workers, executor, progress):
     used = 0
     interrupted = False
     next_index = 0
-    try:
-        while used < budget:
-            while len(futures) < slots:
-                futures[next_index] = ex.submit(run_chain, task, seed, next_index,
-                                                options.chain_budget, options, None, stop_file)
-                next_index += 1
-            i = len(done)
-            r = futures[i].result()  # popped after: a Ctrl-C here still finds chain i
-            del futures[i]
-            share = _chain_budget(budget, used, options)
-            if share < r.budget and r.evaluations > share:
-                r = run_chain(task, seed, i, share, options)  # its true (smaller) share
-            elif share < r.budget:
-                r = replace(r, budget=share)
-            done.append(r)
-            used += r.evaluations
-            if progress is not None:
-                progress({"chain": i, "evaluations": used, "best": _best_so_far(done),
-                          "current": r.penalty, "temperature": math.nan})
-            if r.penalty == 0.0 or r.message == "interrupted":
-                interrupted = r.message == "interrupted"
-                break
-    except KeyboardInterrupt:
-        interrupted = True
-        with open(stop_file, "w"):  # stop the running chains; the next ones in order come
-            pass                     # back within a few trials: their best so far counts
-        for r in _interrupted_chains(futures, len(done)):
-            if r.evaluations == 0 or r.evaluations > _chain_budget(budget, used, options):
-                break  # nothing evaluated, or past its true share: not a chain of this search
-            done.append(r)
-            used += r.evaluations
-            if r.penalty == 0.0 or r.message == "interrupted":
-                break
-    finally:
-        with open(stop_file, "w"):  # speculative chains still running: stop them
-            pass
-        for f in futures.values():
-            f.cancel()
-        if own:
-            ex.shutdown(wait=not interrupted, cancel_futures=True)
-        shutil.rmtree(stop_dir, ignore_errors=True)
+    with cancel_token(ex) as token:
+        try:
+            while used < budget:
+                while len(futures) < slots:
+                    futures[next_index] = token.track(ex.submit(
+                        run_chain, task, seed, next_index, options.chain_budget, options, None,
+                        token))
+                    next_index += 1
+                i = len(done)
+                r = futures[i].result()  # popped after: a Ctrl-C here still finds chain i
+                del futures[i]
+                share = _chain_budget(budget, used, options)
+                if share < r.budget and r.evaluations > share:
+                    r = run_chain(task, seed, i, share, options)  # its true (smaller) share
+                elif share < r.budget:
+                    r = replace(r, budget=share)
+                done.append(r)
+                used += r.evaluations
+                if progress is not None:
+                    progress({"chain": i, "evaluations": used, "best": _best_so_far(done),
+                              "current": r.penalty, "temperature": math.nan})
+                if r.penalty == 0.0 or r.message == "interrupted":
+                    interrupted = r.message == "interrupted"
+                    break
+        except KeyboardInterrupt:
+            interrupted = True
+            token.set()  # stop the running chains; the next ones in order come back within
+            for r in _interrupted_chains(futures, len(done)):  # a trial: their best counts
+                if r.evaluations == 0 or r.evaluations > _chain_budget(budget, used, options):
+                    break  # nothing evaluated, or past its true share: not a chain of this search
+                done.append(r)
+                used += r.evaluations
+                if r.penalty == 0.0 or r.message == "interrupted":
+                    break
+        finally:
+            token.set()  # speculative chains still running: stop them
+            if not interrupted:
+                _settle(futures.values(), SETTLE_S)
+            if own:
+                ex.shutdown(wait=not interrupted, cancel_futures=True)
     return done, interrupted
+
+
+#: how long the search waits for cancelled speculative chains to stop, seconds
+SETTLE_S = 30.0
+
+
+def _settle(futures, timeout: float) -> None:
+    """Wait until cancelled chains have stopped (they poll their token every trial)."""
+    import concurrent.futures as cf
+
+    pending = [f for f in futures if not f.done()]
+    if pending:
+        with contextlib.suppress(Exception):
+            cf.wait(pending, timeout=timeout)
 
 
 def _interrupted_chains(futures: dict, first: int, wait_s: float = 5.0):
@@ -498,7 +477,8 @@ def _interrupted_chains(futures: dict, first: int, wait_s: float = 5.0):
         return
 
 
-def _assemble(task, seed, budget, done, interrupted, wall, workers) -> DesignResult:
+def _assemble(task, seed, budget, done, interrupted, wall, workers, inputs, options,
+              error: str | None = None) -> DesignResult:
     from modarm.design.kit import KitPenaltyModel
 
     if not done:
@@ -521,7 +501,9 @@ def _assemble(task, seed, budget, done, interrupted, wall, workers) -> DesignRes
             hist["temperature"].append(t)
             hist["chain"].append(r.index)
         offset += r.evaluations
-    if win is not None:
+    if error is not None:
+        message = "error"
+    elif win is not None:
         message = "zero penalty"
     elif interrupted:
         message = "interrupted"
@@ -529,15 +511,23 @@ def _assemble(task, seed, budget, done, interrupted, wall, workers) -> DesignRes
         message = "budget"
     else:
         message = done[-1].message
-    model = KitPenaltyModel(task) if task.uses_module_db else PenaltyModel(task)
+    compiled = None
+    if task.uses_module_db:
+        compiled = KitPenaltyModel(task).model(best.assembly)
+        chain = compiled.dh
+    else:
+        chain = PenaltyModel(task).chain(best.assembly)
     ft = None
     if task.options.fault_tolerance > 0 and best.ft is not None:
         from modarm.design.ft_penalty import ft_summary
 
         ft = ft_summary(best.ft, confirmed=win is not None)
-    return DesignResult(success=win is not None, assembly=best.assembly,
-                        chain=model.chain(best.assembly), penalty=best.penalty,
-                        breakdown=best.breakdown, evaluations=offset,
-                        trials=sum(r.trials for r in done), message=message, chains=len(done),
-                        seed=seed, budget=budget, history=hist, wall_s=wall, workers=workers,
-                        fault_tolerance=ft)
+    return DesignResult(success=win is not None and error is None, status=STATUS_OF[message],
+                        message=message, assembly=best.assembly, chain=chain,
+                        penalty=best.penalty, breakdown=best.breakdown, evaluations=offset,
+                        trials=sum(r.trials for r in done), chains=len(done), seed=seed,
+                        budget=budget, history=hist, wall_s=wall, workers=workers,
+                        objective=("log(P_conf + tolerance_position)" if options.log_scale
+                                   else "P_conf"),
+                        fault_tolerance=ft, inputs=inputs, task=task, model=compiled,
+                        error=error)

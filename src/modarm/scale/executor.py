@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
+import math
 import multiprocessing
 import os
 import signal
@@ -211,14 +212,179 @@ def process_pool(workers: int) -> cf.ProcessPoolExecutor:
     """A process pool of ``workers`` processes with modarm's start method.
 
     The workers ignore SIGINT (the pool's owner stops them) and die with the process that
-    made the pool, even when it is killed (SIGKILL): see :func:`worker_start`.
+    made the pool, even when it is killed (SIGKILL): see :func:`worker_start`. They share
+    the pool's cancellation flags (:func:`cancel_token`).
     """
     ctx = multiprocessing.get_context(START_METHOD)
     if START_METHOD == "forkserver":
         ctx.set_forkserver_preload([PRELOAD])
         _start_forkserver()
-    return cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
-                                  initializer=worker_start, initargs=(os.getpid(),))
+    flags = ctx.RawArray("b", POOL_TOKENS)
+    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
+                                  initializer=worker_start, initargs=(os.getpid(), flags))
+    pool._modarm_flags = flags
+    pool._modarm_next = 0
+    return pool
+
+
+# ---------------------------------------------------------------------------------------------
+# cancelling jobs that already run: a token they poll, set through the executor
+
+#: cancellation flags of a local process pool (tokens in use at once, reused in turn)
+POOL_TOKENS = 64
+#: the flags of the pool this worker process belongs to (set by :func:`worker_start`)
+_POOL_FLAGS = None
+#: how often a Dask job asks the scheduler whether its token is set, seconds
+DASK_POLL = 0.25
+
+
+class CancelToken:
+    """A flag a running job polls (``is_set()``) to end early; its submitter sets it.
+
+    The base class is an in-process flag (the calling thread, or threads of a thread pool).
+    :func:`cancel_token` gives the kind that reaches the executor's workers: shared memory
+    for a local process pool of :func:`process_pool`, a ``distributed.Event`` for a Dask
+    cluster (a remote one too). Setting a token also cancels the futures not yet started
+    that were submitted with it (:meth:`track`); on Dask, where a future cannot tell whether
+    its call runs already (cancelling would drop a running call's result, not stop it),
+    every call sees the event instead, a pending one at its start.
+    """
+
+    def __init__(self) -> None:
+        self._event = threading.Event()
+        self._futures: list = []
+
+    def is_set(self) -> bool:
+        return self._event.is_set()
+
+    def _raise_flag(self) -> None:
+        self._event.set()
+
+    def set(self) -> None:
+        """Ask the jobs to stop: pending futures are cancelled, running ones see the flag."""
+        for f in self._futures:
+            f.cancel()
+        self._raise_flag()
+
+    def track(self, future) -> cf.Future:
+        """Remember a future submitted with this token (cancelled by :meth:`set`)."""
+        self._futures.append(future)
+        return future
+
+    def close(self) -> None:
+        """Release what the token holds (called when its :func:`cancel_token` ends)."""
+        self._futures = []
+
+    def __getstate__(self):
+        # a plain in-process token sent to another process cannot be reached there: it
+        # arrives as a token that is never set (the job then ends at its own budget)
+        return {}
+
+    def __setstate__(self, state):
+        self.__init__()
+
+
+class _PoolToken(CancelToken):
+    """A token of a local process pool: one byte of the flags its workers share."""
+
+    def __init__(self, flags, slot: int) -> None:
+        super().__init__()
+        self._flags = flags
+        self.slot = slot
+
+    def is_set(self) -> bool:
+        flags = self._flags if self._flags is not None else _POOL_FLAGS
+        return bool(flags is not None and flags[self.slot])
+
+    def _raise_flag(self) -> None:
+        self._flags[self.slot] = 1
+
+    def __getstate__(self):
+        return {"slot": self.slot}
+
+    def __setstate__(self, state):
+        CancelToken.__init__(self)
+        self._flags = None  # the worker's own mapping of the pool's flags
+        self.slot = state["slot"]
+
+
+class _DaskToken(CancelToken):
+    """A token of a Dask cluster: a ``distributed.Event`` of a unique name, which a job
+    asks the scheduler about at most every :data:`DASK_POLL` seconds."""
+
+    def __init__(self, name: str, client=None) -> None:
+        super().__init__()
+        self.name = name
+        self._client = client
+        self._seen = False
+        self._last = -math.inf
+
+    def _dask_event(self):
+        from distributed import Event
+
+        return Event(self.name, client=self._client) if self._client else Event(self.name)
+
+    def is_set(self) -> bool:
+        if self._seen:
+            return True
+        now = time.monotonic()
+        if now - self._last < DASK_POLL:
+            return False
+        self._last = now
+        try:
+            self._seen = bool(self._dask_event().is_set())
+        except Exception:  # noqa: BLE001 - no scheduler to ask: run on, to the job's budget
+            return False
+        return self._seen
+
+    def _raise_flag(self) -> None:
+        self._seen = True
+        with contextlib.suppress(Exception):
+            self._dask_event().set()
+
+    def set(self) -> None:
+        """Set the event (futures are not cancelled: see the class docstring)."""
+        self._raise_flag()
+
+    def close(self) -> None:
+        super().close()
+        with contextlib.suppress(Exception):
+            self._dask_event().clear()  # the scheduler forgets a cleared event
+
+    def __getstate__(self):
+        return {"name": self.name}
+
+    def __setstate__(self, state):
+        self.__init__(state["name"])
+
+
+@contextlib.contextmanager
+def cancel_token(executor: cf.Executor | None) -> Iterator[CancelToken]:
+    """A :class:`CancelToken` that jobs on ``executor`` can poll, released on exit.
+
+    In-process and thread executors get an in-process flag, :func:`process_pool` pools a
+    flag their workers share, Dask executors a ``distributed.Event`` (so that a remote
+    cluster's jobs see it too). Any other executor gets an in-process flag, which its jobs
+    in other processes never see set: they run to their own end (their pending futures
+    are still cancelled).
+    """
+    client = getattr(executor, "_client", None)
+    flags = getattr(executor, "_modarm_flags", None)
+    if client is not None:
+        import uuid
+
+        token: CancelToken = _DaskToken(f"modarm-cancel-{uuid.uuid4().hex}", client)
+    elif flags is not None:
+        slot = executor._modarm_next % POOL_TOKENS
+        executor._modarm_next += 1
+        flags[slot] = 0
+        token = _PoolToken(flags, slot)
+    else:
+        token = CancelToken()
+    try:
+        yield token
+    finally:
+        token.close()
 
 
 # ---------------------------------------------------------------------------------------------
@@ -321,13 +487,16 @@ def watch_process(pid: int, interval: float = WATCH_INTERVAL) -> threading.Threa
     return t
 
 
-def worker_start(parent_pid: int) -> None:
-    """Initializer of modarm's pool workers: ignore SIGINT, die with the pool's owner.
+def worker_start(parent_pid: int, flags=None) -> None:
+    """Initializer of modarm's pool workers: ignore SIGINT, die with the pool's owner, and
+    keep the pool's cancellation ``flags`` (:func:`cancel_token`).
 
     The worker's parent is the forkserver, which dies with the owner (see
     :func:`forkserver_watch`); the kernel kills the worker with it, and a thread watching
     the owner covers every other case.
     """
+    global _POOL_FLAGS
+    _POOL_FLAGS = flags
     try:
         from modarm import _signals
 
