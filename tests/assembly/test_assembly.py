@@ -34,8 +34,35 @@ def test_validity_rules(catalog, text, rule, msg):
 
 
 def test_table1_is_valid(catalog):
-    validate_assembly(parse_assembly("10/4/1 14/4/3 3/3/0 12/6/3 14/0/W"), catalog, dof=7,
-                      first_joint_vertical=True)
+    """The paper's Table 1 design meets every rule of its catalog (7 DOF, the wrist last, the
+    first joint of type 0 or 1), and so does its JSON form read back; one row changed breaks
+    exactly the rule it breaks."""
+    from modarm.assembly import assembly_from_json
+
+    table1 = parse_assembly("10/4/1 14/4/3 3/3/0 12/6/3 14/0/W")
+    assert validate_assembly(table1, catalog, dof=7, first_joint_vertical=True) is None
+    assert table1.dof == 7 and [r.joint for r in table1.rows] == [1, 3, 0, 3, 0]
+    assert catalog.joint(table1.rows[0].joint).type in (0, 1)
+    back = assembly_from_json(table1.to_json())
+    assert back == table1
+    validate_assembly(back, catalog, dof=7, first_joint_vertical=True)
+    with pytest.raises(AssemblyError, match="type 0 or 1"):
+        validate_assembly(table1.replace_row(0, joint=3), catalog, dof=7,
+                          first_joint_vertical=True)
+
+
+@pytest.mark.parametrize("items, msg", [
+    ([], "expected a non-empty list of rows"),
+    ([{"link": 1, "orientation": 0}], r"assembly\[0\]: expected \{link, orientation, joint\}"),
+    ([{"link": -1, "orientation": 0, "joint": 1}], r"assembly\[0\].link: expected an integer >= 0"),
+    ([{"link": 1, "orientation": 0, "joint": "W"}], r"assembly\[0\].joint: expected an integer or"),
+    ([{"link": 1, "orientation": 0, "joint": "wrist", "wrist": True}], r"\.wrist: expected"),
+])
+def test_json_rows_are_checked(items, msg):
+    from modarm.assembly import assembly_from_json
+
+    with pytest.raises(AssemblyError, match=msg):
+        assembly_from_json(items, "d.json")
 
 
 def test_eq1_small_cases():

@@ -38,17 +38,21 @@ def table2_chain() -> DHChain:
     return DHChain(d=d, a=a, alpha=alpha, theta_offset=np.zeros(7), q_min=-lim, q_max=lim)
 
 
-def random_chain(rng, n, *, unlimited=(), locked=()) -> DHChain:
-    """A random chain with random offsets, base and tool; some joints unlimited/locked."""
+def random_chain(rng, n, *, unlimited=(), locked=(), prismatic=()) -> DHChain:
+    """A random chain with random offsets, base and tool; some joints unlimited, locked or
+    prismatic (a prismatic joint's limits are lengths)."""
     lo = -rng.uniform(0.5, 3.0, n)
     hi = rng.uniform(0.5, 3.0, n)
     lo[list(unlimited)] = -np.inf
     hi[list(unlimited)] = np.inf
+    slide = np.zeros(n, bool)
+    slide[list(prismatic)] = True
     chain = DHChain(d=rng.normal(size=n), a=rng.normal(size=n),
                     alpha=rng.uniform(-np.pi, np.pi, n),
                     theta_offset=rng.uniform(-np.pi, np.pi, n), q_min=lo, q_max=hi,
                     world_T_base=pose_matrix(rng.normal(size=3), rng.uniform(-3, 3, 3)),
-                    n_T_tool=pose_matrix(rng.normal(size=3), rng.uniform(-3, 3, 3)))
+                    n_T_tool=pose_matrix(rng.normal(size=3), rng.uniform(-3, 3, 3)),
+                    prismatic=slide)
     if locked:
         chain = chain.lock(list(locked), rng.uniform(-2, 2, len(locked)))
     return chain
@@ -61,6 +65,7 @@ def chains():
         out.append((f"random{k}", random_chain(rng, int(rng.integers(1, 9)))))
     out.append(("unlimited", random_chain(rng, 6, unlimited=(0, 3))))
     out.append(("locked", random_chain(rng, 7, unlimited=(2,), locked=(1, 5))))
+    out.append(("prismatic", random_chain(rng, 6, prismatic=(1, 4), locked=(4,))))
     # alpha = +-90 deg and theta offsets of +-90 deg put origins at gimbal lock
     g = DHChain(d=[0.3, 0.0, 0.2], a=[0.0, 0.5, 0.0], alpha=[np.pi / 2, -np.pi / 2, 0],
                 theta_offset=[np.pi / 2, 0.0, -np.pi / 2],
@@ -111,8 +116,9 @@ def test_rpy_of_dh_twists():
 
 
 # ------------------------------------------------------------------------- XML content
-def test_structure_limits_and_locked_joints():
-    chain = dict(CHAINS)["locked"]
+@pytest.mark.parametrize("name", ["locked", "prismatic"])
+def test_structure_limits_and_locked_joints(name):
+    chain = dict(CHAINS)[name]
     root = ET.fromstring(chain_to_urdf(chain, name="r&d <robot>"))
     assert root.tag == "robot" and root.get("name") == "r&d <robot>"
     joints = {j.get("name"): j for j in root.findall("joint")}
@@ -122,6 +128,11 @@ def test_structure_limits_and_locked_joints():
         j = joints[f"joint_{i + 1}"]
         if chain.locked[i]:
             assert j.get("type") == "fixed" and j.find("limit") is None
+        elif chain.prismatic[i]:
+            assert j.get("type") == "prismatic"
+            lim = j.find("limit")
+            assert (float(lim.get("lower")), float(lim.get("upper"))) == (
+                chain.q_min[i], chain.q_max[i])
         elif not np.isfinite(chain.q_min[i]):
             assert j.get("type") == "continuous"
             assert j.find("limit").get("lower") is None
@@ -136,9 +147,18 @@ def test_structure_limits_and_locked_joints():
 
 
 def test_write_urdf(tmp_path):
-    path = write_urdf(table2_chain(), tmp_path / "sub" / "robot.urdf", name="table2")
-    assert path.read_text() == chain_to_urdf(table2_chain(), name="table2")
-    assert not [p for p in path.parent.iterdir() if p.name.endswith(".tmp")]
+    """The file written (in a folder created for it, nothing else left there) is the
+    robot: its name, the Table 2 joints with the Fig. 4 limits in radians."""
+    chain = table2_chain()
+    path = write_urdf(chain, tmp_path / "sub" / "robot.urdf", name="table2")
+    assert [p.name for p in path.parent.iterdir()] == ["robot.urdf"]
+    root = ET.parse(path).getroot()
+    assert root.get("name") == "table2"
+    moving = [j for j in root.findall("joint") if j.get("type") != "fixed"]
+    assert [j.get("type") for j in moving] == ["revolute"] * 7
+    upper = [float(j.find("limit").get("upper")) for j in moving]
+    np.testing.assert_allclose(upper, np.radians([150, 150, 150, 150, 100, 150, 266]),
+                               rtol=0, atol=1e-15)
 
 
 # ------------------------------------------------------------------------- yourdfpy
@@ -190,7 +210,7 @@ def test_pinocchio_fk_equals_modarm(name, chain):
         for i in range(chain.n + 1):
             Ti = data.oMf[model.getFrameId(f"frame_{i}")].homogeneous
             np.testing.assert_allclose(Ti, F[i], atol=1e-12)
-    # pinocchio read the same limits (revolute joints only)
+    # pinocchio read the same limits
     lower = np.array([model.lowerPositionLimit[model.joints[model.getJointId(f"joint_{i + 1}")].idx_q]
                       for i in chain.free])
     np.testing.assert_allclose(lower[limited], chain.free_q_min[limited])

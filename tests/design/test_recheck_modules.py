@@ -1,0 +1,262 @@
+"""A design over a module database (IMPROV), rechecked from its file and the database alone.
+
+``modarm design examples/improv-task.toml`` writes ``modarm.design/1`` with the module form
+of ``assembly`` (issue 12's result contract). This test reads the result, the task (TOML,
+with ``tomllib``) and ``modules.json`` (with ``json``) and uses none of modarm: its own
+composition of the JSON's transforms (the connection rule ``P . C_out . Rz(360 k / R) .
+Rx(180 deg) . inverse(C_in)``, each joint's ``poseParent . Rz(q) . poseChild``, the TCP as
+the end effector's ``eef`` connector), its own pose error, joint limits, box distance of the
+skeleton (connector and joint origins in chain order), a finite-difference Jacobian and the
+isotropy measure.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_recheck import max_penetration
+
+from modarm.cli import main
+
+ROOT = Path(__file__).resolve().parents[2]
+TASK = ROOT / "examples" / "improv-task.toml"
+SEEDS = (1, 2)
+
+
+def _rz(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
+
+
+def _rx(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1.0]])
+
+
+def _ry(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0, s, 0], [0, 1, 0, 0], [-s, 0, c, 0], [0, 0, 0, 1.0]])
+
+
+def _tz(z):
+    T = np.eye(4)
+    T[2, 3] = z
+    return T
+
+
+def _pose(position, angles_deg):
+    x, y, z = np.radians(angles_deg)
+    T = _rz(z) @ _ry(y) @ _rx(x)
+    T[:3, 3] = position
+    return T
+
+
+class Kit:
+    """The modules of a CoBRA ``modules.json``, read with ``json`` only."""
+
+    def __init__(self, path):
+        self.modules = {m["header"]["ID"]: m for m in json.loads(Path(path).read_text())["modules"]}
+
+    def connector(self, module, cid):
+        """(body ID, 4x4 pose in the body, type) of a connector."""
+        for b in self.modules[module]["bodies"]:
+            for c in b["connectors"]:
+                if c["ID"] == cid:
+                    return b["ID"], np.array(c["pose"], float), c["type"]
+        raise KeyError((module, cid))
+
+    def connector_of_type(self, module, kind):
+        found = [(b["ID"], c["ID"]) for b in self.modules[module]["bodies"]
+                 for c in b["connectors"] if c["type"] == kind]
+        assert len(found) == 1, (module, kind)
+        return found[0][1]
+
+
+def _motion(joint, q):
+    return _tz(q) if joint["type"] == "prismatic" else _rz(q)
+
+
+def compose(doc, kit, values):
+    """TCP pose, skeleton polyline and joint axes of a module design at joint values.
+
+    ``values`` maps (chain index, joint ID) to the joint value (radians / metres).
+    Returns (tcp (4, 4), points (P, 3), axes: list of (origin, z, prismatic)).
+    """
+    a = doc["assembly"]
+    chain = a["chain"]
+    T_exit = None
+    points, axes = [], []
+    tcp = None
+    for i, e in enumerate(chain):
+        mod = kit.modules[e["module"]]
+        if i == 0:  # the base body carrying the "base" connector sits at base_pose
+            cin = kit.connector_of_type(e["module"], "base")
+            body, C_in, _ = kit.connector(e["module"], cin)
+            T = np.array(a["base_pose"], float)
+        else:
+            prev = chain[i - 1]
+            _, C_out, _ = kit.connector(prev["module"], prev["out"])
+            body, C_in, _ = kit.connector(e["module"], e["in"])
+            k, R = e["orientation"], e["symmetry"]
+            T = T_exit @ C_out @ _rz(2 * math.pi * k / R) @ _rx(math.pi) @ np.linalg.inv(C_in)
+        points.append((T @ C_in)[:3, 3])
+        out = e["out"] if e["out"] is not None else kit.connector_of_type(e["module"], "eef")
+        out_body, C_o, _ = kit.connector(e["module"], out)
+        # walk the module's joints from the entry body to the exit body (a tree: search it)
+        pose = {body: T}
+        path = _path(mod, body, out_body)
+        for j, forward in path:
+            src = j["parent"] if forward else j["child"]
+            P, Cp = np.array(j["poseParent"], float), np.array(j["poseChild"], float)
+            q = values.get((i, j["ID"]), 0.0) if j["type"] != "fixed" else 0.0
+            if forward:
+                F = pose[src] @ P
+                pose[j["child"]] = F @ _motion(j, q) @ Cp
+            else:
+                F = pose[src] @ np.linalg.inv(Cp)
+                pose[j["parent"]] = F @ np.linalg.inv(_motion(j, q)) @ np.linalg.inv(P)
+            points.append(F[:3, 3])
+            if j["type"] != "fixed":
+                z = F[:3, 2] if forward else -F[:3, 2]
+                axes.append((F[:3, 3], z, j["type"] == "prismatic"))
+        T_exit = pose[out_body]
+        points.append((T_exit @ C_o)[:3, 3])
+        if e["out"] is None:
+            tcp = T_exit @ C_o
+    return tcp, np.array(points), axes
+
+
+def _path(mod, start, goal):
+    """The joints from body ``start`` to body ``goal`` as (joint, forward) pairs."""
+    frontier, seen = [(start, [])], {start}
+    while frontier:
+        b, path = frontier.pop(0)
+        if b == goal:
+            return path
+        for j in mod["joints"]:
+            for here, there, fwd in ((j["parent"], j["child"], True),
+                                     (j["child"], j["parent"], False)):
+                if here == b and there not in seen:
+                    seen.add(there)
+                    frontier.append((there, path + [(j, fwd)]))
+    raise AssertionError(f"no way from {start} to {goal}")
+
+
+def _joint(kit, module, jid):
+    return next(j for j in kit.modules[module]["joints"] if j["ID"] == jid)
+
+
+def recheck(doc, task, kit):
+    """Every requirement of every task point from the file, the task and the database."""
+    o = task.get("options", {})
+    tol_p = o.get("tolerance_position", 1e-3)
+    tol_r = math.radians(o.get("tolerance_angle_deg", 0.5))
+    Lc = o.get("characteristic_length", 1.0)
+    mi_min = task["task"]["mi_min"]
+    chain = doc["assembly"]["chain"]
+    boxes = [type("Box", (), {"center": b["center"], "rotation_deg": b["rotation_deg"],
+                              "size": b["size"]}) for b in task.get("obstacles", [])]
+    mis = []
+    assert len(doc["postures"]) == len(task["points"])
+    for post, point in zip(doc["postures"], task["points"]):
+        values = {}
+        for (i, jid), v in zip(post["joints"], post["joint_values"]):
+            j = _joint(kit, chain[i]["module"], jid)
+            q = v if j["type"] == "prismatic" else math.radians(v)
+            lim = j["limits"]
+            assert lim["positionLower"] - 1e-9 <= q <= lim["positionUpper"] + 1e-9
+            values[(i, jid)] = q
+        tcp, pts, _ = compose(doc, kit, values)
+        goal = _pose(point["position"], point["rotation_deg"])
+        assert np.linalg.norm(tcp[:3, 3] - goal[:3, 3]) <= tol_p
+        Rd = goal[:3, :3] @ tcp[:3, :3].T
+        assert math.acos(np.clip((np.trace(Rd) - 1) / 2, -1, 1)) <= tol_r
+        assert max_penetration(pts, boxes) <= 1e-6
+        # isotropy of the geometric Jacobian at the TCP, by central differences
+        keys = list(values)
+        cols = []
+        h = 1e-6
+        for key in keys:
+            plus, minus = dict(values), dict(values)
+            plus[key] += h
+            minus[key] -= h
+            Tp, Tm = compose(doc, kit, plus)[0], compose(doc, kit, minus)[0]
+            v = (Tp[:3, 3] - Tm[:3, 3]) / (2 * h)
+            W = (Tp[:3, :3] - Tm[:3, :3]) / (2 * h) @ tcp[:3, :3].T
+            w = np.array([W[2, 1] - W[1, 2], W[0, 2] - W[2, 0], W[1, 0] - W[0, 1]]) / 2
+            cols.append(np.concatenate([v / Lc, w]))
+        J = np.array(cols).T
+        ev = np.linalg.eigvalsh(J @ J.T)
+        mi = float(np.prod(ev / ev.mean()) ** (1 / 6))
+        assert mi >= mi_min - 1e-6
+        assert mi == pytest.approx(post["isotropy"], abs=1e-5)
+        mis.append(mi)
+    return mis
+
+
+def dh_tool(doc, values_deg_or_len):
+    """The tool pose from the file's own D-H rows (standard convention, prismatic rows add
+    their value to d)."""
+    T = np.array(doc["base"], float)
+    for row, v in zip(doc["dh"]["rows"], values_deg_or_len):
+        if row.get("prismatic"):
+            th, d = math.radians(row["theta_offset_deg"]), row["d"] + v
+        else:
+            th, d = math.radians(v + row["theta_offset_deg"]), row["d"]
+        T = T @ _rz(th) @ _tz(d)
+        A = np.eye(4)
+        A[0, 3] = row["a"]
+        T = T @ A @ _rx(math.radians(row["alpha_deg"]))
+    return T @ np.array(doc["tool"], float)
+
+
+@pytest.fixture(scope="module")
+def task():
+    return tomllib.loads(TASK.read_text())
+
+
+@pytest.fixture(scope="module")
+def kit(task):
+    return Kit((TASK.parent / task["catalog"]["modules"]).resolve())
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_improv_design_passes_independent_recheck(seed, task, kit, tmp_path):
+    out = tmp_path / f"improv-{seed}.json"
+    assert main(["design", str(TASK), "--seed", str(seed), "-o", str(out), "--quiet"]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["schema"] == "modarm.design/1" and doc["success"] is True
+    a = doc["assembly"]
+    assert a["catalog"] == "modules" and Path(a["modules_file"]).resolve() == (
+        TASK.parent / task["catalog"]["modules"]).resolve()
+    assert len(a["chain"]) >= 3 and a["chain"][0]["in"] is None and a["chain"][-1]["out"] is None
+    recheck(doc, task, kit)
+    # the file's D-H rows are the same robot: their tool pose equals the composition
+    rng = np.random.default_rng(seed)
+    post = doc["postures"][0]
+    for _ in range(3):
+        values, file_values = {}, []
+        for (i, jid), row in zip(post["joints"], doc["dh"]["rows"]):
+            j = _joint(kit, a["chain"][i]["module"], jid)
+            lo, hi = j["limits"]["positionLower"], j["limits"]["positionUpper"]
+            q = float(rng.uniform(lo, hi))
+            values[(i, jid)] = q
+            file_values.append(q if row.get("prismatic") else math.degrees(q))
+        np.testing.assert_allclose(dh_tool(doc, file_values), compose(doc, kit, values)[0],
+                                   atol=1e-9)
+
+
+def test_recheck_is_not_vacuous(task, kit, tmp_path):
+    """A design file whose posture is moved off its task point fails the recheck."""
+    out = tmp_path / "d.json"
+    assert main(["design", str(TASK), "--seed", "1", "-o", str(out), "--quiet"]) == 0
+    doc = json.loads(out.read_text())
+    recheck(doc, task, kit)
+    doc["postures"][0]["joint_values"][0] += 5.0
+    with pytest.raises(AssertionError):
+        recheck(doc, task, kit)
