@@ -154,7 +154,19 @@ def check_chain(chain, source: str) -> None:
     check(chain, source)
 
 
-__all__ = ["task_inputs", "BUDGET", "PICTURE_SUFFIXES", "SEED", "WORKERS", "Bound", "check_bounds",
-           "check_chain", "check_picture_suffix",
-           "check_robot_document", "check_task_reference", "is_builtin", "load_robot",
-           "read_document"]
+__all__ = [
+    "BUDGET",
+    "PICTURE_SUFFIXES",
+    "SEED",
+    "WORKERS",
+    "Bound",
+    "check_bounds",
+    "check_chain",
+    "check_picture_suffix",
+    "check_robot_document",
+    "check_task_reference",
+    "is_builtin",
+    "load_robot",
+    "read_document",
+    "task_inputs",
+]

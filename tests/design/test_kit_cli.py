@@ -78,14 +78,14 @@ def test_toml_catalog_keys_are_checked(capsys, tmp_path):
     cases = {
         "missing.toml": (text.replace("../src/modarm/data/modules/IMPROV/modules.json",
                                       "nowhere.json"),
-                         ":13: expected modules: a module database file (relative to the task "
-                         "file), got 'nowhere.json', which is not there"),
+                         (":13: expected modules: a module database file (relative to the "
+                          "task file), got 'nowhere.json', which is not there")),
         "mixed.toml": (text.replace("[catalog]\n", "[catalog]\norientations = 8\n"),
-                       ": expected a key of [catalog] (modules, base, end_effector, "
-                       "max_modules, symmetry), got unknown key 'orientations'"),
+                       (": expected a key of [catalog] (modules, base, end_effector, "
+                        "max_modules, symmetry), got unknown key 'orientations'")),
         "eef.toml": (text.replace("[catalog]\n", '[catalog]\nend_effector = "21"\n'),
-                     "expected end_effector: the ID of an end effector module of the "
-                     "database, got '21', which is not an end effector"),
+                     ("expected end_effector: the ID of an end effector module of the "
+                      "database, got '21', which is not an end effector")),
         "sym.toml": (text.replace("[catalog]\n", "[catalog]\nsymmetry = { schunk = 0 }\n"),
                      "expected symmetry.schunk: an integer R from 1 to 3,600, got 0"),
     }

@@ -37,7 +37,7 @@ def _ft(task, k=1, mode="general"):
 
 def test_points_csv_is_the_task(task):
     """The ft-check points file holds exactly the task's poses (no drift between the two)."""
-    from modarm.faults.commands import read_points
+    from modarm.api import read_points
 
     T, _ = read_points(POINTS, "pose")
     np.testing.assert_allclose(T, np.stack([p.world_T_point for p in task.points]), atol=1e-12)
@@ -104,17 +104,50 @@ def test_ft_design_is_confirmed_by_ft_check(task, ft_result):
         assert p["fault_tolerant"] and p["margin"] > 0
 
 
+def test_ft_design_survives_failures_by_an_independent_solver(task, ft_result):
+    """Independently of modarm's IK and fault tolerance code (own D-H FK, scipy's bounded
+    least squares; :mod:`rod_oracle`): at every task point, every joint frozen at both ends
+    of its range and at its middle, the remaining joints still reach the pose within their
+    limits and the task's tolerances."""
+    from rod_oracle import rod_reaches
+
+    r = ft_result
+    chain = r.chain
+    tol_p = task.options.tolerance_position
+    tol_r = math.radians(task.options.tolerance_angle_deg)
+    for k, point in enumerate(task.points):
+        goal = point.world_T_point
+        for j in range(chain.n):
+            for v in np.linspace(chain.q_min[j], chain.q_max[j], 3):
+                assert rod_reaches(chain, goal, {j: float(v)}, warm=r.postures[k], seed=j,
+                                   starts=32,
+                                   tol_pos=tol_p, tol_rot=tol_r), (k + 1, j + 1, v)
+
+
 def test_fault_free_design_is_not_fault_tolerant(task):
     """The same task without the option: a solution that ft-check shows NOT 1-fault tolerant
-    (6 DOF for a 6-D pose: a frozen joint leaves too few)."""
+    (6 DOF for a 6-D pose: a frozen joint leaves too few), and each failure it names is one:
+    the fault-free chain reaches the point, and with that joint frozen at that angle an
+    independent solver (:mod:`rod_oracle`) finds no posture either."""
+    from rod_oracle import rod_reaches
+
     from modarm.design.search import design
     from modarm.faults.workspace import check_points
 
     r = design(task, seed=SEED, budget=20_000)
-    assert r.success and r.fault_tolerance is None
+    assert r.success and r.fault_tolerance is None and r.chain.n == task.dof
     targets = np.stack([p.world_T_point for p in task.points])
     fc = check_points(r.chain, targets, 1, space="pose", joint_limits=True)
     assert not fc.fault_tolerant.any()
+    tol_p = task.options.tolerance_position
+    tol_r = math.radians(task.options.tolerance_angle_deg)
+    for k, goal in enumerate(targets):
+        assert rod_reaches(r.chain, goal, {}, warm=r.postures[k], tol_pos=tol_p, tol_rot=tol_r)
+        j, v = int(fc.failing_joints[k, 0]), float(fc.failing_angles[k, 0])
+        assert r.chain.q_min[j] <= v <= r.chain.q_max[j]
+        assert fc.miss[k] > 0
+        assert not rod_reaches(r.chain, goal, {j: v}, warm=r.postures[k], starts=16,
+                               tol_pos=tol_p, tol_rot=tol_r), (k + 1, j + 1, v)
 
 
 def test_cli_design_then_ft_check(tmp_path, task, capsys):

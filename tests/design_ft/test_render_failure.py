@@ -72,9 +72,26 @@ def test_failure_outside_range_is_refused(task):
 
 
 def test_cli_render_failure(tmp_path, task, capsys):
+    """``--failure 1:150``: the picture is the small multiples of the ROD postures (its
+    size is that figure's), titled with the failure and how many points survive it, and
+    each view draws joint 1 frozen at 150 deg."""
+    import matplotlib.image as mpimg
+
+    from modarm.render.robot import figure_design
+
+    doc = _result(task, FT_DESIGN)
     res = tmp_path / "r.json"
-    write_json_atomic(res, _result(task, FT_DESIGN))
+    write_json_atomic(res, doc)
     png = tmp_path / "f.png"
-    assert main(["render", str(res), "--failure", "1:150", "-o", str(png)]) == 0
-    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["render", str(res), "--failure", "1:150", "-o", str(png), "--dpi", "60"]) == 0
+    failed = failure_result(doc, task, [0], [math.radians(150.0)])
+    fig = figure_design(failed, task)
+    img = mpimg.imread(png)
+    w, h = fig.get_size_inches() * 60
+    assert img.shape[:2] == (round(h), round(w))
+    title = fig.get_suptitle()
+    survived = sum(failed["failure"]["survived"])
+    assert f"joint 1 frozen at 150 deg: survived at {survived} of 4 task points" in title
+    assert survived == 4  # the design is 1-fault tolerant
+    assert all(e["theta_deg"][0] == pytest.approx(150.0) for e in failed["postures"])
     assert main(["render", str(res), "--failure", "1", "-o", str(png)]) == 2

@@ -93,23 +93,33 @@ def test_skeleton_urdf_loads_in_yourdfpy(tmp_path, task):
                                atol=1e-12)
 
 
-def test_export_design_cli(tmp_path, design_file, capsys):
+def test_export_design_cli(tmp_path, design_file, task, capsys):
+    """A design file with its task found: the URDF is named after the file, has the 7
+    revolute joints, and one cylinder per non-zero segment of the module skeleton, whose
+    ends at the design's zero posture are the skeleton's points (module model)."""
     out = tmp_path / "robot.urdf"
     assert main(["export", str(design_file), "--urdf", str(out)]) == 0
     assert "skeleton visuals" in capsys.readouterr().out
     chain = chain_from_dict(json.loads(design_file.read_text()))
     root = ET.fromstring(out.read_text())
     assert root.get("name") == "design"
-    assert len(root.findall("link/visual")) > 0
     assert [j.get("name") for j in root.findall("joint") if j.get("type") == "revolute"] \
         == [f"joint_{i}" for i in range(1, 8)]
-    assert out.read_text() == chain_to_urdf(
-        chain, name="design", skeleton=skeleton_anchors(
-            parse_assembly(TABLE1), load_task(json.loads(design_file.read_text())["inputs"]
-                                              ["task"]).catalog, chain=chain))
+    q = np.zeros(7)
+    pts = module_skeleton(parse_assembly(TABLE1), task.catalog, q, task.options.world_T_base)
+    nonzero = [k for k in range(len(pts) - 1) if np.linalg.norm(pts[k + 1] - pts[k]) > 1e-9]
+    # Table 1: each link one segment; joint type 1: d, l1 + l2; type 3: l1, d, l2; type 0
+    # (l1 = 0): d + l2; the wrist: l1, l2 -> 3 + 4 + 2 + 4 + 3 = 16
+    assert len(root.findall("link/visual")) == len(nonzero) == 16
+    segs = _visual_segments(out.read_text(), fk_frames_ref(chain, q))
+    assert sorted(segs) == nonzero
+    for k, ends in segs.items():
+        np.testing.assert_allclose(ends, pts[k:k + 2], atol=1e-9)
 
 
 def test_export_robot_file_without_assembly(tmp_path, capsys, task):
+    """A robot file without an assembly: kinematics only (no visual), its joints and limits,
+    and a note on stderr saying why."""
     chain = to_dh(parse_assembly(TABLE1), task.catalog)
     robot = write_json_atomic(tmp_path / "arm.json",
                               {"schema": "modarm.robot/1", **chain_to_dict(chain)})
@@ -117,8 +127,12 @@ def test_export_robot_file_without_assembly(tmp_path, capsys, task):
     assert main(["export", str(robot), "--urdf", str(out), "--name", "arm"]) == 0
     captured = capsys.readouterr()
     assert "no skeleton visuals (no assembly" in captured.err
-    assert out.read_text() == chain_to_urdf(chain_from_dict(json.loads(robot.read_text())),
-                                            name="arm")
+    root = ET.fromstring(out.read_text())
+    assert root.get("name") == "arm" and root.findall("link/visual") == []
+    moving = [j for j in root.findall("joint") if j.get("type") != "fixed"]
+    assert [j.get("name") for j in moving] == [f"joint_{i}" for i in range(1, 8)]
+    lower = [float(j.find("limit").get("lower")) for j in moving]
+    np.testing.assert_allclose(lower, chain.q_min, rtol=0, atol=1e-15)
 
 
 @pytest.mark.parametrize("content,fragment", [

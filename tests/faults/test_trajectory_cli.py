@@ -47,14 +47,26 @@ def test_found_trajectory_written(tmp_path, capsys):
 
 
 def test_no_trajectory_still_written_exit_1(tmp_path, capsys):
+    """The proof by exhaustion is in the file: the sample it names has no acceptable
+    posture on the grid, and the samples before it do (it is the first such sample)."""
+    import re
+
+    import modarm
+
     out = tmp_path / "traj.json"
     rc, stdout, _ = run(capsys, "planar:1,1,1", PATHS / "planar-circle-impossible.csv",
                         "--grid", "90,180", "-o", out)
     assert rc == 1 and "no fault tolerant trajectory" in stdout
     doc = json.loads(out.read_text())
     assert doc["fault_tolerant"] is False and doc["theta_deg"] == []
-    assert "no acceptable posture at sample" in doc["reason"]
-    assert doc["empty_sample"] is not None
+    m = re.search(r"no acceptable posture at sample (\d+)", doc["reason"])
+    assert m and int(m.group(1)) == doc["empty_sample"]
+    res = modarm.trajectory("planar:1,1,1", PATHS / "planar-circle-impossible.csv",
+                            grid=(90, 180))
+    accept = res.analysis.acc.accept  # (NA, sheets, NB)
+    empty = [i for i in range(accept.shape[0]) if not accept[i].any()]
+    assert empty and empty[0] == doc["empty_sample"]
+    assert res.to_dict()["empty_sample"] == doc["empty_sample"] and res.status == 1
 
 
 @pytest.mark.parametrize("robot, name, match", [
@@ -95,13 +107,38 @@ def test_order_and_grid_checked(tmp_path, capsys):
 
 
 def test_pictures(tmp_path, capsys):
+    """The four pictures are the figures of this result: each PNG decodes to its figure's
+    size and is drawn on (not blank); the beta(alpha) figure's dashed line is the file's
+    beta_deg, and the path figure's path is the file's path."""
+    import matplotlib.image as mpimg
+
+    import modarm
+    from modarm.render import trajectory as figures
+
     rc, stdout, _ = run(capsys, "planar:1,1,1", PATHS / "planar-circle-ok.csv", "--grid", "36,72",
                         "-o", tmp_path / "t.json", "--png", tmp_path / "png")
     assert rc == 0
-    for name in ("path", "preimage", "acceptable", "beta"):
+    doc = json.loads((tmp_path / "t.json").read_text())
+    res = modarm.trajectory("planar:1,1,1", PATHS / "planar-circle-ok.csv", grid=(36, 72))
+    made = {"path": figures.figure_path(res.analysis, res.chain),
+            "preimage": figures.figure_preimage(res.analysis),
+            "acceptable": figures.figure_acceptable(res.analysis),
+            "beta": figures.figure_beta(res.analysis)}
+    for name, fig in made.items():
         png = tmp_path / "png" / f"{name}.png"
-        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert f"{name}.png" in stdout
+        img = mpimg.imread(png)
+        w, h = fig.get_size_inches() * fig.dpi
+        assert img.shape[:2] == (round(h), round(w)), name
+        assert (img[..., :3].min(axis=-1) < 0.5).mean() > 0.005, name  # dark ink drawn
+    dashed = [ln for ln in made["beta"].axes[0].lines if ln.get_linestyle() == "--"]
+    y = np.asarray(dashed[0].get_ydata(), float)
+    y = y[np.isfinite(y)][:36]
+    beta = np.asarray(doc["beta_deg"]) + 360 * np.asarray(doc["sheet"])
+    np.testing.assert_allclose(y, beta, atol=1e-9)
+    path_line = made["path"].axes[0].lines[0]
+    np.testing.assert_allclose(np.c_[path_line.get_xdata(), path_line.get_ydata()][:36],
+                               doc["path"], atol=1e-12)
 
 
 def test_spatial_example_paths(tmp_path, capsys):

@@ -158,11 +158,28 @@ def test_history_best_is_derived_when_missing():
 
 
 # ----------------------------------------------------------------------------- images
+def _arm_line(ax):
+    """The 3-D axes' thick arm polyline as (P, 3)."""
+    (line,) = [ln for ln in ax.lines if ln.get_linewidth() == 5.0]
+    return np.array(line.get_data_3d()).T
+
+
 def test_render_one_point_png(tmp_path, task):
-    res = write_json_atomic(tmp_path / "design.json", synthetic_result(task))
-    out = render_design(res, tmp_path / "fig.png", point=2)
-    w, h = _png_ok(out)
-    assert w > h > 400  # the 3-D view and the history side by side
+    """``--point 2``: one 3-D view of posture 2 beside the history; the picture's size is
+    its figure's, and the arm drawn is the module skeleton at the file's posture 2."""
+    doc = synthetic_result(task)
+    res = write_json_atomic(tmp_path / "design.json", doc)
+    out = render_design(res, tmp_path / "fig.png", point=2, dpi=80)
+    w, h = _png_ok(out, 10_000)
+    assert (w, h) == (14 * 80, round(6.8 * 80))
+    fig = figure_design(doc, task, point=2)
+    views = [ax for ax in fig.axes if ax.name == "3d"]
+    assert len(views) == 1 and views[0].get_title().startswith("task point 2 of 8")
+    q = np.radians(doc["postures"][1]["theta_deg"])
+    asm = parse_assembly(TABLE1)
+    np.testing.assert_allclose(_arm_line(views[0]),
+                               module_skeleton(asm, task.catalog, q, task.options.world_T_base),
+                               atol=1e-9)
 
 
 def test_render_all_points_small_multiples(tmp_path, task):

@@ -83,8 +83,7 @@ def run_count(args) -> int:
 
 def run_dh(args) -> int:
     from modarm._io import check_outputs
-    from modarm.assembly.tables import format_assembly_table, format_chain_table, \
-        format_dh_table
+    from modarm.assembly.tables import format_assembly_table, format_chain_table, format_dh_table
     from modarm.cli_inputs import task_inputs
     from modarm.errors import RequestError
     from modarm.export.results import robot_payload, write_json_atomic

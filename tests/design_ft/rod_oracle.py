@@ -1,0 +1,70 @@
+"""An independent reduced-order-derivative (k-ROD) check for the fault tolerance tests:
+its own standard D-H forward kinematics from a chain's parameters and scipy's bounded least
+squares, from a warm start and random starts. None of modarm's IK, FT penalty or ft-check
+machinery is used: a plain module shared by the tests (not a conftest)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.optimize import least_squares
+from scipy.spatial.transform import Rotation
+
+
+def dh_fk(chain, q_full):
+    """Tool pose of a D-H chain (standard convention) at all n joint values."""
+    T = np.array(chain.world_T_base, dtype=float)
+    for i in range(chain.n):
+        th = chain.theta_offset[i] + (0.0 if chain.prismatic[i] else q_full[i])
+        d = chain.d[i] + (q_full[i] if chain.prismatic[i] else 0.0)
+        ct, st = math.cos(th), math.sin(th)
+        ca, sa = math.cos(chain.alpha[i]), math.sin(chain.alpha[i])
+        A = np.array([[ct, -st * ca, st * sa, chain.a[i] * ct],
+                      [st, ct * ca, -ct * sa, chain.a[i] * st],
+                      [0.0, sa, ca, d], [0.0, 0.0, 0.0, 1.0]])
+        T = T @ A
+    return T @ np.asarray(chain.n_T_tool, dtype=float)
+
+
+def pose_errors(T, goal):
+    """(position error, rotation error in radians)."""
+    dR = goal[:3, :3].T @ T[:3, :3]
+    return (float(np.linalg.norm(T[:3, 3] - goal[:3, 3])),
+            float(np.linalg.norm(Rotation.from_matrix(dR).as_rotvec())))
+
+
+def rod_reaches(chain, goal, frozen: dict, warm=None, starts: int = 8, seed: int = 0,
+                tol_pos: float = 1e-3, tol_rot: float = math.radians(0.5)) -> bool:
+    """Whether the chain with the joints of ``frozen`` (index -> value) fixed reaches the
+    pose ``goal`` within its joint limits (bounded least squares from ``warm`` and random
+    starts)."""
+    free = [i for i in range(chain.n) if i not in frozen]
+    lo = np.array([chain.q_min[i] for i in free])
+    hi = np.array([chain.q_max[i] for i in free])
+    lo = np.where(np.isfinite(lo), lo, -math.pi)
+    hi = np.where(np.isfinite(hi), hi, math.pi)
+
+    def full(x):
+        q = np.zeros(chain.n)
+        q[free] = x
+        for i, v in frozen.items():
+            q[i] = v
+        return q
+
+    def residual(x):
+        T = dh_fk(chain, full(x))
+        dR = goal[:3, :3].T @ T[:3, :3]
+        return np.concatenate([T[:3, 3] - goal[:3, 3],
+                               Rotation.from_matrix(dR).as_rotvec() * 0.5])
+
+    rng = np.random.default_rng(seed)
+    x0s = [] if warm is None else [np.clip(np.asarray(warm)[free], lo, hi)]
+    x0s += [rng.uniform(lo, hi) for _ in range(starts)]
+    for x0 in x0s:
+        sol = least_squares(residual, x0, bounds=(lo, hi), xtol=1e-14, ftol=1e-14,
+                            gtol=1e-14, max_nfev=400)
+        p, r = pose_errors(dh_fk(chain, full(sol.x)), goal)
+        if p <= tol_pos and r <= tol_rot:
+            return True
+    return False
