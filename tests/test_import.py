@@ -1,4 +1,7 @@
-"""Importing modarm has no side effects (STYLE.md principle 10) and layers stay ordered."""
+"""Importing modarm has no side effects (STYLE.md principle 10) and every module imports.
+
+The layers (no module importing a higher one) are checked from the source by
+tests/test_layers.py."""
 
 import pkgutil
 import subprocess
@@ -42,24 +45,12 @@ def test_import_has_no_side_effects(tmp_path):
     assert list(home.iterdir()) == [], "import wrote files in the home directory"
 
 
-def test_every_module_imports_and_layers_hold():
-    """Import every module; kinematics knows nothing of tasks, annealing nothing of robots."""
+def test_every_module_imports():
+    """Import every module of the package (optional extras are imported lazily inside)."""
     import importlib
 
     names = [m.name for m in pkgutil.walk_packages(modarm.__path__, "modarm.")
              if not m.name.endswith("__main__")]
     assert len(names) > 20
     for name in names:
-        importlib.import_module(name)
-    for name in names:
-        parts = name.split(".")
-        if len(parts) < 2:
-            continue
-        with open(importlib.import_module(name).__file__) as f:
-            src = f.read()
-        if parts[1] == "kinematics":
-            for banned in ("modarm.task", "modarm.assembly", "modarm.design", "modarm.faults"):
-                assert banned not in src, f"{name} imports {banned}"
-        if name == "modarm.design.annealing":
-            for banned in ("modarm.kinematics", "modarm.assembly", "modarm.task"):
-                assert banned not in src, f"annealing knows of robots: {banned}"
+        assert importlib.import_module(name).__name__ == name
