@@ -155,3 +155,26 @@ def test_bad_module_database_named_by_a_toml_task(tmp_path, capsys):
     code, _, err = _run(capsys, "design", task, "-o", tmp_path / "d.json")
     assert code == 2 and err.count("\n") == 1
     assert f"{db}: modules[1].joints[0].parent: no body 'b7'" in err
+
+
+def test_a_sweep_reruns_jobs_whose_module_database_changed(tmp_path):
+    """Resume keys a job on its task's content, and for a module-database task on the
+    database's content too: an edited database runs the job again."""
+    import modarm
+
+    kit = tmp_path / "kit"
+    kit.mkdir()
+    db = kit / "modules.json"
+    db.write_text((ROOT / "src/modarm/data/modules/IMPROV/modules.json").read_text())
+    task = tmp_path / "improv.toml"
+    task.write_text(IMPROV_TASK.read_text().replace(
+        "../src/modarm/data/modules/IMPROV/modules.json", "kit/modules.json"))
+    first = modarm.sweep([task], [1], tmp_path / "runs", budget=200)
+    assert first.ran == [("improv", 1)]
+    again = modarm.sweep([task], [1], tmp_path / "runs", budget=200)
+    assert again.ran == [] and again.skipped == [("improv", 1)]
+    data = json.loads(db.read_text())
+    data["modules"][7]["joints"][0]["limits"]["positionUpper"] = 2.9
+    db.write_text(json.dumps(data))
+    third = modarm.sweep([task], [1], tmp_path / "runs", budget=200)
+    assert third.ran == [("improv", 1)] and third.success

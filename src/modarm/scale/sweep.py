@@ -131,7 +131,9 @@ def load_tasks(paths: Sequence[str | os.PathLike]) -> dict[str, tuple[str, str, 
     Returns
     -------
     dict
-        ``stem -> (path, sha256 of the file's bytes, Task)`` in the given order.
+        ``stem -> (path, sha256 of the file's bytes, Task)`` in the given order; for a task
+        whose catalog is a module database, the digest covers the database's content too
+        (an edited database makes its jobs run again).
 
     Raises
     ------
@@ -151,7 +153,10 @@ def load_tasks(paths: Sequence[str | os.PathLike]) -> dict[str, tuple[str, str, 
                 f"{p}: another task file has the same name stem {stem!r} "
                 f"({out[stem][0]}); rename one")
         task = load_task(p)
-        digest = hashlib.sha256(p.read_bytes()).hexdigest()
+        h = hashlib.sha256(p.read_bytes())
+        if task.uses_module_db:
+            h.update(b"\0modules:" + task.catalog.digest.encode())
+        digest = h.hexdigest()
         out[stem] = (str(p), digest, task)
     return out
 
