@@ -155,3 +155,15 @@ def test_module_database_design_through_the_api(tmp_path):
     np.testing.assert_allclose(robot.posture(1), r.postures[0], atol=1e-12)
     ws = modarm.ft_check(robot, [[0.3, 0.0, 0.5]], order=1, space="position", n_angles=8)
     assert ws.status in (0, 1) and len(ws.fault_tolerant) == 1
+
+
+@pytest.mark.parametrize("package", ["modarm", "modarm.design", "modarm.faults",
+                                     "modarm.render", "modarm.modules", "modarm.kinematics",
+                                     "modarm.assembly", "modarm.task", "modarm.scale"])
+def test_every_public_name_resolves(package):
+    """Each name a package lists in ``__all__`` (many load lazily) is there."""
+    import importlib
+
+    mod = importlib.import_module(package)
+    missing = [n for n in mod.__all__ if not hasattr(mod, n)]
+    assert missing == []

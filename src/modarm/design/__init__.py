@@ -1,10 +1,12 @@
 """Design search (paper Sec. 2): the penalty of Eqs. 3-5, simulated annealing (Eq. 2) and the
 search over assemblies that wires them together.
 
-- :func:`anneal` (generic, knows nothing of robots) -> :class:`AnnealResult`
+- :func:`anneal` (generic, knows nothing of robots; every early stop in one :class:`Stop`)
+  -> :class:`AnnealResult`
 - :class:`PenaltyModel` / :func:`assembly_penalty` -> :class:`Breakdown` (per point and requirement)
 - :class:`MoveSpace` (valid random starts and one-field neighbour moves)
-- :func:`design` -> :class:`DesignResult`
+- :func:`design` -> :class:`DesignResult` (:mod:`modarm.design.result`: ``to_dict()`` is
+  ``modarm.design/1``)
 
 The names are loaded lazily, so that ``modarm --help`` (which imports
 :mod:`modarm.design.commands`) does not import numba.
@@ -21,14 +23,14 @@ import sys
 import types
 
 _NAMES = {
-    "AnnealResult": "annealing", "Geometric": "annealing", "StopAnnealing": "annealing",
+    "AnnealResult": "annealing", "Geometric": "annealing", "Stop": "annealing",
     "anneal": "annealing",
     "MoveSpace": "moves",
     "REQUIREMENTS": "penalty", "Breakdown": "penalty", "PenaltyModel": "penalty",
     "Settings": "penalty", "isotropy_measure": "penalty", "isotropy_penalty": "penalty",
     "limit_penalty": "penalty", "obstacle_penalty": "penalty", "assembly_penalty": "penalty",
     "reach_penalty": "penalty",
-    "DesignResult": "search", "SearchOptions": "search", "design": "search",
+    "DesignResult": "result", "SearchOptions": "search", "design": "search",
     "run_chain": "search",
 }
 
@@ -42,7 +44,7 @@ __all__ = [
     "PenaltyModel",
     "SearchOptions",
     "Settings",
-    "StopAnnealing",
+    "Stop",
     "anneal",
     "assembly_penalty",
     "design",
