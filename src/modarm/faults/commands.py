@@ -1,7 +1,8 @@
 """``modarm ftws``, ``modarm ft-check`` and ``modarm template``: fault tolerance commands.
 
 ``ROBOT`` is a built-in (``planar:1,1,1,1``, ``template:5dof?a=0.3&b=0.2``, ``template:8dof``)
-or a ``modarm.robot/1`` / ``modarm.design/1`` file (:func:`modarm.faults.robots.load_robot`).
+or a ``modarm.robot/1`` / ``modarm.design/1`` file (:func:`modarm.load_robot`); each command calls
+the library (:mod:`modarm.api`) and prints its result.
 Joints are numbered from 1 on the command line and in files (the paper's DOF numbers);
 angles are degrees.
 """
