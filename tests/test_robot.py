@@ -87,13 +87,13 @@ def test_a_module_design_in_file_units(tmp_path):
     p = int(np.flatnonzero(model.dh.prismatic)[0])
     assert doc["postures"][0]["joint_values"][p] == pytest.approx(q[p])
     assert doc["dh"]["rows"][p]["prismatic"] is True
-    idx, local = r.skeleton_anchors()
+    idx, _ = r.skeleton_anchors()
     np.testing.assert_array_equal(idx, model.skeleton_frame)
     assert parse_chain(r.assembly_text, r.db) == model.chain  # the short text form
 
 
 def test_module_design_problems_are_one_line(tmp_path):
-    path, model, q, doc = _module_design(tmp_path)
+    *_, doc = _module_design(tmp_path)
     moved = dict(doc, assembly={**doc["assembly"], "modules_file": "nowhere/modules.json"})
     p = write_json_atomic(tmp_path / "moved.json", moved)
     with pytest.raises(RobotFileError, match=r"moved.json: assembly.modules_file: expected a "
