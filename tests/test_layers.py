@@ -19,7 +19,7 @@ import pytest
 SRC = Path(__file__).resolve().parents[1] / "src" / "modarm"
 
 #: bottom to top; a module may import its own layer and the layers below
-LAYERS = ("foundation", "geometry", "kinematics", "modules", "export", "faults", "task",
+LAYERS = ("foundation", "geometry", "kinematics", "modules", "task", "export", "faults",
           "assembly", "design", "robot", "library", "api", "cli")
 
 #: module name prefix -> layer (the longest prefix decides)

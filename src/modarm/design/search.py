@@ -33,7 +33,7 @@ import numpy as np
 from modarm import _signals
 from modarm.design.annealing import AnnealResult, Geometric, Stop, anneal
 from modarm.design.moves import MoveSpace
-from modarm.design.penalty import Breakdown, PenaltyModel, Settings
+from modarm.design.penalty import Breakdown, PenaltyModel, Settings, conf_model
 from modarm.design.result import STATUS_OF, DesignResult
 from modarm.errors import RequestError
 from modarm.scale.executor import cancel_token, executor_slots, process_pool
@@ -119,18 +119,11 @@ def move_space(task, options: SearchOptions):
 
 def penalty_model(task, options: SearchOptions):
     """P_conf of the search: with the fifth term when the task asks for fault tolerance."""
-    if task.uses_module_db:
-        if task.options.fault_tolerance > 0:
-            raise RequestError(f"{task.source}: fault tolerant design over a module database "
-                               "is not available yet")
-        from modarm.design.kit import KitPenaltyModel
-
-        return KitPenaltyModel(task, options.settings)
     if task.options.fault_tolerance > 0:
         from modarm.design.ft_penalty import FTPenaltyModel
 
         return FTPenaltyModel(task, options.settings, options.ft_settings)
-    return PenaltyModel(task, options.settings)
+    return conf_model(task, options.settings)
 
 
 class _Objective:
@@ -479,8 +472,6 @@ def _interrupted_chains(futures: dict, first: int, wait_s: float = 5.0):
 
 def _assemble(task, seed, budget, done, interrupted, wall, workers, inputs, options,
               error: str | None = None) -> DesignResult:
-    from modarm.design.kit import KitPenaltyModel
-
     if not done:
         raise KeyboardInterrupt
     win = next((r for r in done if r.penalty == 0.0), None)
@@ -511,12 +502,9 @@ def _assemble(task, seed, budget, done, interrupted, wall, workers, inputs, opti
         message = "budget"
     else:
         message = done[-1].message
-    compiled = None
-    if task.uses_module_db:
-        compiled = KitPenaltyModel(task).model(best.assembly)
-        chain = compiled.dh
-    else:
-        chain = PenaltyModel(task).chain(best.assembly)
+    model = conf_model(task)
+    compiled = model.model(best.assembly) if task.uses_module_db else None
+    chain = compiled.dh if compiled is not None else model.chain(best.assembly)
     ft = None
     if task.options.fault_tolerance > 0 and best.ft is not None:
         from modarm.design.ft_penalty import ft_summary
