@@ -260,3 +260,77 @@ def test_recheck_is_not_vacuous(task, kit, tmp_path):
     doc["postures"][0]["joint_values"][0] += 5.0
     with pytest.raises(AssertionError):
         recheck(doc, task, kit)
+
+
+def _reaches_with_frozen(doc, goal, frozen, q_frozen_deg, warm_deg, starts, rng, tol_p, tol_r):
+    """Whether the file's D-H robot (:func:`dh_tool`) with joint ``frozen`` fixed at
+    ``q_frozen_deg`` reaches ``goal`` within the other joints' limits: scipy's bounded least
+    squares from the posture and random starts (none of modarm's IK or fault tolerance)."""
+    from scipy.optimize import least_squares
+    from scipy.spatial.transform import Rotation
+
+    rows = doc["dh"]["rows"]
+    free = [i for i in range(len(rows)) if i != frozen]
+    lo = np.array([rows[i]["theta_min_deg"] for i in free])
+    hi = np.array([rows[i]["theta_max_deg"] for i in free])
+
+    def full(x):
+        q = np.empty(len(rows))
+        q[free], q[frozen] = x, q_frozen_deg
+        return q
+
+    def errors(x):
+        T = dh_tool(doc, full(x))
+        return T[:3, 3] - goal[:3, 3], Rotation.from_matrix(goal[:3, :3].T @ T[:3, :3]).as_rotvec()
+
+    x0s = [np.clip(np.asarray(warm_deg)[free], lo, hi)]
+    x0s += [rng.uniform(lo, hi) for _ in range(starts)]
+    for x0 in x0s:
+        sol = least_squares(lambda x: np.concatenate(errors(x)), x0, bounds=(lo, hi),
+                            xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=300)
+        dp, dr = errors(sol.x)
+        if np.linalg.norm(dp) <= tol_p and np.linalg.norm(dr) <= tol_r:
+            return True
+    return False
+
+
+def test_improv_fault_tolerant_design_is_rechecked_and_confirmed_by_ft_check(task, kit, tmp_path,
+                                                                              capsys):
+    """Issue 12's acceptance: the IMPROV task designed with ``--fault-tolerance 1`` grows to
+    8 DOF (IMPROV's joint modules hold two joints), passes the same recheck, and ``ft-check``
+    on the result confirms it, while the fault-free 6-DOF design fails ``ft-check``. The
+    file's worst failure per point, and every joint frozen at its upper limit at point 1, are
+    rechecked by bounded least squares over the file's D-H rows."""
+    points = ROOT / "examples" / "improv-task.points.csv"
+    out, plain = tmp_path / "ft.json", tmp_path / "plain.json"
+    assert main(["design", str(TASK), "--seed", "1", "--fault-tolerance", "1", "-o", str(out),
+                 "--quiet"]) == 0
+    doc = json.loads(out.read_text())
+    ft = doc["fault_tolerance"]
+    assert doc["success"] is True and ft["achieved"] == 1 and ft["confirmed"] is True
+    assert len(doc["dh"]["rows"]) == 8 and all(len(p["joints"]) == 8 for p in doc["postures"])
+    recheck(doc, task, kit)
+    # the D-H rows are the module composition's robot at the file's postures
+    for post in doc["postures"]:
+        values = {}
+        for (i, jid), v in zip(post["joints"], post["joint_values"]):
+            values[(i, jid)] = math.radians(v)
+        np.testing.assert_allclose(dh_tool(doc, post["joint_values"]),
+                                   compose(doc, kit, values)[0], atol=1e-9)
+    o = task["options"]
+    tol_p, tol_r = o["tolerance_position"], math.radians(o["tolerance_angle_deg"])
+    rng = np.random.default_rng(0)
+    cases = [(k, p["worst_failure"]["joints"][0] - 1, p["worst_failure"]["angles_deg"][0])
+             for k, p in enumerate(ft["points"])]
+    cases += [(0, j, row["theta_max_deg"]) for j, row in enumerate(doc["dh"]["rows"])]
+    for k, j, angle in cases:
+        point = task["points"][k]
+        goal = _pose(point["position"], point["rotation_deg"])
+        assert _reaches_with_frozen(doc, goal, j, angle, doc["postures"][k]["joint_values"], 20,
+                                    rng, tol_p, tol_r), (k, j, angle)
+    capsys.readouterr()
+    assert main(["ft-check", str(out), str(points), "--order", "1", "--joint-limits"]) == 0
+    assert "4 of 4 points fault tolerant (order 1, pose)" in capsys.readouterr().out
+    assert main(["design", str(TASK), "--seed", "1", "-o", str(plain), "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["ft-check", str(plain), str(points), "--order", "1", "--joint-limits"]) == 1
