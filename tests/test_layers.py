@@ -39,6 +39,9 @@ LAYER_OF = {
     "modarm.design": "design",
     "modarm.robot": "robot",
     "modarm.render": "library", "modarm.scale": "library",
+    # the CoBRA work (branch cobra): timed trajectories plan through the design search's
+    # postures, and the CoBRA export writes them (it imports task, modules and motion)
+    "modarm.motion": "library", "modarm.export.cobra": "library",
     "modarm.api": "api", "modarm": "api",
     "modarm.cli": "cli", "modarm.cli_inputs": "cli", "modarm.reproduce": "cli",
     "modarm.__main__": "cli",

@@ -1,4 +1,6 @@
-"""``modarm export RESULT --urdf robot.urdf``: a design or robot file as a URDF."""
+"""``modarm export RESULT --urdf robot.urdf``: a design or robot file as a URDF;
+``modarm export design.json --cobra DIR``: a design as a CoBRA solution with its module set
+(:func:`modarm.export.cobra.export_design_file`, imported when asked for)."""
 
 from __future__ import annotations
 
@@ -10,7 +12,7 @@ from pathlib import Path
 def register(subparsers) -> None:
     """Add the ``export`` subcommand."""
     p = subparsers.add_parser(
-        "export", help="export a design or robot as URDF",
+        "export", help="export a design or robot as URDF, or a design as a CoBRA solution",
         description="Write the D-H chain of a design result (modarm.design/1) or robot file "
                     "(modarm.robot/1) as a URDF: revolute and prismatic joints with the "
                     "joint limits (continuous where unlimited, fixed where locked), a fixed "
@@ -19,12 +21,19 @@ def register(subparsers) -> None:
                     "one link per module body (mass, inertia, collision and visual shapes) "
                     "and the database's effort and velocity limits; elsewhere they are "
                     "placeholders. For a paper-catalog design whose task file is found, the "
-                    "module skeleton is drawn as cylinders.")
+                    "module skeleton is drawn as cylinders. --cobra DIR writes a design as "
+                    "a CoBRA solution (timed trajectory through its postures) with its task "
+                    "and module set, as timor-python checks them.")
     p.add_argument("result", metavar="RESULT", help="modarm.design/1 or modarm.robot/1 file")
-    p.add_argument("--urdf", required=True, metavar="FILE", help="URDF file to write")
+    out = p.add_mutually_exclusive_group(required=True)
+    out.add_argument("--urdf", metavar="FILE", help="URDF file to write")
+    out.add_argument("--cobra", metavar="DIR",
+                     help="folder for the CoBRA solution, its task and module set "
+                          "(a modarm.design/1 file only)")
     p.add_argument("--name", default=None, help="robot name (default: the file's stem)")
     p.add_argument("--task", default=None, metavar="TASK",
-                   help="task file for the skeleton visuals (default: the design's inputs.task)")
+                   help="task file for the skeleton visuals or the CoBRA solution (default: "
+                        "the design's inputs.task)")
     p.add_argument("--radius", type=float, default=0.03,
                    help="radius of the skeleton cylinders (default 0.03 length units)")
     p.add_argument("--no-visuals", action="store_true", help="write kinematics only")
@@ -43,6 +52,8 @@ def run(args: argparse.Namespace) -> int:
     check_bounds(args, {"radius": Bound(0.0, L.MAX_MAGNITUDE)})
     if args.name is not None and (not args.name.strip() or not args.name.isprintable()):
         raise RequestError(f"--name: expected a printable robot name, got {args.name!r}")
+    if args.cobra is not None:
+        return _run_cobra(args)
     robot = read_robot_file(args.result)
     if args.task is None:  # the task the design names will be looked up
         check_task_reference(robot.document, str(args.result))
@@ -71,4 +82,16 @@ def run(args: argparse.Namespace) -> int:
     path = write_urdf(chain, args.urdf, name=name, skeleton=skeleton, radius=args.radius)
     print(f"wrote {path}: {chain.n} joints ({chain.dof} free)"
           + (", skeleton visuals" if skeleton is not None else ""))
+    return 0
+
+
+def _run_cobra(args: argparse.Namespace) -> int:
+    """``--cobra DIR``: the design as a CoBRA solution (its module set and task beside it)."""
+    from modarm._io import check_outputs
+    from modarm.export.cobra import export_design_file
+
+    check_outputs([("RESULT", args.result), ("--task", args.task)], [])
+    _, written = export_design_file(args.result, args.cobra, task=args.task)
+    print(f"wrote {len(written)} files to {args.cobra}: "
+          + ", ".join(Path(w).name for w in written[:3]) + (" ..." if len(written) > 3 else ""))
     return 0
