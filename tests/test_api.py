@@ -24,7 +24,7 @@ def _same_file(api_doc: dict, cli_doc: dict, volatile=("wall_s", "modarm_version
     """The two documents are equal but for run times and the version stamp."""
     from modarm.export.results import jsonable
 
-    strip = lambda d: {k: v for k, v in d.items() if k not in volatile}  # noqa: E731
+    strip = lambda d: {k: v for k, v in d.items() if k not in volatile}
     assert json.loads(json.dumps(jsonable(strip(api_doc)))) == strip(cli_doc)
 
 
@@ -40,7 +40,7 @@ def test_import_is_light_and_the_names_load_on_first_use():
             "import modarm.design.search\n"
             "assert callable(modarm.design), 'the package binding must stay callable'\n"
             "print('ok')\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
     assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
     with pytest.raises(AttributeError, match="no attribute 'nope'"):
         modarm.nope  # noqa: B018

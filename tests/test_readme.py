@@ -150,7 +150,7 @@ def test_readme_snippet(step, folder):
         argv = [sys.executable, "-c", step.code]
     else:
         argv = ["bash", "-c", step.code]
-    r = subprocess.run(argv, cwd=folder, env=_env(), capture_output=True, text=True,
+    r = subprocess.run(argv, cwd=folder, env=_env(), capture_output=True, text=True, check=False,
                        timeout=1800)
     where = f"README.md:{step.line}: {step.code.splitlines()[0]}"
     assert r.returncode == step.status, f"{where}\n{r.stdout}\n{r.stderr}"

@@ -450,8 +450,8 @@ def _settle(futures, timeout: float) -> None:
 
 def _interrupted_chains(futures: dict, first: int, wait_s: float = 5.0):
     """After Ctrl-C: the results of chains ``first, first + 1, ...`` in order, as long as
-    each comes back (stopped by the stop file) within ``wait_s`` seconds in all; a second
-    Ctrl-C ends the wait."""
+    each comes back (stopped through its cancel token) within ``wait_s`` seconds in all; a
+    second Ctrl-C ends the wait."""
     import concurrent.futures as cf
 
     deadline = time.monotonic() + wait_s

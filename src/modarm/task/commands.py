@@ -87,20 +87,15 @@ def summary(task, fmt: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Load and validate ``args.task``; print the summary. TaskFileError propagates."""
-    import dataclasses
+    """Load and validate ``args.task`` (:func:`modarm.api.load_task`, with ``--modules`` as its
+    catalog); print the summary. TaskFileError propagates."""
+    from modarm.api import load_task
+    from modarm.task import detect_format, read_text
 
-    from modarm.task import detect_format, parse_paper, parse_toml, read_text
-
-    text = read_text(args.task)
-    fmt = detect_format(args.task, text)
-    task = parse_toml(text, args.task) if fmt == "toml" else parse_paper(text, args.task)
-    if args.modules is not None:
-        from modarm.api import check_module_catalog
-        from modarm.task.model import load_module_catalog
-
-        catalog = load_module_catalog(args.modules)
-        check_module_catalog(catalog, task.source)
-        task = dataclasses.replace(task, catalog=catalog)
-    print(summary(task, "TOML" if fmt == "toml" else "paper"))
+    task = load_task(args.task, modules=args.modules)
+    if str(args.task).lower().endswith(".json"):  # a CoBRA task (read by modarm.task)
+        fmt = "CoBRA"
+    else:
+        fmt = "TOML" if detect_format(args.task, read_text(args.task)) == "toml" else "paper"
+    print(summary(task, fmt))
     return 0
