@@ -140,11 +140,21 @@ def is_builtin(spec) -> bool:
     return str(spec).strip().startswith(("planar:", "template:"))
 
 
-def load_robot(spec):
-    """The DHChain of a robot spec, checked: ``modarm.load_robot(spec).chain``."""
+def load_robot_spec(spec):
+    """``modarm.load_robot(spec)`` with the command line's bounds of a built-in spec
+    (:func:`modarm.faults.robots.check_builtin`: at most MAX_DOF links, lengths within
+    MAX_MAGNITUDE, Table 3's offsets >= 0, a scale > 0); the library takes any."""
+    from modarm.faults.robots import check_builtin, is_builtin
     from modarm.robot import load_robot as load
 
-    return load(spec).chain
+    if is_builtin(spec):
+        check_builtin(str(spec).strip())
+    return load(spec)
+
+
+def load_robot(spec):
+    """The DHChain of a robot spec, checked: ``load_robot_spec(spec).chain``."""
+    return load_robot_spec(spec).chain
 
 
 def check_chain(chain, source: str) -> None:
@@ -167,6 +177,7 @@ __all__ = [
     "check_task_reference",
     "is_builtin",
     "load_robot",
+    "load_robot_spec",
     "read_document",
     "task_inputs",
 ]

@@ -127,6 +127,7 @@ def read_points(path, space: str):
 def run_ftws(args) -> int:
     from modarm import api
     from modarm._io import atomic_path, check_outputs
+    from modarm.cli_inputs import load_robot_spec
     from modarm.errors import RequestError
     from modarm.scale.executor import cli_spec
 
@@ -139,7 +140,7 @@ def run_ftws(args) -> int:
                   [("-o", args.output, "json"), ("--png", args.png, "picture")])
     if args.output and args.png and _same_target(args.output, args.png):
         raise RequestError(f"-o and --png: expected two different files, got {args.png} twice")
-    robot = api.load_robot(args.robot)
+    robot = load_robot_spec(args.robot)
     if args.output:
         args.result_file = (args.output, "modarm.ftws/1")  # what a bug below still writes
     bounds = None
@@ -187,10 +188,11 @@ def _same_target(a, b) -> bool:
 
 def run_ft_check(args) -> int:
     from modarm import api
+    from modarm.cli_inputs import load_robot_spec
     from modarm.scale.executor import cli_spec
 
     _check_common(args)
-    result = api.ft_check(api.load_robot(args.robot), args.points, order=args.order,
+    result = api.ft_check(load_robot_spec(args.robot), args.points, order=args.order,
                           space=args.space, joint_limits=args.joint_limits,
                           n_angles=args.angles, n_starts=args.starts, seed=args.seed,
                           method=args.method, workers=args.workers,

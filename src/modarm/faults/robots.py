@@ -178,9 +178,9 @@ def is_builtin(spec) -> bool:
 
 
 def builtin_robot(spec: str) -> DHChain:
-    """The chain of a built-in spec (``planar:...``, ``template:...``), bounds checked."""
+    """The chain of a built-in spec (``planar:...``, ``template:...``); the command line
+    also applies :func:`check_builtin` (:func:`modarm.cli_inputs.load_robot_spec`)."""
     spec = str(spec).strip()
-    check_builtin(spec)
     if spec.startswith("planar:"):
         chain = _parse_planar(spec)
     elif spec.startswith("template:"):

@@ -115,7 +115,7 @@ def _umask() -> int:
 def run(args) -> int:
     from modarm import api
     from modarm._io import check_outputs
-    from modarm.cli_inputs import SEED, Bound, check_bounds, is_builtin
+    from modarm.cli_inputs import SEED, Bound, check_bounds, is_builtin, load_robot_spec
     from modarm.faults import trajectory as T
 
     check_bounds(args, {"seed": SEED, "order": Bound(0, 31), "window": Bound(1, 10**6),
@@ -123,7 +123,7 @@ def run(args) -> int:
     inputs = [("PATH", args.path)] + ([] if is_builtin(args.robot) else [("ROBOT", args.robot)])
     pngs_out = [("--png", os.path.join(args.png, f)) for f in FIGURES] if args.png else []
     check_outputs(inputs, [("-o", args.output)] + pngs_out)
-    robot = api.load_robot(args.robot)
+    robot = load_robot_spec(args.robot)
     args.result_file = (args.output, "modarm.trajectory/1")  # what a bug below still writes
     chain = robot.chain
     spatial = T.task_space(chain) != "planar-position"
