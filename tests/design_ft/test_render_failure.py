@@ -11,7 +11,7 @@ import pytest
 from modarm.assembly import parse_assembly, to_dh
 from modarm.cli import main
 from modarm.errors import RequestError
-from modarm.export.results import assembly_to_list, chain_to_dict, write_json_atomic
+from modarm.export.results import chain_to_dict, write_json_atomic
 from modarm.kinematics.reference import fk_ref
 from modarm.render.robot import failure_result, parse_failure
 from modarm.task import load_task
@@ -36,7 +36,7 @@ def _result(task, spec):
     post = [{"point": k + 1, "theta_deg": np.degrees(bd.q[k]).tolist(), "penalty": 0.0}
             for k in range(len(task.points))]
     return {"schema": "modarm.design/1", "success": bool(bd.total == 0), "penalty": bd.total,
-            "inputs": {"task": str(TASK)}, "assembly": assembly_to_list(a),
+            "inputs": {"task": str(TASK)}, "assembly": a.to_json(),
             **chain_to_dict(chain), "postures": post}
 
 
@@ -72,9 +72,26 @@ def test_failure_outside_range_is_refused(task):
 
 
 def test_cli_render_failure(tmp_path, task, capsys):
+    """``--failure 1:150``: the picture is the small multiples of the ROD postures (its
+    size is that figure's), titled with the failure and how many points survive it, and
+    each view draws joint 1 frozen at 150 deg."""
+    import matplotlib.image as mpimg
+
+    from modarm.render.robot import figure_design
+
+    doc = _result(task, FT_DESIGN)
     res = tmp_path / "r.json"
-    write_json_atomic(res, _result(task, FT_DESIGN))
+    write_json_atomic(res, doc)
     png = tmp_path / "f.png"
-    assert main(["render", str(res), "--failure", "1:150", "-o", str(png)]) == 0
-    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["render", str(res), "--failure", "1:150", "-o", str(png), "--dpi", "60"]) == 0
+    failed = failure_result(doc, task, [0], [math.radians(150.0)])
+    fig = figure_design(failed, task)
+    img = mpimg.imread(png)
+    w, h = fig.get_size_inches() * 60
+    assert img.shape[:2] == (round(h), round(w))
+    title = fig.get_suptitle()
+    survived = sum(failed["failure"]["survived"])
+    assert f"joint 1 frozen at 150 deg: survived at {survived} of 4 task points" in title
+    assert survived == 4  # the design is 1-fault tolerant
+    assert all(e["theta_deg"][0] == pytest.approx(150.0) for e in failed["postures"])
     assert main(["render", str(res), "--failure", "1", "-o", str(png)]) == 2

@@ -13,11 +13,12 @@ import pytest
 
 from modarm.assembly import module_skeleton, parse_assembly, to_dh
 from modarm.cli import main
-from modarm.export.results import assembly_to_list, chain_to_dict, write_json_atomic
+from modarm.export.results import chain_to_dict, write_json_atomic
 from modarm.kinematics.reference import fk_frames_ref, fk_ref
 from modarm.render.history import first_zero, normalize_history
 from modarm.render.robot import (
     arm_geometry,
+    as_robot,
     box_faces,
     clip_polygon,
     figure_design,
@@ -57,7 +58,7 @@ def synthetic_result(task, *, history=True, task_path=TASK_PATH) -> dict:
                                          ).tolist(),
                  "isotropy": 0.61, "penalty": 0.0} for k in range(len(task.points))]
     doc = {"schema": "modarm.design/1", "success": True, "penalty": 0.0, "evaluations": 300,
-           "seed": 4, "inputs": {"task": str(task_path)}, "assembly": assembly_to_list(asm),
+           "seed": 4, "inputs": {"task": str(task_path)}, "assembly": asm.to_json(),
            **chain_to_dict(chain), "postures": postures}
     if history:
         doc["history"] = synthetic_history()
@@ -77,9 +78,11 @@ def test_arm_geometry_is_the_module_model(task):
     """The drawn polyline is the module skeleton, the tool is FK's, and every joint dot lies
     on its D-H joint axis (z of frame i-1) with the drawn axis parallel to it."""
     asm = parse_assembly(TABLE1)
-    chain = to_dh(asm, task.catalog, task.options.world_T_base)
+    robot = as_robot(synthetic_result(task))
+    chain = robot.chain
+    anchors = robot.skeleton_anchors(task), robot.joint_anchors(task)
     for q in np.random.default_rng(1).uniform(chain.q_min, chain.q_max, (4, chain.n)):
-        g = arm_geometry(chain, q, asm, task.catalog)
+        g = arm_geometry(chain, q, *anchors)
         np.testing.assert_allclose(g["skeleton"], module_skeleton(asm, task.catalog, q),
                                    atol=1e-9)
         np.testing.assert_allclose(g["tool"], fk_ref(chain, q), atol=1e-12)
@@ -155,11 +158,28 @@ def test_history_best_is_derived_when_missing():
 
 
 # ----------------------------------------------------------------------------- images
+def _arm_line(ax):
+    """The 3-D axes' thick arm polyline as (P, 3)."""
+    (line,) = [ln for ln in ax.lines if ln.get_linewidth() == 5.0]
+    return np.array(line.get_data_3d()).T
+
+
 def test_render_one_point_png(tmp_path, task):
-    res = write_json_atomic(tmp_path / "design.json", synthetic_result(task))
-    out = render_design(res, tmp_path / "fig.png", point=2)
-    w, h = _png_ok(out)
-    assert w > h > 400  # the 3-D view and the history side by side
+    """``--point 2``: one 3-D view of posture 2 beside the history; the picture's size is
+    its figure's, and the arm drawn is the module skeleton at the file's posture 2."""
+    doc = synthetic_result(task)
+    res = write_json_atomic(tmp_path / "design.json", doc)
+    out = render_design(res, tmp_path / "fig.png", point=2, dpi=80)
+    w, h = _png_ok(out, 10_000)
+    assert (w, h) == (14 * 80, round(6.8 * 80))
+    fig = figure_design(doc, task, point=2)
+    views = [ax for ax in fig.axes if ax.name == "3d"]
+    assert len(views) == 1 and views[0].get_title().startswith("task point 2 of 8")
+    q = np.radians(doc["postures"][1]["theta_deg"])
+    asm = parse_assembly(TABLE1)
+    np.testing.assert_allclose(_arm_line(views[0]),
+                               module_skeleton(asm, task.catalog, q, task.options.world_T_base),
+                               atol=1e-9)
 
 
 def test_render_all_points_small_multiples(tmp_path, task):
@@ -207,7 +227,8 @@ def test_cli_render_without_task_notes_it(tmp_path, task, capsys):
     ("[1, 2]", "expected a JSON object"),
     ('{"schema": "modarm.design/1", "dh": {"rows": [{"d": 1}]}}', "no postures"),
     (('{"schema": "modarm.design/1", "dh": {"rows": [{"d": 1}]}, '
-     '"postures": [{"point": 1, "theta_deg": [1, 2]}]}'), "expected 1 angles"),
+     '"postures": [{"point": 1, "theta_deg": [1, 2]}]}'),
+     "postures[0].theta_deg: expected 1 joint values, got 2"),
     (('{"schema": "modarm.design/1", "dh": {"rows": [{"d": 1}]}, '
      '"postures": [{"point": 1, "theta_deg": [1]}], "assembly": [{"link": 1}]}'),
      "assembly[0]"),

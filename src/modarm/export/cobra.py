@@ -412,7 +412,7 @@ def _task_meshes(task, task_path: Path, out_dir: Path) -> list[Path]:
 
 def _design_parts(doc: dict, source: str):
     """(assembly or chain, postures in radians/lengths, modules_file or None) of a design."""
-    from modarm.export.results import assembly_from_list
+    from modarm.assembly import assembly_from_json as assembly_from_list
 
     a = doc.get("assembly")
     postures = doc.get("postures")

@@ -8,7 +8,7 @@ from itertools import permutations
 
 import numpy as np
 
-from modarm.reproduce import Claim
+from modarm.claim import Claim
 
 
 def _eq1_enumerated(N: int, R: int) -> int:
