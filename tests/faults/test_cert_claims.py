@@ -6,12 +6,11 @@ import math
 import numpy as np
 
 from modarm.faults import cert_claims as C
-from modarm.reproduce import CLAIM_MODULES, collect
+from modarm.reproduce import all_claims
 
 
 def test_rows_are_registered_and_pass():
-    assert "modarm.faults.cert_claims" in CLAIM_MODULES
-    fns = collect()
+    fns = all_claims()
     for fn in C.CLAIMS:
         assert fn in fns
         row = fn()

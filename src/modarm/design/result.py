@@ -172,6 +172,9 @@ class DesignResult:
                         "rot_err_deg": math.degrees(bd.rot_err[k]),
                         "isotropy_value": float(bd.isotropy[k]),
                         "penetration": float(bd.penetration[k])})
+            if bd.self_depth is not None:
+                row.update({"self_penetration": float(bd.self_depth[k]),
+                            "torque_ratio": float(bd.torque_ratio[k])})
             per_point.append(row)
         h = self.history
         doc = {
@@ -264,15 +267,26 @@ class DesignResult:
 
 
 def breakdown_table(bd: Breakdown) -> str:
-    """Per task point: P_task and its four terms, with the raw values."""
+    """Per task point: P_task and its terms, with the raw values (the self-collision and
+    torque columns where the design's bodies and loads count: :mod:`modarm.design.bodies`)."""
+    phys = bd.terms.shape[1] > 4 and bool(
+        np.any(bd.terms[:, 4:] > 0) or (bd.torque_ratio is not None
+                                        and np.any(np.asarray(bd.torque_ratio) > 0)))
     head = (f"{'point':>5}  {'penalty':>9}  {'reach':>9}  {'limits':>9}  {'obstacles':>9}  "
-            f"{'isotropy':>9}  {'mi':>6}  {'pos err':>9}  {'rot err':>8}")
+            f"{'isotropy':>9}  ")
+    if phys:
+        head += f"{'self':>9}  {'torques':>9}  {'tau/max':>7}  "
+    head += f"{'mi':>6}  {'pos err':>9}  {'rot err':>8}"
     lines = [head]
     for k in range(bd.terms.shape[0]):
         t = bd.terms[k]
-        lines.append(f"{k + 1:>5}  {t.sum():>9.3g}  {t[0]:>9.3g}  {t[1]:>9.3g}  {t[2]:>9.3g}  "
-                     f"{t[3]:>9.3g}  {bd.isotropy[k]:>6.3f}  {bd.pos_err[k]:>9.2e}  "
-                     f"{math.degrees(bd.rot_err[k]):>7.2e}d")
+        row = (f"{k + 1:>5}  {t.sum():>9.3g}  {t[0]:>9.3g}  {t[1]:>9.3g}  {t[2]:>9.3g}  "
+               f"{t[3]:>9.3g}  ")
+        if phys:
+            row += f"{t[4]:>9.3g}  {t[5]:>9.3g}  {float(bd.torque_ratio[k]):>7.3f}  "
+        row += (f"{bd.isotropy[k]:>6.3f}  {bd.pos_err[k]:>9.2e}  "
+                f"{math.degrees(bd.rot_err[k]):>7.2e}d")
+        lines.append(row)
     return "\n".join(lines)
 
 

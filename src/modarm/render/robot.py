@@ -227,9 +227,16 @@ def draw_environment(ax, task, lo, hi, *, highlight: int | None = None, axis_len
     their approach axes on a 3-D axes; ``highlight`` is a 1-based point number."""
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
+    from modarm.task.model import Box
+
     faces = []
-    for box in task.obstacles:
-        for quad in box_faces(box.world_T_box, box.half_extents):
+    for ob in task.obstacles:
+        if not isinstance(ob, Box):   # spheres, cylinders, capsules, meshes
+            from modarm.render.bodies import draw_obstacle
+
+            draw_obstacle(ax, ob, lo, hi)
+            continue
+        for quad in box_faces(ob.world_T_box, ob.half_extents):
             poly = clip_polygon(quad, lo, hi)
             if len(poly) >= 3:
                 faces.append(poly)
@@ -363,6 +370,29 @@ def _title(robot) -> str:
     return out
 
 
+def _draw_bodies(ax, robot, task, anchors, q):
+    """The design's bodies (module geometry, the paper's capsules of ``link_radius``) when
+    its task counts them (:func:`modarm.design.bodies.needs_bodies`); the number of shapes
+    drawn in red (colliding), or None when nothing was drawn."""
+    if task is None or robot.assembly is None or anchors[0] is None:
+        return None
+    from modarm.design.bodies import body_problem, needs_bodies
+    from modarm.kinematics import fk_frames
+    from modarm.render.bodies import draw_bodies
+
+    if not needs_bodies(task):
+        return None
+    if robot.uses_module_db:
+        bp = body_problem(task, robot.chain, chain_model=robot.model, db=robot.db)
+    else:
+        if float(task.options.link_radius) <= 0.0:
+            return None
+        bp = body_problem(task, robot.chain, anchors=anchors[0])
+    if bp.collision.robot.n == 0:
+        return None
+    return draw_bodies(ax, bp.collision, fk_frames(robot.chain, np.asarray(q, float)))
+
+
 def draw_design(result, task=None, point: int = 1, ax=None, *, elev: float = 18.0,
                 azim: float = -25.0, bounds=None, legend: bool = True, anchors=None):
     """Draw the design in its posture for task point ``point`` on a 3-D axes.
@@ -403,10 +433,13 @@ def draw_design(result, task=None, point: int = 1, ax=None, *, elev: float = 18.
     geom = arm_geometry(chain, robot.posture(point), *anchors)
     if task is not None:
         draw_environment(ax, task, lo, hi, highlight=point)
-    draw_arm(ax, geom)
+    red = _draw_bodies(ax, robot, task, anchors, robot.posture(point))
+    draw_arm(ax, geom, lw=2.5 if red is not None else 5.0)
     _style_3d(ax, lo, hi, elev, azim)
     n_pts = len(task.points) if task is not None else len(geoms)
     note = _posture_note(entry, geom, task, point)
+    if red:
+        note += (", " if note else "") + f"{red} body shape(s) colliding (red)"
     ax.set_title(f"task point {point} of {n_pts}" + (f"\n{note}" if note else ""),
                  fontsize=10)
     if task is None:
