@@ -35,18 +35,37 @@ def _timor(*args) -> dict:
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
-def test_timor_accepts_a_ptp1_solution_with_the_geometric_primitives(tmp_path):
+def _ptp1_checked(db, seed, tmp_path) -> dict:
+    """PTP_1 designed with module set ``db``, exported, and timor's verdict on it."""
     from modarm.design.search import design
     from modarm.export.cobra import export_cobra
 
-    task = load_task(sample_task_path("PTP_1"), modules=sample_db_path("geometric_primitive_modules"))
-    r = design(task, seed=1, budget=3000)
+    task = load_task(sample_task_path("PTP_1"), modules=sample_db_path(db))
+    r = design(task, seed=seed, budget=3000)
     assert r.success
-    export_cobra(task, r.assembly, r.breakdown.q, tmp_path, seed=1)
-    out = _timor("solution", tmp_path / "solution-simple_PTP_1.json",
-                 "--task", tmp_path / "simple" / "PTP_1.json")
+    export_cobra(task, r.assembly, r.breakdown.q, tmp_path, seed=seed)
+    sol = json.loads((tmp_path / "solution-simple_PTP_1.json").read_text())
+    assert sol["moduleSet"] == db and (tmp_path / db / "modules.json").is_file()
+    return _timor("solution", tmp_path / "solution-simple_PTP_1.json",
+                  "--task", tmp_path / "simple" / "PTP_1.json")
+
+
+# seeds whose design is free of self-collision (the design cannot check it until issue 14):
+# benchmarks/cobra.py lists which seeds timor accepts
+@pytest.mark.parametrize("db, seed", [("geometric_primitive_modules", 1), ("IMPROV", 0)])
+def test_timor_accepts_a_ptp1_solution_with_either_module_set(db, seed, tmp_path):
+    out = _ptp1_checked(db, seed, tmp_path)
     assert out["valid"], out
     assert out["goals"] == {"1": True, "2": True}
+
+
+def test_timor_finds_only_what_modarm_does_not_check_yet(tmp_path):
+    """IMPROV seed 1's postures self-collide (not checked until issue 14): everything modarm
+    checks -- goals, joint limits (q, dq, tau along the trajectory), base placement -- holds."""
+    out = _ptp1_checked("IMPROV", 1, tmp_path)
+    assert out["goals"] == {"1": True, "2": True}
+    others = {k: v for k, v in out["constraints"].items() if k != "SelfCollisionFree"}
+    assert others and all(others.values()), out
 
 
 def test_timor_accepts_a_paper_catalog_solution(tmp_path):
