@@ -247,3 +247,16 @@ def test_load_task_refuses_a_module_db_for_other_formats():
 
     with pytest.raises(RequestError, match="CoBRA"):
         load_task(FIG4, modules="x.json")
+
+
+def test_a_paper_task_saved_under_a_json_name_is_read_as_a_paper_task(tmp_path):
+    """Only JSON content is a CoBRA task: a ``.json`` name alone does not make one."""
+    import shutil
+
+    from modarm.task import detect_format
+
+    p = tmp_path / "fig4.json"
+    shutil.copy("examples/paper-fig4.task", p)
+    assert load_task(p) == load_task("examples/paper-fig4.task")
+    assert detect_format(p, p.read_text()) == "paper"
+    assert detect_format(p, '{"header": {}}') == "cobra"

@@ -39,11 +39,28 @@ from modarm.task.toml_format import format_toml, looks_like_toml, parse_toml, re
 from modarm.task.validate import read_text, validate_task
 
 
+def _json_like(text: str) -> bool:
+    """A ``.json`` file is a CoBRA task unless its content is plainly another format (a paper
+    or TOML task saved under a ``.json`` name): JSON starts with ``{`` or ``[``, or is empty."""
+    head = text.lstrip()[:1]
+    return head in ("{", "[", "")
+
+
+def _json_file(file: str) -> bool:
+    """:func:`_json_like` of a file's start; a file that cannot be read or decoded is left to
+    the CoBRA reader (its errors name the problem)."""
+    try:
+        with open(file, "rb") as f:
+            return _json_like(f.read(4096).decode("utf-8"))
+    except (OSError, UnicodeDecodeError):
+        return True
+
+
 def detect_format(path: str | os.PathLike, text: str) -> str:
     """``"cobra"``, ``"toml"`` or ``"paper"`` for a file's name and content (see the package
     docstring)."""
     name = os.fspath(path).lower()
-    if name.endswith(".json"):
+    if name.endswith(".json") and _json_like(text):
         return "cobra"
     if name.endswith(".toml") or looks_like_toml(text):
         return "toml"
@@ -70,7 +87,7 @@ def load_task(path: str | os.PathLike, *, modules=None, **catalog) -> Task:
         path).
     """
     file = os.fspath(path)
-    if file.lower().endswith(".json"):
+    if file.lower().endswith(".json") and _json_file(file):
         return read_cobra(file, modules=modules, **catalog)
     if modules is not None or catalog:
         from modarm.errors import RequestError
