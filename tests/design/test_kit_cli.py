@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import copy
 import json
+import shutil
 from pathlib import Path
 
 import pytest
@@ -166,6 +167,8 @@ def test_a_sweep_reruns_jobs_whose_module_database_changed(tmp_path):
     kit.mkdir()
     db = kit / "modules.json"
     db.write_text((ROOT / "src/modarm/data/modules/IMPROV/modules.json").read_text())
+    # its collision meshes travel with it (the design counts the modules' bodies)
+    shutil.copytree(ROOT / "src/modarm/data/modules/IMPROV/STLfiles", kit / "STLfiles")
     task = tmp_path / "improv.toml"
     task.write_text(IMPROV_TASK.read_text().replace(
         "../src/modarm/data/modules/IMPROV/modules.json", "kit/modules.json"))

@@ -25,6 +25,10 @@ from modarm.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 TASK = ROOT / "examples" / "improv-task.toml"
+#: the task designed with --fault-tolerance 1 (two poses: with the modules' volume,
+#: self-collision and torques required after every failure too, the four of TASK take the
+#: search far longer than a test should)
+FT_TASK = ROOT / "examples" / "improv-ft-task.toml"
 SEEDS = (1, 2)
 
 
@@ -294,16 +298,17 @@ def _reaches_with_frozen(doc, goal, frozen, q_frozen_deg, warm_deg, starts, rng,
     return False
 
 
-def test_improv_fault_tolerant_design_is_rechecked_and_confirmed_by_ft_check(task, kit, tmp_path,
+def test_improv_fault_tolerant_design_is_rechecked_and_confirmed_by_ft_check(kit, tmp_path,
                                                                               capsys):
     """Issue 12's acceptance: the IMPROV task designed with ``--fault-tolerance 1`` grows to
     8 DOF (IMPROV's joint modules hold two joints), passes the same recheck, and ``ft-check``
     on the result confirms it, while the fault-free 6-DOF design fails ``ft-check``. The
     file's worst failure per point, and every joint frozen at its upper limit at point 1, are
     rechecked by bounded least squares over the file's D-H rows."""
-    points = ROOT / "examples" / "improv-task.points.csv"
+    task = tomllib.loads(FT_TASK.read_text())
+    points = ROOT / "examples" / "improv-ft-task.points.csv"
     out, plain = tmp_path / "ft.json", tmp_path / "plain.json"
-    assert main(["design", str(TASK), "--seed", "1", "--fault-tolerance", "1", "-o", str(out),
+    assert main(["design", str(FT_TASK), "--seed", "1", "--fault-tolerance", "1", "-o", str(out),
                  "--quiet"]) == 0
     doc = json.loads(out.read_text())
     ft = doc["fault_tolerance"]
@@ -330,7 +335,7 @@ def test_improv_fault_tolerant_design_is_rechecked_and_confirmed_by_ft_check(tas
                                     rng, tol_p, tol_r), (k, j, angle)
     capsys.readouterr()
     assert main(["ft-check", str(out), str(points), "--order", "1", "--joint-limits"]) == 0
-    assert "4 of 4 points fault tolerant (order 1, pose)" in capsys.readouterr().out
-    assert main(["design", str(TASK), "--seed", "1", "-o", str(plain), "--quiet"]) == 0
+    assert "2 of 2 points fault tolerant (order 1, pose)" in capsys.readouterr().out
+    assert main(["design", str(FT_TASK), "--seed", "1", "-o", str(plain), "--quiet"]) == 0
     capsys.readouterr()
     assert main(["ft-check", str(plain), str(points), "--order", "1", "--joint-limits"]) == 1
