@@ -27,7 +27,8 @@ def test_every_claim_is_listed_once_in_the_papers_order():
     assert [f.__module__ for f in fns] == sorted(
         (f.__module__ for f in fns), key=["modarm.assembly.claims", "modarm.design.claims",
                                          "modarm.design.ft_claims", "modarm.faults.claims",
-                                         "modarm.faults.traj_claims"].index)
+                                         "modarm.faults.traj_claims",
+                                         "modarm.design.cert_claims"].index)
 
 
 def test_pass_fail_and_deviation_statuses():

@@ -17,7 +17,7 @@ def all_claims() -> list:
     from modarm.assembly.claims import CLAIMS as assembly
     from modarm.design.claims import CLAIMS as design
     from modarm.design.ft_claims import CLAIMS as ft_design
-    from modarm.faults.cert_claims import CLAIMS as certified
+    from modarm.design.cert_claims import CLAIMS as certified
     from modarm.faults.claims import CLAIMS as faults
     from modarm.faults.traj_claims import CLAIMS as trajectories
 

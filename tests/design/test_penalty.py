@@ -175,7 +175,7 @@ def test_kernel_terms_equal_numpy_reference_with_prismatic_joints(fig4_task):
         ws = K.posture_work(n, len(idx), kp.body)
         for point in (0, 3):
             ref = posture_terms_ref(chain, (idx, local), pr, point, q)
-            seen |= np.any(ref > 0, axis=0)
+            seen |= np.any(ref[:, :4] > 0, axis=0)
             for b in range(len(q)):
                 terms, raw = np.empty(K.N_TERMS), np.empty(K.N_TERMS)
                 total = K.posture_terms(km, kp, point, q[b], ws, terms, raw)

@@ -1,11 +1,11 @@
-"""The claims rows of issue 17 (modarm.faults.cert_claims): each computed and passing, and
+"""The claims rows of issue 17 (modarm.design.cert_claims): each computed and passing, and
 their helpers checked against independent counts."""
 
 import math
 
 import numpy as np
 
-from modarm.faults import cert_claims as C
+from modarm.design import cert_claims as C
 from modarm.reproduce import all_claims
 
 

@@ -485,9 +485,12 @@ class Breakdown:
                 elif r == 3:
                     detail = f"isotropy {self.isotropy[k]:.3g}"
                 elif r == 4:
-                    detail = f"penetration {self.self_depth[k]:.3g}"
+                    detail = ("penetration " + (f"{self.self_depth[k]:.3g}"
+                                                if self.self_depth is not None else "?"))
                 else:
-                    detail = f"torque {self.torque_ratio[k]:.3g} x the joint's limit"
+                    detail = ("torque " + (f"{self.torque_ratio[k]:.3g}"
+                                           if self.torque_ratio is not None else "?")
+                              + " x the joint's limit")
                 out.append(f"point {k + 1}: {name} ({detail}; penalty {v:.3g})")
         return out
 

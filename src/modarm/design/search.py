@@ -33,7 +33,7 @@ import numpy as np
 from modarm import _signals
 from modarm.design.annealing import AnnealResult, Geometric, Stop, anneal
 from modarm.design.moves import MoveSpace
-from modarm.design.penalty import Breakdown, PenaltyModel, Settings, conf_model
+from modarm.design.penalty import REQUIREMENTS, Breakdown, PenaltyModel, Settings, conf_model
 from modarm.design.result import STATUS_OF, DesignResult
 from modarm.errors import RequestError
 from modarm.scale.executor import cancel_token, executor_slots, process_pool
@@ -267,7 +267,9 @@ def infinite_breakdown(task, assembly) -> Breakdown:
     k = len(task.points)
     n = int(getattr(assembly, "dof", task.dof))
     inf = np.full(k, math.inf)
-    return Breakdown(total=math.inf, terms=np.full((k, 4), math.inf), q=np.full((k, n), np.nan),
+    terms = np.full((k, len(REQUIREMENTS)), math.inf)
+    terms[:, 4:] = 0.0   # self-collision and torques: nothing was measured
+    return Breakdown(total=math.inf, terms=terms, q=np.full((k, n), np.nan),
                      pos_err=inf, rot_err=inf.copy(), isotropy=np.zeros(k),
                      penetration=inf.copy())
 
