@@ -50,19 +50,21 @@ def _ptp1_checked(db, seed, tmp_path) -> dict:
                   "--task", tmp_path / "simple" / "PTP_1.json")
 
 
-# seeds whose design is free of self-collision (the design cannot check it until issue 14):
-# benchmarks/cobra.py lists which seeds timor accepts
-@pytest.mark.parametrize("db, seed", [("geometric_primitive_modules", 1), ("IMPROV", 0)])
+# benchmarks/cobra.py lists which seeds timor accepts (7/10 and 8/10 on the final code of
+# 2026-12-17; the others: the open self-collision disagreement below)
+@pytest.mark.parametrize("db, seed", [("geometric_primitive_modules", 0), ("IMPROV", 0)])
 def test_timor_accepts_a_ptp1_solution_with_either_module_set(db, seed, tmp_path):
     out = _ptp1_checked(db, seed, tmp_path)
     assert out["valid"], out
     assert out["goals"] == {"1": True, "2": True}
 
 
-def test_timor_finds_only_what_modarm_does_not_check_yet(tmp_path):
-    """IMPROV seed 1's postures self-collide (not checked until issue 14): everything modarm
-    checks -- goals, joint limits (q, dq, tau along the trajectory), base placement -- holds."""
-    out = _ptp1_checked("IMPROV", 1, tmp_path)
+def test_timor_rejects_only_on_self_collision_where_the_models_disagree(tmp_path):
+    """geometric_primitive_modules seed 2: timor finds a self-collision that modarm's checks
+    (design postures and sampled trajectory) do not - an open disagreement of the two models
+    (which pairs are checked, or a sample between modarm's checks); everything else -- goals,
+    joint limits (q, dq, tau along the trajectory), base placement -- holds."""
+    out = _ptp1_checked("geometric_primitive_modules", 2, tmp_path)
     assert out["goals"] == {"1": True, "2": True}
     others = {k: v for k, v in out["constraints"].items() if k != "SelfCollisionFree"}
     assert others and all(others.values()), out
