@@ -186,8 +186,5 @@ class FTPenaltyModel:
                           body=self._body(assembly, chain, anchors))
 
     def _body(self, assembly, chain, anchors):
-        """The assembly's physical side (cached with its compiled chain)."""
-        key = ("body", assembly)
-        if key not in self._compiled:
-            self._compiled[key] = self.base.body(assembly, chain, anchors)
-        return self._compiled[key]
+        """The assembly's physical side (the P_conf model's, built once per assembly)."""
+        return self.base.body(assembly, chain, anchors)

@@ -322,7 +322,7 @@ class KitPenaltyModel(PenaltyModel):
         return m.dh, (np.ascontiguousarray(m.skeleton_frame, dtype=np.int64),
                       np.ascontiguousarray(m.skeleton_local, dtype=float))
 
-    def body(self, assembly, chain, anchors):
+    def _make_body(self, assembly, chain, anchors):
         """The chain's bodies (collision geometry, masses, torque limits) in the task."""
         from modarm.design.bodies import body_problem
 

@@ -552,11 +552,22 @@ class PenaltyModel:
 
     def body(self, assembly, chain, anchors):
         """The assembly's physical side (:func:`modarm.design.bodies.body_problem`), or None
-        when the task needs only the skeleton model."""
-        from modarm.design.bodies import body_problem, needs_bodies
+        when the task needs only the skeleton model; built once per assembly for the P_conf
+        evaluation and the fault tolerance term alike (the last ones kept)."""
+        from modarm.design.bodies import needs_bodies
 
         if not needs_bodies(self.task):
             return None
+        cache = self.__dict__.setdefault("_bodies", {})
+        if assembly not in cache:
+            if len(cache) >= 64:
+                cache.clear()
+            cache[assembly] = self._make_body(assembly, chain, anchors)
+        return cache[assembly]
+
+    def _make_body(self, assembly, chain, anchors):
+        from modarm.design.bodies import body_problem
+
         return body_problem(self.task, chain, anchors=anchors)
 
     def _run(self, assembly, bound: float):
