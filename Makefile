@@ -34,7 +34,7 @@ demo: setup
 
 ## test: the whole test suite, optional extras installed
 test: setup-test
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --dist loadfile
 
 reproduce: setup
 	$(BIN)/modarm reproduce

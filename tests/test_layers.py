@@ -26,7 +26,7 @@ LAYERS = ("foundation", "geometry", "kinematics", "modules", "task", "export", "
 LAYER_OF = {
     "modarm.errors": "foundation", "modarm._version": "foundation",
     "modarm.limits": "foundation", "modarm._io": "foundation", "modarm._signals": "foundation",
-    "modarm.data": "foundation", "modarm.claim": "foundation",
+    "modarm.data": "foundation", "modarm.claim": "foundation", "modarm._jit": "foundation",
     # the execution layer every parallel part uses; it imports only the foundation
     "modarm.scale.executor": "foundation",
     "modarm.geometry": "geometry",

@@ -27,6 +27,26 @@ def dh_fk(chain, q_full):
     return T @ np.asarray(chain.n_T_tool, dtype=float)
 
 
+def dh_fk_batch(chain, Q):
+    """Tool poses (B, 4, 4) of the chain at joint values Q (B, n): :func:`dh_fk` batched."""
+    Q = np.atleast_2d(Q)
+    B = Q.shape[0]
+    T = np.broadcast_to(np.asarray(chain.world_T_base, dtype=float), (B, 4, 4))
+    for i in range(chain.n):
+        pr = bool(chain.prismatic[i])
+        th = chain.theta_offset[i] + (np.zeros(B) if pr else Q[:, i])
+        d = chain.d[i] + (Q[:, i] if pr else np.zeros(B))
+        ct, st = np.cos(th), np.sin(th)
+        ca, sa = math.cos(chain.alpha[i]), math.sin(chain.alpha[i])
+        A = np.zeros((B, 4, 4))
+        A[:, 0, 0], A[:, 0, 1], A[:, 0, 2], A[:, 0, 3] = ct, -st * ca, st * sa, chain.a[i] * ct
+        A[:, 1, 0], A[:, 1, 1], A[:, 1, 2], A[:, 1, 3] = st, ct * ca, -ct * sa, chain.a[i] * st
+        A[:, 2, 1], A[:, 2, 2], A[:, 2, 3] = sa, ca, d
+        A[:, 3, 3] = 1.0
+        T = T @ A
+    return T @ np.asarray(chain.n_T_tool, dtype=float)
+
+
 def pose_errors(T, goal):
     """(position error, rotation error in radians)."""
     dR = goal[:3, :3].T @ T[:3, :3]
@@ -52,18 +72,34 @@ def rod_reaches(chain, goal, frozen: dict, warm=None, starts: int = 8, seed: int
             q[i] = v
         return q
 
+    def residuals(X):
+        """Residuals (B, 6) at free joint values X (B, len(free))."""
+        Q = np.zeros((X.shape[0], chain.n))
+        Q[:, free] = X
+        for i, v in frozen.items():
+            Q[:, i] = v
+        T = dh_fk_batch(chain, Q)
+        dR = np.swapaxes(T[:, :3, :3], 1, 2) @ goal[:3, :3]
+        rot = Rotation.from_matrix(np.swapaxes(dR, 1, 2)).as_rotvec()
+        return np.concatenate([T[:, :3, 3] - goal[:3, 3], rot * 0.5], axis=1)
+
     def residual(x):
-        T = dh_fk(chain, full(x))
-        dR = goal[:3, :3].T @ T[:3, :3]
-        return np.concatenate([T[:3, 3] - goal[:3, 3],
-                               Rotation.from_matrix(dR).as_rotvec() * 0.5])
+        return residuals(x[None, :])[0]
+
+    def jacobian(x):
+        """Forward differences, all columns in one batched FK (inside the bounds)."""
+        h = 1e-7 * np.maximum(1.0, np.abs(x))
+        h = np.where(x + h > hi, -h, h)
+        X = np.vstack([x, x + np.diag(h)])
+        R = residuals(X)
+        return ((R[1:] - R[0]) / h[:, None]).T
 
     rng = np.random.default_rng(seed)
     x0s = [] if warm is None else [np.clip(np.asarray(warm)[free], lo, hi)]
     x0s += [rng.uniform(lo, hi) for _ in range(starts)]
     for x0 in x0s:
-        sol = least_squares(residual, x0, bounds=(lo, hi), xtol=1e-14, ftol=1e-14,
-                            gtol=1e-14, max_nfev=400)
+        sol = least_squares(residual, x0, jac=jacobian, bounds=(lo, hi), xtol=1e-12, ftol=1e-12,
+                            gtol=1e-12, max_nfev=200)
         p, r = pose_errors(dh_fk(chain, full(sol.x)), goal)
         if p <= tol_pos and r <= tol_rot:
             return True

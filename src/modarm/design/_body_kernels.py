@@ -23,7 +23,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from modarm._jit import njit
 
 from modarm.geometry import _collide as _c
 from modarm.geometry import _mesh as _m

@@ -16,7 +16,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from modarm._jit import njit
 
 from modarm.design._body_kernels import active as body_active
 from modarm.design._body_kernels import body_terms, body_work

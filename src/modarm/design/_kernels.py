@@ -23,7 +23,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from modarm._jit import njit
 
 from modarm.geometry._kernels import skeleton_penetration_posture
 from modarm.kinematics._kernels import (

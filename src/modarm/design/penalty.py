@@ -47,6 +47,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from modarm._jit import kernel_array
 from modarm.assembly import skeleton_anchors, to_dh
 from modarm.design import _kernels as K
 from modarm.errors import RequestError
@@ -379,15 +380,15 @@ def kernel_problem(anchors, problem: Problem, body=None) -> K.PenaltyProblem:
                              np.zeros((Kp, 1, 3, 3)), np.tile(np.arange(6), (Kp, 1)),
                              np.full(Kp, 6, dtype=np.int64), (None,) * Kp)
     nominal = problem.targets if problem.nominal is None else problem.nominal
-    return K.PenaltyProblem(np.ascontiguousarray(idx, dtype=np.int64),
-                            np.ascontiguousarray(local, dtype=np.float64),
-                            problem.boxes_T, problem.boxes_half, float(problem.radius),
+    A = kernel_array
+    return K.PenaltyProblem(A(idx, np.int64), A(local, np.float64), A(problem.boxes_T, float),
+                            A(problem.boxes_half, float), float(problem.radius),
                             float(TOUCH_RTOL), float(problem.tol_pos), float(problem.tol_rot),
                             float(problem.char_length), float(problem.mi_min),
-                            int(problem.measure), np.ascontiguousarray(nominal, dtype=float),
-                            tl.mode, np.ascontiguousarray(tl.sph, dtype=float), tl.proj,
-                            np.ascontiguousarray(tl.lo), np.ascontiguousarray(tl.hi), tl.frame,
-                            np.ascontiguousarray(tl.R), tl.rows.astype(np.int64), tl.nrows,
+                            int(problem.measure), A(nominal, float), A(tl.mode, np.int64),
+                            A(tl.sph, float), A(tl.proj, np.int64), A(tl.lo, float),
+                            A(tl.hi, float), A(tl.frame, np.int64), A(tl.R, float),
+                            A(tl.rows, np.int64), A(tl.nrows, np.int64),
                             _inactive_body() if body is None else body)
 
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from modarm._jit import njit
 
 from modarm.kinematics._kernels import (
     frames_into,

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from modarm._jit import njit
 
 
 @njit(cache=True)

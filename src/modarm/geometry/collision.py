@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from modarm._jit import kernel_array, njit
 
 from modarm.geometry import _collide as _c
 from modarm.geometry import _mesh as _m
@@ -193,7 +193,7 @@ def collision_model(robot, obstacles=(), meshes=(), pairs=None,
     pairs = pairs.reshape(-1, 2)
     if pairs.size and (pairs.min() < 0 or pairs.max() >= rob.n):
         raise ValueError(f"pairs: expected shape indices in 0..{rob.n - 1}")
-    return CollisionModel(rob, obs, mesh, np.ascontiguousarray(pairs), _c.world_state(obs),
+    return CollisionModel(rob, obs, mesh, kernel_array(pairs), _c.world_state(obs),
                           float(rtol))
 
 

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from modarm._jit import kernel_array
 from modarm.errors import RequestError
 from modarm.kinematics import _kernels as K
 from modarm.kinematics.dh import DHChain
@@ -209,7 +210,8 @@ def ik_flat(model, targets, q0, rows, *, max_iter: int = DEFAULT_MAX_ITER,
     iters = np.empty((Tn, S), dtype=np.int64)
     status = np.empty((Tn, S), dtype=np.int64)
     kern = K.ik_solve_flat_parallel if parallel else K.ik_solve_flat
-    kern(model, targets, q0, rows, int(max_iter), float(tol_pos), float(tol_rot),
+    kern(model, kernel_array(targets, float), kernel_array(q0, float), kernel_array(rows, np.int64),
+         int(max_iter), float(tol_pos), float(tol_rot),
          bool(stop_first), q_out, success, pos_err, rot_err, iters, status)
     return IKResult(q_out, success, pos_err, rot_err, iters, status)
 

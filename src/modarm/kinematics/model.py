@@ -43,7 +43,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from modarm._jit import njit
 
 
 class KernelModel(NamedTuple):

@@ -25,7 +25,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from modarm._jit import kernel_array, njit
 
 from modarm.kinematics.dh import DHChain
 
@@ -96,10 +96,9 @@ def make_loads(chain: DHChain, body_frame, body_com, body_mass, gravity=(0.0, 0.
         raise ValueError("masses must be finite and >= 0")
     if not (np.all(np.isfinite(c)) and np.all(np.isfinite(g)) and np.all(np.isfinite(pc))):
         raise ValueError("centres of mass and gravity must be finite")
-    return Loads(np.ascontiguousarray(f), np.ascontiguousarray(c), np.ascontiguousarray(m),
-                 pm, np.ascontiguousarray(pc), np.ascontiguousarray(chain.n_T_tool, dtype=float),
-                 np.ascontiguousarray(chain.prismatic), np.ascontiguousarray(chain.free),
-                 np.ascontiguousarray(g))
+    A = kernel_array
+    return Loads(A(f), A(c), A(m), pm, A(pc), A(chain.n_T_tool, float), A(chain.prismatic),
+                 A(chain.free), A(g))
 
 
 @njit(cache=True, _nrt=False)

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from modarm._jit import njit
 
 from modarm.geometry._kernels import _to_local, segment_box_distance_local
 

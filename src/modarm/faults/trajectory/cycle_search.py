@@ -16,7 +16,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from modarm._jit import njit
 
 from modarm.faults.trajectory.common import joint_distance
 from modarm.faults.trajectory.preimage import Preimage

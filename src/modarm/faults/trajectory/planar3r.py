@@ -13,7 +13,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
+
+from modarm._jit import njit
 
 from modarm.faults.trajectory.common import TWO_PI, wrap
 from modarm.faults.trajectory.paths import PathFileError

@@ -1,0 +1,86 @@
+"""modarm's numba decorator: :func:`njit`, numba's ``njit`` with two changes that matter for
+a package of many small kernels calling each other.
+
+**One specialization per argument types, not per constant.** numba types a constant argument
+of a call from one kernel to another as a literal (``Literal[int](100)``, ``Literal[bool]
+(True)``) and compiles the callee once for every distinct constant: ``ik_solve_one`` was
+compiled five times, the GJK/EPA core three times. Here a kernel called from a kernel is
+typed with the constants' ordinary types (:func:`numba.core.types.unliteral`), so each kernel
+compiles once per array layout. No modarm kernel dispatches on a literal value.
+
+**A cache that cannot go stale.** numba's on-disk cache keys a kernel by its own bytecode
+and its file's time stamp, not by the kernels it calls: after an edit of a callee in another
+file it loads machine code built for the old callee (wrong results or a segmentation fault
+when a structure changed). Here the key also holds a digest of every modarm source file that
+defines kernels, so any change to any of them recompiles what depends on it.
+
+Use it exactly like numba's: ``@njit``, ``@njit(cache=True, parallel=True)`` and so on;
+``cache`` defaults to True. Arrays handed to kernels go through :func:`kernel_array`.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+from pathlib import Path
+
+import numpy as np
+from numba.core import types
+from numba.core.caching import FunctionCache
+from numba.core.registry import CPUDispatcher
+
+_PACKAGE = Path(__file__).resolve().parent
+_MARK = b"from modarm._jit import"
+
+
+@functools.lru_cache(maxsize=1)
+def kernel_sources_digest() -> str:
+    """sha256 of every modarm source file that defines kernels (path and bytes), in order."""
+    h = hashlib.sha256()
+    for f in sorted(_PACKAGE.rglob("*.py")):
+        data = f.read_bytes()
+        if _MARK in data or f.name == "_jit.py":
+            h.update(str(f.relative_to(_PACKAGE)).encode())
+            h.update(data)
+    return h.hexdigest()
+
+
+class _Cache(FunctionCache):
+    """numba's function cache, keyed also by :func:`kernel_sources_digest`."""
+
+    def _index_key(self, sig, codegen):
+        return super()._index_key(sig, codegen) + (kernel_sources_digest(),)
+
+
+class KernelDispatcher(CPUDispatcher):
+    """numba's CPU dispatcher, typing calls from other kernels without literal constants."""
+
+    def get_call_template(self, args, kws):
+        return super().get_call_template(
+            tuple(types.unliteral(a) for a in args),
+            {k: types.unliteral(v) for k, v in kws.items()})
+
+    def enable_caching(self):
+        self._cache = _Cache(self.py_func)
+
+
+def njit(func=None, *, cache: bool = True, **options):
+    """numba's ``njit`` (nopython mode) with a :class:`KernelDispatcher`; see the module."""
+
+    def wrap(f):
+        opts = dict(options)
+        opts["nopython"] = True
+        opts.setdefault("boundscheck", None)
+        d = KernelDispatcher(py_func=f, locals={}, targetoptions=opts)
+        if cache:
+            d.enable_caching()
+        return d
+
+    return wrap if func is None else wrap(func)
+
+
+def kernel_array(a, dtype=None) -> np.ndarray:
+    """``a`` as a C-contiguous, writable array (a copy only when it is not): numba types a
+    read-only array differently, and one kernel compiled for both would compile twice."""
+    a = np.ascontiguousarray(a, dtype=dtype)
+    return a if a.flags.writeable else a.copy()

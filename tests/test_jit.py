@@ -1,0 +1,95 @@
+"""modarm._jit: one specialization per argument types (not per constant), a cache key that
+changes with any kernel source, and kernel arrays of one type whatever their flags."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import numpy as np
+
+from modarm import _jit
+from modarm._jit import kernel_array, njit
+
+SRC = Path(__file__).resolve().parents[1] / "src" / "modarm"
+
+
+def test_constants_at_call_sites_share_one_specialization():
+    @njit(cache=False)
+    def callee(x, flag, n):
+        return x + n if flag else x - n
+
+    @njit(cache=False)
+    def caller(y):
+        return callee(y, True, 3) + callee(y, False, 100) + callee(2.0, True, 7)
+
+    assert caller(1.0) == (1.0 + 3) + (1.0 - 100) + (2.0 + 7)
+    # numba's own njit compiles callee three times here (Literal[bool], Literal[int] each)
+    assert len(callee.signatures) == 1
+    assert [str(t) for t in callee.signatures[0]] == ["float64", "bool", "int64"]
+
+
+def test_numba_alone_would_specialize_per_constant():
+    """The behaviour _jit removes, so that the test above means something."""
+    from numba import njit as numba_njit
+
+    @numba_njit
+    def callee(x, n):
+        return x + n
+
+    @numba_njit
+    def caller(y):
+        return callee(y, 3) + callee(y, 100)
+
+    caller(1.0)
+    assert len(callee.signatures) == 2
+
+
+def test_cache_key_holds_the_digest_of_every_kernel_source(tmp_path, monkeypatch):
+    (tmp_path / "a.py").write_text("from modarm._jit import njit\n")
+    (tmp_path / "b.py").write_text("x = 1\n")            # no kernels: not in the digest
+    (tmp_path / "_jit.py").write_text("# the decorator\n")
+    monkeypatch.setattr(_jit, "_PACKAGE", tmp_path)
+    _jit.kernel_sources_digest.cache_clear()
+    try:
+        d1 = _jit.kernel_sources_digest()
+        (tmp_path / "b.py").write_text("x = 2\n")
+        _jit.kernel_sources_digest.cache_clear()
+        assert _jit.kernel_sources_digest() == d1
+        (tmp_path / "a.py").write_text("from modarm._jit import njit\n# edited\n")
+        _jit.kernel_sources_digest.cache_clear()
+        d2 = _jit.kernel_sources_digest()
+        assert d2 != d1
+
+        @njit(cache=False)
+        def f(x):
+            return x
+
+        f(1)
+        key = _jit._Cache(f.py_func)._index_key(f.signatures[0], f.targetctx.codegen())
+        assert key[-1] == d2
+    finally:
+        _jit.kernel_sources_digest.cache_clear()
+
+
+def test_kernel_array_is_writable_and_contiguous_copying_only_when_needed():
+    a = np.arange(6.0)
+    assert kernel_array(a) is a
+    ro = np.arange(6.0)
+    ro.setflags(write=False)
+    b = kernel_array(ro)
+    assert b is not ro and b.flags.writeable and np.array_equal(b, ro)
+    c = kernel_array(np.arange(12.0).reshape(3, 4).T, np.int64)
+    assert c.flags.c_contiguous and c.dtype == np.int64
+
+
+def test_every_kernel_module_uses_the_project_decorator():
+    """A kernel module importing numba's njit would bring back the duplicate compiles and
+    the stale cache (it is skipped by the cache digest too)."""
+    offenders = []
+    for f in sorted(SRC.rglob("*.py")):
+        for node in ast.walk(ast.parse(f.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and node.module == "numba" \
+                    and any(a.name in ("njit", "jit") for a in node.names):
+                offenders.append(str(f.relative_to(SRC)))
+    assert offenders == []
