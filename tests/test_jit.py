@@ -93,3 +93,47 @@ def test_every_kernel_module_uses_the_project_decorator():
                     and any(a.name in ("njit", "jit") for a in node.names):
                 offenders.append(str(f.relative_to(SRC)))
     assert offenders == []
+
+
+def test_the_first_compile_says_so_once_where_the_command_line_asks(monkeypatch):
+    import io
+
+    from modarm import _io
+
+    buf = io.StringIO()
+    listener = next(x for x in _registered_listeners() if isinstance(x, _jit._CompileNotice))
+    monkeypatch.setattr(listener, "shown", False)
+    monkeypatch.setattr(_io, "compile_notice_stream", buf)
+
+    @njit(cache=False)
+    def one(x):
+        return x + 1
+
+    @njit(cache=False)
+    def two(x):
+        return x + 2
+
+    assert one(1) == 2 and two(1) == 3
+    assert buf.getvalue() == _jit.COMPILE_NOTICE + "\n"
+
+
+def test_the_library_compiles_silently(monkeypatch, capsys):
+    from modarm import _io
+
+    listener = next(x for x in _registered_listeners() if isinstance(x, _jit._CompileNotice))
+    monkeypatch.setattr(listener, "shown", False)
+    monkeypatch.setattr(_io, "compile_notice_stream", None)
+
+    @njit(cache=False)
+    def three(x):
+        return x + 3
+
+    assert three(1) == 4
+    out = capsys.readouterr()
+    assert out.out == "" and out.err == ""
+
+
+def _registered_listeners():
+    from numba.core import event
+
+    return list(event._registered.get("numba:compile", []))

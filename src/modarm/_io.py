@@ -27,6 +27,10 @@ from pathlib import Path
 from modarm.errors import OutputError
 from modarm.limits import MAX_INPUT_BYTES
 
+#: where one line goes when numba starts compiling modarm's kernels (a first run, or the
+#: first after an upgrade): the command line sets its standard error; the library says nothing
+compile_notice_stream = None
+
 
 class OutputWriteError(OutputError, OSError):
     """An output file that cannot be written (permission, a directory in the way, disk full).

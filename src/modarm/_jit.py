@@ -16,6 +16,10 @@ defines kernels, so any change to any of them recompiles what depends on it.
 
 Use it exactly like numba's: ``@njit``, ``@njit(cache=True, parallel=True)`` and so on;
 ``cache`` defaults to True. Arrays handed to kernels go through :func:`kernel_array`.
+
+**A word before a long compile.** The first compile of a process says so once on
+:data:`modarm._io.compile_notice_stream` (the command line's standard error), since a first
+run spends a minute or more compiling before any progress line.
 """
 
 from __future__ import annotations
@@ -25,9 +29,11 @@ import hashlib
 from pathlib import Path
 
 import numpy as np
-from numba.core import types
+from numba.core import event, types
 from numba.core.caching import FunctionCache
 from numba.core.registry import CPUDispatcher
+
+from modarm import _io
 
 _PACKAGE = Path(__file__).resolve().parent
 _MARK = b"from modarm._jit import"
@@ -62,6 +68,32 @@ class KernelDispatcher(CPUDispatcher):
 
     def enable_caching(self):
         self._cache = _Cache(self.py_func)
+
+
+COMPILE_NOTICE = "compiling numba kernels (first run only: later runs load them from the cache)"
+
+
+class _CompileNotice(event.Listener):
+    """Writes :data:`COMPILE_NOTICE` at the first compile of a :class:`KernelDispatcher`."""
+
+    shown = False
+
+    def on_start(self, ev):
+        stream = _io.compile_notice_stream
+        if stream is None or self.shown or not isinstance(ev.data.get("dispatcher"),
+                                                          KernelDispatcher):
+            return
+        self.shown = True
+        try:
+            print(COMPILE_NOTICE, file=stream, flush=True)
+        except (OSError, ValueError):
+            pass
+
+    def on_end(self, ev):
+        pass
+
+
+event.register("numba:compile", _CompileNotice())
 
 
 def njit(func=None, *, cache: bool = True, **options):

@@ -40,7 +40,7 @@ import argparse  # after the handler: these imports take tens of ms
 import importlib
 import logging
 
-from modarm import _signals
+from modarm import _io, _signals
 from modarm._version import __version__
 from modarm.errors import ModarmError
 
@@ -119,6 +119,7 @@ def _write_failure(args, exc: BaseException) -> str:
 def main(argv: list[str] | None = None) -> int:
     """Run ``modarm ARGS``; return the exit status (see the module docstring)."""
     _signals.install()
+    _io.compile_notice_stream = sys.stderr
     try:
         return _main(argv)
     except KeyboardInterrupt:  # a second Ctrl-C while the first one was being handled
@@ -126,6 +127,7 @@ def main(argv: list[str] | None = None) -> int:
             print("modarm: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     finally:
+        _io.compile_notice_stream = None
         _signals.uninstall()
 
 

@@ -118,7 +118,8 @@ def test_torque_limits_bind_with_a_payload(kit):
     q[1] = np.pi / 2
     F = fk_frames_ref(cm.dh, q)
     bw = body_work(bp, cm.dh.n, cm.dh.dof)
-    out = body_terms(bp, np.ascontiguousarray(F), bw).copy()
+    body_terms(bp, np.ascontiguousarray(F), bw)
+    out = bw.out.copy()
     tau = gravity_torques(cm.dh, F[None], bp.loads)[0]
     lim = np.asarray(cm.peak_torque)
     r = np.abs(tau) / lim

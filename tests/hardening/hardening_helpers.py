@@ -45,8 +45,9 @@ def replace_line(path, old_start: str, new: str) -> None:
 
 def one_error_line(err: str, command: str) -> str:
     """The single stderr line of a failed command (asserts there is exactly one, no
-    traceback)."""
-    lines = [line for line in err.splitlines() if line.strip()]
+    traceback; the notice of a first numba compile aside)."""
+    lines = [line for line in err.splitlines()
+             if line.strip() and not line.startswith("compiling numba kernels")]
     assert len(lines) == 1, err
     assert "Traceback" not in err, err
     assert lines[0].startswith(f"modarm {command}: "), err

@@ -74,15 +74,16 @@ def body_work(bp, n, dof):
                     np.zeros(n, dtype=np.bool_))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def active(bp):
     """Whether any physical term must be computed."""
     return (bp.collide != 0 or bp.collision.pairs.shape[0] > 0 or bp.torque != 0)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def body_terms(bp, F, bw):
-    """The physical terms of the posture with D-H frames ``F`` into ``bw.out``.
+    """The physical terms of the posture with D-H frames ``F`` into ``bw.out`` (returns
+    nothing: compiled without reference counting, like the posture penalty that calls it).
 
     ``out[0]`` obstacle depth of the collision model (0 unless ``bp.collide``), ``out[1]``
     self-collision depth, ``out[2]`` the torque term, ``out[3]`` max |tau| / tau_max (0 when
@@ -117,4 +118,3 @@ def body_terms(bp, F, bw):
             ex = 1e6
         out[2] = bp.char_length * ex
         out[3] = worst
-    return out

@@ -71,7 +71,8 @@ def _score(rod, prob, Tt, q, F, T, Rerr, e, pts, raw, bw):
     skeleton = True
     body = prob.body
     if body_active(body):
-        bo = body_terms(body, F, bw)
+        body_terms(body, F, bw)
+        bo = bw.out
         if body.collide != 0:
             skeleton = False
             pen = bo[0]

@@ -129,7 +129,7 @@ REACH, LIMITS, OBSTACLES, ISOTROPY, SELF, TORQUE = 0, 1, 2, 3, 4, 5
 N_TERMS = 6
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _measure(model, J, Jc, char_length, measure):
     """Isotropy measure of the 6 x n Jacobian scaled by the characteristic length."""
     scale_into(model, J, Jc, char_length)
@@ -138,7 +138,7 @@ def _measure(model, J, Jc, char_length, measure):
     return sigma_ratio_one(Jc)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _projection(p, R, t, Rerr, v):
     """Projection ``p`` (index into PROJECTION_NAMES) of the deviation ``(R, t)``; ``v`` (6,)
     scratch (its rotation vector lands in ``v[3:6]``)."""
@@ -171,7 +171,7 @@ def _projection(p, R, t, Rerr, v):
     return math.sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def box_excess(prob, k, T, Rerr):
     """Point k's tolerance-box excess of the tool pose ``T`` (4, 4) (see
     :func:`modarm.task.tolerance.tolerance_excess`, the NumPy reference): ``sum over bounds
@@ -218,7 +218,7 @@ def box_excess(prob, k, T, Rerr):
     return total
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def posture_terms(model, prob, point, q, ws, terms, raw):
     """The four requirement terms of one posture ``q`` (n,) at task ``point`` into ``terms``.
 
@@ -255,7 +255,8 @@ def posture_terms(model, prob, point, q, ws, terms, raw):
     pen = 0.0
     skeleton = True
     if body_active(body):
-        out = body_terms(body, F, ws.bw)
+        body_terms(body, F, ws.bw)
+        out = ws.bw.out
         slf = out[1]
         tq = out[2]
         ratio = out[3]
@@ -289,7 +290,7 @@ def posture_terms(model, prob, point, q, ws, terms, raw):
     return terms[0] + terms[1] + terms[2] + terms[3] + terms[4] + terms[5]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _other(terms):
     return terms[LIMITS] + terms[OBSTACLES] + terms[ISOTROPY] + terms[SELF] + terms[TORQUE]
 

@@ -292,7 +292,7 @@ def segment_penetration_world(p0, p1, world_T_box, half, radius, rtol):
                              rtol * scale)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def skeleton_penetration_posture(points, boxes_T, boxes_half, radius, rtol):
     """Total penetration depth of one polyline into all boxes. njit-callable inner function.
 

@@ -53,7 +53,7 @@ IK_CONVERGED, IK_MAX_ITER, IK_STALLED, IK_NO_STEP, IK_DAMPING, IK_NOT_RUN = 0, 1
 alpha_trig = twist_trig  # the former name
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def frames_into(model, q, F):
     """World poses of frames 0..n of one posture into ``F`` (n + 1, 4, 4).
 
@@ -102,7 +102,7 @@ def frames_into(model, q, F):
         F[i + 1, 3, 3] = 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def tool_into(Fn, tool, T):
     """``T = Fn @ tool`` for rigid transforms (4, 4)."""
     for r in range(3):
@@ -117,7 +117,7 @@ def tool_into(Fn, tool, T):
     T[3, 3] = 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def jacobian_into(F, model, T, J):
     """Geometric Jacobian (6, dof) at the tool point ``T[:3, 3]`` from frames ``F``."""
     locked = model.locked
@@ -152,7 +152,7 @@ def jacobian_into(F, model, T, J):
         j += 1
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def posture_into(model, q, F, T, J):
     """Frames ``F`` (n + 1, 4, 4), tool pose ``T`` (4, 4) and Jacobian ``J`` (6, dof) of one
     posture ``q`` (dof,)."""
@@ -256,7 +256,7 @@ def with_locks(model, locked, locked_q):
 # inverse kinematics
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _chol_solve(A, b, m):
     """Solve ``A x = b`` in place for SPD ``A`` (m, m) (lower Cholesky); False if not PD."""
     for j in range(m):
@@ -285,7 +285,7 @@ def _chol_solve(A, b, m):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def rotation_log_into(R, out, off):
     """Axis-angle vector of a rotation R (3, 3) (``log(R)^vee``) into ``out[off:off + 3]``.
 
@@ -343,7 +343,7 @@ def rotation_log_flat(R):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def pose_error_into(Tt, T, need_rot, Rerr, e):
     """Error ``e`` (6,) of pose T towards target Tt: ``[p_t - p, log(R_t R^T)]`` (world axes)."""
     e[0] = Tt[0, 3] - T[0, 3]
@@ -360,7 +360,7 @@ def pose_error_into(Tt, T, need_rot, Rerr, e):
         e[5] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def project_angle(x, lo, hi):
     """Bring a joint angle into ``[lo, hi]``: shift by multiples of 2 pi when that lands
     inside, else the angularly nearest bound. Unbounded sides are left alone."""
@@ -381,7 +381,7 @@ def project_angle(x, lo, hi):
     return lo
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def project_joint(x, lo, hi, prismatic):
     """Bring a joint value into ``[lo, hi]``: :func:`project_angle` for a revolute joint,
     clipping for a prismatic one."""
@@ -390,7 +390,7 @@ def project_joint(x, lo, hi, prismatic):
     return project_angle(x, lo, hi)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _errs(e, rows, m):
     pe = 0.0
     re = 0.0
@@ -409,7 +409,7 @@ STALL_WINDOW = 10
 STALL_DROP = 1e-4
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _lm_step(J, e, rows, m, dof, lam, w, A, y, g, dx):
     """Damped step ``dx = (J^T J + lam I)^-1 J^T e`` over the task rows, columns weighted by
     ``w`` (0 drops a joint); the m x m form ``J^T (J J^T + lam I)^-1 e`` when m <= dof.
@@ -496,7 +496,7 @@ def ik_work(n, dof):
                   buf[o[11]:o[12]], buf[o[12]:o[13]].reshape((6, 6)), buf[o[13]:o[14]])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def ik_solve_one(model, Tt, q_start, rows, max_iter, tol_pos, tol_rot, q_out, ws):
     """Levenberg-Marquardt IK for one target ``Tt`` (4, 4) from one start (dof,).
 

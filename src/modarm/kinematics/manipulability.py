@@ -125,7 +125,7 @@ def measure(J, name: str = "isotropy") -> np.ndarray:
 # numba (one Jacobian; for the kernels)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def scale_into(model, J, Jc, char_length):
     """``Jc = J_c`` of a 6 x dof Jacobian ``J`` (rows ``[v; w]``) whose columns are the free
     joints of ``model`` (a :class:`~modarm.kinematics.model.KernelModel`)."""
@@ -143,7 +143,7 @@ def scale_into(model, J, Jc, char_length):
                 Jc[r, j] = J[r, j]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def isotropy_one(J):
     """Measure of isotropy of one J (m, n): ``det(J J^T)^(1/m) / (trace(J J^T) / m)``.
 
@@ -196,7 +196,7 @@ def isotropy_flat(J):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def sigma_ratio_one(J):
     """``sigma_min / sigma_max`` of one J (m, n) from the eigenvalues of ``J J^T``; 0 when
     ``J J^T`` is singular."""
@@ -237,7 +237,7 @@ def _min_eig_small(G, m):
     return q + 2.0 * pp * math.cos(phi + 2.0 * math.pi / 3.0)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def sigma_min_one(J):
     """Smallest of the m singular values of one J (m, n); 0 when n < m.
 
