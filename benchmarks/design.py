@@ -84,7 +84,12 @@ def compare(seeds, budget, baseline) -> None:
     ev = sum(r[0]["evaluations"] for r in rows)
     cpu_a, cpu_b = sum(r[0]["cpu"] for r in rows), sum(r[1]["cpu"] for r in rows)
     wall_a, wall_b = sum(r[0]["wall"] for r in rows), sum(r[1]["wall"] for r in rows)
+    evs = np.array([r[0]["evaluations"] for r in rows], dtype=float)
+    walls = np.array([r[0]["wall"] for r in rows])
     print()
+    print(f"this tree: evaluations median {np.median(evs):.0f} (quartiles "
+          f"{np.percentile(evs, 25):.0f} .. {np.percentile(evs, 75):.0f}, max {evs.max():.0f}), "
+          f"mean {evs.mean():.0f}; wall median {np.median(walls):.1f} s, max {walls.max():.1f} s")
     print(f"identical results (success, evaluations, trials, assembly, penalty, postures): "
           f"{sum(r[2] for r in rows)}/{len(rows)} seeds")
     print(f"evaluations / CPU s   this tree {ev / cpu_a:.0f}, baseline {ev / cpu_b:.0f}: "
@@ -140,7 +145,7 @@ def main() -> None:
     print()
     print(f"solved                     {len(solved)}/{len(rows)} within {args.budget} evaluations")
     print(f"evaluations to a solution  median {med:.0f}  (quartiles {q1:.0f} .. {q3:.0f}, "
-          f"max {ev.max():.0f})")
+          f"max {ev.max():.0f}); mean {ev.mean():.0f} (the paper's statistic)")
     print(f"paper (Sec. 2.4)           about {PAPER_EVALUATIONS}  -> paper / median = "
           f"{PAPER_EVALUATIONS / med:.1f}x")
     print(f"wall time per design       median {np.median(wall):.1f} s  (quartiles "
