@@ -339,3 +339,43 @@ def test_improv_fault_tolerant_design_is_rechecked_and_confirmed_by_ft_check(kit
     assert main(["design", str(FT_TASK), "--seed", "1", "-o", str(plain), "--quiet"]) == 0
     capsys.readouterr()
     assert main(["ft-check", str(plain), str(points), "--order", "1", "--joint-limits"]) == 1
+
+
+#: issue 12's acceptance task itself (the four poses of TASK) designed with
+#: ``modarm design examples/improv-task.toml --seed 1 --fault-tolerance 1``: 17,811
+#: evaluations, 805 s on the 2-core development machine (2026-12-17), too long for a test;
+#: the command's output is shipped without its 17,811-step ``history``
+FT_DESIGN_OF_TASK = ROOT / "examples" / "improv-task-ft.json"
+
+
+def test_the_four_pose_improv_task_fault_tolerant_design_is_rechecked_and_confirmed(
+        task, kit, capsys):
+    """The shipped result of the FT design of TASK (not a smaller task) passes the
+    independent recheck from the file, every point's worst failure and every joint frozen
+    at both limits at every point are re-solved by bounded least squares over the file's
+    D-H rows, and ``ft-check`` confirms (and certifies) all four points."""
+    doc = json.loads(FT_DESIGN_OF_TASK.read_text())
+    ft = doc["fault_tolerance"]
+    assert doc["task"] == "examples/improv-task.toml" and doc["inputs"]["fault_tolerance"] == 1
+    assert doc["success"] is True and ft["achieved"] == 1 and ft["confirmed"] is True
+    assert len(doc["dh"]["rows"]) == 8 and len(doc["postures"]) == len(task["points"]) == 4
+    recheck(doc, task, kit)
+    o = task["options"]
+    tol_p, tol_r = o["tolerance_position"], math.radians(o["tolerance_angle_deg"])
+    rng = np.random.default_rng(0)
+    cases = [(k, p["worst_failure"]["joints"][0] - 1, p["worst_failure"]["angles_deg"][0])
+             for k, p in enumerate(ft["points"])]
+    cases += [(k, j, row[end]) for k in range(4) for j, row in enumerate(doc["dh"]["rows"])
+              for end in ("theta_min_deg", "theta_max_deg")]
+    for k, j, angle in cases:
+        point = task["points"][k]
+        goal = _pose(point["position"], point["rotation_deg"])
+        assert _reaches_with_frozen(doc, goal, j, angle, doc["postures"][k]["joint_values"], 20,
+                                    rng, tol_p, tol_r), (k, j, angle)
+    capsys.readouterr()
+    points = ROOT / "examples" / "improv-task.points.csv"
+    assert main(["ft-check", str(FT_DESIGN_OF_TASK), str(points), "--order", "1",
+                 "--joint-limits"]) == 0
+    out = capsys.readouterr().out
+    assert "4 of 4 points fault tolerant (order 1, pose)" in out
+    assert "certified for every frozen value: 4 of 4 fault tolerant points" in out
