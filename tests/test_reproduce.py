@@ -90,3 +90,21 @@ def test_shipped_example_tasks_equal_the_examples_folder():
     ex = Path(__file__).resolve().parents[1] / "examples"
     assert paper_fig4_path().read_text() == (ex / "paper-fig4.task").read_text()
     assert ft_task_path().read_text() == (ex / "ft-task.toml").read_text()
+
+
+def test_the_sec_2_4_row_reports_the_mean_and_what_an_evaluation_is():
+    """The Sec. 2.4 claim over two quick seeds (the row runs 20): the mean, the paper's
+    statistic, beside the median and range; the row says what one evaluation is."""
+    from modarm.design.claims import CLAIM_SEEDS, claim_fig4_solved
+    from modarm.design.search import design
+    from modarm.data import paper_fig4_path
+    from modarm.task import load_task
+
+    assert CLAIM_SEEDS == tuple(range(1, 21))
+    task = load_task(paper_fig4_path())
+    ev = [design(task, seed=s, budget=20_000).evaluations for s in (18, 19)]
+    c = claim_fig4_solved(seeds=(18, 19))
+    assert c.ok
+    assert "P_conf of a new assembly" in c.name and "modarm's" in c.name
+    assert c.measured == (f"2/2 seeds 18-19 solved, mean {sum(ev) / 2:.0f} evaluations "
+                          f"(median {sum(ev) / 2:.0f}, range {min(ev)}-{max(ev)})")

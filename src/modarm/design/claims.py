@@ -6,8 +6,9 @@ import numpy as np
 
 from modarm.claim import Claim
 
-#: seeds of the claim (the full 20-seed run is benchmarks/design.py)
-CLAIM_SEEDS = (1, 2, 3, 4, 5)
+#: seeds of the claim (benchmarks/design.py runs the same 20 with timings and a baseline)
+CLAIM_SEEDS = tuple(range(1, 21))
+#: the paper's statistic: "about 2,700 configurations evaluated" on average (Sec. 2.4)
 PAPER_EVALUATIONS = 2700
 
 
@@ -17,23 +18,29 @@ def _design(task, seed):
     return design(task, seed=seed, budget=20_000)
 
 
-def claim_fig4_solved() -> Claim:
+def claim_fig4_solved(seeds=CLAIM_SEEDS) -> Claim:
+    """Sec. 2.4 over ``seeds`` (consecutive): all solved, and the mean number of evaluations
+    (the paper's statistic) at most the paper's. An evaluation is one P_conf computation of
+    an assembly not seen before in its chain (revisits are free); the penalty terms are
+    modarm's reading of Eqs. 3-5, so the comparison with the paper's count is a rough one."""
     from concurrent.futures import ProcessPoolExecutor
 
     from modarm.data import paper_fig4_path
     from modarm.task import load_task
 
     task = load_task(paper_fig4_path())
-    with ProcessPoolExecutor(2) as ex:  # independent seeds, two at a time (~30 s)
-        results = list(ex.map(_design, [task] * len(CLAIM_SEEDS), CLAIM_SEEDS))
+    with ProcessPoolExecutor(2) as ex:  # independent seeds, two at a time (~2 min for 20)
+        results = list(ex.map(_design, [task] * len(seeds), seeds))
     solved = sum(r.success for r in results)
     ev = [r.evaluations for r in results]
-    med = float(np.median(ev))
-    return Claim("Sec. 2.4: Fig. 4 task solved; evaluations to a solution (median over seeds)",
+    mean, med = float(np.mean(ev)), float(np.median(ev))
+    return Claim("Sec. 2.4: Fig. 4 task solved; evaluations to a solution, mean over seeds "
+                 "(one evaluation: P_conf of a new assembly; the penalty terms are modarm's "
+                 "own reading of Eqs. 3-5)",
                  f"solved, about {PAPER_EVALUATIONS} evaluations on average",
-                 f"{solved}/{len(results)} seeds {CLAIM_SEEDS[0]}-{CLAIM_SEEDS[-1]} solved, "
-                 f"median {med:.0f} evaluations (range {min(ev)}-{max(ev)})",
-                 solved == len(results) and med < PAPER_EVALUATIONS)
+                 f"{solved}/{len(results)} seeds {seeds[0]}-{seeds[-1]} solved, mean "
+                 f"{mean:.0f} evaluations (median {med:.0f}, range {min(ev)}-{max(ev)})",
+                 solved == len(results) and mean <= PAPER_EVALUATIONS)
 
 
 CLAIMS = [claim_fig4_solved]
