@@ -106,7 +106,9 @@ def math_nan():
 
 
 def _child(seed: int, budget: int, mode: str) -> None:
-    """One fault tolerant design (after a warm-up), one JSON line: answer digests and times."""
+    """One fault tolerant design (after a warm-up: the same design once, so that every kernel
+    it uses, the confirmation's included, is loaded), one JSON line: answer digests and
+    times."""
     import dataclasses
 
     from modarm.design.search import SearchOptions, design
@@ -116,7 +118,7 @@ def _child(seed: int, budget: int, mode: str) -> None:
     task = dataclasses.replace(task, options=dataclasses.replace(
         task.options, fault_tolerance=1, fault_tolerance_mode=mode))
     opts = SearchOptions(max_dof=task.dof + (2 if mode == "general" else 1))
-    design(task, seed=0, budget=1, options=opts)
+    design(task, seed=seed, budget=budget, options=opts)
     with Clock() as c:
         r = design(task, seed=seed, budget=budget, options=opts)
     emit(seed=seed, success=bool(r.success), evaluations=int(r.evaluations),

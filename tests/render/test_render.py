@@ -272,3 +272,23 @@ def test_search_history_with_chains():
     np.testing.assert_array_equal(c["chain"], [0, 0, 1, 1, 1])
     assert np.isnan(_broken(c, c["temperature"])).tolist() == [False, False, True, False, False]
     assert first_zero(c) == 5.0
+
+
+def test_the_papers_reference_line_only_for_the_papers_task():
+    """The history's "paper: ~2,700" line is the paper's statistic for its Fig. 4 task
+    searched without fault tolerance: drawn there, and not for a kit task, another task or
+    a fault tolerant search."""
+    import dataclasses
+
+    from modarm.render.robot import paper_reference
+
+    fig4 = load_task(TASK_PATH)
+    assert paper_reference(fig4) == 2700.0
+    ft = dataclasses.replace(fig4, options=dataclasses.replace(fig4.options,
+                                                                fault_tolerance=1))
+    assert paper_reference(ft) is None
+    moved = dataclasses.replace(fig4, obstacles=fig4.obstacles[1:])
+    assert paper_reference(moved) is None
+    examples = Path(__file__).resolve().parents[2] / "examples"
+    assert paper_reference(load_task(examples / "improv-task.toml")) is None
+    assert paper_reference(None) is None

@@ -451,6 +451,27 @@ def draw_design(result, task=None, point: int = 1, ax=None, *, elev: float = 18.
     return ax
 
 
+def paper_reference(task) -> float | None:
+    """The paper's mean of about 2,700 evaluations to a solution (Sec. 2.4) as a reference
+    for the history, only where it applies: the paper's own Fig. 4 task (its points and
+    obstacles) searched without fault tolerance; None otherwise."""
+    if task is None or task.uses_module_db or task.options.fault_tolerance:
+        return None
+    from modarm.data import paper_fig4_path
+    from modarm.design.claims import PAPER_EVALUATIONS
+    from modarm.task import load_task
+
+    paper = load_task(paper_fig4_path())
+    same = (len(task.points) == len(paper.points)
+            and len(task.obstacles) == len(paper.obstacles)
+            and all(np.allclose(a.world_T_point, b.world_T_point)
+                    for a, b in zip(task.points, paper.points))
+            and all(type(a) is type(b) and np.allclose(a.world_T_box, b.world_T_box)
+                    and np.allclose(a.size, b.size)
+                    for a, b in zip(task.obstacles, paper.obstacles)))
+    return float(PAPER_EVALUATIONS) if same else None
+
+
 def figure_design(result, task=None, point: int | None = None):
     """The whole picture as a matplotlib Figure (Agg canvas attached).
 
@@ -473,7 +494,8 @@ def figure_design(result, task=None, point: int | None = None):
         gs = fig.add_gridspec(1, 2, width_ratios=[1.35, 1])
         ax = fig.add_subplot(gs[0, 0], projection="3d")
         draw_design(robot, task, point, ax, bounds=bounds, anchors=anchors)
-        draw_history(fig.add_subplot(gs[0, 1]), history)
+        draw_history(fig.add_subplot(gs[0, 1]), history,
+                     paper_evaluations=paper_reference(task))
     else:
         k = len(entries)
         cols = min(4, k)
@@ -489,7 +511,7 @@ def figure_design(result, task=None, point: int | None = None):
             for lab in (ax.xaxis.label, ax.yaxis.label, ax.zaxis.label):
                 lab.set_fontsize(7)
         hax = fig.add_subplot(gs[rows, :])
-        draw_history(hax, history)
+        draw_history(hax, history, paper_evaluations=paper_reference(task))
         kind = "module skeleton" if anchors[0] is not None else "D-H origins"
         fig.legend(handles=_legend_handles(kind), loc="outside lower center", ncols=6,
                    fontsize=8)
