@@ -98,12 +98,8 @@ def test_every_kernel_module_uses_the_project_decorator():
 def test_the_first_compile_says_so_once_where_the_command_line_asks(monkeypatch):
     import io
 
-    from modarm import _io
-
     buf = io.StringIO()
-    listener = next(x for x in _registered_listeners() if isinstance(x, _jit._CompileNotice))
-    monkeypatch.setattr(listener, "shown", False)
-    monkeypatch.setattr(_io, "compile_notice_stream", buf)
+    _fresh_notice(monkeypatch, buf)
 
     @njit(cache=False)
     def one(x):
@@ -118,11 +114,7 @@ def test_the_first_compile_says_so_once_where_the_command_line_asks(monkeypatch)
 
 
 def test_the_library_compiles_silently(monkeypatch, capsys):
-    from modarm import _io
-
-    listener = next(x for x in _registered_listeners() if isinstance(x, _jit._CompileNotice))
-    monkeypatch.setattr(listener, "shown", False)
-    monkeypatch.setattr(_io, "compile_notice_stream", None)
+    _fresh_notice(monkeypatch, None)
 
     @njit(cache=False)
     def three(x):
@@ -133,7 +125,13 @@ def test_the_library_compiles_silently(monkeypatch, capsys):
     assert out.out == "" and out.err == ""
 
 
-def _registered_listeners():
+def _fresh_notice(monkeypatch, stream):
+    """The compile notice not yet shown in this process, going to ``stream``."""
     from numba.core import event
 
-    return list(event._registered.get("numba:compile", []))
+    from modarm import _io
+
+    listener = next(x for x in event._registered.get("numba:compile", [])
+                    if isinstance(x, _jit._CompileNotice))
+    monkeypatch.setattr(listener, "shown", False)
+    monkeypatch.setattr(_io, "compile_notice_stream", stream)

@@ -298,6 +298,22 @@ def _reaches_with_frozen(doc, goal, frozen, q_frozen_deg, warm_deg, starts, rng,
     return False
 
 
+def _assert_frozen_cases_reach(doc, task, cases):
+    """Every point's worst failure in the file, and each ``(point index, joint index,
+    frozen angle in degrees)`` of ``cases``, re-solved by bounded least squares over the
+    file's D-H rows within the task's tolerances."""
+    o = task["options"]
+    tol_p, tol_r = o["tolerance_position"], math.radians(o["tolerance_angle_deg"])
+    rng = np.random.default_rng(0)
+    worst = [(k, p["worst_failure"]["joints"][0] - 1, p["worst_failure"]["angles_deg"][0])
+             for k, p in enumerate(doc["fault_tolerance"]["points"])]
+    for k, j, angle in worst + list(cases):
+        point = task["points"][k]
+        goal = _pose(point["position"], point["rotation_deg"])
+        assert _reaches_with_frozen(doc, goal, j, angle, doc["postures"][k]["joint_values"], 20,
+                                    rng, tol_p, tol_r), (k, j, angle)
+
+
 def test_improv_fault_tolerant_design_is_rechecked_and_confirmed_by_ft_check(kit, tmp_path,
                                                                               capsys):
     """Issue 12's acceptance: the IMPROV task designed with ``--fault-tolerance 1`` grows to
@@ -322,17 +338,8 @@ def test_improv_fault_tolerant_design_is_rechecked_and_confirmed_by_ft_check(kit
             values[(i, jid)] = math.radians(v)
         np.testing.assert_allclose(dh_tool(doc, post["joint_values"]),
                                    compose(doc, kit, values)[0], atol=1e-9)
-    o = task["options"]
-    tol_p, tol_r = o["tolerance_position"], math.radians(o["tolerance_angle_deg"])
-    rng = np.random.default_rng(0)
-    cases = [(k, p["worst_failure"]["joints"][0] - 1, p["worst_failure"]["angles_deg"][0])
-             for k, p in enumerate(ft["points"])]
-    cases += [(0, j, row["theta_max_deg"]) for j, row in enumerate(doc["dh"]["rows"])]
-    for k, j, angle in cases:
-        point = task["points"][k]
-        goal = _pose(point["position"], point["rotation_deg"])
-        assert _reaches_with_frozen(doc, goal, j, angle, doc["postures"][k]["joint_values"], 20,
-                                    rng, tol_p, tol_r), (k, j, angle)
+    _assert_frozen_cases_reach(doc, task, [(0, j, row["theta_max_deg"])
+                                           for j, row in enumerate(doc["dh"]["rows"])])
     capsys.readouterr()
     assert main(["ft-check", str(out), str(points), "--order", "1", "--joint-limits"]) == 0
     assert "2 of 2 points fault tolerant (order 1, pose)" in capsys.readouterr().out
@@ -360,18 +367,9 @@ def test_the_four_pose_improv_task_fault_tolerant_design_is_rechecked_and_confir
     assert doc["success"] is True and ft["achieved"] == 1 and ft["confirmed"] is True
     assert len(doc["dh"]["rows"]) == 8 and len(doc["postures"]) == len(task["points"]) == 4
     recheck(doc, task, kit)
-    o = task["options"]
-    tol_p, tol_r = o["tolerance_position"], math.radians(o["tolerance_angle_deg"])
-    rng = np.random.default_rng(0)
-    cases = [(k, p["worst_failure"]["joints"][0] - 1, p["worst_failure"]["angles_deg"][0])
-             for k, p in enumerate(ft["points"])]
-    cases += [(k, j, row[end]) for k in range(4) for j, row in enumerate(doc["dh"]["rows"])
-              for end in ("theta_min_deg", "theta_max_deg")]
-    for k, j, angle in cases:
-        point = task["points"][k]
-        goal = _pose(point["position"], point["rotation_deg"])
-        assert _reaches_with_frozen(doc, goal, j, angle, doc["postures"][k]["joint_values"], 20,
-                                    rng, tol_p, tol_r), (k, j, angle)
+    _assert_frozen_cases_reach(doc, task, [
+        (k, j, row[end]) for k in range(4) for j, row in enumerate(doc["dh"]["rows"])
+        for end in ("theta_min_deg", "theta_max_deg")])
     capsys.readouterr()
     points = ROOT / "examples" / "improv-task.points.csv"
     assert main(["ft-check", str(FT_DESIGN_OF_TASK), str(points), "--order", "1",
