@@ -124,7 +124,24 @@ def _child(seed: int, budget: int, mode: str) -> None:
     emit(seed=seed, success=bool(r.success), evaluations=int(r.evaluations),
          assembly=str(r.assembly), penalty=repr(float(r.penalty)), wall=c.wall, cpu=c.cpu,
          postures=hashlib.sha1(np.ascontiguousarray(r.breakdown.q).tobytes()).hexdigest(),
-         ft=hashlib.sha1(json.dumps(r.fault_tolerance, sort_keys=True).encode()).hexdigest())
+         ft=hashlib.sha1(json.dumps(r.fault_tolerance, sort_keys=True).encode()).hexdigest(),
+         ft_search=hashlib.sha1(json.dumps(_without_certificate(r.fault_tolerance),
+                                           sort_keys=True).encode()).hexdigest())
+
+
+#: what issue 17's certification added to each point of the fault tolerance record
+CERTIFICATE_KEYS = ("certified", "certified_margin", "certificate")
+
+
+def _without_certificate(record):
+    """The fault tolerance record as the search and its sampled check give it (the
+    certification's keys left out), so that code from before certification compares."""
+    if not record:
+        return record
+    out = dict(record)
+    out["points"] = [{k: v for k, v in p.items() if k not in CERTIFICATE_KEYS}
+                     for p in record.get("points", [])]
+    return out
 
 
 def compare(seeds, budget, mode, baseline) -> None:
@@ -138,12 +155,14 @@ def compare(seeds, budget, mode, baseline) -> None:
         got = {t: run_child(__file__, [str(seed), str(budget), mode], t)[-1] for t in order}
         a, b = got[None], got[baseline]
         same = all(a[k] == b[k] for k in ("success", "evaluations", "assembly", "penalty",
-                                          "postures", "ft"))
+                                          "postures"))
+        same = same and a.get("ft_search", a["ft"]) == b.get("ft_search", b["ft"])
         same_all += same
         ta, tb = ta + a["cpu"], tb + b["cpu"]
         print(f"{seed:>4}  {a['evaluations']:>6}  {same!s:>5}  {a['cpu']:>7.1f}  {b['cpu']:>7.1f}  "
               f"{a['wall']:>7.1f}  {b['wall']:>7.1f}  {a['assembly']}", flush=True)
-    print(f"identical (assembly, evaluations, penalty, postures, fault tolerance record): "
+    print(f"identical (assembly, evaluations, penalty, postures, fault tolerance record but "
+          f"for the certification's keys): "
           f"{same_all}/{len(seeds)}; CPU time ratio baseline / this tree {tb / ta:.3f}x")
 
 
