@@ -23,8 +23,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from modarm._jit import njit
 
+from modarm._jit import njit
 from modarm.geometry import _collide as _c
 from modarm.geometry import _mesh as _m
 from modarm.geometry._gjk import make_workspace

@@ -16,8 +16,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from modarm._jit import njit
 
+from modarm._jit import njit
 from modarm.design._body_kernels import active as body_active
 from modarm.design._body_kernels import body_terms, body_work
 from modarm.geometry._kernels import skeleton_penetration_posture

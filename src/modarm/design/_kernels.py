@@ -23,8 +23,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from modarm._jit import njit
 
+from modarm._jit import njit
 from modarm.geometry._kernels import skeleton_penetration_posture
 from modarm.kinematics._kernels import (
     ik_solve_one,

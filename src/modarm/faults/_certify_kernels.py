@@ -22,8 +22,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from modarm._jit import njit
 
+from modarm._jit import njit
 from modarm.kinematics._kernels import (
     frames_into,
     ik_solve_one,

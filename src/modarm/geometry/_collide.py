@@ -31,8 +31,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from modarm._jit import njit
 
+from modarm._jit import njit
 from modarm.geometry import _kernels as _bk
 from modarm.geometry._gjk import core_signed_distance, make_workspace
 from modarm.geometry.shapes import BOX, CAPSULE, CONVEX, CYLINDER, SPHERE

@@ -25,8 +25,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from modarm._jit import njit
 
+from modarm._jit import njit
 from modarm.geometry.shapes import BOX, CAPSULE, CYLINDER, SPHERE, TRIANGLE
 
 #: EPA polytope limits (vertices, faces, horizon edges)

@@ -32,8 +32,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from modarm._jit import njit
 
+from modarm._jit import njit
 from modarm.geometry._collide import segment_segment_distance as _segseg
 from modarm.geometry._gjk import core_signed_distance, gjk, support
 from modarm.geometry.shapes import BOX, CAPSULE, CONVEX, CYLINDER, SPHERE, TRIANGLE

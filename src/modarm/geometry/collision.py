@@ -31,8 +31,8 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
-from modarm._jit import kernel_array, njit
 
+from modarm._jit import kernel_array, njit
 from modarm.geometry import _collide as _c
 from modarm.geometry import _mesh as _m
 from modarm.geometry import shapes as gs

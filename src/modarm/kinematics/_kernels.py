@@ -36,7 +36,6 @@ import numpy as np
 from numba import prange
 
 from modarm._jit import njit
-
 from modarm.kinematics.manipulability import isotropy_flat, isotropy_one  # noqa: F401 (re-export)
 from modarm.kinematics.model import KernelModel, twist_trig
 

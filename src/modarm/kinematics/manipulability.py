@@ -26,8 +26,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from modarm._jit import njit
 
+from modarm._jit import njit
 from modarm.errors import RequestError
 
 

@@ -43,6 +43,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+
 from modarm._jit import njit
 
 

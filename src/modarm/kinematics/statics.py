@@ -25,8 +25,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from modarm._jit import kernel_array, njit
 
+from modarm._jit import kernel_array, njit
 from modarm.kinematics.dh import DHChain
 
 

@@ -14,8 +14,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from modarm._jit import njit
 
+from modarm._jit import njit
 from modarm.geometry._kernels import _to_local, segment_box_distance_local
 
 BOX, SPHERE, CAPSULE, CYLINDER = 0, 1, 2, 3

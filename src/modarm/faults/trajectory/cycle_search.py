@@ -16,8 +16,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from modarm._jit import njit
 
+from modarm._jit import njit
 from modarm.faults.trajectory.common import joint_distance
 from modarm.faults.trajectory.preimage import Preimage
 

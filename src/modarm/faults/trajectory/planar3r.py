@@ -16,7 +16,6 @@ import numpy as np
 from numba import prange
 
 from modarm._jit import njit
-
 from modarm.faults.trajectory.common import TWO_PI, wrap
 from modarm.faults.trajectory.paths import PathFileError
 from modarm.faults.trajectory.preimage import Preimage

@@ -18,7 +18,6 @@ import numpy as np
 from numba import prange
 
 from modarm._jit import njit
-
 from modarm.faults.trajectory.common import joint_distance, periodic_joints, task_fk_jac, task_rows
 from modarm.faults.trajectory.planar3r import Planar3R, planar3r_rod_sigma
 from modarm.faults.trajectory.preimage import Preimage, newton_project
