@@ -205,3 +205,25 @@ def test_a_skeleton_design_fails_with_volume_and_the_search_finds_another(case, 
         assert self_bad
     else:
         assert d_bad < 0.0
+
+
+def test_a_problem_without_bodies_compiles_no_physical_kernel():
+    """The paper's skeleton problem carries a NoBody: the kernels pick the trivial branch by
+    type, so neither the collision nor the statics kernels are compiled for it (a paper
+    design's first compile took twice as long when they were)."""
+    from modarm._jit import njit
+    from modarm.design import _body_kernels as BK
+
+    nb = B.inactive_body()
+    assert isinstance(nb, BK.NoBody)
+
+    @njit(cache=False)
+    def probe(bp, F, n):
+        bw = BK.physical_work(bp, n, n)
+        BK.physical_terms(bp, F, bw)
+        return BK.physical_active(bp), bw.out.sum(), bw.locked.shape[0]
+
+    F = np.tile(np.eye(4), (4, 1, 1))
+    assert probe(nb, F, 3) == (False, 0.0, 3)
+    for kernel in (BK.active, BK.body_terms, BK.body_work):
+        assert not any("NoBody" in str(sig) for sig in kernel.signatures), kernel

@@ -24,6 +24,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from numba.core import types
+from numba.extending import overload
+
 from modarm._jit import njit
 from modarm.geometry import _collide as _c
 from modarm.geometry import _mesh as _m
@@ -64,6 +67,74 @@ class BodyWork(NamedTuple):
     tau: np.ndarray
     out: np.ndarray
     locked: np.ndarray
+
+
+class NoBody(NamedTuple):
+    """The physical side of a problem that has none (the paper's skeleton with box
+    obstacles, no link radius, no loads). A type of its own: the kernels that take it
+    compile none of the collision and statics code (:func:`physical_active` and friends
+    pick the trivial branch by type), so a paper design's first compile is about half as
+    long. ``collide`` is 0; ``tau_limit`` is empty."""
+
+    collide: int
+    tau_limit: np.ndarray
+
+
+class NoBodyWork(NamedTuple):
+    """Scratch of a :class:`NoBody` problem: ``out`` (4,) zeros, ``locked`` (n,)."""
+
+    out: np.ndarray
+    locked: np.ndarray
+
+
+def _is_nobody(ty) -> bool:
+    return isinstance(ty, types.BaseNamedTuple) and ty.instance_class is NoBody
+
+
+def physical_active(bp):
+    """Whether any physical term must be computed (``bp`` a :class:`BodyProblem` or a
+    :class:`NoBody`); from a kernel, the :class:`NoBody` case compiles to ``False``."""
+    return False if isinstance(bp, NoBody) else bool(active(bp))
+
+
+def physical_work(bp, n, dof):
+    """:func:`body_work` for a :class:`BodyProblem`, a :class:`NoBodyWork` for a
+    :class:`NoBody`."""
+    if isinstance(bp, NoBody):
+        return NoBodyWork(np.zeros(4), np.zeros(n, dtype=np.bool_))
+    return body_work(bp, n, dof)
+
+
+def physical_terms(bp, F, bw):
+    """:func:`body_terms` for a :class:`BodyProblem`; nothing for a :class:`NoBody`."""
+    if not isinstance(bp, NoBody):
+        body_terms(bp, F, bw)
+
+
+@overload(physical_active, jit_options={"cache": True})
+def _physical_active(bp):
+    if _is_nobody(bp):
+        return lambda bp: False
+    return lambda bp: active(bp)
+
+
+@overload(physical_work, jit_options={"cache": True})
+def _physical_work(bp, n, dof):
+    if _is_nobody(bp):
+        return lambda bp, n, dof: NoBodyWork(np.zeros(4), np.zeros(n, dtype=np.bool_))
+    return lambda bp, n, dof: body_work(bp, n, dof)
+
+
+@overload(physical_terms, jit_options={"cache": True})
+def _physical_terms(bp, F, bw):
+    if _is_nobody(bp):
+        def none(bp, F, bw):
+            pass
+        return none
+
+    def some(bp, F, bw):
+        body_terms(bp, F, bw)
+    return some
 
 
 @njit(cache=True)

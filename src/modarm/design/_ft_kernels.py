@@ -18,8 +18,9 @@ from typing import NamedTuple
 import numpy as np
 
 from modarm._jit import njit
-from modarm.design._body_kernels import active as body_active
-from modarm.design._body_kernels import body_terms, body_work
+from modarm.design._body_kernels import physical_active as body_active
+from modarm.design._body_kernels import physical_terms as body_terms
+from modarm.design._body_kernels import physical_work as body_work
 from modarm.geometry._kernels import skeleton_penetration_posture
 from modarm.kinematics._kernels import (
     frames_into,

@@ -35,8 +35,9 @@ from modarm.kinematics._kernels import (
     rotation_log_into,
 )
 from modarm.kinematics.manipulability import isotropy_one, scale_into, sigma_ratio_one
-from modarm.design._body_kernels import active as body_active
-from modarm.design._body_kernels import body_terms, body_work
+from modarm.design._body_kernels import physical_active as body_active
+from modarm.design._body_kernels import physical_terms as body_terms
+from modarm.design._body_kernels import physical_work as body_work
 
 
 class PenaltyProblem(NamedTuple):

@@ -244,16 +244,21 @@ def _loads(task, dh, chain_model):
 
 
 def inactive_body():
-    """The :class:`~modarm.design._body_kernels.BodyProblem` that checks nothing (the paper's
-    skeleton with box obstacles, radius 0, no loads): the kernels skip every physical term,
-    so results are bit-identical to the skeleton model."""
-    from modarm.design._body_kernels import BodyProblem
+    """The physical side that checks nothing (the paper's skeleton with box obstacles,
+    radius 0, no loads): a :class:`~modarm.design._body_kernels.NoBody`, for which the
+    kernels compile and run no physical term, so results are bit-identical to the skeleton
+    model."""
+    from modarm.design._body_kernels import NoBody
+
+    return NoBody(0, np.zeros(0))
+
+
+def _no_loads():
+    """Loads of nothing (a :class:`BodyProblem` whose torque requirement is off)."""
     from modarm.kinematics.statics import Loads
 
-    cm = collision_model([], (), (), None)
-    loads = Loads(np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0), 0.0, np.zeros(3),
-                  np.eye(4), np.zeros(0, np.bool_), np.zeros(0, np.int64), np.zeros(3))
-    return BodyProblem(0, cm, 0, loads, np.zeros(0), 1.0)
+    return Loads(np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0), 0.0, np.zeros(3),
+                 np.eye(4), np.zeros(0, np.bool_), np.zeros(0, np.int64), np.zeros(3))
 
 
 def needs_bodies(task) -> bool:
@@ -296,7 +301,7 @@ def body_problem(task, dh, *, anchors=None, chain_model=None, db=None):
     cm = collision_model(bodies, shapes if collide else (), meshes if collide else (), pairs)
     loads, limit = _loads(task, dh, chain_model)
     if loads is None or not np.isfinite(limit).any():
-        return BodyProblem(collide, cm, 0, inactive_body().loads, np.zeros(0), char)
+        return BodyProblem(collide, cm, 0, _no_loads(), np.zeros(0), char)
     return BodyProblem(collide, cm, 1, loads, np.ascontiguousarray(limit, float), char)
 
 
