@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import re
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +37,8 @@ from numba.core.registry import CPUDispatcher
 from modarm import _io
 
 _PACKAGE = Path(__file__).resolve().parent
-_MARK = b"from modarm._jit import"
+#: a module that defines kernels imports this decorator (kernel_array alone does not count)
+_MARK = re.compile(rb"^from modarm\._jit import .*\bnjit\b", re.M)
 
 
 @functools.lru_cache(maxsize=1)
@@ -45,7 +47,7 @@ def kernel_sources_digest() -> str:
     h = hashlib.sha256()
     for f in sorted(_PACKAGE.rglob("*.py")):
         data = f.read_bytes()
-        if _MARK in data or f.name == "_jit.py":
+        if _MARK.search(data) or f.name == "_jit.py":
             h.update(str(f.relative_to(_PACKAGE)).encode())
             h.update(data)
     return h.hexdigest()

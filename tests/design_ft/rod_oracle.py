@@ -12,23 +12,8 @@ from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
 
-def dh_fk(chain, q_full):
-    """Tool pose of a D-H chain (standard convention) at all n joint values."""
-    T = np.array(chain.world_T_base, dtype=float)
-    for i in range(chain.n):
-        th = chain.theta_offset[i] + (0.0 if chain.prismatic[i] else q_full[i])
-        d = chain.d[i] + (q_full[i] if chain.prismatic[i] else 0.0)
-        ct, st = math.cos(th), math.sin(th)
-        ca, sa = math.cos(chain.alpha[i]), math.sin(chain.alpha[i])
-        A = np.array([[ct, -st * ca, st * sa, chain.a[i] * ct],
-                      [st, ct * ca, -ct * sa, chain.a[i] * st],
-                      [0.0, sa, ca, d], [0.0, 0.0, 0.0, 1.0]])
-        T = T @ A
-    return T @ np.asarray(chain.n_T_tool, dtype=float)
-
-
-def dh_fk_batch(chain, Q):
-    """Tool poses (B, 4, 4) of the chain at joint values Q (B, n): :func:`dh_fk` batched."""
+def dh_fk(chain, Q):
+    """Tool poses (B, 4, 4) of a D-H chain (standard convention) at joint values Q (B, n)."""
     Q = np.atleast_2d(Q)
     B = Q.shape[0]
     T = np.broadcast_to(np.asarray(chain.world_T_base, dtype=float), (B, 4, 4))
@@ -65,22 +50,18 @@ def rod_reaches(chain, goal, frozen: dict, warm=None, starts: int = 8, seed: int
     lo = np.where(np.isfinite(lo), lo, -math.pi)
     hi = np.where(np.isfinite(hi), hi, math.pi)
 
-    def full(x):
-        q = np.zeros(chain.n)
-        q[free] = x
-        for i, v in frozen.items():
-            q[i] = v
-        return q
-
-    def residuals(X):
-        """Residuals (B, 6) at free joint values X (B, len(free))."""
+    def tool(X):
+        """Tool poses (B, 4, 4) at free joint values X (B, len(free))."""
         Q = np.zeros((X.shape[0], chain.n))
         Q[:, free] = X
         for i, v in frozen.items():
             Q[:, i] = v
-        T = dh_fk_batch(chain, Q)
-        dR = np.swapaxes(T[:, :3, :3], 1, 2) @ goal[:3, :3]
-        rot = Rotation.from_matrix(np.swapaxes(dR, 1, 2)).as_rotvec()
+        return dh_fk(chain, Q)
+
+    def residuals(X):
+        """Residuals (B, 6) at free joint values X (B, len(free))."""
+        T = tool(X)
+        rot = Rotation.from_matrix(goal[:3, :3].T @ T[:, :3, :3]).as_rotvec()
         return np.concatenate([T[:, :3, 3] - goal[:3, 3], rot * 0.5], axis=1)
 
     def residual(x):
@@ -100,7 +81,7 @@ def rod_reaches(chain, goal, frozen: dict, warm=None, starts: int = 8, seed: int
     for x0 in x0s:
         sol = least_squares(residual, x0, jac=jacobian, bounds=(lo, hi), xtol=1e-12, ftol=1e-12,
                             gtol=1e-12, max_nfev=200)
-        p, r = pose_errors(dh_fk(chain, full(sol.x)), goal)
+        p, r = pose_errors(tool(sol.x[None, :])[0], goal)
         if p <= tol_pos and r <= tol_rot:
             return True
     return False

@@ -10,6 +10,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from modarm._jit import COMPILE_NOTICE
+
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples"
 FIG4 = EXAMPLES / "paper-fig4.task"
@@ -47,7 +49,7 @@ def one_error_line(err: str, command: str) -> str:
     """The single stderr line of a failed command (asserts there is exactly one, no
     traceback; the notice of a first numba compile aside)."""
     lines = [line for line in err.splitlines()
-             if line.strip() and not line.startswith("compiling numba kernels")]
+             if line.strip() and line != COMPILE_NOTICE]
     assert len(lines) == 1, err
     assert "Traceback" not in err, err
     assert lines[0].startswith(f"modarm {command}: "), err

@@ -23,7 +23,6 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-
 from numba.core import types
 from numba.extending import overload
 
@@ -100,9 +99,7 @@ def physical_active(bp):
 def physical_work(bp, n, dof):
     """:func:`body_work` for a :class:`BodyProblem`, a :class:`NoBodyWork` for a
     :class:`NoBody`."""
-    if isinstance(bp, NoBody):
-        return NoBodyWork(np.zeros(4), np.zeros(n, dtype=np.bool_))
-    return body_work(bp, n, dof)
+    return no_body_work(n) if isinstance(bp, NoBody) else body_work(bp, n, dof)
 
 
 def physical_terms(bp, F, bw):
@@ -121,7 +118,7 @@ def _physical_active(bp):
 @overload(physical_work, jit_options={"cache": True})
 def _physical_work(bp, n, dof):
     if _is_nobody(bp):
-        return lambda bp, n, dof: NoBodyWork(np.zeros(4), np.zeros(n, dtype=np.bool_))
+        return lambda bp, n, dof: no_body_work(n)
     return lambda bp, n, dof: body_work(bp, n, dof)
 
 
@@ -135,6 +132,12 @@ def _physical_terms(bp, F, bw):
     def some(bp, F, bw):
         body_terms(bp, F, bw)
     return some
+
+
+@njit(cache=True)
+def no_body_work(n):
+    """The :class:`NoBodyWork` of a chain of n frames."""
+    return NoBodyWork(np.zeros(4), np.zeros(n, dtype=np.bool_))
 
 
 @njit(cache=True)

@@ -18,9 +18,7 @@ from typing import NamedTuple
 import numpy as np
 
 from modarm._jit import njit
-from modarm.design._body_kernels import physical_active as body_active
-from modarm.design._body_kernels import physical_terms as body_terms
-from modarm.design._body_kernels import physical_work as body_work
+from modarm.design._body_kernels import physical_active, physical_terms, physical_work
 from modarm.geometry._kernels import skeleton_penetration_posture
 from modarm.kinematics._kernels import (
     frames_into,
@@ -71,8 +69,8 @@ def _score(rod, prob, Tt, q, F, T, Rerr, e, pts, raw, bw):
     extra = 0.0
     skeleton = True
     body = prob.body
-    if body_active(body):
-        body_terms(body, F, bw)
+    if physical_active(body):
+        physical_terms(body, F, bw)
         bo = bw.out
         if body.collide != 0:
             skeleton = False
@@ -175,7 +173,7 @@ def ft_kernel(model, prob, targets, postures, reached, sets, angles, unit_starts
     ik_tp = 0.1 * tol_pos
     ik_tr = 0.1 * tol_rot
     nfail = Fn * A
-    bw = body_work(prob.body, n, prob.body.tau_limit.shape[0])
+    bw = physical_work(prob.body, n, prob.body.tau_limit.shape[0])
     for p in range(K):
         out_point[p] = np.nan
         out_worst_set[p] = -1

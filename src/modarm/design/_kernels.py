@@ -35,9 +35,7 @@ from modarm.kinematics._kernels import (
     rotation_log_into,
 )
 from modarm.kinematics.manipulability import isotropy_one, scale_into, sigma_ratio_one
-from modarm.design._body_kernels import physical_active as body_active
-from modarm.design._body_kernels import physical_terms as body_terms
-from modarm.design._body_kernels import physical_work as body_work
+from modarm.design._body_kernels import physical_active, physical_terms, physical_work
 
 
 class PenaltyProblem(NamedTuple):
@@ -120,7 +118,7 @@ def posture_work(n, P, body):
     :class:`~modarm.design._body_kernels.BodyProblem` ``body``."""
     return PostureWork(np.empty((n + 1, 4, 4)), np.empty((4, 4)), np.empty((6, n)),
                        np.empty((6, n)), np.empty((3, 3)), np.empty(6), np.empty((P, 3)),
-                       body_work(body, n, body.tau_limit.shape[0]))
+                       physical_work(body, n, body.tau_limit.shape[0]))
 
 
 #: indices of the requirement terms in a breakdown row (DESIGN.md's four, then issue 14's
@@ -255,8 +253,8 @@ def posture_terms(model, prob, point, q, ws, terms, raw):
     ratio = 0.0
     pen = 0.0
     skeleton = True
-    if body_active(body):
-        body_terms(body, F, ws.bw)
+    if physical_active(body):
+        physical_terms(body, F, ws.bw)
         out = ws.bw.out
         slf = out[1]
         tq = out[2]
