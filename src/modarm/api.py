@@ -127,6 +127,47 @@ def _robot(robot):
     return r.source, r.chain
 
 
+def _world(robot, task, physical):
+    """The posture check of a robot in its task's world (:mod:`modarm.design.posture_check`),
+    or None.
+
+    ``physical`` None (auto): on for a design result whose task is found (``task``, else
+    the file it names), off otherwise; True: required (a one-line error when the robot is
+    not a design or no task is found); False: the paper's kinematic check."""
+    from modarm.kinematics.dh import DHChain
+    from modarm.robot import Robot
+
+    if physical is False:
+        return None
+    if isinstance(robot, DHChain):
+        if physical:
+            raise RequestError("physical check: a DHChain has no task world; pass a design "
+                               "result (modarm.design/1)")
+        return None
+    r = robot if isinstance(robot, Robot) else load_robot(robot)
+    if r.kind != "design" or r.assembly is None:
+        if physical:
+            what = r.kind if r.kind != "design" else "design without an assembly"
+            raise RequestError(f"{r.source}: physical check: expected a design result "
+                               f"(modarm.design/1) with an assembly, got a {what}")
+        return None
+    t = r.load_task(task)
+    if t is None:
+        if physical:
+            raise RequestError(f"{r.source}: physical check: its task file "
+                               f"{r.task_name!r} is not found (pass --task)")
+        return None
+    from modarm.design.posture_check import posture_check
+
+    pc = posture_check(t, r.assembly)
+    m = r.chain.kernel_model()
+    if not (m.params.shape == pc.model.params.shape and np.allclose(m.params, pc.model.params)
+            and np.allclose(m.base, pc.model.base) and np.allclose(m.tool, pc.model.tool)):
+        raise RequestError(f"{r.source}: its D-H chain differs from its assembly compiled in "
+                           f"{t.source} (a design of another task?)")
+    return pc
+
+
 @contextlib.contextmanager
 def _executor(spec, workers):
     """An Executor for a spec or instance; None (the callee's own processes) without one."""
@@ -263,9 +304,11 @@ def targets_of_rows(arr, space: str):
 
 def ft_check(robot, points, *, order: int = 1, space: str | None = None,
              joint_limits: bool = False, n_angles: int | None = None, n_starts: int = 8,
-             seed: int = 0, method: str = "auto", workers: int | None = None, executor=None):
+             seed: int = 0, method: str = "auto", workers: int | None = None, executor=None,
+             task=None, physical: bool | None = None):
     """Which points are k-fault tolerant for a robot (paper Secs. 3-4): for every k joints
-    frozen at any value in their range, the rest still reach the point.
+    frozen at any value in their range, the rest still reach the point (for a design, with a
+    posture that also avoids the task's obstacles and itself and holds its load).
 
     Parameters
     ----------
@@ -284,6 +327,13 @@ def ft_check(robot, points, *, order: int = 1, space: str | None = None,
         ``"auto"`` (the closed form for planar positional chains without limits),
         ``"numeric"``, ``"closed-form"``.
     workers, executor : where the work runs (the same answer).
+    task : Task or path, optional
+        The design's task (default: the task file the design names).
+    physical : bool or None
+        Check every ROD posture in the task's world: obstacles with the bodies' volume (or
+        the task's link radius), self-collision, and the holding torques of the joints still
+        free (:mod:`modarm.design.posture_check`). None (default): on for a design result
+        whose task is found; False: the paper's kinematic check; True: required.
 
     Returns
     -------
@@ -298,6 +348,7 @@ def ft_check(robot, points, *, order: int = 1, space: str | None = None,
     spec, chain = _robot(robot)
     space = _space(chain, space)
     k = check_order(chain, order)
+    world = _world(robot, task, physical)
     if isinstance(points, (str, os.PathLike)):
         targets, rows = read_points(points, space)
     else:
@@ -305,10 +356,10 @@ def ft_check(robot, points, *, order: int = 1, space: str | None = None,
         targets = targets_of_rows(rows, space)
     lengths = planar_lengths(chain)
     closed = (lengths is not None and space == "planar-position" and not joint_limits
-              and method != "numeric")
+              and method != "numeric" and world is None)
     if method == "closed-form" and not closed:
         raise RequestError("the closed form applies only to planar positional chains "
-                           "without joint limits")
+                           "without joint limits (and without a task world)")
     settings = {"order": k, "space": space, "joint_limits": bool(joint_limits),
                 "n_starts": int(n_starts)}
     if closed:
@@ -324,7 +375,8 @@ def ft_check(robot, points, *, order: int = 1, space: str | None = None,
             kw["n_angles"] = n_angles
         with _executor(executor, workers) as ex:
             res = check_points(chain, targets, k, space=space, joint_limits=joint_limits,
-                               rng=seed, executor=ex, certify=True, **kw)
+                               rng=seed, executor=ex, certify=True, posture_check=world,
+                               **kw)
         ft, fj, fa, miss = res.fault_tolerant, res.failing_joints, res.failing_angles, res.miss
         check = res
         settings.update({key: v for key, v in (res.settings or {}).items()
@@ -342,7 +394,8 @@ def ftws(robot, *, order: int = 1, plane: str | None = None, grid: int | None = 
          bounds=None, offset: float = 0.0, space: str | None = None,
          joint_limits: bool = False, n_angles: int | None = None, n_starts: int = 8,
          n_orientations: int = 8, seed: int = 0, method: str = "auto",
-         workers: int | None = None, executor=None, critical: bool = False):
+         workers: int | None = None, executor=None, critical: bool = False, task=None,
+         physical: bool | None = None):
     """A cross-section of the k-th order fault tolerant workspace (paper Secs. 3-4): a
     ``grid x grid`` sample of a plane, each point inside when every k-ROD, for every frozen
     value, still reaches it.
@@ -363,6 +416,8 @@ def ftws(robot, *, order: int = 1, plane: str | None = None, grid: int | None = 
         as :func:`ft_check`; ``n_orientations`` per point for pose spaces.
     critical : bool
         Also sample the critical values (tool positions at singular postures) for pictures.
+    task, physical : as :func:`ft_check`: a design's cross-section in its task's world
+        (obstacles, self-collision, holding torques) by default.
 
     Returns
     -------
@@ -373,6 +428,7 @@ def ftws(robot, *, order: int = 1, plane: str | None = None, grid: int | None = 
 
     spec, chain = _robot(robot)
     space = _space(chain, space)
+    world = _world(robot, task, physical)
     plane = plane or ("xy" if space.startswith("planar") else "xz")
     if bounds is not None:
         (u0, u1), (v0, v1) = bounds
@@ -384,6 +440,8 @@ def ftws(robot, *, order: int = 1, plane: str | None = None, grid: int | None = 
     kw = {"n_starts": n_starts, "workers": workers}
     if n_angles is not None:
         kw["n_angles"] = n_angles
+    if world is not None:
+        kw["posture_check"] = world
     with _executor(executor, workers) as ex:
         g = ftws_grid(chain, order, plane=plane, grid=n, bounds=bounds, offset=offset,
                       space=space, joint_limits=joint_limits, method=method,

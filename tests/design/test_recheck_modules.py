@@ -342,7 +342,8 @@ def test_improv_fault_tolerant_design_is_rechecked_and_confirmed_by_ft_check(kit
                                            for j, row in enumerate(doc["dh"]["rows"])])
     capsys.readouterr()
     assert main(["ft-check", str(out), str(points), "--order", "1", "--joint-limits"]) == 0
-    assert "2 of 2 points fault tolerant (order 1, pose)" in capsys.readouterr().out
+    assert ("2 of 2 points fault tolerant (order 1, pose; in the task's world: obstacles "
+            "(module bodies), self-collision") in capsys.readouterr().out
     assert main(["design", str(FT_TASK), "--seed", "1", "-o", str(plain), "--quiet"]) == 0
     capsys.readouterr()
     assert main(["ft-check", str(plain), str(points), "--order", "1", "--joint-limits"]) == 1
@@ -375,5 +376,12 @@ def test_the_four_pose_improv_task_fault_tolerant_design_is_rechecked_and_confir
     assert main(["ft-check", str(FT_DESIGN_OF_TASK), str(points), "--order", "1",
                  "--joint-limits"]) == 0
     out = capsys.readouterr().out
-    assert "4 of 4 points fault tolerant (order 1, pose)" in out
+    assert ("4 of 4 points fault tolerant (order 1, pose; in the task's world: obstacles "
+            "(module bodies), self-collision, holding torques)") in out
+    assert "reach certified for every frozen value: 4 of 4 fault tolerant points" in out
+    # the paper's kinematic check certifies all four
+    assert main(["ft-check", str(FT_DESIGN_OF_TASK), str(points), "--order", "1",
+                 "--joint-limits", "--kinematic"]) == 0
+    out = capsys.readouterr().out
+    assert "4 of 4 points fault tolerant (order 1, pose)\n" in out
     assert "certified for every frozen value: 4 of 4 fault tolerant points" in out

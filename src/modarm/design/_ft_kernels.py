@@ -54,10 +54,7 @@ class FTOut(NamedTuple):
 def _score(rod, prob, Tt, q, F, T, Rerr, e, pts, raw, bw):
     """Reach + obstacle score of one ROD posture q (dof,); raw = (pos err, rot err, depth).
 
-    With the assembly's physical model (``prob.body``, scratch ``bw`` whose ``locked`` marks
-    the failed joints) the obstacle depth is the collision model's where it replaces the
-    skeleton, plus the self-collision depth, and the torque term of the joints still free is
-    added: after a failure the arm must still avoid itself and hold its load."""
+    The obstacle and load part is :func:`_physical` (its docstring says what counts)."""
     n = rod.params.shape[0]
     frames_into(rod, q, F)
     tool_into(F[n], rod.tool, T)
@@ -65,6 +62,22 @@ def _score(rod, prob, Tt, q, F, T, Rerr, e, pts, raw, bw):
     pe = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
     re = math.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5])
     reach = max(0.0, pe - prob.tol_pos) + prob.char_length * max(0.0, re - prob.tol_rot)
+    pen, extra = _physical(prob, F, pts, bw)
+    raw[0] = pe
+    raw[1] = re
+    raw[2] = pen
+    return reach + pen + extra
+
+
+@njit(cache=True)
+def _physical(prob, F, pts, bw):
+    """(obstacle depth, torque term) of a posture whose frames F (n + 1, 4, 4) are computed.
+
+    With the assembly's physical model (``prob.body``, scratch ``bw`` whose ``locked`` marks
+    the failed joints) the obstacle depth is the collision model's where it replaces the
+    skeleton, plus the self-collision depth, and the torque term of the joints still free is
+    added: after a failure the arm must still avoid itself and hold its load. Without it,
+    the skeleton's penetration of the task's boxes."""
     pen = 0.0
     extra = 0.0
     skeleton = True
@@ -93,10 +106,26 @@ def _score(rod, prob, Tt, q, F, T, Rerr, e, pts, raw, bw):
                                            prob.rtol)
         if math.isnan(pen):
             pen = 1e3
-    raw[0] = pe
-    raw[1] = re
-    raw[2] = pen
-    return reach + pen + extra
+    return pen, extra
+
+
+@njit(cache=True)
+def physical_scores(model, prob, locked, qs, out):
+    """The physical requirements of many postures of one assembly: ``out[r]`` = obstacle
+    depth + self-collision depth + torque term (:func:`_physical`) of the full posture
+    ``qs[r]`` (R, n), the joints marked in ``locked`` (n,) failed (braked: they hold any
+    torque). 0 where a posture meets them all. ``model`` is the fault-free chain's
+    KernelModel (nothing locked)."""
+    n = model.params.shape[0]
+    F = np.empty((n + 1, 4, 4))
+    pts = np.empty((max(prob.anchor_idx.shape[0], 1), 3))
+    bw = physical_work(prob.body, n, prob.body.tau_limit.shape[0])
+    for i in range(n):
+        bw.locked[i] = locked[i]
+    for r in range(qs.shape[0]):
+        frames_into(model, qs[r], F)
+        pen, extra = _physical(prob, F, pts, bw)
+        out[r] = pen + extra
 
 
 @njit(cache=True)

@@ -406,5 +406,10 @@ def cert_summary(fc) -> str:
     """The CLI's last line: how many targets are certified, how many only sampled."""
     n_ok = int(np.sum(fc.fault_tolerant))
     n_c = int(np.sum(fc.certified))
+    world = (fc.settings or {}).get("physical")
+    if world:   # only the reach is proved (modarm.faults.ftcheck._reach_only_certificate)
+        n_r = sum(bool(v.startswith("sampled: reach certified")) for v in fc.verdicts)
+        return (f"reach certified for every frozen value: {n_r} of {n_ok} fault tolerant "
+                f"points; {world}: checked at the sampled values only")
     return (f"certified for every frozen value: {n_c} of {n_ok} fault tolerant points "
             f"({n_ok - n_c} sampled, not certified)")

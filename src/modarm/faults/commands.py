@@ -33,6 +33,16 @@ def _robot_input(spec: str) -> list[tuple[str, str]]:
     return [] if is_builtin(spec) else [("ROBOT", spec)]
 
 
+def _world_args(args) -> dict:
+    """``task`` / ``physical`` of :func:`modarm.api.ft_check` and :func:`modarm.api.ftws`:
+    a design is checked in its task's world unless ``--kinematic``; ``--task`` requires it."""
+    if args.kinematic:
+        return {"physical": False}
+    if args.task is not None:
+        return {"task": args.task, "physical": True}
+    return {}
+
+
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--order", "-k", type=int, default=1, help="fault tolerance order k (default 1)")
     p.add_argument("--space", default=None,
@@ -53,6 +63,14 @@ def _common(p: argparse.ArgumentParser) -> None:
                         "dask://local (default $MODARM_EXECUTOR, else --workers processes)")
     p.add_argument("--method", choices=("auto", "numeric", "closed-form"), default="auto",
                    help="closed form for planar positional chains without limits (auto)")
+    w = p.add_mutually_exclusive_group()
+    w.add_argument("--task", default=None, metavar="TASK",
+                   help="a design's task file (default: the one the design names): every "
+                        "ROD posture must also avoid its obstacles and itself and hold the "
+                        "load")
+    w.add_argument("--kinematic", action="store_true",
+                   help="the paper's kinematic check only, even for a design in its task "
+                        "(no obstacles, self-collision or torques)")
 
 
 def register(subparsers) -> None:
@@ -136,7 +154,7 @@ def run_ftws(args) -> int:
         from modarm.cli_inputs import check_picture_suffix
 
         check_picture_suffix(args.png, "--png")
-    check_outputs(_robot_input(args.robot),
+    check_outputs(_robot_input(args.robot) + ([("--task", args.task)] if args.task else []),
                   [("-o", args.output, "json"), ("--png", args.png, "picture")])
     if args.output and args.png and _same_target(args.output, args.png):
         raise RequestError(f"-o and --png: expected two different files, got {args.png} twice")
@@ -152,7 +170,7 @@ def run_ftws(args) -> int:
                       n_angles=args.angles, n_starts=args.starts,
                       n_orientations=args.orientations, seed=args.seed, method=args.method,
                       workers=args.workers, executor=cli_spec(args.executor),
-                      critical=bool(args.png) and not args.no_critical)
+                      critical=bool(args.png) and not args.no_critical, **_world_args(args))
     lines = result.lines()
     print(f"{args.robot}: {lines[0]}")
     for line in lines[1:]:
@@ -196,7 +214,7 @@ def run_ft_check(args) -> int:
                           space=args.space, joint_limits=args.joint_limits,
                           n_angles=args.angles, n_starts=args.starts, seed=args.seed,
                           method=args.method, workers=args.workers,
-                          executor=cli_spec(args.executor))
+                          executor=cli_spec(args.executor), **_world_args(args))
     for line in result.lines():
         print(line)
     return result.status

@@ -19,6 +19,12 @@ reaches it. :func:`check_points` decides this for given targets, numerically, fo
 Joint limits: off by default (the paper's theory drops the revolute limits; a prismatic joint
 always keeps its stroke, :meth:`DHChain.without_limits`).
 
+The world the arm works in: with a ``posture_check`` (a design's obstacles, link volumes,
+self-collision and holding torques, :func:`modarm.design.posture_check.posture_check`) a ROD
+reaches a target only with a posture that meets them too. Every start's solution is then
+scored (not only the first success), and the best valid one is kept; ``miss`` is the residual
+plus that posture's penetration depths and torque term.
+
 Structure used: a chain whose first joint turns about the base z axis (revolute, no limit) has
 an FTWS symmetric about that axis, so targets are solved once per distinct ``(r, z)``
 (``symmetry``). Cross-sections and boundaries built on this are :mod:`modarm.faults.workspace`.
@@ -139,25 +145,39 @@ class _Solver:
     """Batched multi-stage IK of one ROD: :func:`modarm.kinematics.ik.ik_flat` on the ROD's
     model (its own limits: with ``joint_limits`` off the chain is ``without_limits()``)."""
 
-    def __init__(self, rows, max_iter, tol_pos, tol_rot, parallel):
+    def __init__(self, rows, max_iter, tol_pos, tol_rot, parallel, posture_check=None):
         self.rows = rows
         self.max_iter = max_iter
         self.tol_pos = tol_pos
         self.tol_rot = tol_rot
         self.parallel = parallel
+        self.posture_check = posture_check
 
     def solve(self, rod: DHChain, Tt, q0, max_iter):
         """Best start per target: ``(q (T, dof), ok (T,), miss (T,))``, ``miss`` the residual
         ``sqrt(pos_err^2 + rot_err^2)`` (0 where solved)."""
-        Tn, S, _dof = q0.shape
+        Tn, S, dof = q0.shape
+        pc = self.posture_check
         # numba's thread pool costs milliseconds per call on a busy machine: worth it only
         # for large batches (the kernels give identical results either way)
-        res = best_start(ik_flat(rod.kernel_model(), np.ascontiguousarray(Tt),
-                                 np.ascontiguousarray(q0), self.rows, max_iter=int(max_iter),
-                                 tol_pos=self.tol_pos, tol_rot=self.tol_rot, stop_first=True,
-                                 parallel=self.parallel and Tn * S >= 512))
-        score = np.where(res.success, -1.0, res.pos_err * res.pos_err + res.rot_err * res.rot_err)
-        return res.q, res.success, np.sqrt(np.maximum(score, 0.0))
+        res = ik_flat(rod.kernel_model(), np.ascontiguousarray(Tt), np.ascontiguousarray(q0),
+                      self.rows, max_iter=int(max_iter), tol_pos=self.tol_pos,
+                      tol_rot=self.tol_rot, stop_first=pc is None,
+                      parallel=self.parallel and Tn * S >= 512)
+        if pc is None:
+            res = best_start(res)
+            score = np.where(res.success, -1.0,
+                             res.pos_err * res.pos_err + res.rot_err * res.rot_err)
+            return res.q, res.success, np.sqrt(np.maximum(score, 0.0))
+        # every start's posture, scored in the task's world: the first valid one, else the
+        # one closest to valid (residual + depths + torque term)
+        phys = pc(rod.locked, rod.full_q(res.q.reshape(-1, dof))).reshape(Tn, S)
+        ok = res.success & (phys == 0.0)
+        miss = np.hypot(res.pos_err, res.rot_err) + phys
+        best = np.argmin(np.where(ok, -1.0, miss), axis=1)
+        idx = np.arange(Tn)
+        return (res.q[idx, best], ok[idx, best],
+                np.where(ok[idx, best], 0.0, miss[idx, best]))
 
 
 def _reach(solver, rod, Tt, warm, starts_a, starts_b, max_iter):
@@ -192,7 +212,8 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
                  refine: bool = True, workers: int | None = 1, parallel: bool = False,
                  continuation: bool = True, symmetry: bool = True,
                  rng: np.random.Generator | int | None = 0,
-                 executor: Executor | None = None, certify: bool = False) -> FaultCheck:
+                 executor: Executor | None = None, certify: bool = False,
+                 posture_check=None) -> FaultCheck:
     """Decide k-th order general-purpose fault tolerance of targets, numerically.
 
     Parameters
@@ -245,7 +266,13 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
         Then certify every target the sampling passed, for order 1
         (:func:`modarm.faults.certify.attach_certificate`): the result's ``certified``,
         ``margin`` and ``verdicts``; a failure the certified check finds between the samples
-        makes the target not fault tolerant.
+        makes the target not fault tolerant. With a ``posture_check`` only the reach is
+        proved: no target is then ``certified`` (verdict "sampled: reach certified, ...").
+    posture_check : callable, optional
+        The world the arm works in (:class:`modarm.design.posture_check.PostureCheck`):
+        ``posture_check(locked (n,) bool, q (R, n)) -> (R,)`` scores full postures, 0 where
+        valid. A ROD then reaches a target only with a valid posture; the symmetry about the
+        first axis is not used (obstacles break it).
 
     Returns
     -------
@@ -258,17 +285,21 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
                            n_angles=n_angles, n_starts=n_starts, max_iter=max_iter,
                            tol_pos=tol_pos, tol_rot=tol_rot, refine=refine, workers=workers,
                            parallel=parallel, continuation=continuation, symmetry=symmetry,
-                           rng=rng, executor=executor)
-        return attach_certificate(chain, targets, res, space=space, joint_limits=joint_limits,
-                                  workers=workers, executor=executor)
+                           rng=rng, executor=executor, posture_check=posture_check)
+        res = attach_certificate(chain, targets, res, space=space, joint_limits=joint_limits,
+                                 workers=workers, executor=executor)
+        return res if posture_check is None else _reach_only_certificate(res, posture_check)
     k = check_order(chain, order)
     Tt = targets_4x4(targets, space)
     rng = np.random.default_rng(rng)
     n_angles = int(n_angles or default_n_angles(k))
     if n_angles < 1 or n_starts < 1:
         raise RequestError(f"need n_angles >= 1 and n_starts >= 1, got {n_angles}, {n_starts}")
+    if posture_check is not None and posture_check.n != chain.n:
+        raise RequestError(f"posture_check: expected a check of a {chain.n}-joint chain, got "
+                           f"one of {posture_check.n} joints")
     if symmetry and space == "position" and is_axisymmetric(chain, joint_limits) \
-            and not chain.locked[0]:
+            and not chain.locked[0] and posture_check is None:
         return _check_symmetric(chain, Tt, k, space=space, joint_limits=joint_limits,
                                 n_angles=n_angles, n_starts=n_starts, max_iter=max_iter,
                                 tol_pos=tol_pos, tol_rot=tol_rot, refine=refine,
@@ -282,7 +313,8 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
                      frozen_angle_grid(base, joints, n_angles, joint_limits),
                      random_q(template, (n_starts,), rng),
                      random_q(template, (4 * n_starts,), rng)))
-    cfg = (space, max_iter, tol_pos, tol_rot, parallel, joint_limits, continuation)
+    cfg = (space, max_iter, tol_pos, tol_rot, parallel, joint_limits, continuation,
+           posture_check)
     Pn = Tt.shape[0]
     n_blocks = workers if executor is None else 4 * executor_slots(executor)
     groups = _groups(Pn, n_blocks)
@@ -325,6 +357,8 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
     settings = {"order": k, "space": space, "n_angles": n_angles, "n_starts": n_starts,
                 "max_iter": max_iter, "joint_limits": bool(joint_limits), "refine": refine,
                 "tol_pos": tol_pos, "tol_rot": tol_rot}
+    if posture_check is not None:
+        settings["physical"] = posture_check.what
     return FaultCheck(ft, fj, fa, miss, settings, prismatic=chain.prismatic.copy())
 
 
@@ -382,8 +416,8 @@ def _groups(n: int, workers: int | None) -> list[np.ndarray]:
 
 def _block_start(job):
     """A block job's solver and its empty answers: all fault tolerant, nothing failing yet."""
-    base, Tt, k, plan, (space, max_iter, tol_pos, tol_rot, parallel, _limits, cont) = job
-    solver = _Solver(space_rows(space), max_iter, tol_pos, tol_rot, parallel)
+    base, Tt, k, plan, (space, max_iter, tol_pos, tol_rot, parallel, _limits, cont, pc) = job
+    solver = _Solver(space_rows(space), max_iter, tol_pos, tol_rot, parallel, pc)
     Pn = Tt.shape[0]
     answers = (np.ones(Pn, bool), np.full((Pn, k), -1, dtype=int), np.full((Pn, k), np.nan),
                np.full(Pn, np.nan))
@@ -432,6 +466,20 @@ def _refine_block(job):
             fa[idx] = angles
             miss[idx] = m[~ok]
     return ft, fj, fa, miss
+
+
+def _reach_only_certificate(fc: FaultCheck, posture_check) -> FaultCheck:
+    """A certificate of the reach alone, said so: with a posture check the obstacles,
+    self-collision and torques are checked at the samples only, so no target is certified
+    (the reach proof can still turn a sampled pass into a failure between the samples)."""
+    from dataclasses import replace
+
+    verdicts = tuple(v if v != "certified" else
+                     "sampled: reach certified, the task's world at the samples"
+                     for v in fc.verdicts)
+    P = fc.fault_tolerant.size
+    return replace(fc, certified=np.zeros(P, bool), margin=np.full(P, np.nan),
+                   verdicts=verdicts)
 
 
 def is_axisymmetric(chain: DHChain, joint_limits: bool = False) -> bool:

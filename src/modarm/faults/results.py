@@ -127,6 +127,8 @@ class FTCheckResult:
     def message(self) -> str:
         """``"3 of 4 points fault tolerant (order 1, position)"``."""
         how = ", closed form" if self.method == "closed-form" else ""
+        world = self.settings.get("physical")
+        how += f"; in the task's world: {world}" if world else ""
         return (f"{self.n_tolerant} of {len(self.fault_tolerant)} points fault tolerant "
                 f"(order {self.order}, {self.space}{how})")
 
@@ -253,6 +255,9 @@ class FTWSResult:
         if g.axisymmetric and g.plane == "xz":
             out.append("  symmetric about the first joint axis: the x >= 0 half-section "
                        "determines it")
+        if g.settings.get("physical"):
+            out.append(f"  in the task's world: every ROD posture also meets "
+                       f"{g.settings['physical']}")
         return out
 
     def to_dict(self) -> dict:

@@ -195,7 +195,8 @@ def ftws_grid(chain: DHChain, order: int = 1, *, plane: str = "xz", grid: int = 
     if space.startswith("planar") and plane != "xy":
         raise RequestError(f"space {space!r} lives in the x-y plane; got plane {plane!r}")
     iu, iv, iw = PLANES[plane]
-    axisym = is_axisymmetric(chain, joint_limits) and not space.startswith("planar")
+    axisym = (is_axisymmetric(chain, joint_limits) and not space.startswith("planar")
+              and check_kw.get("posture_check") is None)   # obstacles break the symmetry
     R = reach_bound(chain) * 1.05
     if bounds is None:
         if not np.isfinite(R):
@@ -211,10 +212,12 @@ def ftws_grid(chain: DHChain, order: int = 1, *, plane: str = "xz", grid: int = 
     flat = pts.reshape(-1, 3)
     lengths = planar_lengths(chain)
     closed = (lengths is not None and not joint_limits and space == "planar-position"
-              and plane == "xy" and offset == 0.0)
+              and plane == "xy" and offset == 0.0
+              and check_kw.get("posture_check") is None)
     if method == "closed-form" and not closed:
         raise RequestError("the closed form applies only to planar positional chains "
-                           "without joint limits, in the x-y plane")
+                           "without joint limits, in the x-y plane (and without a task "
+                           "world)")
     annulus = None
     rng = np.random.default_rng(rng)
     settings = {"order": k, "space": space, "plane": plane, "grid": int(grid),
