@@ -261,9 +261,9 @@ def aabb_overlap(LOA, HIA, i, LOB, HIB, j):
 @njit(cache=True, inline="always", _nrt=False)
 def _obstacle_pass(rob, st, obs, sto, rtol, ws, out, store):
     """Sum over obstacles (outer) and robot shapes (inner: the skeleton kernel's order) of
-    the pair depths; stored in out (R, O) when ``store``. Capsule-box pairs, the paper's
-    links against its boxes, take a short path with scalar arguments and the box's scale
-    computed once."""
+    the pair depths; stored in out (R, O) when ``store``. Pairs whose bounding boxes do not
+    overlap are skipped. Capsule-box pairs, the paper's links against its boxes, take a
+    short path with scalar arguments and the box's scale computed once."""
     A, B, LO, HI = st[1], st[2], st[3], st[4]
     Wo, LOo, HIo = sto[0], sto[3], sto[4]
     total = 0.0
@@ -285,7 +285,12 @@ def _obstacle_pass(rob, st, obs, sto, rtol, ws, out, store):
         px = py = pz = wx = wy = wz = math.nan
         for i in range(rob.kind.shape[0]):
             p = 0.0
-            if is_box and rob.kind[i] <= CAPSULE:
+            if not aabb_overlap(LO, HI, i, LOo, HIo, j):
+                # apart: the depth is 0 (a separated pair's depth is negative, and a
+                # rounding-sized one is below the tolerance), so skip it; the next capsule
+                # then transforms its first point itself, the same value bit for bit
+                pass
+            elif is_box and rob.kind[i] <= CAPSULE:
                 r = rob.margin[i]
                 if A[i, 0] == wx and A[i, 1] == wy and A[i, 2] == wz:
                     x0, y0, z0 = px, py, pz
@@ -304,12 +309,14 @@ def _obstacle_pass(rob, st, obs, sto, rtol, ws, out, store):
                 z1 = r02 * x + r12 * y + r22 * z
                 px, py, pz = x1, y1, z1
                 wx, wy, wz = B[i, 0], B[i, 1], B[i, 2]
-                scale = max(bscale, r)
-                scale = max(scale, _absmax3(A[i, 0], A[i, 1], A[i, 2]))
-                scale = max(scale, _absmax3(B[i, 0], B[i, 1], B[i, 2]))
-                p = _bk._pair_penetration(x0, y0, z0, x1, y1, z1, h0, h1, h2, r,
-                                          rtol * scale)
-            elif aabb_overlap(LO, HI, i, LOo, HIo, j):
+                p = _bk._pair_penetration(x0, y0, z0, x1, y1, z1, h0, h1, h2, r, 0.0)
+                if p > 0.0:  # the touching tolerance's scale, only where it matters
+                    scale = max(bscale, r)
+                    scale = max(scale, _absmax3(A[i, 0], A[i, 1], A[i, 2]))
+                    scale = max(scale, _absmax3(B[i, 0], B[i, 1], B[i, 2]))
+                    if not p > rtol * scale:
+                        p = 0.0
+            else:
                 p = pair_penetration(rob, i, st, obs, j, sto, rtol, ws)
             if store:
                 out[i, j] = p
