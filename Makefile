@@ -39,8 +39,24 @@ test: setup-test
 reproduce: setup
 	$(BIN)/modarm reproduce
 
+## bench: every benchmark with --record, then benchmarks/RESULTS.md and the README's tables
+## from the records (BASELINE=DIR: a checkout of the previous code, for the ratios;
+## CI_TIME=1 also times .ci/run on a fresh clone, about 8 minutes)
+BASELINE ?=
+CI_TIME ?=
 bench: setup-test
-	for b in benchmarks/*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
+	$(BIN)/python benchmarks/kinematics.py --record
+	$(BIN)/python benchmarks/geometry.py --record
+	$(BIN)/python benchmarks/design.py --record $(if $(BASELINE),--baseline $(BASELINE))
+	$(BIN)/python benchmarks/ftdesign.py --record $(if $(BASELINE),--baseline $(BASELINE))
+	$(BIN)/python benchmarks/ftws.py --record $(if $(BASELINE),--baseline $(BASELINE))
+	$(BIN)/python benchmarks/trajectory.py --record $(if $(BASELINE),--baseline $(BASELINE))
+	$(BIN)/python benchmarks/scale.py --record
+	$(BIN)/python benchmarks/first_run.py --record
+	$(if $(CI_TIME),$(BIN)/python benchmarks/ci_time.py --record)
+	$(BIN)/modarm reproduce --markdown > benchmarks/results/reproduce.md.tmp
+	mv benchmarks/results/reproduce.md.tmp benchmarks/results/reproduce.md
+	$(BIN)/python benchmarks/results.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache

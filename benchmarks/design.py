@@ -28,6 +28,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 from _baseline import Clock, emit, modarm_origin, run_child
+from _record import fmt, recorder_from_argv
 
 PAPER_EVALUATIONS = 2700
 
@@ -62,7 +63,29 @@ def _child(seed: int, budget: int) -> None:
          origin=modarm_origin())
 
 
-def compare(seeds, budget, baseline) -> None:
+TARGET = ("issue 16: 20/20; evaluations median <= 400, max <= 2,000; wall median <= 1 s, "
+          "max <= 5 s; >= 500 evaluations/s/core")
+
+
+def _row(rec, seeds, budget, evs, walls, solved, rate, same=None, ratio=None,
+         per="CPU second") -> None:
+    """The performance table's row of this run."""
+    if rec is None:
+        return
+    q1, med, q3 = np.percentile(evs, [25, 50, 75])
+    base = "" if same is None else \
+        f"; results identical to the baseline's for {same}/{len(evs)} seeds"
+    speed = f"{fmt(rate)} evaluations per {per}" + \
+        ("" if ratio is None else f", {ratio:.2f}x the baseline")
+    rec.row(f"design search, Fig. 4 task, seeds {seeds[0]}-{seeds[-1]}, budget {budget:,}",
+            f"**{solved}/{len(evs)} solved**{base}; evaluations median **{med:.0f}** "
+            f"(quartiles {q1:.0f}-{q3:.0f}, max {evs.max():,.0f}), **mean {evs.mean():,.0f}** "
+            f"vs the paper's mean of about 2,700; wall median **{np.median(walls):.1f} s** "
+            f"(max {walls.max():.1f} s); **{speed}**", TARGET)
+    rec.save()
+
+
+def compare(seeds, budget, baseline, rec=None) -> None:
     """Every seed on this tree and on the baseline, alternating (see the module docstring)."""
     print(f"load average before: {os.getloadavg()[0]:.2f}; {os.cpu_count()} CPUs; baseline "
           f"{baseline}")
@@ -96,6 +119,8 @@ def compare(seeds, budget, baseline) -> None:
           f"ratio {cpu_b / cpu_a:.3f}x")
     print(f"evaluations / wall s  this tree {ev / wall_a:.0f}, baseline {ev / wall_b:.0f}: "
           f"ratio {wall_b / wall_a:.3f}x; load average after {os.getloadavg()[0]:.2f}")
+    _row(rec, seeds, budget, evs, walls, sum(bool(r[0]["success"]) for r in rows),
+         ev / cpu_a, same=sum(r[2] for r in rows), ratio=cpu_b / cpu_a)
 
 
 def main() -> None:
@@ -104,15 +129,18 @@ def main() -> None:
         return
     from modarm.scale.sweep import parse_seeds
 
+    rec = recorder_from_argv("design")
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="1-20")
     ap.add_argument("--budget", type=int, default=20_000)
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--baseline", metavar="DIR", help="compare with this checkout's src/")
+    ap.add_argument("--record", action="store_true",
+                    help="save the performance table's row (benchmarks/results/)")
     args = ap.parse_args()
     seeds = parse_seeds(args.seeds)
     if args.baseline:
-        compare(seeds, args.budget, args.baseline)
+        compare(seeds, args.budget, args.baseline, rec)
         return
     # compile the kernels once before timing
     _one((0, 1))
@@ -153,6 +181,7 @@ def main() -> None:
     print(f"penalty evaluations / s    {rate:.0f}  (all seeds, one process each)")
     print(f"total wall                 {total_wall:.0f} s; load average after "
           f"{os.getloadavg()[0]:.2f}")
+    _row(rec, seeds, args.budget, ev, wall, len(solved), rate, per="second of wall time")
     print(f"targets: all solved {'yes' if len(solved) == len(rows) else 'NO'}; median <= 1000 "
           f"{'yes' if med <= 1000 else 'NO'}; median wall <= 30 s "
           f"{'yes' if np.median(wall) <= 30 else 'NO'}")

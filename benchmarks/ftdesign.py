@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 from _baseline import Clock, emit, run_child
+from _record import recorder_from_argv
 
 from modarm.scale.sweep import parse_seeds
 
@@ -144,12 +145,13 @@ def _without_certificate(record):
     return out
 
 
-def compare(seeds, budget, mode, baseline) -> None:
+def compare(seeds, budget, mode, baseline, rec=None) -> None:
     print(f"task {TASK.name}, --fault-tolerance 1 --ft-mode {mode}; load average before "
           f"{os.getloadavg()[0]:.2f}; baseline {baseline}")
     print(f"{'seed':>4}  {'evals':>6}  {'same':>5}  {'cpu s':>7}  {'base':>7}  {'wall s':>7}  "
           f"{'base':>7}  assembly")
     same_all, ta, tb = 0, 0.0, 0.0
+    runs = []
     for i, seed in enumerate(seeds):
         order = [None, baseline] if i % 2 == 0 else [baseline, None]
         got = {t: run_child(__file__, [str(seed), str(budget), mode], t)[-1] for t in order}
@@ -159,18 +161,36 @@ def compare(seeds, budget, mode, baseline) -> None:
         same = same and a.get("ft_search", a["ft"]) == b.get("ft_search", b["ft"])
         same_all += same
         ta, tb = ta + a["cpu"], tb + b["cpu"]
+        runs.append(a)
         print(f"{seed:>4}  {a['evaluations']:>6}  {same!s:>5}  {a['cpu']:>7.1f}  {b['cpu']:>7.1f}  "
               f"{a['wall']:>7.1f}  {b['wall']:>7.1f}  {a['assembly']}", flush=True)
     print(f"identical (assembly, evaluations, penalty, postures, fault tolerance record but "
           f"for the certification's keys): "
           f"{same_all}/{len(seeds)}; CPU time ratio baseline / this tree {tb / ta:.3f}x")
+    if rec is not None:
+        ev = np.array([r["evaluations"] for r in runs])
+        cpu = np.array([r["cpu"] for r in runs])
+        wall = np.array([r["wall"] for r in runs])
+        rec.row(f"fault tolerant design, `examples/ft-task.toml`, seeds {seeds[0]}-{seeds[-1]} "
+                f"({mode})",
+                f"{sum(bool(r['success']) for r in runs)}/{len(runs)} designed and confirmed, "
+                f"identical to the baseline's for {same_all}/{len(runs)} (the fault tolerance "
+                f"record but for the certification's keys); evaluations {ev.min()}-{ev.max()} "
+                f"(median {np.median(ev):.0f}); wall median **{np.median(wall):.1f} s** (max "
+                f"{wall.max():.1f} s); CPU {tb / ta:.2f}x the baseline's",
+                "issue 16: median <= 1 s")
+        rec.save()
 
 
 def main() -> None:
     if len(sys.argv) > 1 and sys.argv[1] == "--child":
         _child(int(sys.argv[2]), int(sys.argv[3]), sys.argv[4])
         return
+    rec = recorder_from_argv("ftdesign")
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--record", action="store_true",
+                    help="save the performance table's row (benchmarks/results/; with "
+                         "--baseline)")
     ap.add_argument("--seeds", default="1-10")
     ap.add_argument("--budget", type=int, default=20_000)
     ap.add_argument("--jobs", type=int, default=1)
@@ -179,7 +199,7 @@ def main() -> None:
     args = ap.parse_args()
     seeds = parse_seeds(args.seeds)
     if args.baseline:
-        compare(seeds, args.budget, args.mode, args.baseline)
+        compare(seeds, args.budget, args.mode, args.baseline, rec)
         return
     _one((0, 1, 1, args.mode))  # compile the kernels before timing
     print(f"task {TASK.name}; load average before: {os.getloadavg()[0]:.2f}; "
@@ -197,6 +217,14 @@ def main() -> None:
     print(f"  fault tolerant designs confirmed by ft-check: {conf}/{len(ft)}")
     print(f"ratio FT / baseline: evaluations {fm / bm:.1f}x, wall {fw / bw:.1f}x; "
           f"target median wall < 300 s: {'met' if fw < 300 else 'NOT met'}")
+    if rec is not None:
+        rec.row(f"fault tolerant design, `examples/ft-task.toml`, seeds {seeds[0]}-{seeds[-1]} "
+                f"({args.mode})",
+                f"{conf}/{len(ft)} designed and confirmed by ft-check; evaluations median "
+                f"{fm:.0f}, wall median **{fw:.1f} s** (the fault-free search of the same task: "
+                f"{bm:.0f} evaluations, {bw:.1f} s; {nft}/{len(base)} of its designs not fault "
+                "tolerant)", "issue 16: median <= 1 s")
+        rec.save()
 
 
 if __name__ == "__main__":

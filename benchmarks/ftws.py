@@ -31,6 +31,7 @@ import time
 
 import numpy as np
 from _baseline import Clock, emit, run_child
+from _record import recorder_from_argv
 
 from modarm.faults.robots import template_5dof
 from modarm.faults.templates import in_table3_ftws, table3_boundary_distance
@@ -50,8 +51,12 @@ def _child(n: int, workers: int) -> None:
          digest=digest.hexdigest())
 
 
-def compare(n: int, baseline: str) -> None:
+TARGET = "issue 16: 2 s on 2 cores (issue 4: < 60 s)"
+
+
+def compare(n: int, baseline: str, rec=None) -> None:
     cores = len(os.sched_getaffinity(0))
+    parts, same = [], True
     print(f"{n}x{n} Table 3 grid; load average before {os.getloadavg()[0]:.2f}; baseline "
           f"{baseline}")
     for i, workers in enumerate(sorted({1, cores})):
@@ -62,21 +67,33 @@ def compare(n: int, baseline: str) -> None:
               f"baseline {b['wall']:6.1f} s (cpu {b['cpu']:.1f} s): wall ratio "
               f"{b['wall'] / a['wall']:.3f}x; identical arrays: {a['digest'] == b['digest']} "
               f"({a['inside']} inside)", flush=True)
+        same = same and a["digest"] == b["digest"]
+        parts.append(f"**{a['wall']:.1f} s** on {workers} worker{'s' if workers > 1 else ''} "
+                     f"({b['wall'] / a['wall']:.2f}x the baseline)")
+        inside = a["inside"]
     print(f"load average after {os.getloadavg()[0]:.2f}")
+    if rec is not None:
+        rec.row(f"Table 3 FTWS cross-section, {n} x {n}",
+                f"{', '.join(parts)}; {'identical' if same else 'DIFFERENT'} arrays, "
+                f"{inside:,} points inside", TARGET)
+        rec.save()
 
 
 def main() -> None:
     if len(sys.argv) > 1 and sys.argv[1] == "--child":
         _child(int(sys.argv[2]), int(sys.argv[3]))
         return
+    rec = recorder_from_argv("ftws")
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--record", action="store_true",
+                    help="save the performance table's row (benchmarks/results/)")
     ap.add_argument("--grid", type=int, default=101)
     ap.add_argument("--quick", action="store_true", help="51 x 51 grid")
     ap.add_argument("--baseline", metavar="DIR", help="compare with this checkout's src/")
     args = ap.parse_args()
     n = 51 if args.quick else args.grid
     if args.baseline:
-        compare(n, args.baseline)
+        compare(n, args.baseline, rec)
         return
     chain = template_5dof(0.3, 0.2)
     cores = len(os.sched_getaffinity(0))
@@ -102,6 +119,12 @@ def main() -> None:
     print(f"analytic region: {wrong} disagreements at {int(far.sum())} points farther than 0.02 "
           f"from the boundary ({int(np.sum(ana != gc.fault_tolerant))} anywhere)")
     print(f"target < 60 s on 2 cores: {'met' if wc < 60 else 'NOT met'} ({wc:.1f} s)")
+    if rec is not None:
+        rec.row(f"Table 3 FTWS cross-section, {n} x {n}",
+                f"**{w1:.1f} s** on 1 worker, **{wc:.1f} s** on {cores}; "
+                f"{int(gc.fault_tolerant.sum()):,} points inside; {wrong} disagreements with "
+                "the analytic region off its boundary", TARGET)
+        rec.save()
 
     rng = np.random.default_rng(0)
     sub = rng.choice(X.size, 300, replace=False)

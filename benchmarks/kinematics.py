@@ -94,7 +94,8 @@ def _alternating_best(fns, repeat):
     return best
 
 
-def bench_fk_jac(chain: DHChain, n_numba: int, n_numpy: int, n_pin: int, repeat: int):
+def bench_fk_jac(chain: DHChain, n_numba: int, n_numpy: int, n_pin: int, repeat: int,
+                 rec=None):
     rng = np.random.default_rng(0)
     model = chain.kernel_model()
     params, locked, locked_q, base, tool = chain_arrays(chain)
@@ -135,10 +136,15 @@ def bench_fk_jac(chain: DHChain, n_numba: int, n_numpy: int, n_pin: int, repeat:
     print(f"  numba via fk_jacobian()      {n_numba / t_pub / 1e6:8.3f} M postures/s")
     print(f"  NumPy reference (batch {n_numpy:,}) {rate_np / 1e6:8.3f} M postures/s   "
           f"numba / NumPy = {rate_nb / rate_np:.1f}x")
+    row = (f"**{rate_nb / 1e6:.2f} M postures/s**, {t_old / t_nb:.2f}x the kernel before the "
+           f"`KernelModel` refactor; {rate_nb / rate_np:.1f}x the NumPy reference")
+    what = f"FK + Jacobian, {chain.dof}-DOF, numba, one core"
     try:
         import pinocchio as pin
     except ImportError:
         print("  pinocchio: not installed (pip install pin), skipped")
+        if rec is not None:
+            rec.row(what, row, ">= 2 M/s")
         return
     model, fid = pinocchio_model(chain)
     data = model.createData()
@@ -158,9 +164,12 @@ def bench_fk_jac(chain: DHChain, n_numba: int, n_numpy: int, n_pin: int, repeat:
     rate_pin = n_pin / t_pin
     print(f"  pinocchio {pin.__version__} per posture      {rate_pin / 1e6:8.3f} M postures/s   "
           f"numba / pinocchio = {rate_nb / rate_pin:.1f}x   (max |diff| {err:.1e})")
+    if rec is not None:
+        rec.row(what, f"{row}, {rate_nb / rate_pin:.1f}x pinocchio {pin.__version__} called per "
+                      "posture", ">= 2 M/s")
 
 
-def bench_ik(chain: DHChain, n_targets: int, n_starts: int, max_iter: int):
+def bench_ik(chain: DHChain, n_targets: int, n_starts: int, max_iter: int, rec=None):
     rng = np.random.default_rng(1)
     target = fk(chain, random_q(chain, n_targets, rng))
     q0 = random_q(chain, (n_targets, n_starts), rng)  # fresh random starts for every target
@@ -224,6 +233,14 @@ def bench_ik(chain: DHChain, n_targets: int, n_starts: int, max_iter: int):
           f"({t_batch / n_targets * 1e3:.4f} ms per target), success "
           f"{big[1].any(1).mean() * 100:.2f} %; baseline {t_batch_old * 1e3:.1f} ms: "
           f"current / baseline speed = {t_batch_old / t_batch:.3f}x (best of 3)")
+    if rec is not None:
+        rec.row(f"IK, Table 2 chain with Fig. 4 limits, {n_targets:,} random reachable poses, "
+                "1e-6 / 1e-5 rad",
+                f"**{ok.mean() * 100:.1f} %** success, median **{np.median(ms):.3f} ms** per "
+                f"solve (p95 {np.percentile(ms, 95):.2f} ms); all {n_targets:,} in one call "
+                f"{t_batch * 1e3:.1f} ms, {t_batch_old / t_batch:.2f}x the kernel before the "
+                f"refactor (its per-call median {np.median(ms_old / ms):.2f}x: unboxing one "
+                "`KernelModel` from Python)", ">= 99.5 %, < 0.1 ms")
     print("  (a call from Python passes the chain as one KernelModel, which numba's dispatcher "
           "unboxes a few us slower than the former separate arrays: the per-target median shows "
           "that fixed cost, the batch the kernel itself)")
@@ -234,7 +251,12 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="smaller batches (smoke run)")
     ap.add_argument("--starts", type=int, default=20, help="IK starts per target (default 20)")
     ap.add_argument("--max-iter", type=int, default=100, help="IK iterations per start")
+    ap.add_argument("--record", action="store_true",
+                    help="save the performance table's rows (benchmarks/results/)")
     args = ap.parse_args(argv)
+    from _record import Recorder
+
+    rec = Recorder("kinematics") if args.record else None
     import numba
 
     print(f"load average before: {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} "
@@ -245,9 +267,11 @@ def main(argv=None) -> int:
         bench_fk_jac(chain, 20_000, 5_000, 500, 2)
         bench_ik(chain, 100, args.starts, args.max_iter)
     else:
-        bench_fk_jac(chain, 400_000, 50_000, 20_000, 9)
-        bench_ik(chain, 1000, args.starts, args.max_iter)
+        bench_fk_jac(chain, 400_000, 50_000, 20_000, 9, rec)
+        bench_ik(chain, 1000, args.starts, args.max_iter, rec)
     print(f"load average after: {os.getloadavg()[0]:.2f}")
+    if rec is not None:
+        rec.save()
     return 0
 
 

@@ -186,6 +186,8 @@ def main(argv=None) -> int:
     ap.add_argument("--no-dask", action="store_true", help="skip the Dask configuration")
     ap.add_argument("--only", choices=("sweep", "ftws"), default=None,
                     help="run one of the two benchmarks only")
+    ap.add_argument("--record", action="store_true",
+                    help="save the README's scale-out table (benchmarks/results/)")
     args = ap.parse_args(argv)
     configs = CONFIGS
     if args.no_dask:
@@ -216,6 +218,23 @@ def main(argv=None) -> int:
                       f"{p:.0f}", sp] for n, w, c, s, ok, p, sp in frows]))
         print(f"(FTWS samples agreeing with the analytic Table 3 region: {100 * agree:.1f}%)")
     print(f"\nload average after: {load()}; target speed-up >= 1.70x on 2 cores")
+    if args.record and srows and frows:
+        from _record import Recorder
+
+        names = [r[0] for r in srows]
+        rec = Recorder("scale")
+
+        def cells(rows):
+            return " | ".join(f"{c:.1f} s" + (f" (**{s:.2f}x**)" if i else "") +
+                              ("" if ok else " DIFFERENT results")
+                              for i, (_, _, c, s, ok, *_r) in enumerate(rows))
+        rec.table("scale", ["| | " + " | ".join(names) + " |",
+                            "|---|" + "---|" * len(names),
+                            f"| sweep, 2 tasks x {args.seeds} seeds, budget {args.budget} | "
+                            f"{cells(srows)} |",
+                            f"| FTWS, Table 3 cross-section {args.grid} x {args.grid} | "
+                            f"{cells(frows)} |"])
+        rec.save()
     ok = all(r[3] for r in srows + frows)
     return 0 if ok else 1
 

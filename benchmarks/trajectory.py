@@ -54,7 +54,10 @@ def _child(g: int) -> None:
              q=None if r.q is None else np.asarray(r.q).tolist())
 
 
-def compare(g: int, baseline: str, rounds: int = 3) -> None:
+TARGET = "< 10 s"
+
+
+def compare(g: int, baseline: str, rounds: int = 3, rec=None) -> None:
     print(f"baseline {baseline}; {rounds} rounds, alternating, fastest of each shown")
     got = {None: [], baseline: []}
     for r in range(rounds):
@@ -64,6 +67,7 @@ def compare(g: int, baseline: str, rounds: int = 3) -> None:
     def fastest(runs):
         return [min((run[i] for run in runs), key=lambda x: x["cpu"]) for i in range(len(runs[0]))]
 
+    parts, same = [], True
     for a, b in zip(fastest(got[None]), fastest(got[baseline])):
         dq = (np.abs(np.asarray(a["q"]) - np.asarray(b["q"])).max()
               if a["q"] is not None and b["q"] is not None else None)
@@ -72,20 +76,33 @@ def compare(g: int, baseline: str, rounds: int = 3) -> None:
               f"{b['wall'] / a['wall']:.3f}x, cpu ratio {b['cpu'] / a['cpu']:.3f}x; fault tolerant "
               f"{a['fault_tolerant']} / {b['fault_tolerant']}, margin {a['margin']} / "
               f"{b['margin']}, max |q - q_baseline| {dq}")
+        same = same and a["fault_tolerant"] == b["fault_tolerant"] and dq == 0
+        parts.append(f"{a['name']} {a['grid']} x {a['grid']}: **{a['wall']:.2f} s** "
+                     f"({b['wall'] / a['wall']:.2f}x the baseline)")
+    if rec is not None:
+        rec.row("fault tolerant trajectory (paper Sec. 5)",
+                "; ".join(parts) + ("; identical trajectories" if same else
+                                    "; trajectories DIFFER from the baseline's"), TARGET)
+        rec.save()
 
 
 def main() -> None:
     if len(sys.argv) > 1 and sys.argv[1] == "--child":
         _child(int(sys.argv[2]))
         return
+    from _record import recorder_from_argv
+
+    rec = recorder_from_argv("trajectory")
     ap = argparse.ArgumentParser()
+    ap.add_argument("--record", action="store_true",
+                    help="save the performance table's row (benchmarks/results/)")
     ap.add_argument("--grid", type=int, default=360)
     ap.add_argument("--spatial", action="store_true")
     ap.add_argument("--baseline", metavar="DIR", help="compare with this checkout's src/")
     args = ap.parse_args()
     g = args.grid
     if args.baseline:
-        compare(g, args.baseline)
+        compare(g, args.baseline, rec=rec)
         return
     chain = planar_chain([1.0, 1.0, 1.0])
     pts = example_path("planar-circle-ok")
@@ -129,6 +146,11 @@ def main() -> None:
           f"(max difference {np.abs(ref - ker).max():.2e}); the reference on the whole grid "
           f"would take ~{per_ref * len(flat):.1f} s")
 
+    if rec is not None and not args.spatial:
+        rec.row("fault tolerant trajectory (paper Sec. 5)",
+                f"planar 3R {g} x {g}: **{total:.2f} s**, fault tolerant {res.fault_tolerant}",
+                TARGET)
+        rec.save()
     if args.spatial:
         sp = load_robot(str(ROOT / "examples" / "paths" / "spatial4.robot.json"))
         pts3, _ = T.read_path_csv(ROOT / "examples" / "paths" / "spatial4-circle-ok.csv")

@@ -1,0 +1,53 @@
+"""Benchmark: ``bash .ci/run`` on a fresh clone of the committed code (what CI runs).
+
+    python benchmarks/ci_time.py [--record]
+
+Clones this repository's HEAD into a temporary folder and runs its ``.ci/run`` there (a fresh
+venv with every extra and a cold numba cache), and prints the wall time and the test counts.
+Targets: under 15 minutes on 2 cores (CI); issue 16: ``make test`` in 4 minutes or less.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+from _record import recorder_from_argv
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def main() -> int:
+    rec = recorder_from_argv("ci_time")
+    with tempfile.TemporaryDirectory() as tmp:
+        clone = Path(tmp) / "modarm"
+        subprocess.run(["git", "clone", "-q", str(ROOT), str(clone)], check=True)
+        env = {k: v for k, v in os.environ.items() if not k.startswith(("VIRTUAL_ENV",
+                                                                          "PYTHONPATH"))}
+        t0 = time.perf_counter()
+        r = subprocess.run(["bash", ".ci/run"], cwd=clone, env=env, capture_output=True,
+                           text=True, check=False)
+        wall = time.perf_counter() - t0
+    tail = (r.stdout + r.stderr).strip().splitlines()[-1:] or [""]
+    m = re.search(r"(\d+) passed(?:, (\d+) skipped)?.* in ([\d.]+)s", tail[0])
+    print(f".ci/run: exit {r.returncode}, {wall:.0f} s in all; {tail[0]}")
+    if r.returncode != 0:
+        print((r.stdout + r.stderr)[-4000:])
+        return 1
+    if rec is not None and m:
+        passed, skipped, t = int(m.group(1)), int(m.group(2) or 0), float(m.group(3))
+        rec.row("`bash .ci/run` on a fresh clone (fresh venv with every extra, cold numba "
+                "cache)",
+                f"**{int(wall // 60)} min {wall % 60:.0f} s** in all: {passed:,} tests passed "
+                f"({skipped} skipped) in {int(t // 60)} min {t % 60:.0f} s on 2 workers",
+                "< 15 min; issue 16: make test <= 4 min")
+        rec.save()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
