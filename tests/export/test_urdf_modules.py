@@ -73,11 +73,9 @@ def test_limits_and_bodies_in_the_xml(kit, db, model):
         assert float(lim.get("effort")) == effort
     links = {link.get("name"): link for link in root.findall("link")}
     for name, b in zip(_body_links(model), range(len(model.body_ids))):
+        # every body link has an inertial: the database's mass, 0 for a massless body
         mass = links[name].find("inertial/mass")
-        if model.mass[b] > 0:
-            assert float(mass.get("value")) == model.mass[b]
-        else:
-            assert mass is None
+        assert float(mass.get("value")) == model.mass[b]
     if kit == "IMPROV":
         assert any(float(j.find("limit").get("effort")) != PLACEHOLDER_EFFORT
                    for j in joints.values() if j.find("limit") is not None)

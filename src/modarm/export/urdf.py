@@ -22,7 +22,19 @@ same z axis (``A_i = Tz(q_i) F_i``), their limits lengths. Locked joints (a redu
 derivative) become ``fixed`` joints at their frozen value, so the URDF's actuated joints
 are the chain's free joints in order. The paper's catalog designs kinematics only: the
 ``effort`` and ``velocity`` of its limits are placeholders (:data:`PLACEHOLDER_EFFORT`,
-:data:`PLACEHOLDER_VELOCITY`), and its links carry no inertia.
+:data:`PLACEHOLDER_VELOCITY`).
+
+Every link but ``world`` has an ``<inertial>``: a module body's own (mass, centre of mass,
+inertia from the database), zero for the D-H frame links (``frame_i``, ``link_i``,
+``tool``: markers whose mass the body links carry), and on ``link_i`` a *placeholder*
+(:data:`PLACEHOLDER_MASS`, :data:`PLACEHOLDER_INERTIA`, an XML comment says so) when nothing
+of known mass moves rigidly with joint ``i`` (every joint of a paper-catalog design or a
+plain D-H robot file): simulators such as MuJoCo refuse a moving body without mass. A
+database inertia that is not physically valid (a negative principal moment, or one larger
+than the sum of the other two) is written corrected, with a comment giving the database's.
+A ``<mujoco>`` element (ignored by other URDF readers) tells MuJoCo's URDF import to keep
+every link as a body of its own name (``fusestatic="false"``), to drop the visual shapes
+(``discardvisual``) and to read mesh paths as written (``strippath="false"``).
 
 With a module skeleton (:func:`modarm.assembly.skeleton_anchors`), every non-degenerate
 skeleton segment becomes a cylinder ``<visual>`` on the D-H frame link it is rigid with.
@@ -32,27 +44,42 @@ A chain of a module database (:func:`model_to_urdf`) adds one link per module bo
 pose there (so ``world_T_link(q)`` is the body's pose for every q), with the body's mass,
 centre of mass and inertia, its collision shapes and its visual shapes (boxes, cylinders,
 spheres and meshes; a capsule is written as a cylinder and two spheres); the joints'
-effort and velocity limits are the database's where it gives them.
+effort and velocity limits are the database's where it gives them. :func:`write_urdf`
+writes a collision mesh of a type MuJoCo cannot read (IMPROV's VRML ``.wrl`` convex
+decompositions) as binary STL files, one per convex piece, in ``<stem>_meshes/`` beside the
+URDF, and the URDF names those (the same triangles; every URDF reader reads STL).
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from modarm._io import write_text_atomic
+from modarm._io import atomic_path, write_text_atomic
 from modarm.kinematics.dh import DHChain, dh_matrix
 
 #: placeholder joint effort limit (N m) written into every ``<limit>``: not a design value
 PLACEHOLDER_EFFORT = 100.0
 #: placeholder joint velocity limit (rad/s) written into every ``<limit>``: not a design value
 PLACEHOLDER_VELOCITY = 1.0
+#: placeholder mass (kg) of a joint body ``link_i`` with which nothing of known mass moves:
+#: not a design value, only there so that simulators accept the moving body
+PLACEHOLDER_MASS = 1e-3
+#: principal moment (kg m^2) of the placeholder inertia, the same about every axis at the
+#: link's origin: a uniform 1 g ball of radius 0.05 m, (2/5) m r^2 = 1e-6
+PLACEHOLDER_INERTIA = 1e-6
+#: mesh file types MuJoCo's URDF import reads; others are converted by :func:`write_urdf`
+MUJOCO_MESH_TYPES = (".stl", ".obj")
+#: the ``<mujoco>`` extension element every URDF carries (other URDF readers ignore it)
+MUJOCO_ELEMENT = ('  <mujoco><compiler fusestatic="false" discardvisual="true" '
+                  'strippath="false"/></mujoco>')
 
 
 # --------------------------------------------------------------------------------------
@@ -78,8 +105,8 @@ def rpy_from_matrix(R) -> tuple[float, float, float]:
 
     Robust near gimbal lock (``pitch = +-90 deg``): pitch comes from ``atan2`` (full
     precision at +-90 deg), yaw from the direction of the first column (any value when it
-    vanishes), and roll from what is left, ``Ry(pitch)^T Rz(yaw)^T R``, so the three angles reproduce ``R`` to
-    rounding error even when yaw and roll are individually ill-determined.
+    vanishes), and roll from what is left, ``Ry(pitch)^T Rz(yaw)^T R``, so the three angles
+    reproduce ``R`` to rounding error even when yaw and roll are individually ill-determined.
 
     Parameters
     ----------
@@ -201,8 +228,9 @@ class UrdfBody:
     visual: tuple = ()
 
 
-def _geometry_xml(g, tag: str, index: int, mesh_dir) -> list[str]:
-    """``<collision>``/``<visual>`` elements of one shape (a capsule is three of them)."""
+def _geometry_xml(g, tag: str, index: int, mesh_dir, owner: str = "") -> list[str]:
+    """``<collision>``/``<visual>`` elements of one shape (a capsule is three of them),
+    named ``<owner>_<tag>_<index>_<k>`` (unique in the robot: MuJoCo's geom names)."""
     T = np.asarray(g.pose, dtype=float)
     if g.type == "box":
         shapes = [(T, f'<box size="{" ".join(_f(v) for v in g.size)}"/>')]
@@ -229,22 +257,77 @@ def _geometry_xml(g, tag: str, index: int, mesh_dir) -> list[str]:
         shapes = [(T, f"<mesh filename={quoteattr(str(path))} scale={quoteattr(scale)}/>")]
     else:  # "empty"
         shapes = []
-    return [f'    <{tag} name="{tag}_{index}_{k}">\n      {_origin(E)}\n'
+    prefix = f"{owner}_" if owner else ""
+    return [f'    <{tag} name={quoteattr(f"{prefix}{tag}_{index}_{k}")}>\n      {_origin(E)}\n'
             f"      <geometry>{xml}</geometry>\n    </{tag}>"
             for k, (E, xml) in enumerate(shapes)]
 
 
-def _inertial_xml(b: UrdfBody) -> list[str]:
-    if not b.mass > 0.0:
-        return []
-    com = np.eye(4)
-    com[:3, 3] = np.zeros(3) if b.r_com is None else b.r_com
-    inertia = np.zeros((3, 3)) if b.inertia is None else np.asarray(b.inertia, dtype=float)
-    (ixx, ixy, ixz), (_, iyy, iyz), (_, _, izz) = inertia
-    tensor = (f'      <inertia ixx="{_f(ixx)}" ixy="{_f(ixy)}" ixz="{_f(ixz)}" '
+def valid_inertia(inertia) -> tuple[np.ndarray, bool]:
+    """The inertia tensor (about the centre of mass) made physically valid, and whether it
+    had to change.
+
+    A rigid body's principal moments are >= 0 and each is at most the sum of the other two
+    (triangle inequality). Negative moments are raised to 0, then, if the largest exceeds
+    the sum of the two others, both of these are raised by the same amount until their sum
+    is the largest times ``1 + 1e-9`` (the principal axes are kept). IMPROV's module 7
+    (0.000328, 0.000328, 0.000743 kg m^2) is such a case.
+    """
+    inertia = np.asarray(inertia, dtype=float)
+    sym = 0.5 * (inertia + inertia.T)
+    w, R = np.linalg.eigh(sym)
+    scale = max(float(np.abs(w).max()), 1e-300)
+    bad = (w < -1e-12 * scale).any() or w[0] + w[1] < w[2] * (1 - 1e-12)
+    if not bad:
+        return inertia, False
+    w = np.maximum(w, 0.0)
+    short = w[2] * (1 + 1e-9) - (w[0] + w[1])
+    if short > 0:
+        w[:2] += 0.5 * short
+    return (R * w) @ R.T, True
+
+
+def _inertial_lines(mass: float, com, inertia, indent: str = "    ") -> list[str]:
+    T = np.eye(4)
+    T[:3, 3] = com
+    (ixx, ixy, ixz), (_, iyy, iyz), (_, _, izz) = np.asarray(inertia, dtype=float)
+    tensor = (f'<inertia ixx="{_f(ixx)}" ixy="{_f(ixy)}" ixz="{_f(ixz)}" '
               f'iyy="{_f(iyy)}" iyz="{_f(iyz)}" izz="{_f(izz)}"/>')
-    return ["    <inertial>", f"      {_origin(com)}", f'      <mass value="{_f(b.mass)}"/>',
-            tensor, "    </inertial>"]
+    return [f"{indent}<inertial>", f"{indent}  {_origin(T)}",
+            f'{indent}  <mass value="{_f(mass)}"/>', f"{indent}  {tensor}", f"{indent}</inertial>"]
+
+
+def _zero_inertial() -> list[str]:
+    return _inertial_lines(0.0, np.zeros(3), np.zeros((3, 3)))
+
+
+def _placeholder_inertial(joint: str) -> list[str]:
+    return [f"    <!-- placeholder inertial ({_f(PLACEHOLDER_MASS)} kg, "
+            f"{_f(PLACEHOLDER_INERTIA)} kg m^2): nothing of known mass moves with {joint}; "
+            "not a design value -->",
+            *_inertial_lines(PLACEHOLDER_MASS, np.zeros(3),
+                             PLACEHOLDER_INERTIA * np.eye(3))]
+
+
+def _body_mass(b: UrdfBody) -> float:
+    return float(b.mass) if b.mass > 0.0 else 0.0
+
+
+def _inertial_xml(b: UrdfBody) -> list[str]:
+    """A body's ``<inertial>``: the database's (zero if its mass is 0), its inertia made
+    valid with a comment where the database's is not (:func:`valid_inertia`)."""
+    mass = _body_mass(b)
+    if mass == 0.0:
+        return _zero_inertial()
+    com = np.zeros(3) if b.r_com is None else np.asarray(b.r_com, dtype=float)
+    given = np.zeros((3, 3)) if b.inertia is None else np.asarray(b.inertia, dtype=float)
+    inertia, changed = valid_inertia(given)
+    lines = []
+    if changed:
+        moments = ", ".join(_f(v) for v in np.linalg.eigvalsh(0.5 * (given + given.T)))
+        lines.append(f"    <!-- inertia corrected: the database's principal moments ({moments})"
+                     " break the triangle inequality or are negative -->")
+    return lines + _inertial_lines(mass, com, inertia)
 
 
 def chain_to_urdf(chain: DHChain, name: str = "modarm_robot", skeleton=None,
@@ -281,17 +364,31 @@ def chain_to_urdf(chain: DHChain, name: str = "modarm_robot", skeleton=None,
     visuals = _cylinder_visuals(chain, skeleton, radius) if skeleton is not None else {}
     eff = np.full(n, np.inf) if effort is None else np.asarray(effort, dtype=float)
     vel = np.full(n, np.inf) if velocity is None else np.asarray(velocity, dtype=float)
+    # the free joint each D-H frame moves with (0: fixed to the world); a free joint whose
+    # rigid group holds no known mass gets the placeholder inertial on its link
+    group = np.zeros(n + 1, dtype=int)
+    for i in range(n):
+        group[i + 1] = i + 1 if not chain.locked[i] else group[i]
+    known = np.zeros(n + 1)
+    for b in bodies:
+        known[group[b.frame]] += _body_mass(b)
+    placeholder = [not chain.locked[i] and not known[i + 1] > 0.0 for i in range(n)]
     lines = ['<?xml version="1.0"?>',
              (f"<!-- written by modarm: standard D-H chain, {n} joints ({chain.dof} free); "
-              "effort/velocity limits not given by the modules are placeholders -->"),
-             f"<robot name={quoteattr(str(name))}>"]
+              "effort/velocity limits not given by the modules are placeholders; "
+              f"{sum(placeholder)} link(s) carry a placeholder inertial (marked) -->"),
+             f"<robot name={quoteattr(str(name))}>", MUJOCO_ELEMENT]
     if visuals:
         lines.append('  <material name="module"><color rgba="0.35 0.45 0.75 1"/></material>')
 
-    def link(lname: str, frame: int | None = None):
+    def link(lname: str, frame: int | None = None, inertial=None):
         vis = visuals.get(frame, []) if frame is not None else []
-        if vis:
+        inertial = _zero_inertial() if inertial is None else inertial
+        if lname == "world":  # the root: the world itself has no inertia (KDL refuses one)
+            inertial = []
+        if vis or inertial:
             lines.append(f'  <link name="{lname}">')
+            lines.extend(inertial)
             lines.extend(vis)
             lines.append("  </link>")
         else:
@@ -319,7 +416,7 @@ def chain_to_urdf(chain: DHChain, name: str = "modarm_robot", skeleton=None,
     for i in range(n):
         jname, body = f"joint_{i + 1}", f"link_{i + 1}"
         prismatic = bool(chain.prismatic[i])
-        link(body)
+        link(body, inertial=_placeholder_inertial(jname) if placeholder[i] else None)
         lo, hi = float(chain.q_min[i]), float(chain.q_max[i])
         if chain.locked[i]:
             move = _trans_z4(chain.locked_q[i]) if prismatic else _rot_z4(chain.locked_q[i])
@@ -343,9 +440,9 @@ def chain_to_urdf(chain: DHChain, name: str = "modarm_robot", skeleton=None,
         lines.append(f"  <link name={quoteattr(b.name)}>")
         lines.extend(_inertial_xml(b))
         for k, g in enumerate(b.visual):
-            lines.extend(_geometry_xml(g, "visual", k, mesh_dir))
+            lines.extend(_geometry_xml(g, "visual", k, mesh_dir, b.name))
         for k, g in enumerate(b.collision):
-            lines.extend(_geometry_xml(g, "collision", k, mesh_dir))
+            lines.extend(_geometry_xml(g, "collision", k, mesh_dir, b.name))
         lines.append("  </link>")
         joint(f"{b.name}_joint", "fixed", f"frame_{b.frame}", b.name, b.frame_T_body)
     lines.append("</robot>")
@@ -383,20 +480,117 @@ def model_bodies(model, db) -> list[UrdfBody]:
     return out
 
 
-def model_to_urdf(model, db, name: str = "modarm_robot", mesh_dir=None) -> str:
+def _stl_bytes(vertices: np.ndarray, faces: np.ndarray) -> bytes:
+    """A binary STL of a triangle mesh (float32, as the format stores it)."""
+    tri = np.asarray(vertices, dtype=float)[np.asarray(faces, dtype=np.int64)]
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    length = np.linalg.norm(normal, axis=1, keepdims=True)
+    normal = np.divide(normal, length, out=np.zeros_like(normal), where=length > 0)
+    rec = np.zeros(len(tri), dtype=[("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")])
+    rec["n"] = normal
+    rec["v"] = tri
+    return _STL_HEADER + np.uint32(len(tri)).tobytes() + rec.tobytes()
+
+
+#: the 80-byte header of the STL files :func:`readable_meshes` writes
+_STL_HEADER = b"modarm: a convex piece of a collision mesh".ljust(80, b" ")
+
+
+def _mesh_pieces(path: str) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(vertices, faces) of each convex piece of a VRML decomposition, or the whole mesh."""
+    from modarm.geometry import mesh as gm
+
+    if path.lower().endswith(".wrl"):
+        return gm.read_wrl(path)
+    m = gm.load_mesh(path)
+    return [(np.asarray(m.vertices), np.asarray(m.faces))]
+
+
+def readable_meshes(bodies, folder) -> tuple[list[UrdfBody], list[Path]]:
+    """The bodies with every collision mesh of a type MuJoCo cannot read (not in
+    :data:`MUJOCO_MESH_TYPES`, e.g. IMPROV's ``.wrl``) replaced by binary STL files written
+    to ``folder``, one per piece (a VRML convex decomposition's ``IndexedFaceSet``), at the
+    same pose and scale; returns (bodies, files written). A mesh file that does not exist
+    is left as it is (no reader can load it)."""
+    folder = Path(folder)
+    done: dict[str, list[Path]] = {}
+    used: set[str] = set()
+    written: list[Path] = []
+    out = []
+    for b in bodies:
+        shapes, changed = [], False
+        for g in b.collision:
+            src = str(g.path or g.file) if g.type == "mesh" else ""
+            if (not src or Path(src).suffix.lower() in MUJOCO_MESH_TYPES
+                    or not Path(src).is_file()):
+                shapes.append(g)
+                continue
+            if src not in done:
+                stem = re.sub(r"[^A-Za-z0-9_\-]", "_", Path(src).name)
+                while stem in used:
+                    stem += "_"
+                used.add(stem)
+                files = []
+                for k, (v, f) in enumerate(_mesh_pieces(src)):
+                    target = folder / f"{stem}_{k}.stl"
+                    with atomic_path(target) as tmp:
+                        tmp.write_bytes(_stl_bytes(v, f))
+                    files.append(target)
+                written += files
+                done[src] = files
+            shapes += [replace(g, file=str(t), path=str(t)) for t in done[src]]
+            changed = True
+        out.append(replace(b, collision=tuple(shapes)) if changed else b)
+    _remove_stale(folder, written)
+    return out, written
+
+
+def _remove_stale(folder: Path, keep: list[Path]) -> None:
+    """Remove the STL files an earlier export wrote to ``folder`` (recognised by their
+    header) that this one did not, so the folder holds what the URDF names; nothing else
+    is touched."""
+    if not folder.is_dir():
+        return
+    keep_names = {k.name for k in keep}
+    for f in folder.glob("*.stl"):
+        if f.name in keep_names or not f.is_file():
+            continue
+        with contextlib.suppress(OSError):
+            with open(f, "rb") as fh:
+                mine = fh.read(len(_STL_HEADER)) == _STL_HEADER
+            if mine:
+                f.unlink()
+
+
+def model_to_urdf(model, db, name: str = "modarm_robot", mesh_dir=None, bodies=None) -> str:
     """A URDF of a compiled chain of a module database: its D-H chain (the same joints,
     frames and tool as :func:`chain_to_urdf`), every module body as a link with inertia and
-    shapes, and the database's effort (peak torque) and velocity limits."""
-    return chain_to_urdf(model.dh, name=name, bodies=model_bodies(model, db),
-                         effort=model.peak_torque, velocity=model.velocity, mesh_dir=mesh_dir)
+    shapes, and the database's effort (peak torque) and velocity limits. ``bodies``
+    replaces :func:`model_bodies` (e.g. by :func:`readable_meshes`)."""
+    bodies = model_bodies(model, db) if bodies is None else bodies
+    return chain_to_urdf(model.dh, name=name, bodies=bodies, effort=model.peak_torque,
+                         velocity=model.velocity, mesh_dir=mesh_dir)
+
+
+def mesh_folder(path) -> Path:
+    """Where :func:`write_urdf` puts converted collision meshes: ``<stem>_meshes/`` beside
+    the URDF."""
+    path = Path(path)
+    return path.parent / f"{path.stem}_meshes"
 
 
 def write_urdf(chain: DHChain, path, name: str = "modarm_robot", skeleton=None,
                radius: float = 0.03, model=None, db=None) -> Path:
     """Write :func:`chain_to_urdf` (or, with a compiled module chain ``model`` and its
-    ``db``, :func:`model_to_urdf`) to ``path`` atomically; returns the path written."""
+    ``db``, :func:`model_to_urdf`) to ``path`` atomically; returns the path written.
+
+    With a module chain, collision meshes MuJoCo cannot read are written as STL files in
+    :func:`mesh_folder` first (:func:`readable_meshes`), and the URDF names those.
+    """
     if model is not None:
-        text = model_to_urdf(model, db, name=name, mesh_dir=Path(path).resolve().parent)
+        bodies, _ = readable_meshes(model_bodies(model, db), mesh_folder(path))
+        text = model_to_urdf(model, db, name=name, mesh_dir=Path(path).resolve().parent,
+                             bodies=bodies)
     else:
         text = chain_to_urdf(chain, name=name, skeleton=skeleton, radius=radius)
     return write_text_atomic(path, text)
