@@ -405,3 +405,16 @@ def test_table2_placeholders_are_the_only_mass(tmp_path):
         name = model.body(i).name
         want = PLACEHOLDER_MASS if name.startswith("link_") else 0.0
         assert model.body_mass[i] == want, name
+
+
+def test_write_urdf_to_a_non_file_writes_no_meshes(tmp_path):
+    """A target that is not a file (a folder here, a device in use) is refused before any
+    mesh is written beside it."""
+    from modarm._io import OutputWriteError
+
+    kit, db, model = MODELS[1]
+    target = tmp_path / "adir"
+    target.mkdir()
+    with pytest.raises(OutputWriteError, match="not a file"):
+        write_urdf(model.dh, target, model=model, db=db)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["adir"]

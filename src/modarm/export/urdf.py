@@ -62,7 +62,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from modarm._io import atomic_path, write_text_atomic
+from modarm._io import OutputWriteError, atomic_path, write_text_atomic
 from modarm.kinematics.dh import DHChain, dh_matrix
 
 #: placeholder joint effort limit (N m) written into every ``<limit>``: not a design value
@@ -588,6 +588,8 @@ def write_urdf(chain: DHChain, path, name: str = "modarm_robot", skeleton=None,
     :func:`mesh_folder` first (:func:`readable_meshes`), and the URDF names those.
     """
     if model is not None:
+        if os.path.exists(path) and not os.path.isfile(path):  # no mesh folder for /dev/null
+            raise OutputWriteError(f"{path}: cannot write (not a file)")
         bodies, _ = readable_meshes(model_bodies(model, db), mesh_folder(path))
         text = model_to_urdf(model, db, name=name, mesh_dir=Path(path).resolve().parent,
                              bodies=bodies)
