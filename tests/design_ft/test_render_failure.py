@@ -13,13 +13,15 @@ from modarm.cli import main
 from modarm.errors import RequestError
 from modarm.export.results import chain_to_dict, write_json_atomic
 from modarm.kinematics.reference import fk_ref
-from modarm.render.robot import failure_result, parse_failure
+from modarm.render.robot import FROZEN_COLOR, failure_result, parse_failure
 from modarm.task import load_task
 
 ROOT = Path(__file__).resolve().parents[2]
 TASK = ROOT / "examples" / "ft-task.toml"
 #: an 8-DOF design of the example task (found by modarm design --fault-tolerance 1)
 FT_DESIGN = "12/0/1 8/4/1 1/6/3 4/1/3 6/4/3 9/6/W"
+#: a 6-DOF design of it without fault tolerance (modarm design, seed 1)
+FF_DESIGN = "15/2/1 6/5/2 1/0/3 5/1/W"
 
 
 @pytest.fixture(scope="module")
@@ -94,4 +96,38 @@ def test_cli_render_failure(tmp_path, task, capsys):
     assert f"joint 1 frozen at 150 deg: survived at {survived} of 4 task points" in title
     assert survived == 4  # the design is 1-fault tolerant
     assert all(e["theta_deg"][0] == pytest.approx(150.0) for e in failed["postures"])
+    views = [ax for ax in fig.axes if ax.name == "3d"]
+    for ax in views:  # the frozen joint is crossed out and named in red; each panel's fate
+        assert any(190.0 in np.asarray(getattr(c, "get_sizes", list)())
+                   for c in ax.collections)  # the cross
+        crosses = [t for t in ax.texts if t.get_text().startswith("J1")
+                   and t.get_color() == FROZEN_COLOR]
+        assert len(crosses) == 1
+        assert "survived" in ax.get_title()
+    assert any(h.get_label() == "frozen joint (failed)" for h in fig.legends[0].legend_handles)
     assert main(["render", str(res), "--failure", "1", "-o", str(png)]) == 2
+
+
+
+def test_failure_panels_give_the_miss_distance(task):
+    """A failure the design does not survive: the panels say by how much the tool misses
+    the point, the distance being that of the ROD posture's FK from the task point."""
+    from modarm.render.robot import _posture_note, arm_geometry, as_robot
+
+    doc = _result(task, FF_DESIGN)
+    chain = to_dh(parse_assembly(FF_DESIGN), task.catalog, task.options.world_T_base)
+    failed = failure_result(doc, task, [0], [math.radians(-150.0)])
+    robot = as_robot(failed)
+    checked = 0
+    for e in failed["postures"]:
+        q = np.radians(e["theta_deg"])
+        geom = arm_geometry(chain, q)
+        note, ok = _posture_note(e, geom, task, e["point"], failed=True)
+        miss = np.linalg.norm(fk_ref(chain, q)[:3, 3] - task.points[e["point"] - 1].position)
+        if e["penalty"] > 0 and miss > task.options.tolerance_position:
+            assert ok is False and f"MISSED by {miss:.3g}" in note
+            checked += 1
+        elif e["penalty"] == 0:
+            assert ok is True and note.startswith("survived")
+    assert robot.points == [1, 2, 3, 4]
+    assert checked >= 1  # the test saw a miss

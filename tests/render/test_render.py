@@ -171,10 +171,14 @@ def test_render_one_point_png(tmp_path, task):
     res = write_json_atomic(tmp_path / "design.json", doc)
     out = render_design(res, tmp_path / "fig.png", point=2, dpi=80)
     w, h = _png_ok(out, 10_000)
-    assert (w, h) == (14 * 80, round(6.8 * 80))
     fig = figure_design(doc, task, point=2)
+    fw, fh = fig.get_size_inches() * 80
+    assert (w, h) == (round(fw), round(fh))
     views = [ax for ax in fig.axes if ax.name == "3d"]
     assert len(views) == 1 and views[0].get_title().startswith("task point 2 of 8")
+    fig.canvas.draw()
+    drawn = views[0].get_tightbbox(fig.canvas.get_renderer())  # the view with its labels
+    assert drawn.width > 0.5 * fig.bbox.width  # the 3-D view gets over half the width
     q = np.radians(doc["postures"][1]["theta_deg"])
     asm = parse_assembly(TABLE1)
     np.testing.assert_allclose(_arm_line(views[0]),
@@ -292,3 +296,103 @@ def test_the_papers_reference_line_only_for_the_papers_task():
     examples = Path(__file__).resolve().parents[2] / "examples"
     assert paper_reference(load_task(examples / "improv-task.toml")) is None
     assert paper_reference(None) is None
+
+
+# ----------------------------------------------------------------------------- issue 18
+def _joint_labels(ax) -> list[str]:
+    return [t.get_text() for t in ax.texts if t.get_text().startswith("J")]
+
+
+def test_joints_are_numbered_once_each(task):
+    """Every joint 1..n is named by exactly one label (coinciding joints share one,
+    "J5-7"); the groups are the joints whose dots coincide."""
+    from modarm.render.robot import joint_label_groups
+
+    fig = figure_design(synthetic_result(task), task, point=2)
+    (view,) = [ax for ax in fig.axes if ax.name == "3d"]
+    named = []
+    for text in _joint_labels(view):
+        body = text[1:]
+        if "-" in body:
+            a, b = body.split("-")
+            named += list(range(int(a), int(b) + 1))
+        else:
+            named += [int(x) for x in body.split(",")]
+    assert sorted(named) == list(range(1, 8))
+    pts = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 0], [1, 0, 1e-9], [2, 0, 0]], float)
+    assert [g for g, _ in joint_label_groups(pts, 1e-6)] == [[1], [2, 3, 4], [5]]
+
+
+def test_legend_below_the_view_not_over_it(task):
+    """The one-point figure's legend sits below its 3-D view's drawing area."""
+    fig = figure_design(synthetic_result(task), task, point=2)
+    fig.canvas.draw()
+    (view,) = [ax for ax in fig.axes if ax.name == "3d"]
+    leg = view.get_legend()
+    assert leg is not None
+    renderer = fig.canvas.get_renderer()
+    assert leg.get_window_extent(renderer).y1 <= view.get_window_extent(renderer).y0 + 1.0
+
+
+def _history_axes(fig):
+    return next(ax for ax in fig.axes if ax.get_title() == "Penalty history of the search")
+
+
+def test_history_axis_is_the_runs_and_the_paper_reference_is_an_arrow(task):
+    """A 300-evaluation run: the evaluation axis ends near 300 (not at the paper's 2,700),
+    and the paper's ~2,700 (this is its Fig. 4 task) is an annotation at the right edge
+    saying it is off scale."""
+    fig = figure_design(synthetic_result(task), task, point=1)
+    hax = _history_axes(fig)
+    lo, hi = hax.get_xlim()
+    assert lo == 0.0 and 300 <= hi <= 1.1 * 300
+    notes = [t for t in hax.texts if "2,700" in t.get_text()]
+    assert len(notes) == 1 and "off scale" in notes[0].get_text()
+    assert not [ln for ln in hax.lines if ln.get_xdata()[:1] == [2700.0]]
+
+
+def test_history_reference_is_a_line_when_on_scale():
+    """A run longer than 2,700 evaluations: the reference is a vertical line at 2,700."""
+    from modarm.render.history import draw_history
+    from modarm.render.robot import _new_figure
+
+    ax = _new_figure((6, 4)).add_subplot()
+    draw_history(ax, synthetic_history(3000), paper_evaluations=2700.0)
+    assert ax.get_xlim()[1] <= 1.1 * 3000
+    assert any(np.allclose(ln.get_xdata(), 2700.0) for ln in ax.lines)
+    assert not [t for t in ax.texts if "off scale" in t.get_text()]
+
+
+def test_restarts_are_found_and_marked():
+    """A reheat (the temperature rises within a chain) is a restart and is marked at its
+    evaluation; a new chain is not a restart (it is marked apart)."""
+    from modarm.render.history import chain_starts, draw_history, restarts
+    from modarm.render.robot import _new_figure
+
+    t = [np.nan, 1.0, 0.5, 0.25, 0.125, 0.5, 0.25, 1.0, 0.5]
+    h = {"evaluation": list(range(1, 10)), "current": [9.0, 8, 7, 6, 5, 6, 4, 9, 3],
+         "best": [9.0, 8, 7, 6, 5, 5, 4, 4, 3], "temperature": t,
+         "chain": [0, 0, 0, 0, 0, 0, 0, 1, 1]}
+    c = normalize_history(h)[0]
+    assert restarts(c).tolist() == [4]  # row 4 (evaluation 5) restarts; row 7 is a new chain
+    assert chain_starts(c).tolist() == [7]
+    ax = _new_figure((6, 4)).add_subplot()
+    draw_history(ax, h, paper_evaluations=None)
+    labels = {ln.get_label(): ln for ln in ax.lines}
+    (restart,) = [ln for lab, ln in labels.items() if lab.startswith("restart")]
+    assert np.allclose(restart.get_xdata(), 5.0) and "(1)" in restart.get_label()
+    (new,) = [ln for lab, ln in labels.items() if lab.startswith("new annealing chain")]
+    assert np.allclose(new.get_xdata(), 8.0)
+
+
+def test_small_multiples_give_each_panels_error(task):
+    """postures.png: each panel's title gives its point, pose error and penalty, in a
+    readable size."""
+    fig = figure_design(synthetic_result(task), task)
+    views = [ax for ax in fig.axes if ax.name == "3d"]
+    for k, ax in enumerate(views, start=1):
+        title = ax.get_title()
+        assert title.startswith(f"point {k}\n") and "pose error" in title
+        assert "penalty 0" in title
+        assert ax.title.get_fontsize() >= 9
+        assert _joint_labels(ax)

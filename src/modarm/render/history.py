@@ -111,14 +111,67 @@ def first_zero(chain: dict) -> float | None:
     return float(chain["evaluation"][hit[0]]) if hit.size else None
 
 
+def chain_starts(chain: dict) -> np.ndarray:
+    """Indices of the history rows where a new annealing chain starts (the ``"chain"``
+    column changes; none without it)."""
+    if "chain" not in chain or chain["chain"].size < 2:
+        return np.zeros(0, dtype=int)
+    return np.flatnonzero(np.diff(chain["chain"]) != 0) + 1
+
+
+def restarts(chain: dict) -> np.ndarray:
+    """Indices of the history rows where an annealing chain restarted (reheated).
+
+    The annealer (:func:`modarm.design.annealing.anneal`) records no restart flag; a restart
+    is where it reheats: the recorded temperature rises within one chain (it only ever cools
+    otherwise). The row returned is the restart's own evaluation (recorded with the
+    temperature before the reheat), i.e. the row before the rise. A new chain is not a
+    restart (see :func:`chain_starts`).
+    """
+    t = chain.get("temperature")
+    if t is None or t.size < 2:
+        return np.zeros(0, dtype=int)
+    with np.errstate(invalid="ignore"):
+        rise = t[1:] > t[:-1] * (1.0 + 1e-9)
+    if "chain" in chain and chain["chain"].size == t.size:
+        rise &= chain["chain"][1:] == chain["chain"][:-1]
+    return np.flatnonzero(rise)
+
+
+def _two_five(v: float, _pos=None) -> str:
+    """A log axis's minor tick label: only the 2s and 5s of each decade (all nine crowd)."""
+    if not v > 0:
+        return ""
+    m = v / 10.0 ** np.floor(np.log10(v) + 1e-9)
+    return f"{v:g}" if abs(m - 2) < 1e-6 or abs(m - 5) < 1e-6 else ""
+
+
+def _paper_reference(ax, x_max: float, paper: float) -> None:
+    """The paper's ~2,700 evaluations: a line when on the run's scale, else an arrow at the
+    right edge saying where it lies."""
+    label = f"paper: ~{paper:,.0f} evaluations to a solution (Sec. 2.4)"
+    if paper <= x_max:
+        ax.axvline(paper, color="0.45", ls="--", lw=1.2, label=label)
+        return
+    ax.annotate(f"paper: ~{paper:,.0f} evaluations\nto a solution (Sec. 2.4),\n"
+                f"off scale: {paper / x_max:.1f}x this axis",
+                xy=(1.0, 0.93), xycoords="axes fraction", xytext=(-40, 0),
+                textcoords="offset points", ha="right", va="center", fontsize="small",
+                color="0.3", bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "0.7",
+                                   "alpha": 0.9},
+                arrowprops={"arrowstyle": "-|>", "color": "0.4", "lw": 1.2,
+                            "shrinkA": 2, "shrinkB": 0})
+
+
 def draw_history(ax, history, *, paper_evaluations: float | None = 2700.0) -> None:
     """Draw the penalty history on a 2-D matplotlib axes.
 
     Current and best penalty against evaluations (log scale; zero penalties, which a log
     axis cannot show, are marked by a vertical line at the first solution), the
-    temperature on a twin axis if recorded, and the paper's average of about 2,700
-    evaluations to a solution (Sec. 2.4) for reference. With no usable history the panel
-    says so.
+    temperature on a twin axis if recorded, the restarts (reheats, :func:`restarts`) and
+    new chains, and the paper's average of about 2,700 evaluations to a solution
+    (Sec. 2.4) for reference. The evaluation axis is scaled to the run; a reference beyond
+    it is an arrow at the right edge. With no usable history the panel says so.
 
     Parameters
     ----------
@@ -126,7 +179,7 @@ def draw_history(ax, history, *, paper_evaluations: float | None = 2700.0) -> No
     history : dict or list or None
         The result's ``history`` (any form :func:`normalize_history` accepts).
     paper_evaluations : float or None
-        Where to draw the paper's reference line (None: none).
+        Where to draw the paper's reference (None: none).
     """
     chains = normalize_history(history)
     ax.set_title("Penalty history of the search")
@@ -156,17 +209,26 @@ def draw_history(ax, history, *, paper_evaluations: float | None = 2700.0) -> No
         ax.set_yscale("log")
         plain = FuncFormatter(lambda v, _: f"{v:g}")
         ax.yaxis.set_major_formatter(plain)
-        if positive.max() / positive.min() < 100:  # few decades: label the minor ticks too
-            ax.yaxis.set_minor_formatter(plain)
-    for i, c in enumerate(chains):
-        if "chain" in c and c["chain"].size:
-            starts = np.flatnonzero(np.diff(c["chain"]) != 0) + 1
-            for k, s in enumerate(starts):
-                ax.axvline(c["evaluation"][s], color="tab:purple", lw=0.8, ls=":",
-                           label="new annealing chain" if i == 0 and k == 0 else None)
+        if positive.max() / positive.min() < 100:  # few decades: label minor ticks 2 and 5
+            ax.yaxis.set_minor_formatter(FuncFormatter(_two_five))
+    n_starts = sum(chain_starts(c).size for c in chains)
+    n_restarts = sum(restarts(c).size for c in chains)
+    first_s = first_r = True
+    for c in chains:
+        for s in chain_starts(c):
+            ax.axvline(c["evaluation"][s], color="tab:purple", lw=1.2, ls="-.",
+                       label=f"new annealing chain ({n_starts})" if first_s else None)
+            first_s = False
+        for r in restarts(c):
+            ax.axvline(c["evaluation"][r], color="tab:purple", lw=1.0, ls=":",
+                       label=(f"restart: reheat from the kicked best ({n_restarts})"
+                              if first_r else None))
+            first_r = False
+    x_max = float(max(np.nanmax(c["evaluation"]) for c in chains))
+    x_max = max(x_max, 1.0)
+    ax.set_xlim(0.0, 1.04 * x_max)
     if paper_evaluations:
-        ax.axvline(paper_evaluations, color="0.5", ls="--", lw=1,
-                   label=f"paper: ~{paper_evaluations:,.0f} (Sec. 2.4)")
+        _paper_reference(ax, 1.04 * x_max, float(paper_evaluations))
     ax.set_xlabel("evaluations (P_conf of one assembly each)")
     ax.set_ylabel("penalty P_conf")
     ax.grid(True, which="both", alpha=0.25)

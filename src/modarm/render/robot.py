@@ -35,6 +35,7 @@ JOINT_COLOR = "#f2a900"
 BOX_COLOR = "#8c8c8c"
 POINT_COLOR = "#6a6a6a"
 TARGET_COLOR = "#d62728"
+FROZEN_COLOR = "#e8001c"
 
 
 # --------------------------------------------------------------------------------------
@@ -281,15 +282,19 @@ def draw_arm(ax, geom: dict, *, lw: float = 5.0, tool_len: float = 0.25,
                   zorder=7)
 
 
-def _style_3d(ax, lo, hi, elev, azim):
+def _style_3d(ax, lo, hi, elev, azim, zoom: float = 1.0, nbins: int | None = None):
     ax.computed_zorder = False  # boxes below, arm on top: the translucent boxes never hide it
     for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
         axis.set_pane_color((1.0, 1.0, 1.0, 0.0))
         axis._axinfo["grid"]["color"] = (0.8, 0.8, 0.8, 0.6)
+        if nbins is not None:  # few ticks: small panels' labels do not run into each other
+            from matplotlib.ticker import MaxNLocator
+
+            axis.set_major_locator(MaxNLocator(nbins=nbins, steps=[1, 2, 2.5, 5, 10]))
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_zlim(lo[2], hi[2])
-    ax.set_box_aspect(tuple(hi - lo))  # equal scale on the three axes
+    ax.set_box_aspect(tuple(hi - lo), zoom=zoom)  # equal scale on the three axes
     ax.view_init(elev=elev, azim=azim)
     ax.set_xlabel("x")
     ax.set_ylabel("y")
@@ -308,6 +313,62 @@ def _legend_handles(kind: str):
             Line2D([], [], marker="o", color=POINT_COLOR, lw=1,
                    label="task points (arrow: approach z)"),
             Patch(facecolor=BOX_COLOR, alpha=0.3, edgecolor="0.35", label="obstacles")]
+
+
+def _failure_of(robot) -> dict | None:
+    """The ``"failure"`` record of :func:`failure_result` (joints 1-based), or None."""
+    fail = (robot.document or {}).get("failure")
+    return fail if isinstance(fail, dict) and "joints" in fail else None
+
+
+def _frozen_handle():
+    from matplotlib.lines import Line2D
+
+    return Line2D([], [], marker="X", ls="", color=FROZEN_COLOR, markeredgecolor="k",
+                  markersize=11, label="frozen joint (failed)")
+
+
+def joint_label_groups(positions, eps: float) -> list[tuple[list[int], np.ndarray]]:
+    """Joints (1-based) grouped where their dots coincide (within ``eps``: a wrist's three
+    axes meet in one point), each group with its position, in joint order."""
+    pos = np.asarray(positions, dtype=float).reshape(-1, 3)
+    groups: list[tuple[list[int], np.ndarray]] = []
+    for i, p in enumerate(pos, start=1):
+        for members, at in groups:
+            if np.linalg.norm(at - p) <= eps:
+                members.append(i)
+                break
+        else:
+            groups.append(([i], p))
+    return groups
+
+
+def _group_text(members: list[int]) -> str:
+    if len(members) > 2 and members == list(range(members[0], members[-1] + 1)):
+        return f"J{members[0]}-{members[-1]}"
+    return "J" + ",".join(str(m) for m in members)
+
+
+def draw_joint_numbers(ax, geom: dict, frozen=(), fontsize: float = 8.0) -> None:
+    """Label the joints J1..Jn (the CLI's numbering) beside their dots (coinciding joints
+    share one label, "J5-7"), and mark the ``frozen`` joints (1-based) with a large red
+    cross."""
+    j = geom["joints"]
+    span = float(np.ptp(geom["skeleton"], axis=0).max()) if len(geom["skeleton"]) else 1.0
+    off = 0.045 * max(span, 0.5)
+    frozen = set(int(f) for f in frozen)
+    for members, p in joint_label_groups(j, 1e-3 * max(span, 1e-9)):
+        hot = bool(frozen.intersection(members))
+        ax.text(p[0], p[1], p[2] + off, _group_text(members),
+                fontsize=fontsize + (1 if hot else 0), fontweight="bold",
+                color=FROZEN_COLOR if hot else "k", ha="center", va="bottom", zorder=9,
+                bbox={"boxstyle": "round,pad=0.12", "fc": "white", "ec": "none",
+                      "alpha": 0.75})
+    for i in sorted(frozen):
+        if 1 <= i <= len(j):
+            p = j[i - 1]
+            ax.scatter(*p, marker="X", s=190, color=FROZEN_COLOR, edgecolors="k",
+                       linewidths=0.8, depthshade=False, zorder=8)
 
 
 def _anchors(robot, task):
@@ -331,19 +392,47 @@ def _scene_points(robot, anchors, task) -> tuple[list, np.ndarray]:
     return geoms, np.concatenate(pts)
 
 
-def _posture_note(entry, geom, task, point) -> str:
-    bits = []
-    if task is not None and 1 <= point <= len(task.points):
-        from modarm.geometry.rotations import rotation_error
+def pose_error(geom, task, point) -> tuple[float, float] | None:
+    """Position error (task length unit) and orientation error (degrees) of the drawn tool
+    frame from task point ``point`` (1-based); None without the task."""
+    if task is None or not 1 <= point <= len(task.points):
+        return None
+    from modarm.geometry.rotations import rotation_error
 
-        T = task.points[point - 1].world_T_point
-        bits.append(f"pose error {np.linalg.norm(geom['tool'][:3, 3] - T[:3, 3]):.1e}, "
-                    f"{math.degrees(rotation_error(T[:3, :3], geom['tool'][:3, :3])):.2g} deg")
+    T = task.points[point - 1].world_T_point
+    return (float(np.linalg.norm(geom["tool"][:3, 3] - T[:3, 3])),
+            math.degrees(float(rotation_error(T[:3, :3], geom["tool"][:3, :3]))))
+
+
+def _posture_note(entry, geom, task, point, failed: bool = False) -> tuple[str, bool | None]:
+    """The line under a posture's view and whether the point is met (None: unknown).
+
+    A design's posture: its pose error, isotropy and penalty. A failure's (ROD) posture
+    (``failed``): "survived" with its pose error, or the miss distance of the tool from the
+    task point (position, orientation), or, when it reaches but its score is not zero, that
+    it collides.
+    """
+    err = pose_error(geom, task, point)
+    pen = float(entry["penalty"]) if "penalty" in entry else None
+    ok = None if pen is None else pen == 0.0
+    bits = []
+    if failed:
+        if ok:
+            bits.append("survived" + (f": pose error {err[0]:.1e}" if err else ""))
+        elif err is not None and err[0] > task.options.tolerance_position:
+            bits.append(f"MISSED by {err[0]:.3g} ({err[1]:.3g} deg)")
+        elif err is not None:
+            bits.append(f"reaches (error {err[0]:.1e}) but collides")
+        if pen is not None and pen > 0:
+            bits.append(f"score {pen:.3g}")
+        return ", ".join(bits), ok
+    if err is not None:
+        bits.append(f"pose error {err[0]:.1e}, {err[1]:.2g} deg")
     if "isotropy" in entry:
         bits.append(f"isotropy {entry['isotropy']:.3f}")
-    if "penalty" in entry:
-        bits.append(f"penalty {entry['penalty']:.3g}")
-    return ", ".join(bits)
+    if pen is not None:
+        bits.append(f"penalty {pen:.3g}")
+    return ", ".join(bits), ok
 
 
 def _title(robot) -> str:
@@ -425,7 +514,7 @@ def draw_design(result, task=None, point: int = 1, ax=None, *, elev: float = 18.
     anchors = _anchors(robot, task) if anchors is None else anchors
     geoms, scene = _scene_points(robot, anchors, task)
     if ax is None:
-        ax = _new_figure((8, 7)).add_subplot(projection="3d")
+        ax = _new_figure((8, 7.6)).add_subplot(projection="3d")
     lo, hi = view_bounds(scene) if bounds is None else bounds
     entry = next(e for p, e, _ in geoms if p == point) if point in robot.points else None
     if entry is None:
@@ -435,19 +524,26 @@ def draw_design(result, task=None, point: int = 1, ax=None, *, elev: float = 18.
         draw_environment(ax, task, lo, hi, highlight=point)
     red = _draw_bodies(ax, robot, task, anchors, robot.posture(point))
     draw_arm(ax, geom, lw=2.5 if red is not None else 5.0)
-    _style_3d(ax, lo, hi, elev, azim)
+    fail = _failure_of(robot)
+    draw_joint_numbers(ax, geom, frozen=fail["joints"] if fail else ())
+    _style_3d(ax, lo, hi, elev, azim, zoom=1.4)
     n_pts = len(task.points) if task is not None else len(geoms)
-    note = _posture_note(entry, geom, task, point)
+    note, ok = _posture_note(entry, geom, task, point, failed=fail is not None)
     if red:
         note += (", " if note else "") + f"{red} body shape(s) colliding (red)"
-    ax.set_title(f"task point {point} of {n_pts}" + (f"\n{note}" if note else ""),
-                 fontsize=10)
+    head = f"task point {point} of {n_pts}"
+    if fail is not None:
+        head += " (" + ", ".join(f"joint {j} frozen at {a:.4g} deg" for j, a in
+                                 zip(fail["joints"], fail.get("angles_deg", []))) + ")"
+    ax.set_title(head + (f"\n{note}" if note else ""), fontsize=10,
+                 color=FROZEN_COLOR if ok is False else "k")
     if task is None:
         ax.text2D(0.02, 0.02, "task not found: obstacles and task points not drawn",
                   transform=ax.transAxes, color="tab:red", fontsize=8)
-    if legend:
-        ax.legend(handles=_legend_handles(geom["kind"]), loc="upper left", fontsize=7,
-                  framealpha=0.85)
+    if legend:  # below the view, never over the boxes
+        handles = _legend_handles(geom["kind"]) + ([_frozen_handle()] if fail else [])
+        ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.08),
+                  ncols=3, fontsize=8, frameon=False)
     return ax
 
 
@@ -489,9 +585,10 @@ def figure_design(result, task=None, point: int | None = None):
     _, scene = _scene_points(robot, anchors, task)
     bounds = view_bounds(scene)
     history = (robot.document or {}).get("history")
+    fail = _failure_of(robot)
     if point is not None:
-        fig = _new_figure((14, 6.8))
-        gs = fig.add_gridspec(1, 2, width_ratios=[1.35, 1])
+        fig = _new_figure((14, 7.6))
+        gs = fig.add_gridspec(1, 2, width_ratios=[2, 1])
         ax = fig.add_subplot(gs[0, 0], projection="3d")
         draw_design(robot, task, point, ax, bounds=bounds, anchors=anchors)
         draw_history(fig.add_subplot(gs[0, 1]), history,
@@ -500,23 +597,39 @@ def figure_design(result, task=None, point: int | None = None):
         k = len(entries)
         cols = min(4, k)
         rows = math.ceil(k / cols)
-        fig = _new_figure((3.6 * cols, 3.3 * rows + 4.0))
-        gs = fig.add_gridspec(rows + 1, cols, height_ratios=[3.3] * rows + [3.6])
+        fig = _new_figure((4.2 * cols, 4.1 * rows + 4.4))
+        gs = fig.add_gridspec(rows + 1, cols, height_ratios=[4.1] * rows + [3.9])
         for i, e in enumerate(entries):
             ax = fig.add_subplot(gs[i // cols, i % cols], projection="3d")
             draw_design(robot, task, e["point"], ax, bounds=bounds, legend=False,
                         anchors=anchors)
-            ax.set_title(f"point {e['point']}", fontsize=9)
-            ax.tick_params(labelsize=6)
-            for lab in (ax.xaxis.label, ax.yaxis.label, ax.zaxis.label):
-                lab.set_fontsize(7)
+            geom = arm_geometry(robot.chain, robot.posture(e["point"]), *anchors)
+            note, ok = _posture_note(e, geom, task, e["point"], failed=fail is not None)
+            ax.set_title(f"point {e['point']}" + (f"\n{_wrap(note)}" if note else ""),
+                         fontsize=10, color=FROZEN_COLOR if ok is False else "k")
+            _style_3d(ax, *bounds, 18.0, -25.0, zoom=1.2, nbins=4)
+            ax.tick_params(labelsize=7, pad=0)
+            for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+                axis.label.set_fontsize(9)
+                axis.labelpad = -1  # beside its own panel, not the next one's
         hax = fig.add_subplot(gs[rows, :])
         draw_history(hax, history, paper_evaluations=paper_reference(task))
         kind = "module skeleton" if anchors[0] is not None else "D-H origins"
-        fig.legend(handles=_legend_handles(kind), loc="outside lower center", ncols=6,
-                   fontsize=8)
-    fig.suptitle(_title(robot), fontsize=12)
+        handles = _legend_handles(kind) + ([_frozen_handle()] if fail else [])
+        fig.legend(handles=handles, loc="outside lower center", ncols=len(handles),
+                   fontsize=9)
+        fig.get_layout_engine().set(h_pad=0.12, hspace=0.06)  # 3-D labels clear of the row below
+    fig.suptitle(_title(robot), fontsize=13)
     return fig
+
+
+def _wrap(note: str, width: int = 44) -> str:
+    """A panel's note on at most two lines, broken at a comma."""
+    if len(note) <= width or ", " not in note:
+        return note
+    parts = note.split(", ")
+    best = min(range(1, len(parts)), key=lambda i: abs(len(", ".join(parts[:i])) - len(note) / 2))
+    return ", ".join(parts[:best]) + ",\n" + ", ".join(parts[best:])
 
 
 def render_design(result, out_png, point: int | None = None, task=None,
