@@ -139,6 +139,24 @@ def test_pictures(tmp_path, capsys):
     path_line = made["path"].axes[0].lines[0]
     np.testing.assert_allclose(np.c_[path_line.get_xdata(), path_line.get_ydata()][:36],
                                doc["path"], atol=1e-12)
+    # the path is labelled: axes with units, the start, and path fractions along it
+    pax = made["path"].axes[0]
+    assert "x (" in pax.get_xlabel() and "y (" in pax.get_ylabel()
+    labels = pax.get_legend_handles_labels()[1]
+    assert any(lab.startswith("start = end") for lab in labels)
+    marks = [t.get_text() for t in pax.texts]
+    assert sum("=0.25" in m or "=0.5" in m or "=0.75" in m for m in marks) == 3
+    # the joint-space scatters: degrees on every axis, readable marker sizes, at most
+    # _MAX_NODES nodes, and the trajectory drawn
+    for name in ("preimage", "acceptable"):
+        ax = next(a for a in made[name].axes if a.name == "3d")
+        for lab in (ax.get_xlabel(), ax.get_ylabel(), ax.get_zlabel()):
+            assert "(deg)" in lab, name
+        n = sum(len(c.get_offsets()) for c in ax.collections if hasattr(c, "get_offsets"))
+        assert 0 < n <= figures._MAX_NODES, name
+        assert min(float(np.min(c.get_sizes())) for c in ax.collections
+                   if hasattr(c, "get_sizes") and len(c.get_sizes())) >= 4, name
+        assert "fault tolerant trajectory" in ax.get_legend_handles_labels()[1], name
 
 
 def test_spatial_example_paths(tmp_path, capsys):
