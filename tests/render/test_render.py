@@ -324,14 +324,14 @@ def test_joints_are_numbered_once_each(task):
 
 
 def test_legend_below_the_view_not_over_it(task):
-    """The one-point figure's legend sits below its 3-D view's drawing area."""
+    """The one-point figure's legend sits below its 3-D view and the view's tick labels."""
     fig = figure_design(synthetic_result(task), task, point=2)
     fig.canvas.draw()
     (view,) = [ax for ax in fig.axes if ax.name == "3d"]
-    leg = view.get_legend()
-    assert leg is not None
+    assert view.get_legend() is None and len(fig.legends) == 1
     renderer = fig.canvas.get_renderer()
-    assert leg.get_window_extent(renderer).y1 <= view.get_window_extent(renderer).y0 + 1.0
+    assert (fig.legends[0].get_window_extent(renderer).y1
+            <= view.get_tightbbox(renderer).y0 + 1.0)
 
 
 def _history_axes(fig):

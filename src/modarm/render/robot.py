@@ -590,7 +590,11 @@ def figure_design(result, task=None, point: int | None = None):
         fig = _new_figure((14, 7.6))
         gs = fig.add_gridspec(1, 2, width_ratios=[2, 1])
         ax = fig.add_subplot(gs[0, 0], projection="3d")
-        draw_design(robot, task, point, ax, bounds=bounds, anchors=anchors)
+        draw_design(robot, task, point, ax, bounds=bounds, anchors=anchors, legend=False)
+        kind = "module skeleton" if anchors[0] is not None else "D-H origins"
+        handles = _legend_handles(kind) + ([_frozen_handle()] if fail else [])
+        fig.legend(handles=handles, loc="outside lower left", ncols=4, fontsize=9,
+                   frameon=False)  # below the view (the layout keeps room for it)
         draw_history(fig.add_subplot(gs[0, 1]), history,
                      paper_evaluations=paper_reference(task))
     else:
