@@ -224,8 +224,9 @@ def draw_history(ax, history, *, paper_evaluations: float | None = 2700.0) -> No
                        label=(f"restart: reheat from the kicked best ({n_restarts})"
                               if first_r else None))
             first_r = False
-    x_max = float(max(np.nanmax(c["evaluation"]) for c in chains))
-    x_max = max(x_max, 1.0)
+    ends = [float(np.max(e[np.isfinite(e)])) for c in chains
+            for e in (c["evaluation"],) if np.isfinite(e).any()]
+    x_max = max(ends + [1.0])
     ax.set_xlim(0.0, 1.04 * x_max)
     if paper_evaluations:
         _paper_reference(ax, 1.04 * x_max, float(paper_evaluations))

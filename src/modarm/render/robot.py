@@ -13,7 +13,10 @@ design's anchors on the D-H frames, moved by :func:`modarm.kinematics.fk_frames`
   robot file without an assembly, or whose task is not found, draws the D-H frame origins
   instead (and says so);
 - the joints as dots on the hardware (:meth:`~modarm.robot.Robot.joint_anchors`), each with
-  a short stroke along its axis;
+  a short stroke along its axis, labelled J1..Jn (the CLI's numbering; joints whose dots
+  coincide share a label, "J5-7"); for a failure (:func:`failure_result`) the frozen joints
+  are crossed out in red and each view says whether the point survives, or by how much the
+  tool misses it;
 - the tool frame (x red, y green, z blue; z is the approach direction);
 - every task point with its approach axis (an arrow along the point's z axis ending at the
   point), the drawn point highlighted; obstacle boxes as translucent faces in their true

@@ -1,11 +1,14 @@
 """Pictures of task specific fault tolerance, like the paper's Figs. 9-12.
 
 - :func:`figure_preimage`: the preimage surface ``theta = f(p(alpha), beta)`` in joint space
-  (Fig. 10), unacceptable postures in gray, the chosen trajectory as a line;
-- :func:`figure_acceptable`: only the acceptable postures in joint space (Fig. 11);
+  (Fig. 10): the self-motion loops of a few path samples, coloured by alpha, unacceptable
+  postures in gray, the chosen trajectory as a line, seen face on;
+- :func:`figure_acceptable`: only the acceptable postures in joint space, coloured by their
+  margin (Fig. 11);
 - :func:`figure_beta`: the (alpha, beta) plane, unacceptable postures in gray, the chosen
   ``beta(alpha)`` dashed (Fig. 12);
-- :func:`figure_path`: the path (Fig. 9) with the arm drawn at a few samples (planar robots);
+- :func:`figure_path`: the path (Fig. 9), its start, direction and path fractions, with the
+  arm drawn at a few samples of the trajectory;
 - :func:`save_figures`: all of them as PNG files in a directory.
 
 matplotlib is imported inside the functions; figures are Agg :class:`matplotlib.figure.Figure`
@@ -18,7 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-_MAX_POINTS = 40000
+#: at most this many grid nodes drawn in a joint-space scatter (readable markers)
+_MAX_NODES = 6000
 
 
 def _figure(size=(6.4, 5.2)):
@@ -28,12 +32,6 @@ def _figure(size=(6.4, 5.2)):
     fig = Figure(figsize=size, dpi=110, layout="constrained")
     FigureCanvasAgg(fig)
     return fig
-
-
-def _subsample(n_total: int, rng=0) -> np.ndarray:
-    if n_total <= _MAX_POINTS:
-        return np.arange(n_total)
-    return np.sort(np.random.default_rng(rng).choice(n_total, _MAX_POINTS, replace=False))
 
 
 def _break_wraps(q):
@@ -46,10 +44,6 @@ def _break_wraps(q):
         if k < len(jump) and jump[k]:
             out.append(np.full(q.shape[1], np.nan))
     return np.array(out)
-
-
-#: at most this many grid nodes drawn in a joint-space scatter (readable markers)
-_MAX_NODES = 6000
 
 
 def _grid_subsample(shape, loops: int = 24, limit: int = _MAX_NODES) -> tuple[slice, slice]:
