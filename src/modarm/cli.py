@@ -50,6 +50,7 @@ COMMAND_MODULES = (
     "modarm.assembly.commands",    # count, dh
     "modarm.design.commands",      # design
     "modarm.render.commands",      # render
+    "modarm.view.commands",        # view
     "modarm.export.commands",      # export
     "modarm.faults.commands",      # ftws, ft-check, template
     "modarm.faults.traj_commands",  # trajectory
