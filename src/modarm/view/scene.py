@@ -206,8 +206,8 @@ def robot_model(robot, task) -> dict:
         kind = "D-H origins"
         jidx, jloc = np.arange(chain.n), np.zeros((chain.n, 3))
     bodies, radius = [], None
-    if task is not None and skel is not None:
-        bodies, radius = _bodies(robot, task, skel)
+    if skel is not None:
+        bodies, radius = _bodies(robot, task)
     return {"n": int(chain.n), "prismatic": [bool(p) for p in chain.prismatic],
             "kind": kind, "skeleton": {"frame": [int(i) for i in idx], "local": _r(
                 np.asarray(local).reshape(-1))},
@@ -215,8 +215,9 @@ def robot_model(robot, task) -> dict:
             "tool": _m12(chain.n_T_tool), "bodies": bodies, "radius": radius}
 
 
-def _bodies(robot, task, skel) -> tuple[list[dict], float | None]:
-    """Body primitives on D-H frames (module DB geometry, or the paper's capsules)."""
+def _bodies(robot, task) -> tuple[list[dict], float | None]:
+    """Body primitives on D-H frames (a module database's geometry), or the radius of the
+    paper's capsules (the task's ``link_radius``; None when 0 or no task)."""
     from modarm.design.bodies import kit_bodies
     from modarm.geometry.collision import robot_shapes
 
@@ -225,7 +226,7 @@ def _bodies(robot, task, skel) -> tuple[list[dict], float | None]:
         if not any(b.shapes for b in bodies):
             return [], None
         return _shape_prims(robot_shapes(bodies), world=False), None
-    r = float(task.options.link_radius)
+    r = 0.0 if task is None else float(task.options.link_radius)
     return [], (r if r > 0.0 else None)
 
 
@@ -246,8 +247,9 @@ def _extent(points) -> list:
 
 def sweep_values(chain, joint: int, step_deg: float = STEP_DEG) -> np.ndarray:
     """The frozen values of ``joint`` (0-based) the view offers: its range in steps of
-    ``step_deg`` degrees, ends included (the circle, -180..180, without limits; a
-    prismatic joint's stroke in 36 steps). Radians (lengths)."""
+    ``step_deg`` degrees, ends included (the circle, -180..180, without limits or with a
+    range of a full turn or more: a revolute joint's pose repeats every turn; a prismatic
+    joint's stroke in 36 steps). Radians (lengths)."""
     lo, hi = float(chain.q_min[joint]), float(chain.q_max[joint])
     if bool(chain.prismatic[joint]):
         if not (math.isfinite(lo) and math.isfinite(hi)):
@@ -277,8 +279,10 @@ def failure_sweep(robot, task, joint: int, values=None, step_deg: float = STEP_D
     -------
     dict
         ``values`` (A,) radians or lengths; ``q`` (A, K, n) postures; ``score`` (A, K) the
-        reach + obstacle score (0: survived); ``miss`` (A, K) position error of the tool
-        (lengths); ``angle_miss`` (A, K) orientation error (radians).
+        reach + obstacle score (0: survived); ``obstacle`` (A, K) its obstacle part (the
+        skeleton's penetration depths into the box obstacles, the term the score counts);
+        ``miss`` (A, K) position error of the tool (lengths); ``angle_miss`` (A, K)
+        orientation error (radians).
     """
     from modarm.design.ft_penalty import failure_postures
     from modarm.design.penalty import make_problem
@@ -315,7 +319,32 @@ def failure_sweep(robot, task, joint: int, values=None, step_deg: float = STEP_D
     bad = ~np.all(np.isfinite(q), axis=-1)
     miss[bad] = np.nan
     ang[bad] = np.nan
-    return {"values": vals, "q": q, "score": score, "miss": miss, "angle_miss": ang}
+    return {"values": vals, "q": q, "score": score, "obstacle": _penetration(chain, anchors,
+                                                                             task, q),
+            "miss": miss, "angle_miss": ang}
+
+
+def _penetration(chain, anchors, task, q) -> np.ndarray:
+    """The skeleton's penetration into the task's box obstacles at postures q (A, K, n),
+    as the fault tolerance term counts it (:func:`modarm.geometry.boxes
+    .skeleton_penetration` with the task's link radius), shape (A, K)."""
+    from modarm.assembly import skeleton_from_frames
+    from modarm.design.penalty import make_problem
+    from modarm.geometry.boxes import skeleton_penetration
+    from modarm.kinematics import fk_frames
+
+    pb = make_problem(task)
+    out = np.zeros(q.shape[:2])
+    if len(pb.boxes_T) == 0:
+        return out
+    for i in range(q.shape[0]):
+        for p in range(q.shape[1]):
+            if not np.all(np.isfinite(q[i, p])):
+                out[i, p] = np.nan
+                continue
+            pts = skeleton_from_frames(fk_frames(chain, q[i, p]), *anchors)
+            out[i, p] = skeleton_penetration(pts, pb.boxes_T, pb.boxes_half, pb.radius)
+    return out
 
 
 # --------------------------------------------------------------------------- scenes
@@ -403,6 +432,7 @@ def design_scene(robot, task, *, failures="auto", step_deg: float = STEP_DEG,
         sweeps.append({"joint": j + 1, "prismatic": pr,
                        "values": _r(s["values"] if pr else np.degrees(s["values"])),
                        "F": frames, "score": _nan_none(s["score"]),
+                       "obstacle": _nan_none(s["obstacle"]),
                        "miss": _nan_none(s["miss"]),
                        "angle_miss_deg": _nan_none(np.degrees(s["angle_miss"]))})
     return {"kind": "design", "name": name or robot.source, "title": _design_title(robot),

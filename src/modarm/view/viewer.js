@@ -289,6 +289,7 @@
         ctx.stroke();
       }
     }
+    document.body.setAttribute("data-drawn", String(drawn.length));   // for tests
     ctx.font = "bold 13px sans-serif";
     ctx.textBaseline = "middle";
     for (const lb of labels) {
@@ -307,7 +308,8 @@
     const S = sceneSize(scene);
     for (const prim of scene.obstacles) {
       polyPrim(items, prim, null, prim.mesh ? COLOR.mesh : COLOR.obstacle,
-        prim.mesh ? 0.16 : 0.28);
+        prim.mesh ? 0.14 : 0.18);
+      if (prim.t === "box") boxEdges(items, prim);
     }
     scene.targets.forEach((t, k) => {
       const hot = scene.kind === "design" && k + 1 === state.point;
@@ -332,6 +334,20 @@
     }
     const F = currentFrames(scene);
     if (F) robotItems(items, labels, scene, F, { frozen: state.failure });
+  }
+
+  // the twelve edges of a box obstacle, so that its shape reads through its faint faces
+  function boxEdges(items, prim) {
+    const h = prim.h;
+    const v = [];
+    for (const sx of [-1, 1]) for (const sy of [-1, 1]) for (const sz of [-1, 1]) {
+      v.push(apply(prim.T, [sx * h[0], sy * h[1], sz * h[2]]));
+    }
+    for (let i = 0; i < 8; i++) {
+      for (const bit of [1, 2, 4]) {
+        if (!(i & bit)) segment(items, v[i], v[i | bit], [110, 110, 110], 1, 0.6);
+      }
+    }
   }
 
   function ftwsItems(items, scene) {
@@ -424,11 +440,20 @@
         const miss = sw.miss[state.value][p];
         const unitText = sw.prismatic ? "" : " deg";
         $("value-label").textContent = `joint ${sw.joint} frozen at ${v}${unitText}`;
-        $("info").textContent = s === null ? "no ROD posture" : (s === 0
-          ? `survived: the ROD reaches task point ${state.point} (tool off by ` +
-            `${fmt(miss)})`
-          : `NOT survived: score ${fmt(s)}, the tool misses by ${fmt(miss)} ` +
-            `(${fmt(sw.angle_miss_deg[state.value][p])} deg)`);
+        const obs = sw.obstacle[state.value][p] || 0;
+        const off = `${fmt(miss)}, ${fmt(sw.angle_miss_deg[state.value][p])} deg`;
+        let text = "no ROD posture";
+        if (s === 0) {
+          text = `survived: the ROD reaches task point ${state.point} (tool off by ${off})`;
+        } else if (s !== null && s - obs <= 1e-9 * Math.max(1, s)) {
+          text = `NOT survived: the ROD reaches task point ${state.point} (tool off by ` +
+            `${off}) but enters an obstacle (penetration ${fmt(obs)}; score ${fmt(s)})`;
+        } else if (s !== null) {
+          text = `NOT survived: the tool misses task point ${state.point} by ${off}` +
+            (obs > 0 ? ` and the arm enters an obstacle (penetration ${fmt(obs)})` : "") +
+            ` (score ${fmt(s)})`;
+        }
+        $("info").textContent = text;
         $("info").className = s === 0 ? "ok" : "bad";
         drawStrip(sw, p);
       } else {
