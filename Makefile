@@ -23,6 +23,17 @@ $(VENV)/.all: pyproject.toml | $(BIN)/python
 
 setup: $(VENV)/.core
 setup-test: $(VENV)/.all
+	@# the 3-D view's tests load its page in headless Chromium (Debian's package)
+	@command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1 || \
+	  if command -v apt-get >/dev/null 2>&1 && [ "$$(id -u)" = 0 ]; then \
+	    echo "installing chromium for the 3-D view's browser tests (apt-get)"; \
+	    export DEBIAN_FRONTEND=noninteractive; \
+	    apt-get install -y -q chromium >/dev/null 2>&1 || \
+	      { apt-get update -q >/dev/null && apt-get install -y -q chromium >/dev/null; } || \
+	      echo "WARNING: apt-get could not install chromium: the browser tests will be skipped"; \
+	  else \
+	    echo "WARNING: no chromium and no apt-get as root: the 3-D view's browser tests will be skipped (install chromium)"; \
+	  fi
 
 ## demo: design a manipulator for the paper's Fig. 4 task, print it, draw it, export a URDF
 demo: setup
