@@ -38,7 +38,7 @@ LAYER_OF = {
     "modarm.assembly": "assembly",
     "modarm.design": "design",
     "modarm.robot": "robot",
-    "modarm.render": "library", "modarm.scale": "library",
+    "modarm.render": "library", "modarm.scale": "library", "modarm.view": "library",
     # the CoBRA work (branch cobra): timed trajectories plan through the design search's
     # postures, and the CoBRA export writes them (it imports task, modules and motion)
     "modarm.motion": "library", "modarm.export.cobra": "library",
