@@ -74,8 +74,20 @@ _BODY = """
 
 
 def viewer_js() -> str:
-    """The renderer's source (package data ``modarm/view/viewer.js``)."""
-    return resources.files("modarm.view").joinpath(VIEWER_JS).read_text(encoding="utf-8")
+    """The renderer's source (package data ``modarm/view/viewer.js``).
+
+    Raises
+    ------
+    ModarmError
+        The file is not installed (a wheel built without it in the package data).
+    """
+    from modarm.errors import ModarmError
+
+    try:
+        return resources.files("modarm.view").joinpath(VIEWER_JS).read_text(encoding="utf-8")
+    except OSError:
+        raise ModarmError(f"modarm/view/{VIEWER_JS} is missing from this installation of "
+                          "modarm (the package data of the 3-D view)") from None
 
 
 def _sha256(text: str) -> str:

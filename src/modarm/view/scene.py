@@ -427,7 +427,12 @@ def design_scene(robot, task, *, failures="auto", step_deg: float = STEP_DEG,
             row = []
             for p in range(len(task.points)):
                 qi = s["q"][i, p]
-                row.append(_frames12(fk_frames(chain, qi)) if np.all(np.isfinite(qi)) else None)
+                if not np.all(np.isfinite(qi)):
+                    row.append(None)
+                    continue
+                F = fk_frames(chain, qi)
+                row.append(_frames12(F))
+                pts.append(F[:, :3, 3])   # the view's box holds the ROD postures too
             frames.append(row)
         sweeps.append({"joint": j + 1, "prismatic": pr,
                        "values": _r(s["values"] if pr else np.degrees(s["values"])),

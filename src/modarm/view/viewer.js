@@ -217,7 +217,7 @@
   function resetCamera(scene) {
     const [lo, hi] = scene.extent;
     cam.target = mul(add(lo, hi), 0.5);
-    cam.dist = 0.62 * sceneSize(scene) / Math.tan(cam.fov / 2);
+    cam.dist = 0.56 * sceneSize(scene) / Math.tan(cam.fov / 2);
     const v = scene.view || { az: -35, el: 20 };
     cam.az = v.az * Math.PI / 180;
     cam.el = v.el * Math.PI / 180;
@@ -263,9 +263,10 @@
       if (q.some((s) => s[2] < near)) continue;
       let depth = 0;
       for (const s of q) depth += s[2];
-      drawn.push({ it, q, depth: depth / q.length });
+      drawn.push({ it, q, depth: it.under ? Infinity : depth / q.length });
     }
-    drawn.sort((a, b) => b.depth - a.depth);   // far first: the painter's algorithm
+    // far first: the painter's algorithm (the floor grid under everything)
+    drawn.sort((a, b) => (b.depth === a.depth ? 0 : b.depth > a.depth ? 1 : -1));
     ctx.lineJoin = "round";
     for (const { it, q } of drawn) {
       ctx.beginPath();
@@ -304,8 +305,30 @@
     }
   }
 
+  // a faint square grid on the floor (z = 0, or the scene's lowest z when above it)
+  function floorGrid(items, scene) {
+    const [lo, hi] = scene.extent;
+    const z = lo[2] > 0 ? lo[2] : Math.min(0, hi[2]);
+    const span = Math.max(hi[0] - lo[0], hi[1] - lo[1], 1e-3) * 1.2;
+    const raw = span / 12;   // about a dozen lines: steps of 1, 2 or 5 times a power of 10
+    const p10 = Math.pow(10, Math.floor(Math.log10(raw)));
+    const step = p10 * (raw / p10 < 2 ? 1 : raw / p10 < 5 ? 2 : 5);
+    const cx = 0.5 * (lo[0] + hi[0]); const cy = 0.5 * (lo[1] + hi[1]);
+    const x0 = Math.floor((cx - span / 2) / step) * step;
+    const y0 = Math.floor((cy - span / 2) / step) * step;
+    const nx = Math.ceil(span / step) + 1;
+    for (let k = 0; k <= nx; k++) {
+      const x = x0 + k * step; const y = y0 + k * step;
+      items.push({ p: [[x, y0, z], [x, y0 + nx * step, z]], c: [205, 205, 205], a: 1,
+        line: 1, under: true });
+      items.push({ p: [[x0, y, z], [x0 + nx * step, y, z]], c: [205, 205, 205], a: 1,
+        line: 1, under: true });
+    }
+  }
+
   function buildItems(scene, items, labels) {
     const S = sceneSize(scene);
+    floorGrid(items, scene);
     for (const prim of scene.obstacles) {
       polyPrim(items, prim, null, prim.mesh ? COLOR.mesh : COLOR.obstacle,
         prim.mesh ? 0.14 : 0.18);
@@ -554,8 +577,8 @@
     canvas.addEventListener("wheel", (e) => {
       e.preventDefault();
       cam.dist *= Math.exp(0.001 * e.deltaY);
+      draw();
     }, { passive: false });
-    canvas.addEventListener("wheel", () => draw());
     window.addEventListener("resize", draw);
   }
 
