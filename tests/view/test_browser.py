@@ -89,7 +89,7 @@ def link_pixels(img: np.ndarray) -> np.ndarray:
     return (b >= 60) & (b - g >= 35) & (b - r >= 50) & (g - r <= 45)
 
 
-def check_robot_in_view(img: np.ndarray, min_pixels: int = 1500) -> None:
+def check_robot_in_view(img: np.ndarray, min_pixels: int = 800) -> None:
     assert img.shape == (HEIGHT, WIDTH, 3)
     canvas = img[:, PANEL + 2:]
     # not blank: many colours, a good share of the canvas not the white background

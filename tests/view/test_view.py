@@ -133,6 +133,37 @@ def test_sweep_starts_at_the_design_posture(design):
             assert np.allclose(sw["q"][i0, p], q0, atol=1e-6)
 
 
+def test_obstacle_part_of_the_score(tmp_path):
+    """Among the paper's boxes, each sweep entry's score and its obstacle part are those of
+    the fault tolerance term's NumPy reference (:func:`rod_score_ref`) for that posture, and
+    both kinds of failure (missing the point, entering a box) occur."""
+    from modarm.design.ft_penalty import rod_score_ref
+    from modarm.design.penalty import make_problem
+
+    d = reached_design(tmp_path / "o", points=2, obstacles=True)
+    robot = read_robot_file(d)
+    task = load_task(d.parent / "task.toml")
+    chain, pb = robot.chain, make_problem(task)
+    anchors = robot.skeleton_anchors(task)
+    o = task.options
+    kinds = set()
+    for j in (1, 2):
+        sw = S.failure_sweep(robot, task, j, step_deg=20.0)
+        for i, v in enumerate(sw["values"]):
+            for p, point in enumerate(task.points):
+                q = sw["q"][i, p]
+                free = np.arange(chain.n) != j
+                total, reach, obs = rod_score_ref(
+                    chain, anchors, point.world_T_point, [j], [v], q[free],
+                    o.tolerance_position, o.tolerance_angle, o.characteristic_length,
+                    pb.boxes_T, pb.boxes_half, pb.radius)
+                assert sw["obstacle"][i, p] == pytest.approx(obs, rel=1e-9, abs=1e-12)
+                assert sw["score"][i, p] == pytest.approx(total, rel=1e-6, abs=1e-9)
+                kinds.add((reach > 0, obs > 0))
+    assert (True, False) in kinds or (True, True) in kinds
+    assert (False, True) in kinds
+
+
 def test_sweep_values_cover_the_range():
     from modarm.kinematics.dh import DHChain
 
