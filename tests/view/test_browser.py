@@ -126,8 +126,8 @@ def test_design_view_shows_the_robot_and_fetches_nothing(page, tmp_path):
     assert all(u.startswith(("file:", "data:")) for u in requests), requests
 
 
-@pytest.mark.parametrize("fragment", ["scene=0&point=2&fail=3&value=40",
-                                      "scene=0&az=90&el=60"])
+@pytest.mark.parametrize("fragment", ["scene=1&point=2&fail=3&value=40",
+                                      "scene=1&az=90&el=60"])
 def test_failure_and_turned_views_show_the_robot(page, tmp_path, fragment):
     img, requests = screenshot(page, tmp_path, fragment)
     check_robot_in_view(img)
@@ -138,11 +138,11 @@ def test_failure_and_turned_views_show_the_robot(page, tmp_path, fragment):
 
 
 def test_ftws_and_trajectory_views(page, tmp_path):
-    img, _ = screenshot(page, tmp_path, "scene=1", "ftws")
+    img, _ = screenshot(page, tmp_path, "scene=2", "ftws")
     r, g, b = (img[..., k].astype(int) for k in range(3))
     green = (g > r + 30) & (g > b + 30)
     assert green[:, PANEL:].sum() > 2000   # the fault tolerant cells
-    img, _ = screenshot(page, tmp_path, "scene=2", "traj")
+    img, _ = screenshot(page, tmp_path, "scene=3&sample=5", "traj")
     check_robot_in_view(img, min_pixels=300)
 
 

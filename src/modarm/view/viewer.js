@@ -588,11 +588,14 @@
     return best;
   }
 
-  // the page's address may choose the first state: #scene=0&point=2&fail=1&value=-150
+  // the page's address may choose the first state, numbered from 1 as on the command line
+  // (file, task point, joint, sample) with values and view angles in degrees:
+  // #scene=1&point=2&fail=1&value=-150&az=-35&el=20 (a trajectory: &sample=50&alternate=1)
   function fromHash() {
     const h = new URLSearchParams(window.location.hash.slice(1));
     if (h.has("scene")) {
-      state.scene = Math.max(0, Math.min(DATA.scenes.length - 1, Number(h.get("scene")) || 0));
+      const k = Math.round(Number(h.get("scene"))) - 1;
+      state.scene = Math.max(0, Math.min(DATA.scenes.length - 1, k || 0));
     }
     const scene = DATA.scenes[state.scene];
     resetCamera(scene);
