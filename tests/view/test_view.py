@@ -383,3 +383,20 @@ def test_view_help_ends_with_examples():
     assert 2 <= len(examples) <= 3 and all(ln.strip().startswith("modarm view ")
                                            for ln in examples)
     assert "-o HTML, --output HTML" in r.stdout
+
+
+def test_robot_file_without_postures_shows_its_zero_posture(design, tmp_path):
+    """A modarm.robot/1 file (modarm dh --json) has no postures: the view shows q = 0 and
+    sweeps no failure."""
+    doc = json.loads(design.read_text())
+    robot_doc = {k: doc[k] for k in ("dh", "base", "tool", "assembly", "inputs")}
+    robot_doc["schema"] = "modarm.robot/1"
+    path = design.parent / "robot.json"
+    path.write_text(json.dumps(robot_doc))
+    data = view_data([path], failures="all")
+    sc = data["scenes"][0]
+    assert [p["point"] for p in sc["postures"]] == [0] and sc["failures"] == []
+    F = frames(sc["postures"][0]["F"])
+    tool = frames(sc["robot"]["tool"])[0]
+    assert np.allclose(F[-1] @ tool, dh_fk(doc["dh"]["rows"], doc["base"], doc["tool"],
+                                           [0.0] * 7), atol=5e-5)

@@ -79,10 +79,7 @@ def scene_of_file(path, *, task=None, failures="auto", step_deg: float | None = 
     from modarm.robot import check_task_reference, read_robot_file
 
     robot = read_robot_file(path)
-    if not robot.posture_entries():
-        raise RobotFileError(f"{source}: the result has no postures to show (expected "
-                             "'postures')")
-    for p in robot.points:
+    for p in robot.points:   # every posture readable, else one line
         robot.posture(p)
     if task is None:
         check_task_reference(robot.document, source)

@@ -411,6 +411,12 @@ def design_scene(robot, task, *, failures="auto", step_deg: float = STEP_DEG,
         if isinstance(e.get("isotropy"), (int, float)):
             note.append(f"isotropy {e['isotropy']:.3f}")
         postures.append({"point": int(e["point"]), "F": _frames12(F), "note": ", ".join(note)})
+    if not postures:   # a robot file (modarm dh --json): its zero posture
+        F = fk_frames(chain, np.zeros(chain.dof))
+        pts.append(F[:, :3, 3])
+        postures.append({"point": 0, "F": _frames12(F), "note": "q = 0 (the file has no "
+                                                                "postures)"})
+        failures = "none"
     obstacles, targets = [], []
     if task is not None:
         obstacles, mesh_notes = obstacle_prims(task)

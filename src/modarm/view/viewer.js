@@ -424,7 +424,9 @@
     if (design) {
       const ps = $("point");
       ps.textContent = "";
-      for (const p of scene.postures) option(ps, p.point, `task point ${p.point}`);
+      for (const p of scene.postures) {
+        option(ps, p.point, p.point === 0 ? "zero posture" : `task point ${p.point}`);
+      }
       if (!scene.postures.some((p) => p.point === state.point) && scene.postures.length) {
         state.point = scene.postures[0].point;
       }
