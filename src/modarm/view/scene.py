@@ -424,7 +424,7 @@ def design_scene(robot, task, *, failures="auto", step_deg: float = STEP_DEG,
         targets = _target_prims(task)
         pts.append(np.array([p.world_T_point[:3, 3] for p in task.points]))
     joints = _failure_joints(robot, task, failures)
-    sweeps = []
+    sweeps, rod_pts = [], []
     for j in joints:
         s = failure_sweep(robot, task, j, step_deg=step_deg)
         pr = bool(chain.prismatic[j])
@@ -438,7 +438,7 @@ def design_scene(robot, task, *, failures="auto", step_deg: float = STEP_DEG,
                     continue
                 F = fk_frames(chain, qi)
                 row.append(_frames12(F))
-                pts.append(F[:, :3, 3])   # the view's box holds the ROD postures too
+                rod_pts.append(F[:, :3, 3])
             frames.append(row)
         sweeps.append({"joint": j + 1, "prismatic": pr,
                        "values": _r(s["values"] if pr else np.degrees(s["values"])),
@@ -446,6 +446,9 @@ def design_scene(robot, task, *, failures="auto", step_deg: float = STEP_DEG,
                        "obstacle": _nan_none(s["obstacle"]),
                        "miss": _nan_none(s["miss"]),
                        "angle_miss_deg": _nan_none(np.degrees(s["angle_miss"]))})
+    if rod_pts:   # the view's box holds most of the ROD postures too (not every outlier)
+        rp = np.concatenate(rod_pts)
+        pts.append(np.percentile(rp, [10.0, 90.0], axis=0))
     return {"kind": "design", "name": name or robot.source, "title": _design_title(robot),
             "notes": notes, "robot": model, "obstacles": obstacles, "targets": targets,
             "postures": postures, "failures": sweeps, "extent": _extent(np.concatenate(pts)),
