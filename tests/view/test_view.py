@@ -84,7 +84,9 @@ def test_rod_postures_reach_where_survived_and_miss_where_not(design):
         if hi - lo >= 2 * math.pi:   # the wrist's +-266 degrees: every value once, mod 360
             lo, hi = -math.pi, math.pi
         assert vals[0] == pytest.approx(lo) and vals[-1] == pytest.approx(hi)
-        assert np.all(np.diff(vals) <= math.radians(5.0) + 1e-12)
+        assert np.all(np.diff(vals) <= 1.25 * math.radians(5.0) + 1e-12)
+        inner = np.degrees(vals[1:-1])
+        assert np.allclose(inner, 5.0 * np.round(inner / 5.0))   # multiples of the step
         for i, v in enumerate(vals):
             for p, point in enumerate(task.points):
                 q = sw["q"][i, p]
@@ -173,9 +175,12 @@ def test_sweep_values_cover_the_range():
     full = S.sweep_values(ch, 0)
     assert full[0] == pytest.approx(-math.pi) and full[-1] == pytest.approx(math.pi)
     assert len(full) == 73
-    lim = S.sweep_values(ch, 1)
+    lim = S.sweep_values(ch, 1)   # +-57.3 degrees: the ends, then -55, -50, ..., 55
     assert lim[0] == -1.0 and lim[-1] == 1.0 and np.all(np.diff(lim) > 0)
-    assert np.all(np.diff(lim) <= math.radians(5) + 1e-12)
+    assert np.allclose(np.degrees(lim[1:-1]), np.arange(-55.0, 56.0, 5.0))
+    near = S.sweep_values(DHChain(d=[0], a=[1], alpha=[0], theta_offset=[0],
+                                  q_min=[math.radians(-50.5)], q_max=[math.radians(50.5)]), 0)
+    assert np.allclose(np.degrees(near), [-50.5, *np.arange(-45.0, 46.0, 5.0), 50.5])
     assert np.allclose(S.sweep_values(ch, 2), np.linspace(0.0, 0.5, 37))
 
 

@@ -246,8 +246,9 @@ def _extent(points) -> list:
 # --------------------------------------------------------------------------- failures
 
 def sweep_values(chain, joint: int, step_deg: float = STEP_DEG) -> np.ndarray:
-    """The frozen values of ``joint`` (0-based) the view offers: its range in steps of
-    ``step_deg`` degrees, ends included (the circle, -180..180, without limits or with a
+    """The frozen values of ``joint`` (0-based) the view offers: both ends of its range
+    and the multiples of ``step_deg`` degrees between them (none within a quarter step of
+    an end, so neighbours are at most 1.25 steps apart) (the circle, -180..180, without limits or with a
     range of a full turn or more: a revolute joint's pose repeats every turn; a prismatic
     joint's stroke in 36 steps). Radians (lengths)."""
     lo, hi = float(chain.q_min[joint]), float(chain.q_max[joint])
@@ -259,11 +260,11 @@ def sweep_values(chain, joint: int, step_deg: float = STEP_DEG) -> np.ndarray:
     if not (math.isfinite(lo) and math.isfinite(hi)) or hi - lo >= 2 * math.pi:
         lo, hi = -math.pi, math.pi
     step = math.radians(step_deg)
-    m = max(1, int(math.floor((hi - lo) / step + 1e-9)))
-    vals = lo + step * np.arange(m + 1)
-    if hi - vals[-1] > 1e-9:
-        vals = np.append(vals, hi)
-    return vals
+    k0, k1 = math.ceil(lo / step - 1e-9), math.floor(hi / step + 1e-9)
+    # the multiples of the step, less those within a quarter step of an end, and both ends
+    inner = [k * step for k in range(k0, k1 + 1)
+             if lo + 0.25 * step < k * step < hi - 0.25 * step]
+    return np.array([lo, *inner, hi])
 
 
 def failure_sweep(robot, task, joint: int, values=None, step_deg: float = STEP_DEG) -> dict:

@@ -464,7 +464,8 @@
         const s = sw.score[state.value][p];
         const miss = sw.miss[state.value][p];
         const unitText = sw.prismatic ? "" : " deg";
-        $("value-label").textContent = `joint ${sw.joint} frozen at ${v}${unitText}`;
+        $("value-label").textContent = `joint ${sw.joint} frozen at ` +
+          `${Number(v.toFixed(sw.prismatic ? 4 : 2))}${unitText}`;
         const obs = sw.obstacle[state.value][p] || 0;
         const off = `${fmt(miss)}, ${fmt(sw.angle_miss_deg[state.value][p])} deg`;
         let text = "no ROD posture";
