@@ -480,3 +480,130 @@ def test_a_rewritten_file_is_read_again(tmp_path):
         write_binary_stl(p, cube.vertices[cube.faces].astype(np.float32))
         m = gm.load_mesh(p)
         np.testing.assert_allclose(m.vertices.min(axis=0), np.asarray(centre) - 0.5)
+
+
+def _cylinder_extent(W, R, h, u, n=3600):
+    """(min, max) of u . x over a cylinder's two rims, sampled (independent of the kernel:
+    short of the exact extent by at most R (1 - cos(pi / n)))."""
+    a = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+    pts = [W[:3, :3] @ np.stack([R * np.cos(a), R * np.sin(a), np.full(n, z)]) + W[:3, 3:]
+           for z in (-h, h)]
+    p = u @ np.concatenate(pts, axis=1)
+    return p.min(), p.max()
+
+
+def test_cylinder_triangle_upper_bound():
+    """The cylinder's extra upper bound of its depth into a triangle is the smallest overlap
+    along the axis and axis x edge (sampled rims), and never below the depth (GJK/EPA)."""
+    from modarm.geometry import _gjk as G
+
+    rng = np.random.default_rng(11)
+
+    @njit
+    def both(W, prm, T):
+        ws = G.make_workspace()
+        a = W[:3, 3].copy()
+        sd, _ = G.core_signed_distance(gs.CYLINDER, W, prm, T, 0, 0, a, a, gs.TRIANGLE, W, prm,
+                                       T, 0, 3, a, a, a[0] - T[0, 0], a[1] - T[0, 1],
+                                       a[2] - T[0, 2], np.inf, 1e-3, ws)
+        return M._cylinder_upper(W, prm, T), sd
+
+    n_over = 0
+    for _ in range(300):
+        W = pose_matrix(rng.normal(size=3) * 0.2, rng.uniform(-np.pi, np.pi, 3))
+        R, h = rng.uniform(0.05, 0.4), rng.uniform(0.05, 0.4)
+        prm = np.zeros(8)
+        prm[:2] = R, h
+        T = rng.normal(size=(3, 3)) * 0.5
+        up, sd = both(W, prm, T)
+        dirs = [W[:3, 2]] + [np.cross(W[:3, 2], T[(e + 1) % 3] - T[e]) for e in range(3)]
+        expect = np.inf
+        for u in dirs:
+            u = u / np.linalg.norm(u)
+            clo, chi = _cylinder_extent(W, R, h, u)
+            tp = T @ u
+            expect = min(expect, chi - tp.min(), tp.max() - clo)
+        assert up == pytest.approx(expect, abs=1e-6 * R + 1e-12)
+        if sd < 0:
+            n_over += 1
+            assert up >= -sd - 1e-9
+    assert n_over > 50
+
+
+def test_mesh_terms_equal_the_reference_kernels(machine_arrays):
+    """Shapes of every kind at random poses around the machine: each shape's depth equals
+    the plain evaluation (every overlapping triangle through GJK/EPA, every probe tested,
+    no bounds), written here apart from the pruned kernel."""
+    from modarm.geometry import _gjk as G
+
+    @njit
+    def plain(sh, st, mesh, rtol):
+        ws = G.make_workspace()
+        stack = M.make_stack()
+        out = np.zeros(sh.kind.shape[0])
+        for s in range(sh.kind.shape[0]):
+            _, A, B, LO, HI, SZ = st
+            scale = max(mesh.obs_scale[0], SZ[s])
+            scale = max(scale, max(abs(A[s, 0]), max(abs(A[s, 1]), abs(A[s, 2]))))
+            scale = max(scale, max(abs(B[s, 0]), max(abs(B[s, 1]), abs(B[s, 2]))))
+            tol = rtol * scale
+            r = sh.margin[s]
+            pen = 0.0
+            for c in range(mesh.obs_cstart[0], mesh.obs_cstart[0] + mesh.obs_ccount[0]):
+                best = 0.0
+                crossing = False
+                for t in range(mesh.comp_tstart[c], mesh.comp_tstart[c] + mesh.comp_tcount[c]):
+                    T = mesh.tri[t]
+                    k = sh.kind[s]
+                    if k <= gs.CAPSULE:
+                        sd = M.segment_triangle_distance(A[s], B[s], T)
+                        if sd >= r + tol:
+                            continue
+                        if sd == 0.0 and k == gs.CAPSULE:
+                            sd = -M.segment_triangle_mtd(A[s], B[s], T)
+                        p = r - sd
+                    elif k == gs.BOX:
+                        p = M.box_triangle_mtd(st[0][s], sh.params[s], T)
+                        if p <= tol:
+                            continue
+                    else:
+                        apart, exact, depth, _ = M._tri_bounds(sh, s, st, T, mesh.normal[t])
+                        if apart:
+                            continue
+                        if exact:
+                            p = depth
+                        else:
+                            p = r - M._tri_sd(sh, s, st, T, tol, ws, np.inf)
+                            if p <= tol:
+                                continue
+                    crossing = True
+                    best = max(best, p)
+                if mesh.comp_closed[c]:
+                    if crossing:
+                        for q in range(M.n_probes(sh.kind[s])):
+                            px, py, pz = M.probe(sh, s, st, q)
+                            if M.inside(mesh, c, px, py, pz, stack):
+                                best = max(best, r + np.sqrt(
+                                    M.nearest_dist2(mesh, c, px, py, pz, stack)))
+                    else:
+                        px, py, pz = M.probe(sh, s, st, 0)
+                        if M.inside(mesh, c, px, py, pz, stack):
+                            for q in range(M.n_probes(sh.kind[s])):
+                                px, py, pz = M.probe(sh, s, st, q)
+                                best = max(best, r + np.sqrt(
+                                    M.nearest_dist2(mesh, c, px, py, pz, stack)))
+                pen = max(pen, best)
+            out[s] = pen if pen > tol else 0.0
+        return out
+
+    rng = np.random.default_rng(12)
+    lo, hi = machine_arrays.node_lo.min(axis=0), machine_arrays.node_hi.max(axis=0)
+    shapes = random_shapes(rng, 400, lo, hi)
+    model = gc.collision_model([gc.Body(0, tuple(shapes))], meshes=machine_arrays)
+    F = np.eye(4)[None, None]
+    got = gc.penetration_breakdown(model, F)[0][0, :, 0]
+    st = C.make_state(len(shapes))
+    assert C.place(model.robot, F[0], st)
+    want = plain(model.robot, st, machine_arrays, model.rtol)
+    assert (want > 0).sum() > 40
+    np.testing.assert_array_equal(got, want)

@@ -41,6 +41,11 @@ from modarm.geometry.shapes import BOX, CAPSULE, CONVEX, CYLINDER, SPHERE, TRIAN
 STACK = 256
 #: triangles whose cores overlap the shape's, kept for EPA after the cheaper terms
 MAX_CAND = 256
+#: triangles a shape meets, kept to bound its probes' depths
+MAX_MET = 16
+#: offsets in the scratch of make_stack: met triangles, then the candidates' sort keys
+MET0 = STACK + MAX_CAND
+KEY0 = MET0 + MAX_MET
 #: directions of the inside-test rays (skew to the axes, so that axis-aligned meshes do not
 #: put rays through their edges)
 RAYS = np.array([[0.5773502691896258 + 0.0123, 0.5773502691896258 - 0.0456,
@@ -52,8 +57,9 @@ RAYS = RAYS / np.sqrt((RAYS ** 2).sum(axis=1))[:, None]
 
 @njit(cache=True)
 def make_stack():
-    """Scratch: a stack of BVH node indices (STACK), then a list of triangles (MAX_CAND)."""
-    return np.zeros(STACK + MAX_CAND, np.int64)
+    """Scratch: a stack of BVH node indices (STACK), a list of triangles (MAX_CAND), the
+    triangles a shape meets (MAX_MET), the sort keys of the list (MAX_CAND)."""
+    return np.zeros(KEY0 + MAX_CAND, np.int64)
 
 
 @njit(cache=True, inline="always", _nrt=False)
@@ -681,7 +687,36 @@ def _tri_bounds(sh, s, st, T, nrm):
         inset = min(inset, line - hi)
     if inset >= push:
         return False, True, push, push
+    if k == CYLINDER:
+        upper = min(upper, _cylinder_upper(W[s], sh.params[s], T))
     return False, False, 0.0, upper
+
+
+@njit(cache=True, _nrt=False)
+def _cylinder_upper(W, prm, T):
+    """An upper bound of the depth of a cylinder's core and triangle T: the smallest overlap
+    of their extents along the axis and along axis x edge for each edge (four face normals
+    of their Minkowski sum; translating by the overlap along any direction separates them).
+    """
+    R, h = prm[0], prm[1]
+    wx, wy, wz = W[0, 2], W[1, 2], W[2, 2]
+    cx, cy, cz = W[0, 3], W[1, 3], W[2, 3]
+    c = wx * cx + wy * cy + wz * cz
+    tlo, thi = _tri_extent(T, wx, wy, wz)
+    best = min(c + h - tlo, thi - (c - h))  # the axis is a unit vector
+    for e in range(3):
+        i = e
+        j = (e + 1) % 3
+        ex, ey, ez = T[j, 0] - T[i, 0], T[j, 1] - T[i, 1], T[j, 2] - T[i, 2]
+        ux, uy, uz = wy * ez - wz * ey, wz * ex - wx * ez, wx * ey - wy * ex
+        uu = ux * ux + uy * uy + uz * uz
+        if not uu > 1e-24 * (ex * ex + ey * ey + ez * ez):
+            continue  # the edge is parallel to the axis
+        n = math.sqrt(uu)  # u is normal to the axis: the core's extent is c.u +- R |u|
+        cu = ux * cx + uy * cy + uz * cz
+        tlo, thi = _tri_extent(T, ux, uy, uz)
+        best = min(best, min(cu + R * n - tlo, thi - (cu - R * n)) / n)
+    return best
 
 
 @njit(cache=True, _nrt=False)
@@ -700,6 +735,7 @@ def _surface(sh, s, st, mesh, c, tol, ws, stack):
     best = 0.0
     crossing = False
     ncand = 0
+    nmet = 0
     known = -1
     top = 1
     stack[0] = mesh.comp_root[c]
@@ -732,15 +768,21 @@ def _surface(sh, s, st, mesh, c, tol, ws, stack):
                     sd = -o
                     crossing = True
                     known = t
+                    if nmet < MAX_MET:
+                        stack[MET0 + nmet] = t
+                        nmet += 1
                     best = max(best, o)
                     continue
                 else:  # cylinder, convex piece: bounds first, GJK/EPA later if needed
-                    apart, exact, depth, _ = _tri_bounds(sh, s, st, T, mesh.normal[t])
+                    apart, exact, depth, up = _tri_bounds(sh, s, st, T, mesh.normal[t])
                     if apart:
                         continue
                     if exact:
                         crossing = True
                         known = t
+                        if nmet < MAX_MET:
+                            stack[MET0 + nmet] = t
+                            nmet += 1
                         best = max(best, depth)
                         continue
                     # do they meet? (GJK, stopping at a separating plane)
@@ -758,25 +800,32 @@ def _surface(sh, s, st, mesh, c, tol, ws, stack):
                         continue
                     crossing = True
                     known = t
+                    if nmet < MAX_MET:
+                        stack[MET0 + nmet] = t
+                        nmet += 1
                     if ncand < MAX_CAND:  # overlapping cores: EPA later, if it can matter
                         stack[STACK + ncand] = t
+                        stack[KEY0 + ncand] = math.floor(min(up, 1e6) * 1e12)  # order only
                         ncand += 1
                     else:
                         best = max(best, r - _tri_sd(sh, s, st, T, tol, ws, math.inf))
                     continue
                 crossing = True
                 known = t
+                if nmet < MAX_MET:
+                    stack[MET0 + nmet] = t
+                    nmet += 1
                 best = max(best, r - sd)
             continue
         if top + 2 <= STACK:
             stack[top] = mesh.node_left[k]
             stack[top + 1] = mesh.node_right[k]
             top += 2
-    return best, crossing, ncand, known
+    return best, crossing, ncand, known, nmet
 
 
 @njit(cache=True, _nrt=False)
-def _probe_depths(sh, s, st, mesh, c, test_each, stack, known, floor):
+def _probe_depths(sh, s, st, mesh, c, test_each, stack, known, floor, nmet):
     """max over the shape's probes inside component c of (margin + depth), or ``floor``.
 
     ``test_each``: test every probe for being inside (else all are inside). ``known``: a
@@ -787,16 +836,59 @@ def _probe_depths(sh, s, st, mesh, c, test_each, stack, known, floor):
     r = sh.margin[s]
     for k in range(n_probes(sh.kind[s])):
         px, py, pz = probe(sh, s, st, k)
+        surface = True  # whether the rays must decide (inside_fast, its rays cast last)
+        if test_each:
+            g = _cell_index(mesh, c, px, py, pz)
+            if g < 0 and mesh.grid_start[c] >= 0:
+                continue  # outside the component's box
+            if g >= 0 and mesh.grid[g] != SURFACE:
+                if mesh.grid[g] != IN:
+                    continue
+                surface = False
         b2 = math.inf
         if known >= 0:
             b2 = point_triangle_dist2(px, py, pz, mesh.tri[known])
-            if r + math.sqrt(b2) <= best:
-                continue
-        if test_each and not inside_fast(mesh, c, px, py, pz, stack):
+        thr = best - r
+        thr2 = thr * thr if thr > 0.0 else -1.0
+        for k2 in range(nmet):  # an inside probe is at most this far from the surface
+            if b2 <= thr2:
+                break  # (a hint: the exact test follows)
+            t2 = stack[MET0 + k2]
+            if t2 != known:
+                b2 = min(b2, point_triangle_dist2(px, py, pz, mesh.tri[t2]))
+        if r + math.sqrt(b2) <= best:
+            continue
+        if test_each and surface:  # a surface cell (or no grid): the surface is near
+            d = r + math.sqrt(nearest_dist2(mesh, c, px, py, pz, stack, b2))
+            if d > best and inside(mesh, c, px, py, pz, stack):
+                best = d
             continue
         d = r + math.sqrt(nearest_dist2(mesh, c, px, py, pz, stack, b2))
         best = max(best, d)
     return best
+
+
+@njit(cache=True, _nrt=False)
+def _wholly_inside(sh, s, st, mesh, c, stack):
+    """Whether shape s, which crosses no triangle of closed component c, lies inside it.
+
+    Its centre decides (:func:`inside_fast`). When the centre's grid cell holds surface, the
+    other probes' cells are looked at before casting rays: all the core's points are on the
+    same side. (A box counted as not crossing may still overlap a triangle by the touching
+    tolerance, so that a corner could lie across; boxes take the centre's answer alone.)
+    """
+    px, py, pz = probe(sh, s, st, 0)
+    g = _cell_index(mesh, c, px, py, pz)
+    if g < 0 or mesh.grid[g] != SURFACE or sh.kind[s] == BOX:
+        return inside_fast(mesh, c, px, py, pz, stack)
+    for k in range(1, n_probes(sh.kind[s])):
+        qx, qy, qz = probe(sh, s, st, k)
+        h = _cell_index(mesh, c, qx, qy, qz)
+        if h < 0:
+            return False  # outside the component's box (it has a grid: g >= 0)
+        if mesh.grid[h] != SURFACE:
+            return mesh.grid[h] == IN
+    return inside(mesh, c, px, py, pz, stack)
 
 
 @njit(cache=True, _nrt=False)
@@ -820,19 +912,33 @@ def shape_mesh_penetration(sh, s, st, mesh, m, rtol, ws, stack):
         root = mesh.comp_root[c]
         if not _box_overlap(LO, HI, s, mesh.node_lo, mesh.node_hi, root, tol):
             continue
-        best, crossing, ncand, known = _surface(sh, s, st, mesh, c, tol, ws, stack)
+        best, crossing, ncand, known, nmet = _surface(sh, s, st, mesh, c, tol, ws, stack)
+        if ncand > 0 and mesh.comp_closed[c]:
+            # the candidate of the largest upper bound first: its depth lets the probes and
+            # the other candidates be skipped (the maximum does not depend on the order)
+            k0 = 0
+            for k in range(1, ncand):
+                if stack[KEY0 + k] > stack[KEY0 + k0]:
+                    k0 = k
+            t = stack[STACK + k0]
+            stack[STACK + k0] = -1
+            T = mesh.tri[t]
+            _, _, _, upper = _tri_bounds(sh, s, st, T, mesh.normal[t])
+            if r + upper > best:
+                best = max(best, r - _tri_sd(sh, s, st, T, tol, ws, math.inf))
         if mesh.comp_closed[c]:
             if crossing:
-                best = _probe_depths(sh, s, st, mesh, c, True, stack, known, best)
+                best = _probe_depths(sh, s, st, mesh, c, True, stack, known, best, nmet)
             elif (LO[s, 0] >= mesh.node_lo[root, 0] and LO[s, 1] >= mesh.node_lo[root, 1]
                   and LO[s, 2] >= mesh.node_lo[root, 2] and HI[s, 0] <= mesh.node_hi[root, 0]
                   and HI[s, 1] <= mesh.node_hi[root, 1]
                   and HI[s, 2] <= mesh.node_hi[root, 2]):
-                px, py, pz = probe(sh, s, st, 0)
-                if inside_fast(mesh, c, px, py, pz, stack):
-                    best = _probe_depths(sh, s, st, mesh, c, False, stack, -1, best)
+                if _wholly_inside(sh, s, st, mesh, c, stack):
+                    best = _probe_depths(sh, s, st, mesh, c, False, stack, -1, best, 0)
         for k in range(ncand):
             t = stack[STACK + k]
+            if t < 0:
+                continue  # done first
             T = mesh.tri[t]
             _, _, _, upper = _tri_bounds(sh, s, st, T, mesh.normal[t])
             if r + upper <= best:
