@@ -36,6 +36,7 @@ import os
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")  # before numba is imported: one core
 
 import argparse
+import sys
 import time
 from functools import partial
 from pathlib import Path
@@ -56,6 +57,8 @@ from modarm.kinematics.statics import gravity_torques, make_loads
 from modarm.task import load_task
 
 ROOT = Path(__file__).resolve().parents[1]
+#: what the sections measured, for the record (``--record``)
+MEASURED: dict = {}
 DATA = ROOT / "tests" / "data" / "geometry"
 PTP3_POSE = np.array([[1, 0, 0, -4.5], [0, 1, 0, 0.25], [0, 0, 1, -1], [0, 0, 0, 1.0]])
 ROBOT = ["base", "J2", "i_30", "J2", "l_30", "J2", "i_30", "J2", "l_15", "J2", "i_15", "J2",
@@ -120,6 +123,7 @@ def fig4_sections(n_fast, n_ref, repeat):
                                                                       boxes_half, r), 1)
         ref = gb.skeleton_penetration_ref(pts[:n_ref], boxes_T, boxes_half, radius)
         base_rates[radius] = n_fast / t_fast
+        MEASURED[("skeleton", radius)] = n_fast / t_fast
         print(f"  radius {radius}: {np.mean(fast > 0):.0%} of postures collide")
         print(f"    numba     {rate(n_fast, t_fast)}  ({n_fast / t_fast * pairs:,.0f} pairs/s)")
         print(f"    numpy ref {rate(n_ref, t_ref)}  -> numba / ref = "
@@ -143,6 +147,7 @@ def fig4_sections(n_fast, n_ref, repeat):
         t = best_cpu(lambda m=model: gc.obstacle_penetration(m, F), repeat)
         same = np.array_equal(gc.obstacle_penetration(model, F[:2000]),
                               gb.skeleton_penetration(pts[:2000], boxes_T, boxes_half, radius))
+        MEASURED[("capsules", radius)] = (n_fast / t, n_fast / t / base_rates[radius], same)
         print(f"  radius {radius}: {rate(n_fast, t)}  = {n_fast / t / base_rates[radius]:.2f}x "
               f"the baseline; equal to the skeleton term bit for bit: {same}")
 
@@ -270,6 +275,8 @@ def ptp3_sections(n_mesh, repeat, with_coal):
         Fc, Ff = np.ascontiguousarray(F[coll]), np.ascontiguousarray(F[~coll])
         t_c = best_cpu(partial(gc.penetration, mesh_only, Fc), repeat)
         t_f = best_cpu(partial(gc.penetration, mesh_only, Ff), repeat)
+        MEASURED[("mesh", capsules)] = (n_mesh / t_all, len(Fc) / t_c, len(Ff) / t_f,
+                                        float(coll.mean()))
         print(f"    numba mesh term, all postures   {rate(n_mesh, t_all)}")
         print(f"      postures clear of the machine {rate(len(Ff), t_f)}")
         print(f"      postures entering it          {rate(len(Fc), t_c)}")
@@ -326,6 +333,7 @@ def statics_section(robot, repeat):
     postures = len(task.points) * (st.starts + st.extra_starts + st.n_refine * st.refine_iter)
     print(f"== 5. statics ({len(robot['masses'])} bodies + payload, {chain.dof} joints)")
     print(f"    gravity torques          {rate(N, t)}  ({per * 1e9:.0f} ns per posture)")
+    MEASURED["torque_share"] = (postures * per / t_eval, t_eval)
     print(f"    one design evaluation    {t_eval * 1e3:.1f} ms; torques at {postures} postures "
           f"would take {postures * per * 1e3:.3f} ms = {postures * per / t_eval:.2%} of it")
 
@@ -386,6 +394,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller batches")
     ap.add_argument("--no-coal", action="store_true", help="skip the coal baselines")
+    ap.add_argument("--record", action="store_true",
+                    help="save the performance table's rows (benchmarks/results/)")
     args = ap.parse_args(argv)
     n_fast, n_ref, n_mesh, repeat = ((20_000, 200, 2_000, 2) if args.quick
                                      else (200_000, 2_000, 20_000, 5))
@@ -395,7 +405,40 @@ def main(argv=None) -> int:
     loading_section(repeat)
     if not args.no_coal:
         coal_cylinder_section(300 if args.quick else 3000)
+    if args.record:
+        record()
     return 0
+
+
+def record() -> None:
+    """The performance table's rows of this run (issue 14's targets)."""
+    from _record import Recorder, fmt
+
+    rec = Recorder("geometry")
+    m = MEASURED
+    rec.row("skeleton-box penetration, 16 segments x 5 boxes (the paper's Fig. 4 task)",
+            f"**{fmt(m[('skeleton', 0.0)])} postures/s** (radius 0), "
+            f"{fmt(m[('skeleton', 0.05)])} (capsules of radius 0.05): the kernel the design "
+            "penalty uses for box obstacles", "issue 14: capsules >= 1 M/s/core")
+    r0, x0, s0 = m[("capsules", 0.0)]
+    r5, x5, s5 = m[("capsules", 0.05)]
+    rec.row("capsules vs the Fig. 4 boxes through the collision model (frames -> capsules -> "
+            "depths)",
+            f"**{fmt(r5)} postures/s** at radius 0.05 ({x5:.2f}x the skeleton kernel on the "
+            f"same frames), {fmt(r0)} at radius 0; equal to the skeleton term bit for bit: "
+            f"{s0 and s5}", "issue 14: >= 1 M/s/core")
+    a, c, f, frac = m[("mesh", False)]
+    ac = m[("mesh", True)][0]
+    rec.row("PTP_3's milling machine mesh (748 triangles) vs a 6-DOF geometric-primitive robot "
+            "(29 shapes), random postures",
+            f"**{fmt(a)} postures/s** ({frac:.0%} enter the machine: {fmt(c)}/s, the others "
+            f"{fmt(f)}/s); the same robot with capsules {fmt(ac)}/s",
+            "issue 14: >= 50 k/s/core")
+    share, t_eval = m["torque_share"]
+    rec.row("torque term: joint torques of the 19-body robot at every posture one design "
+            "evaluation looks at (the Fig. 4 task's penalty of the Table 1 assembly)",
+            f"**{share:.1%}** of that {t_eval * 1e3:.1f} ms evaluation", "issue 14: <= 10 %")
+    rec.save(["benchmarks/geometry.py", *sys.argv[1:]])
 
 
 if __name__ == "__main__":
