@@ -39,6 +39,7 @@ if os.path.basename(sys.argv[0] if sys.argv else "") == "modarm":
 import argparse  # after the handler: these imports take tens of ms
 import importlib
 import logging
+import re
 
 from modarm import _io, _signals
 from modarm._version import __version__
@@ -46,6 +47,7 @@ from modarm.errors import ModarmError
 
 #: subcommand modules, in the order ``modarm --help`` lists them
 COMMAND_MODULES = (
+    "modarm.data.commands",        # examples
     "modarm.task.commands",        # check
     "modarm.assembly.commands",    # count, dh
     "modarm.design.commands",      # design
@@ -68,6 +70,8 @@ class OneLineParser(argparse.ArgumentParser):
 
     def error(self, message: str):  # argparse's hook for every parse error
         first = " ".join(str(message).split())
+        # a missing input file is the file's own one-line error, as the loaders word it
+        first = re.sub(r"^argument [A-Z_/]+: (?=\S.*: expected an existing )", "", first)
         self.exit(2, f"{self.prog}: error: {first} (see {self.prog} --help)\n")
 
 

@@ -100,6 +100,92 @@ def _show(value: object, limit: int = 40) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+# --------------------------------------------------------------------------- help texts
+
+#: what a ROBOT argument may be (the help of ftws, ft-check, trajectory)
+ROBOT_HELP = ("a built-in: planar:L1,L2,... (a planar chain of these link lengths, e.g. "
+              "planar:1,1,1), template:5dof or template:8dof (Tables 3, 4; options "
+              "?a=0.3&b=0.2&scale=1, e.g. 'template:5dof?a=0.3&b=0.2'); or a robot file "
+              "(modarm.robot/1, as modarm dh --json writes), a design result "
+              "(modarm.design/1), or an example's name (modarm examples)")
+
+#: what a TASK argument may be
+TASK_HELP = ("task file: the paper's Fig. 4 format (.task), TOML (.toml) or a CoBRA task "
+             "(.json); or an example's name (modarm examples), e.g. paper-fig4")
+
+#: what a --modules option may be
+MODULES_HELP = ("a module database (CoBRA/timor modules.json) or a shipped one's name "
+                "(IMPROV, geometric_primitive_modules)")
+
+
+def help_formatter():
+    """The formatter class of every subcommand's help (:class:`argparse.HelpFormatter`
+    wrapping the description's paragraphs, the ``examples:`` epilog kept as written)."""
+    import argparse
+    import textwrap
+
+    class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+        def _fill_text(self, text, width, indent):
+            if text.startswith("examples:"):
+                return super()._fill_text(text, width, indent)
+            paragraphs = [" ".join(p.split()) for p in text.split("\n\n")]
+            return "\n\n".join(textwrap.fill(p, width, initial_indent=indent,
+                                               subsequent_indent=indent) for p in paragraphs)
+
+    return HelpFormatter
+
+
+def epilog(*lines: str) -> dict:
+    """The ``add_parser`` keywords of a subcommand's ``--help`` ending: ``examples:`` and the
+    given command lines (each ``modarm ...  # what it does``), and the formatter."""
+    return {"epilog": "examples:\n" + "".join(f"  {line}\n" for line in lines),
+            "formatter_class": help_formatter()}
+
+
+# --------------------------------------------------------------------------- input files
+
+
+class InputFile:
+    """An argparse ``type=`` for an input file that may be given by an example's name.
+
+    A path that exists is kept as given (a real file of that name wins); else an example of
+    one of ``kinds`` called so (:func:`modarm.data.find_example`, ``modarm examples``) gives
+    its installed path; else, when some example names are close, the argument is refused
+    with the usual one-line file error naming them; else it is kept, for the loader's own
+    error. Built-in robot specs (``planar:...``, ``template:...``) are kept.
+    """
+
+    def __init__(self, *kinds: str):
+        self.kinds = kinds
+
+    def __call__(self, text: str) -> str:
+        import argparse
+        import os
+
+        from modarm import data
+
+        if is_builtin(text) or text == "-":
+            return text
+        try:
+            if os.path.exists(text):
+                return text
+        except (OSError, ValueError):
+            return text
+        path = data.example_path(text, self.kinds)
+        if path is not None:
+            return str(path)
+        close = data.close_examples(text, self.kinds)
+        if close:
+            what = data.KIND_NAMES[self.kinds[0]]
+            raise argparse.ArgumentTypeError(
+                f"{text}: expected an existing {what} or an example name, got no such file "
+                f"(close example names: {', '.join(close)}; modarm examples lists them)")
+        return text
+
+    def __repr__(self) -> str:  # argparse names the type in some messages
+        return "file"
+
+
 # --------------------------------------------------------------------------- tasks
 
 def task_inputs(path, task) -> list[tuple[str, str]]:
@@ -170,11 +256,17 @@ __all__ = [
     "SEED",
     "WORKERS",
     "Bound",
+    "InputFile",
+    "MODULES_HELP",
+    "ROBOT_HELP",
+    "TASK_HELP",
     "check_bounds",
     "check_chain",
     "check_picture_suffix",
     "check_robot_document",
     "check_task_reference",
+    "epilog",
+    "help_formatter",
     "is_builtin",
     "load_robot",
     "load_robot_spec",

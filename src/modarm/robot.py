@@ -163,7 +163,8 @@ def check_task_reference(doc: dict, source: str) -> None:
 
 def find_file(name, document_path) -> Path | None:
     """A file a document names: as written (relative to the working directory), else
-    relative to the document's folder; None when neither exists."""
+    relative to the document's folder, else the installed copy of a file modarm ships named
+    as in the repository (:func:`modarm.data.shipped_file`); None when none exists."""
     if not isinstance(name, str) or not name or "\x00" in name:
         return None
     cands = [Path(name)]
@@ -175,7 +176,9 @@ def find_file(name, document_path) -> Path | None:
                 return cand
         except (OSError, ValueError):
             continue
-    return None
+    from modarm.data import shipped_file  # a shipped file named as in the repository
+
+    return shipped_file(name)
 
 
 # --------------------------------------------------------------------------- the robot

@@ -8,15 +8,20 @@ from collections import Counter
 
 def register(subparsers) -> None:
     """Add the ``check`` subcommand."""
+    from modarm.cli_inputs import MODULES_HELP, TASK_HELP, InputFile, epilog
+
     p = subparsers.add_parser(
         "check", help="validate a task file and summarise it",
-        description="Validate a task file (the paper's Fig. 4 format or TOML) and print a "
-                    "summary. A malformed file gives one line 'FILE:LINE: expected ..., got "
-                    "...' and exit status 2.")
-    p.add_argument("task", metavar="TASK", help="task file (.task paper format or .toml)")
-    p.add_argument("--modules", default=None, metavar="DB.json",
-                   help="check the task with this module database (CoBRA/timor modules.json) "
-                        "as its catalog")
+        description="Validate a task file (the paper's Fig. 4 format, TOML or CoBRA) and print "
+                    "a summary. A malformed file gives one line 'FILE:LINE: expected ..., got "
+                    "...' and exit status 2.",
+        **epilog("modarm check examples/paper-fig4.task     # the paper's Fig. 4 task",
+                 "modarm check paper-fig4-toml              # an example by name (TOML)",
+                 "modarm check PTP_1 --modules IMPROV       # a CoBRA task with a module kit"))
+    p.add_argument("task", metavar="TASK", type=InputFile("task"), help=TASK_HELP)
+    p.add_argument("--modules", default=None, metavar="DB.json", type=InputFile("modules"),
+                   help="check the task with this module database as its catalog: "
+                        + MODULES_HELP)
     p.set_defaults(run=run)
 
 
@@ -32,7 +37,7 @@ def _catalog_rows(task) -> tuple[list[tuple[str, str]], int]:
         n_links = len(db.modules) - len(joints) - len(db.bases) - len(db.end_effectors)
         sym = ", ".join(f"{t}: {r}" for t, r in cat.symmetry) or "1 for every connector type"
         rows = [
-            ("module database", str(cat.file)),
+            ("module database", _db_name(cat.file)),
             ("base modules", _ids(db.bases, cat.base)),
             ("end effectors", _ids(db.end_effectors, cat.end_effector)),
             ("joint modules", f"{len(joints)} ("
@@ -51,6 +56,23 @@ def _catalog_rows(task) -> tuple[list[tuple[str, str]], int]:
         ("wrist modules", str(len(cat.wrists))),
     ]
     return rows, len(cat.links) + len(cat.joints) + len(cat.wrists)
+
+
+def _db_name(path) -> str:
+    """A module database file as printed: a shipped one by its name (the same wherever
+    modarm is installed), another by its path."""
+    import os
+
+    from modarm.data import EXAMPLES, data_root
+
+    for ex in EXAMPLES:
+        if ex.kind == "modules":
+            try:
+                if os.path.samefile(path, data_root() / ex.path):
+                    return f"{ex.name} (shipped with modarm)"
+            except OSError:
+                continue
+    return str(path)
 
 
 def _ids(modules, chosen) -> str:

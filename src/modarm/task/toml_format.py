@@ -355,6 +355,12 @@ def _module_catalog(cat_t: dict, loc: _Locator, file: str):
         found = os.path.isfile(path)
     except (OSError, ValueError):
         found = False
+    if name and not found:  # a shipped database named as in the repository, or by name
+        from modarm.data import shipped_file
+
+        shipped = shipped_file(path) or shipped_file(name)
+        if shipped is not None:
+            path, found = str(shipped), True
     if not name or not found:
         where.fail("modules", "modules: a module database file (relative to the task file)",
                    f"{v.show(name, 80)}, which is not there ({path})")
