@@ -23,7 +23,7 @@ def run(capsys, *argv):
 def test_found_trajectory_written(tmp_path, capsys):
     out = tmp_path / "traj.json"
     rc, stdout, _ = run(capsys, "planar:1,1,1", PATHS / "planar-circle-ok.csv", "--order", "1",
-                        "--grid", "90,120", "-o", out, "--fail", "2:30")
+                        "--grid", "90,120", "-o", out, "--fail", "2:31")  # 1-based: sample 30
     assert rc == 0 and "fault tolerant trajectory found" in stdout
     doc = json.loads(out.read_text())
     assert doc["schema"] == "modarm.trajectory/1" and doc["modarm_version"]
@@ -59,8 +59,8 @@ def test_no_trajectory_still_written_exit_1(tmp_path, capsys):
     assert rc == 1 and "no fault tolerant trajectory" in stdout
     doc = json.loads(out.read_text())
     assert doc["fault_tolerant"] is False and doc["theta_deg"] == []
-    m = re.search(r"no acceptable posture at sample (\d+)", doc["reason"])
-    assert m and int(m.group(1)) == doc["empty_sample"]
+    m = re.search(r"no acceptable posture at path sample (\d+) of (\d+)", doc["reason"])
+    assert m and int(m.group(1)) == doc["empty_sample"] + 1 and int(m.group(2)) == 90
     res = modarm.trajectory("planar:1,1,1", PATHS / "planar-circle-impossible.csv",
                             grid=(90, 180))
     accept = res.analysis.acc.accept  # (NA, sheets, NB)

@@ -9,9 +9,11 @@ from __future__ import annotations
 
 
 def _module_options(p) -> None:
-    p.add_argument("--modules", default=None, metavar="DB.json",
-                   help="a module database (CoBRA/timor modules.json) instead of the task's "
-                        "catalog")
+    from modarm.cli_inputs import MODULES_HELP, InputFile
+
+    p.add_argument("--modules", default=None, metavar="DB.json", type=InputFile("modules"),
+                   help="design with this module database instead of the task's catalog: "
+                        + MODULES_HELP)
     p.add_argument("--base", default=None, metavar="ID",
                    help="module database: the base module (default: the task's, else any)")
     p.add_argument("--end-effector", default=None, metavar="ID",
@@ -22,19 +24,33 @@ def _module_options(p) -> None:
 
 
 def register(sub) -> None:
+    from modarm.cli_inputs import TASK_HELP, InputFile, epilog
+
     p = sub.add_parser("count", help="size of the task's assembly space (paper Eq. 6)",
                        description="Print the number of assemblies of the task's DOF that the "
                                    "catalog allows (paper Eq. 6) and how it is made up; for a "
                                    "module database, the number of chains the design search "
-                                   "chooses from.")
-    p.add_argument("task", help="task file (paper format or TOML)")
+                                   "chooses from.",
+                       **epilog("modarm count examples/paper-fig4.task   # Eq. 6: "
+                                "4,398,046,511,104",
+                                "modarm count improv-task --max-modules 9   # IMPROV chains "
+                                "of 6 DOF"))
+    p.add_argument("task", metavar="TASK", type=InputFile("task"), help=TASK_HELP)
     _module_options(p)
     p.set_defaults(run=run_count)
 
     p = sub.add_parser("dh", help="D-H parameters of an assembly (paper Table 1 -> Table 2)",
                        description="Convert an assembly of modules into standard D-H "
-                                   "parameters and print them like the paper's Table 2.")
-    p.add_argument("task", help="task file giving the module catalog")
+                                   "parameters and print them like the paper's Table 2 "
+                                   "(joints numbered from 1, angles in degrees).",
+                       **epilog('modarm dh paper-fig4 --assembly "10/4/1 14/4/3 3/3/0 12/6/3 '
+                                '14/0/W"   # Table 1 -> Table 2',
+                                'modarm dh paper-fig4 --assembly "10/4/1 14/4/3 3/3/0 12/6/3 '
+                                '14/0/W" --json out/robot.json',
+                                'modarm dh improv-task --chain "1 21 7 22 8 29 13"   # a chain '
+                                'of IMPROV modules'))
+    p.add_argument("task", metavar="TASK", type=InputFile("task"),
+                   help="the task whose module catalog builds the assembly: " + TASK_HELP)
     which = p.add_mutually_exclusive_group(required=True)
     which.add_argument("--assembly",
                        help='Table 1 rows link/orientation/joint, e.g. "10/4/1 14/4/3 3/3/0 '

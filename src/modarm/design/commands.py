@@ -18,15 +18,24 @@ DEFAULT_OUTPUT = "design.json"
 
 
 def register(sub) -> None:
+    from modarm.cli_inputs import MODULES_HELP, TASK_HELP, InputFile, epilog
+
     p = sub.add_parser("design", help="design an assembly for a task (simulated annealing)",
                        description="Search the module catalog for an assembly that meets every "
                                    "requirement of the task (reachability, joint limits, "
                                    "obstacles, isotropy) by simulated annealing on the penalty "
-                                   "of paper Sec. 2.3.")
-    p.add_argument("task", help="task file (paper format or TOML)")
-    p.add_argument("--modules", default=None, metavar="DB.json",
-                   help="a module database (CoBRA/timor modules.json) to design with instead "
-                        "of the task's catalog")
+                                   "of paper Sec. 2.3. Task points and joints are numbered "
+                                   "from 1, angles in degrees.",
+                       **epilog("modarm design examples/paper-fig4.task --seed 1 -o "
+                                "out/design.json   # 626 evaluations",
+                                "modarm design ft-task --fault-tolerance 1 --seed 1 -o "
+                                "out/ft.json   # 8 DOF",
+                                "modarm design PTP_3 --modules IMPROV --seed 1 -o "
+                                "out/ptp3.json   # a CoBRA task, a real kit"))
+    p.add_argument("task", metavar="TASK", type=InputFile("task"), help=TASK_HELP)
+    p.add_argument("--modules", default=None, metavar="DB.json", type=InputFile("modules"),
+                   help="design with this module database instead of the task's catalog: "
+                        + MODULES_HELP)
     p.add_argument("--base", default=None, metavar="ID",
                    help="module database: the base module (default: the task's, else any "
                         "base of the database)")
@@ -40,13 +49,14 @@ def register(sub) -> None:
     p.add_argument("--budget", type=int, default=20_000,
                    help="maximum penalty evaluations (default 20000)")
     p.add_argument("--workers", type=int, default=1,
-                   help="processes running annealing chains (same result for any number)")
+                   help="processes running annealing chains (default 1: in this process; "
+                        "the same result for any number)")
     p.add_argument("-o", "--output", default=DEFAULT_OUTPUT,
                    help=f"result file, modarm.design/1 JSON (default {DEFAULT_OUTPUT})")
     p.add_argument("--executor", default=None, metavar="SPEC",
                    help="where chains run: local (default), process, dask://HOST:PORT or "
                         "dask://local; default $MODARM_EXECUTOR or local")
-    p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress line on stderr")
     p.add_argument("--fault-tolerance", type=int, default=None, metavar="K",
                    help="require k-fault tolerance at every task point: any K joints frozen, "
                         "the rest still meet the task (default: the task's option, else 0)")

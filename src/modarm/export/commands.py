@@ -11,6 +11,8 @@ from pathlib import Path
 
 def register(subparsers) -> None:
     """Add the ``export`` subcommand."""
+    from modarm.cli_inputs import TASK_HELP, InputFile, epilog
+
     p = subparsers.add_parser(
         "export", help="export a design or robot as URDF, or a design as a CoBRA solution",
         description="Write the D-H chain of a design result (modarm.design/1) or robot file "
@@ -23,17 +25,24 @@ def register(subparsers) -> None:
                     "placeholders. For a paper-catalog design whose task file is found, the "
                     "module skeleton is drawn as cylinders. --cobra DIR writes a design as "
                     "a CoBRA solution (timed trajectory through its postures) with its task "
-                    "and module set, as timor-python checks them.")
-    p.add_argument("result", metavar="RESULT", help="modarm.design/1 or modarm.robot/1 file")
+                    "and module set, as timor-python checks them.",
+        **epilog("modarm export out/design.json -o out/robot.urdf   # a URDF (--urdf FILE "
+                 "too)",
+                 "modarm export out/robot.json -o out/robot.urdf --no-visuals   # kinematics "
+                 "only",
+                 "modarm export out/improv.json --cobra out/improv-cobra   # a CoBRA solution"))
+    p.add_argument("result", metavar="RESULT", type=InputFile("robot"),
+                   help="modarm.design/1 or modarm.robot/1 file (or an example's name)")
     out = p.add_mutually_exclusive_group(required=True)
-    out.add_argument("--urdf", metavar="FILE", help="URDF file to write")
+    out.add_argument("-o", "--output", "--urdf", dest="urdf", metavar="FILE",
+                     help="URDF file to write (--urdf is the same option)")
     out.add_argument("--cobra", metavar="DIR",
                      help="folder for the CoBRA solution, its task and module set "
                           "(a modarm.design/1 file only)")
     p.add_argument("--name", default=None, help="robot name (default: the file's stem)")
-    p.add_argument("--task", default=None, metavar="TASK",
+    p.add_argument("--task", default=None, metavar="TASK", type=InputFile("task"),
                    help="task file for the skeleton visuals or the CoBRA solution (default: "
-                        "the design's inputs.task)")
+                        "the design's inputs.task): " + TASK_HELP)
     p.add_argument("--radius", type=float, default=0.03,
                    help="radius of the skeleton cylinders (default 0.03 length units)")
     p.add_argument("--no-visuals", action="store_true", help="write kinematics only")
@@ -62,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     check_outputs([("RESULT", args.result), ("--task", args.task),
                    ("the design's task", task_path),
                    ("the design's module database", robot.modules_file)],
-                  [("--urdf", args.urdf, "urdf")])
+                  [("-o", args.urdf, "urdf")])
     chain = robot.chain
     name = args.name or Path(args.result).stem
     if modules:  # every module body a link, with its inertia and shapes

@@ -57,12 +57,21 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 def register(subparsers) -> None:
     """Add ``ftws``, ``ft-check`` and ``template``."""
+    from modarm.cli_inputs import ROBOT_HELP, InputFile, epilog
+
     p = subparsers.add_parser(
         "ftws", help="fault tolerant workspace cross-section (paper Secs. 3-4)",
         description="Classify a grid over a plane cross-section as inside or outside the k-th "
                     "order fault tolerant workspace (every k-ROD, every frozen angle, still "
-                    "reaches the point) and write modarm.ftws/1 JSON.")
-    p.add_argument("robot", metavar="ROBOT", help="robot file or built-in name")
+                    "reaches the point) and write modarm.ftws/1 JSON. Joints are numbered from "
+                    "1, angles in degrees.",
+        **epilog("modarm ftws planar:1,1,1,0.5 --order 1 --png out/annulus.png   # closed "
+                 "form: [0.5, 1.5]",
+                 "modarm ftws template:5dof --plane xz --grid 101 --bounds 0 3 -3 3 "
+                 "--png out/fig8.png",
+                 "modarm ftws 'template:5dof?a=0.3&b=0.2&scale=1.25' --grid 31   # Table 3, "
+                 "scaled"))
+    p.add_argument("robot", metavar="ROBOT", type=InputFile("robot"), help=ROBOT_HELP)
     _common(p)
     p.add_argument("--plane", default=None,
                    help="cross-section plane: xz (default for spatial), xy (planar), yz")
@@ -85,9 +94,17 @@ def register(subparsers) -> None:
         description="For each point of a CSV file (x,y,z for positions; x,y,z,Xrot,Yrot,Zrot "
                     "degrees for poses; x,y,heading_deg for planar poses) print 'fault "
                     "tolerant' or the failing frozen joint(s) and angle(s). Exit 0 when all "
-                    "are fault tolerant, 1 otherwise.")
-    c.add_argument("robot", metavar="ROBOT", help="robot file or built-in name")
-    c.add_argument("points", metavar="POINTS", help="CSV file of points")
+                    "are fault tolerant, 1 otherwise. Points and joints are numbered from 1, "
+                    "angles in degrees.",
+        **epilog("modarm ft-check template:5dof examples/template5-points.csv --order 1   # "
+                 "exit 1 here",
+                 "modarm ft-check out/ft.json ft-task-points --order 1 --joint-limits   # a "
+                 "design, an example CSV",
+                 "modarm ft-check 'template:5dof?scale=1.3' template5-points   # exit 0: "
+                 "scaled by 1.3"))
+    c.add_argument("robot", metavar="ROBOT", type=InputFile("robot"), help=ROBOT_HELP)
+    c.add_argument("points", metavar="POINTS", type=InputFile("points"),
+                   help="CSV file of points, one per row (or an example's name)")
     _common(c)
     c.set_defaults(run=run_ft_check)
 
@@ -96,10 +113,19 @@ def register(subparsers) -> None:
         description="Sec. 4.5 design templates. 'scale NAME POINTS': the smallest scale factor "
                     "that puts every point (CSV x,y,z, base frame) in the FTWS of the scaled "
                     "template. 'show NAME': the D-H table (optionally written as a "
-                    "modarm.robot/1 file with -o).")
-    t.add_argument("action", choices=("scale", "show"))
-    t.add_argument("name", choices=("5dof", "8dof"))
-    t.add_argument("points", nargs="?", default=None, metavar="POINTS")
+                    "modarm.robot/1 file with -o).",
+        **epilog("modarm template scale 5dof examples/template5-points.csv   # 1.25 here",
+                 "modarm template show 8dof --a 0.3 --b 0.2   # Table 4's D-H table",
+                 "modarm template show 5dof --scale 1.25 -o out/t5.json   # as a robot file"))
+    t.add_argument("action", metavar="ACTION", choices=("scale", "show"),
+                   help="scale: the smallest scale factor putting POINTS in the FTWS; show: "
+                        "the D-H table")
+    t.add_argument("name", metavar="NAME", choices=("5dof", "8dof"),
+                   help="the template: 5dof (Table 3, positions) or 8dof (Table 4, poses)")
+    t.add_argument("points", nargs="?", default=None, metavar="POINTS",
+                   type=InputFile("points"),
+                   help="scale: CSV file of x,y,z points in the base frame (or an example's "
+                        "name)")
     t.add_argument("--a", type=float, default=0.3, help="offset a (default 0.3)")
     t.add_argument("--b", type=float, default=0.2, help="offset b (default 0.2)")
     t.add_argument("--scale", type=float, default=1.0, help="for show: scale factor")

@@ -5,10 +5,13 @@
     modarm trajectory ROBOT PATH --order 1 [--grid NA,NB] -o traj.json [--png DIR]
                       [--sigma-tol S] [--window W] [--fail J:I] [--seed N]
 
+``--fail J:I``: joint J (1..n) freezes at path sample I (1..NA), both numbered from 1 as
+everywhere on the command line; the library's ``fail=`` takes a 0-based sample.
+
 ROBOT as for ``modarm ftws`` (``planar:1,1,1``, ``template:...``, a ``modarm.robot/1`` file or a
 design result). PATH is a CSV of the points of a closed path, ``x,y`` (planar robot) or
 ``x,y,z``, optional header row, the first point not repeated at the end. The path is resampled
-to NA points equally spaced in arc length (sample 0 = the first point).
+to NA points equally spaced in arc length (sample 1 = the first point, alpha = 0).
 
 Exit status: 0 a fault tolerant trajectory was found and written; 1 none exists on the grid
 (the file is still written, with ``"fault_tolerant": false`` and the reason); 2 bad input.
@@ -20,14 +23,24 @@ import os
 
 
 def register(subparsers) -> None:
+    from modarm.cli_inputs import ROBOT_HELP, InputFile, epilog
+
     p = subparsers.add_parser(
         "trajectory", help="fault tolerant joint trajectory for a closed path (Sec. 5)",
         description="Find a joint trajectory along a closed, repeated path such that after any "
                     "one joint freezes the remaining arm can still finish the task (paper Sec. "
-                    "5), or prove on the (alpha, beta) grid that none exists (exit 1).")
-    p.add_argument("robot", metavar="ROBOT",
-                   help="planar:L1,L2,L3, template:..., a modarm.robot/1 file or a design result")
-    p.add_argument("path", metavar="PATH", help="CSV of x,y[,z] points of a closed path")
+                    "5), or prove on the (alpha, beta) grid that none exists (exit 1). alpha "
+                    "is the fraction of the path's length from its first point (0 to 1); "
+                    "path samples and joints are numbered from 1, angles in degrees.",
+        **epilog("modarm trajectory planar:1,1,1 planar-circle-ok -o out/traj.json --png "
+                 "out/traj/",
+                 "modarm trajectory planar:1,1,1 planar-circle-impossible -o out/none.json   "
+                 "# exit 1",
+                 "modarm trajectory spatial4-robot spatial4-circle-ok --grid 48,48 --fail 3:11 "
+                 "-o out/sp.json"))
+    p.add_argument("robot", metavar="ROBOT", type=InputFile("robot"), help=ROBOT_HELP)
+    p.add_argument("path", metavar="PATH", type=InputFile("path"),
+                   help="CSV of x,y[,z] points of a closed path (or an example's name)")
     p.add_argument("--order", type=int, default=1, help="order of fault tolerance (only 1)")
     p.add_argument("--grid", default=None, metavar="NA,NB",
                    help="path samples and beta samples (default 360,360 planar, 48,48 spatial)")
@@ -40,8 +53,8 @@ def register(subparsers) -> None:
     p.add_argument("--window", type=int, default=3,
                    help="largest beta index step between path samples (default 3)")
     p.add_argument("--fail", default=None, metavar="J:I",
-                   help="also write the alternate trajectory when joint J (1-based) freezes at "
-                        "path sample I (0-based)")
+                   help="also write the alternate trajectory when joint J freezes at path "
+                        "sample I (both numbered from 1: J in 1..DOF, I in 1..NA)")
     p.add_argument("--seed", type=int, default=0, help="seed of the numerical preimage's starts")
     p.set_defaults(run=run)
 
@@ -68,11 +81,12 @@ def _parse_fail(text, n: int, na: int):
     try:
         j, i = (int(v) for v in text.split(":"))
     except ValueError:
-        raise RequestError(f"--fail: expected J:I (joint 1..{n}, sample 0..{na - 1}), "
+        raise RequestError(f"--fail: expected J:I (joint 1..{n}, path sample 1..{na}), "
                            f"got {text!r}") from None
-    if not (1 <= j <= n and 0 <= i < na):
-        raise RequestError(f"--fail: expected joint 1..{n} and sample 0..{na - 1}, got {text!r}")
-    return j - 1, i
+    if not (1 <= j <= n and 1 <= i <= na):
+        raise RequestError(f"--fail: expected joint 1..{n} and path sample 1..{na}, "
+                           f"got {text!r}")
+    return j - 1, i - 1  # 0-based
 
 
 #: the pictures ``--png DIR`` writes (:func:`modarm.render.trajectory.save_figures`)
@@ -146,7 +160,8 @@ def run(args) -> int:
         print(f"  picture: {p}")
     a = result.alternate
     if a is not None:
-        print(f"  joint {a['joint']} frozen at sample {a['sample']} ({a['frozen_deg']:.2f} deg): "
-              f"the remaining arm follows the path, min sigma {a['min_sigma']:.4g}")
+        print(f"  joint {a['joint']} frozen at path sample {a['sample'] + 1} of {grid[0]} "
+              f"({a['frozen_deg']:.2f} deg): the remaining arm follows the path, min sigma "
+              f"{a['min_sigma']:.4g}")
     print(f"  written: {args.output}")
     return result.status

@@ -7,18 +7,26 @@ import argparse
 
 def register(subparsers) -> None:
     """Add the ``render`` subcommand (imports nothing heavy)."""
+    from modarm.cli_inputs import TASK_HELP, InputFile, epilog
+
     p = subparsers.add_parser(
         "render", help="draw a design in its postures and the search's penalty history",
         description="Draw a design result (modarm.design/1) in 3-D, as the paper's Fig. 5: "
                     "the module skeleton in its posture for a task point, the joints, the "
                     "tool frame, the obstacles and all task points with their approach axes; "
                     "and the penalty history of the search in a second panel. Without "
-                    "--point, every task point's posture is drawn as small multiples.")
-    p.add_argument("result", metavar="RESULT", help="modarm.design/1 result file")
+                    "--point, every task point's posture is drawn as small multiples.",
+        **epilog("modarm render out/design.json --point 2 -o out/fig5.png   # as the paper's "
+                 "Fig. 5",
+                 "modarm render out/design.json -o out/postures.png   # every task point",
+                 "modarm render out/ft.json --failure 1:-150 -o out/ft.png   # joint 1 frozen "
+                 "at -150 deg"))
+    p.add_argument("result", metavar="RESULT", type=InputFile("robot"),
+                   help="modarm.design/1 result file (or an example's name)")
     p.add_argument("--point", type=int, default=None, metavar="K",
                    help="task point to draw, 1-based as in the paper (default: all)")
-    p.add_argument("--task", default=None, metavar="TASK",
-                   help="task file (default: the result's inputs.task)")
+    p.add_argument("--task", default=None, metavar="TASK", type=InputFile("task"),
+                   help="task file (default: the result's inputs.task): " + TASK_HELP)
     p.add_argument("-o", "--output", required=True, metavar="FIG",
                    help="image file to write (.png, .pdf, .svg)")
     p.add_argument("--dpi", type=int, default=110, help="resolution (default 110)")

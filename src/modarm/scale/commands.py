@@ -7,14 +7,21 @@ import argparse
 
 def register(subparsers) -> None:
     """Add the ``sweep`` subcommand (imports nothing heavy)."""
+    from modarm.cli_inputs import TASK_HELP, InputFile, epilog
+
     p = subparsers.add_parser(
         "sweep", help="run design searches for every task x seed (resumable, parallel)",
         description="Run one design search per task file and seed, each an independent job, "
                     "writing DIR/<task-stem>/seed-<S>.json (modarm.design/1) and "
                     "DIR/summary.json + DIR/summary.md as jobs finish. Rerunning the same "
                     "command resumes: finished jobs are kept and not run again. A failed job "
-                    "is retried once; the exit status is 1 if any job failed.")
-    p.add_argument("tasks", nargs="+", metavar="TASK", help="task files (paper format or TOML)")
+                    "is retried once; the exit status is 1 if any job failed.",
+        **epilog("modarm sweep paper-fig4 --seeds 1-3 --budget 1000 -o out/runs/",
+                 "modarm sweep paper-fig4 improv-task --seeds 1-5,9 --workers 2 -o out/runs/",
+                 "modarm sweep paper-fig4 --seeds 1-100 --executor dask://HOST:8786 -o "
+                 "out/runs/"))
+    p.add_argument("tasks", nargs="+", metavar="TASK", type=InputFile("task"),
+                   help="task files: " + TASK_HELP)
     p.add_argument("--seeds", default="1-20",
                    help="seeds: a range LO-HI, a list, or both (e.g. 1-5,9); default 1-20")
     p.add_argument("--budget", type=int, default=None,

@@ -222,6 +222,11 @@ def fault_tolerant_trajectory(chain: DHChain, path, *, order: int = 1, nb: int =
                                   "start_column": res.start_col}, **base)
 
 
+def _alpha(i: int, na: int) -> str:
+    """Where 0-based sample ``i`` of ``na`` lies, as text: alpha, the fraction of the path."""
+    return f"alpha = {i / na:.4f}, the fraction of the path's length from its first point"
+
+
 def _explain(acc: Acceptability, pre: Preimage, edges: Edges, thr: float):
     """Why no cycle exists: (message, blocking joints, empty column)."""
     na = pre.shape[0]
@@ -244,19 +249,21 @@ def _explain(acc: Acceptability, pre: Preimage, edges: Edges, thr: float):
             cj = acc.accept_joint[j].reshape(na, -1).sum(axis=1)
             if cj.min() == 0:
                 i = int(np.argmin(cj))
-                parts.append(f"with joint {j + 1} frozen at any angle it has at sample {i} "
-                             f"(alpha = {i / na:.4f}) the remaining arm cannot follow the path")
+                parts.append(f"with joint {j + 1} frozen at any angle it has at path sample "
+                             f"{i + 1} of {na} ({_alpha(i, na)}) the remaining arm cannot "
+                             "follow the path")
     elif empty is not None:
         v = pre.valid[empty]
         ruled = [int((~acc.accept_joint[j, empty] & v).sum()) for j in range(n)]
         who = ", ".join(f"joint {j + 1}'s failure rules out {ruled[j]}" for j in range(n))
         parts.append(f"the failures of different joints together leave no acceptable posture: "
-                     f"of the {int(v.sum())} postures at sample {empty}, {who}")
+                     f"of the {int(v.sum())} postures at path sample {empty + 1} of {na}, {who}")
     else:
         parts.append("acceptable postures exist at every sample but no continuous periodic "
                      "beta(alpha) connects them")
     if empty is not None:
-        parts.append(f"no acceptable posture at sample {empty} (alpha = {empty / na:.4f})")
+        parts.append(f"no acceptable posture at path sample {empty + 1} of {na} "
+                     f"({_alpha(empty, na)})")
     parts.append(f"{100 * frac:.1f}% of the {int(pre.valid.sum())} grid postures are acceptable")
     return "; ".join(parts), blocking, empty
 
