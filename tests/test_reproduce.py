@@ -5,6 +5,8 @@ claim functions written here are the ones that must fail or deviate, which no re
 does, passed to :func:`modarm.reproduce.measure` as an argument (no monkeypatching).
 """
 
+import re
+
 from modarm import reproduce
 from modarm.assembly.claims import CLAIMS as ASSEMBLY_CLAIMS
 from modarm.claim import Claim
@@ -31,6 +33,39 @@ def test_every_claim_is_listed_once_in_the_papers_order():
                                          "modarm.design.cert_claims"].index)
 
 
+def _status_row(text: str, status: str) -> bool:
+    """A row of the plain table starts with its status."""
+    return re.search(rf"^{status}\s+\S", text, re.M) is not None
+
+
+def test_plain_table_fits_in_100_columns_and_keeps_every_word():
+    """Long names and values (the real rows reach 280 columns) are wrapped under their row:
+    no line is wider than 100 columns and no word is lost or split."""
+    long = " ".join(f"word{i}" for i in range(60))
+    rows = [(Claim(f"name {long}", f"paper {long}", f"measured {long}", True), 1.25),
+            (Claim("short", "1", "x" * 75, False, deviation=f"why {long}"), 0.0)]
+    text, code = reproduce.report(rows)
+    assert code == 0 and max(len(x) for x in text.splitlines()) <= reproduce.WIDTH
+    words = text.split()
+    for c, _ in rows:
+        for field in (c.name, c.paper, c.measured):
+            for w in field.split():
+                assert w in words, w
+    assert "1.2 s" in text or "1.3 s" in text
+    assert re.search(r"^PASS +name word0", text, re.M) and re.search(r"^DEVIATES +short", text,
+                                                                     re.M)
+    # the Markdown table is one row per claim, not wrapped
+    md, _ = reproduce.report(rows, markdown=True)
+    assert f"| name {long} | paper {long} | measured {long} | PASS | 1.2 s |" in md
+
+
+def test_real_rows_fit_in_100_columns(capsys):
+    """The fast real rows as `modarm reproduce` prints them."""
+    assert main(["reproduce", "-k", "table 2"]) == 0
+    out = capsys.readouterr().out
+    assert max(len(x) for x in out.splitlines()) <= 100 and _status_row(out, "PASS")
+
+
 def test_pass_fail_and_deviation_statuses():
     dev = lambda: Claim("b", "2", "3", False, deviation="measured otherwise")
     bad = lambda: Claim("c", "4", "5", False)
@@ -40,10 +75,11 @@ def test_pass_fail_and_deviation_statuses():
 
     text, code = reproduce.report(reproduce.measure([claim_unit_3r, dev]))
     assert code == 0
-    assert "[PASS]" in text and "[DEVIATES]" in text and "DEVIATES: b: measured otherwise" in text
+    assert _status_row(text, "PASS") and _status_row(text, "DEVIATES")
+    assert "DEVIATES: b: measured otherwise" in text
     assert text.endswith("1 passed, 0 failed, 1 deviate from the paper (measured, documented)")
     text, code = reproduce.report(reproduce.measure([claim_unit_3r, bad]))
-    assert code == 1 and "[FAIL]" in text and text.endswith("1 passed, 1 failed")
+    assert code == 1 and _status_row(text, "FAIL") and text.endswith("1 passed, 1 failed")
     text, code = reproduce.report(reproduce.measure([boom]))  # a crash is a FAIL, not a skip
     assert code == 1 and "error: ZeroDivisionError" in text
     assert reproduce.report([]) == ("no claims", 1)
@@ -66,7 +102,7 @@ def test_k_filter_runs_only_matching_claims(capsys):
     assert ran == ["claim_table2"]
     assert main(["reproduce", "-k", "unit 4R"]) == 0
     out = capsys.readouterr().out
-    assert "Sec. 4.3 planar FTWS, unit 4R, k=1" in out and "[PASS]" in out
+    assert "Sec. 4.3 planar FTWS, unit 4R, k=1" in out and _status_row(out, "PASS")
     assert "unit 3R" not in out and out.rstrip().endswith("1 passed, 0 failed")
 
 
@@ -81,15 +117,16 @@ def test_markdown_table(capsys):
     assert "| a\\|b | 1 | 1 | PASS | 0.0 s |" in text
 
 
-def test_shipped_example_tasks_equal_the_examples_folder():
-    """The package data copies (used by claims when installed) are the examples' files."""
+def test_shipped_example_tasks_are_the_examples_folder():
+    """The tasks the claims use when installed are the examples' files themselves (shipped
+    as modarm/data/examples; in a clone, that is the examples folder)."""
     from pathlib import Path
 
     from modarm.data import ft_task_path, paper_fig4_path
 
     ex = Path(__file__).resolve().parents[1] / "examples"
-    assert paper_fig4_path().read_text() == (ex / "paper-fig4.task").read_text()
-    assert ft_task_path().read_text() == (ex / "ft-task.toml").read_text()
+    assert paper_fig4_path().samefile(ex / "paper-fig4.task")
+    assert ft_task_path().samefile(ex / "ft-task.toml")
 
 
 def test_the_sec_2_4_row_reports_the_mean_and_what_an_evaluation_is():

@@ -7,9 +7,13 @@ cites the paper's section, table or equation in its name.
 
 from __future__ import annotations
 
+import textwrap
 import time
 
 from modarm.claim import Claim
+
+#: the width of the plain table (``--markdown`` rows are not wrapped)
+WIDTH = 100
 
 
 def all_claims() -> list:
@@ -34,9 +38,14 @@ def _may_match(fn, text: str, name: str = "") -> bool:
 
 
 def register(sub) -> None:
+    from modarm.cli_inputs import epilog
+
     p = sub.add_parser("reproduce", help="check the paper's claims now (exit 1 if any fails)",
                        description="Measure each of the paper's claims that modarm reproduces "
-                                   "and print paper value, measured value and pass/fail.")
+                                   "and print paper value, measured value and pass/fail.",
+                       **epilog("modarm reproduce              # every claim (about 2 min)",
+                                'modarm reproduce -k "Eq. 6"   # the claims matching a text',
+                                "modarm reproduce --markdown   # the README's table"))
     p.add_argument("-k", dest="match", default=None,
                    help="only claims whose name (or function, docstring) contains this text")
     p.add_argument("--markdown", action="store_true",
@@ -77,21 +86,35 @@ def report(rows, markdown: bool = False) -> tuple[str, int]:
             out.append(f"| {cell(c.name)} | {cell(c.paper)} | {cell(c.measured)} | "
                        f"{c.status} | {dt:.1f} s |")
     else:
-        w = max(len(c.name) for c, _ in rows)
-        wp = max(len(c.paper) for c, _ in rows)
-        out.append(f"{'claim':<{w}}  {'paper':<{wp}}  measured")
-        for c, dt in rows:
-            out.append(f"{c.name:<{w}}  {c.paper:<{wp}}  {c.measured}  [{c.status}]  "
-                       f"({dt:.1f} s)")
+        for k, (c, dt) in enumerate(rows):
+            out.extend(_plain_row(c, dt, first=k == 0))
     for c, _ in rows:
         if c.status == "DEVIATES":
-            out.append(f"\nDEVIATES: {c.name}: {c.deviation}")
+            text = f"DEVIATES: {c.name}: {c.deviation}"
+            out.append("\n" + (text if markdown else "\n".join(
+                textwrap.wrap(text, WIDTH, subsequent_indent="  ", break_on_hyphens=False))))
     failed = sum(c.status == "FAIL" for c, _ in rows)
     deviates = sum(c.status == "DEVIATES" for c, _ in rows)
     passed = len(rows) - failed - deviates
     tail = f", {deviates} deviate from the paper (measured, documented)" if deviates else ""
     out.append(f"\n{passed} passed, {failed} failed{tail}")
     return "\n".join(out), 1 if failed else 0
+
+
+def _plain_row(c: Claim, dt: float, first: bool) -> list[str]:
+    """One claim as lines of at most :data:`WIDTH` columns: status, name and time, then the
+    paper's value and modarm's, each wrapped under its label."""
+    status = f"{c.status:<8}  "
+    tail = f"  {dt:.1f} s"
+    name = textwrap.wrap(c.name, WIDTH - len(status) - len(tail), break_on_hyphens=False)
+    lines = [] if first else [""]
+    lines.append(f"{status}{name[0]:<{WIDTH - len(status) - len(tail)}}{tail}".rstrip())
+    lines += [" " * len(status) + x for x in name[1:]]
+    for label, text in (("paper:", c.paper), ("modarm:", c.measured)):
+        lines += textwrap.wrap(str(text), WIDTH, initial_indent=f"{'':10}{label:<8}",
+                               subsequent_indent=" " * 18, break_on_hyphens=False) or [
+            f"{'':10}{label}"]
+    return lines
 
 
 def run(args) -> int:
