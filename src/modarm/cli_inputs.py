@@ -150,9 +150,9 @@ class InputFile:
 
     A path that exists is kept as given (a real file of that name wins); else an example of
     one of ``kinds`` called so (:func:`modarm.data.find_example`, ``modarm examples``) gives
-    its installed path; else, when some example names are close, the argument is refused
-    with the usual one-line file error naming them; else it is kept, for the loader's own
-    error. Built-in robot specs (``planar:...``, ``template:...``) are kept.
+    its installed path; else, for a bare name (no folder) close to some example names, the
+    argument is refused with the usual one-line file error naming them; else it is kept,
+    for the loader's own error. Built-in robot specs (``planar:...``, ``template:...``) are kept.
     """
 
     def __init__(self, *kinds: str):
@@ -174,7 +174,8 @@ class InputFile:
         path = data.example_path(text, self.kinds)
         if path is not None:
             return str(path)
-        close = data.close_examples(text, self.kinds)
+        bare = "/" not in text and os.sep not in text
+        close = data.close_examples(text, self.kinds) if bare else []
         if close:
             what = data.KIND_NAMES[self.kinds[0]]
             raise argparse.ArgumentTypeError(

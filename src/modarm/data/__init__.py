@@ -48,25 +48,25 @@ class Example:
 #: every named example, in the order ``modarm examples`` lists them
 EXAMPLES: tuple[Example, ...] = (
     Example("paper-fig4", "examples/paper-fig4.task", "task",
-            "the paper's Fig. 4 task: 7 DOF, 8 task points, 5 boxes (paper format)"),
+            "the paper's Fig. 4 task: 7 DOF, 8 points, 5 boxes (paper format)"),
     Example("paper-fig4-toml", "examples/paper-fig4.toml", "task",
             "the same task as TOML, with every option"),
     Example("ft-task", "examples/ft-task.toml", "task",
-            "a 6-DOF pose task for fault tolerant design: 4 points, a table, a pillar"),
+            "6-DOF pose task for fault tolerant design: 4 points, table, pillar"),
     Example("ft-task-points", "examples/ft-task.points.csv", "points",
             "ft-task's 4 poses as a points CSV (for ft-check)"),
     Example("improv-task", "examples/improv-task.toml", "task",
-            "a 6-DOF pose task for TUM's IMPROV module kit: 4 poses, one box"),
+            "a 6-DOF pose task for TUM's IMPROV kit: 4 poses, one box"),
     Example("improv-task-points", "examples/improv-task.points.csv", "points",
             "improv-task's 4 poses as a points CSV (for ft-check)"),
     Example("improv-task-ft", "examples/improv-task-ft.json", "robot",
-            "a 1-fault tolerant 8-DOF IMPROV design of improv-task (a design result)"),
+            "a 1-fault tolerant 8-DOF IMPROV design of improv-task (a result)"),
     Example("improv-ft-task", "examples/improv-ft-task.toml", "task",
             "2 of improv-task's poses, for a quick fault tolerant design"),
     Example("improv-ft-task-points", "examples/improv-ft-task.points.csv", "points",
             "improv-ft-task's 2 poses as a points CSV (for ft-check)"),
     Example("template5-points", "examples/template5-points.csv", "points",
-            "4 positions for Table 3's 5-DOF template (ft-check, template scale)"),
+            "4 positions for Table 3's template (ft-check, template scale)"),
     Example("planar-circle-ok", "examples/paths/planar-circle-ok.csv", "path",
             "a circle a planar 3R follows fault tolerantly (Sec. 5)"),
     Example("planar-circle-impossible", "examples/paths/planar-circle-impossible.csv", "path",
@@ -78,15 +78,15 @@ EXAMPLES: tuple[Example, ...] = (
     Example("spatial4-circle-impossible", "examples/paths/spatial4-circle-impossible.csv",
             "path", "a circle with no fault tolerant trajectory for spatial4-robot"),
     Example("IMPROV", "modules/IMPROV/modules.json", "modules",
-            "TUM's IMPROV module kit (16 modules, convex collision meshes; timor-python, MIT)"),
+            "TUM's IMPROV module kit: 16 modules, collision meshes (MIT)"),
     Example("geometric_primitive_modules", "modules/geometric_primitive_modules/modules.json",
             "modules", "10 CoBRA modules of primitive shapes (timor-python, MIT)"),
     Example("PTP_1", "tasks/cobra/simple/PTP_1.json", "task",
-            "CoBRA point-to-point task PTP_1 (timor-python, MIT)"),
+            "CoBRA point-to-point task (timor-python, MIT)"),
     Example("PTP_3", "tasks/cobra/simple/PTP_3.json", "task",
-            "CoBRA task PTP_3: a milling machine as a 748-triangle mesh (timor-python, MIT)"),
+            "CoBRA task: a milling machine as a 748-triangle mesh (MIT)"),
     Example("PTP_pause", "tasks/cobra/simple/PTP_pause.json", "task",
-            "CoBRA task PTP_pause (timor-python, MIT)"),
+            "CoBRA point-to-point task with a pause (timor-python, MIT)"),
     Example("Empty", "tasks/cobra/simple/Empty.json", "task",
             "CoBRA's empty task (timor-python, MIT)"),
 )
@@ -136,7 +136,8 @@ def close_examples(name: str, kinds=None, n: int = 3) -> list[str]:
             stem = stem[: -len(suffix)]
             break
     found = difflib.get_close_matches(stem, names, n=n, cutoff=0.6)
-    found += [x for x in names if stem and stem.lower() in x.lower() and x not in found]
+    if len(stem) >= 4:
+        found += [x for x in names if stem.lower() in x.lower() and x not in found]
     return found[:n]
 
 

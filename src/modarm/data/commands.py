@@ -15,7 +15,7 @@ import argparse
 HELP_EXAMPLES = (
     "modarm examples                    # every example's name and what it is",
     "modarm examples --copy examples    # all of them into ./examples (the README's paths)",
-    "modarm design paper-fig4 --seed 1 -o out/design.json   # a name where a file goes",
+    "modarm examples paper-fig4         # the installed path of one (any command takes the name)",
 )
 
 
