@@ -9,7 +9,7 @@ OUT    := out
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q --upgrade pip 'setuptools>=77' wheel  # wheel builds (tests/test_readme.py)
 
 # core install (numpy, scipy, numba, matplotlib)
 $(VENV)/.core: pyproject.toml | $(BIN)/python
@@ -29,7 +29,7 @@ demo: setup
 	@mkdir -p $(OUT)
 	$(BIN)/modarm design examples/paper-fig4.task --seed 1 -o $(OUT)/paper-fig4-design.json
 	$(BIN)/modarm render $(OUT)/paper-fig4-design.json --point 2 -o $(OUT)/paper-fig4-design.png
-	$(BIN)/modarm export $(OUT)/paper-fig4-design.json --urdf $(OUT)/paper-fig4-design.urdf
+	$(BIN)/modarm export $(OUT)/paper-fig4-design.json -o $(OUT)/paper-fig4-design.urdf
 	@echo "results in $(OUT)/"
 
 ## test: the whole test suite, optional extras installed
