@@ -1,11 +1,17 @@
-"""Every snippet of the README runs, in the README's order, in a fresh folder that sees the
-repository's ``examples/`` (and ``src/``, which an example task names), as a user would run
-it: each ```python block in a new interpreter, each ``modarm`` command of a ```sh,
-```console or plain block in a shell. Printed output shown in the README is compared line by
-line: a ```console block's lines after ``$ COMMAND``, and the plain block right after a
-```python block. The README may show an excerpt: its lines must appear in the output in
-order, one after another (a console block often shows the table only); a line ending in
-``...`` matches any line that starts with the text before it (a run time follows). A command's expected exit status is the ``exit N`` of its comment (else 0).
+"""Every snippet of the README runs, in the README's order, from a wheel install in an empty
+folder outside the repository, as a user would run it: the wheel is built from the sources
+(``pip wheel --no-deps``), installed into a fresh virtual environment (its dependencies
+are this interpreter's, reached through a ``.pth`` file: no download), and the README's
+first command, ``modarm examples --copy examples``, puts the shipped examples there. So a
+README command that names a file the wheel does not ship fails here. Each ```python block
+runs in a new interpreter of that environment, each ``modarm`` command of a ```sh,
+```console or plain block in a shell, all sharing one numba cache. Printed output shown in
+the README is compared line by line: a ```console block's lines after ``$ COMMAND``, and
+the plain block right after a ```python block. The README may show an excerpt: its lines
+must appear in the output in order, one after another (a console block often shows the
+table only); a line ending in ``...`` matches any line that starts with the text before it
+(a run time follows). A command's expected exit status is the ``exit N`` of its comment
+(else 0).
 
 Not run, by rule: lines that are not ``modarm`` commands (``make``, ``pip``, ``dask``,
 ``export``) and blocks that address a Dask scheduler at ``HOST`` (a placeholder for the
@@ -16,8 +22,10 @@ from __future__ import annotations
 
 import os
 import re
+import shutil
 import subprocess
 import sys
+import sysconfig
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,7 +33,6 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
-BIN = Path(sys.executable).parent
 
 
 @dataclass(frozen=True)
@@ -107,25 +114,139 @@ def test_the_readme_has_snippets_of_both_kinds():
     assert sum(s.expected is not None for s in STEPS) >= 8
 
 
+def test_the_first_command_copies_the_examples():
+    """What makes the README's examples/ paths work from a wheel, before any other command."""
+    first = next(s for s in STEPS if s.kind == "shell")
+    assert first.code == "modarm examples --copy examples" and STEPS.index(first) == 0
+
+
+def _named_example_files(steps) -> set[str]:
+    """The ``examples/...`` files the README's steps name."""
+    found = set()
+    for step in steps:
+        for m in re.finditer(r"\bexamples/([\w.-]+(?:/[\w.-]+)*)", step.code):
+            found.add(m.group(1))
+    return found
+
+
+def test_the_wheel_ships_every_file_the_readme_names(install):
+    """Each examples/ file a README step names is in the wheel (under modarm/data/examples)
+    and, after the first step, in the folder the README runs in."""
+    import zipfile
+
+    (wheel,) = install.bin.parent.parent.glob("dist/modarm-*.whl")
+    with zipfile.ZipFile(wheel) as z:
+        names = set(z.namelist())
+    wanted = _named_example_files(STEPS)
+    assert {"paper-fig4.task", "ft-task.points.csv", "paths/planar-circle-ok.csv"} <= wanted
+    missing = sorted(f for f in wanted if f"modarm/data/examples/{f}" not in names)
+    assert not missing, f"named by the README, not in the wheel: {missing}"
+    from modarm import data
+
+    for ex in data.EXAMPLES:
+        assert f"modarm/data/{ex.path}" in names, ex.name
+    # the check can fail: a file the README would name but the wheel does not ship
+    assert _named_example_files([Step("shell", "modarm check examples/nope.toml", 1, None)]) \
+        - {n.removeprefix("modarm/data/examples/") for n in names} == {"nope.toml"}
+
+
 def test_excerpts_are_matched_in_order():
     out = "a 1\nb 2\nc 3 (0.4 s)\nd 4\n"
     assert _shown(out, "b 2\nc 3 ...") and _shown(out, "a 1")
     assert not _shown(out, "b 2\nd 4") and not _shown(out, "c 3") and not _shown(out, "e")
 
 
-@pytest.fixture(scope="module")
-def folder(tmp_path_factory):
-    d = tmp_path_factory.mktemp("readme")
-    for name in ("examples", "src"):
-        (d / name).symlink_to(ROOT / name)
-    return d
+#: what the wheel is built from (a copy, so that the build writes nothing into the checkout)
+BUILD_INPUTS = ("pyproject.toml", "README.md", "src", "examples")
 
 
-def _env():
+def _copy_sources(dest: Path) -> None:
+    ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "*.nbi", "*.nbc", "figures")
+    for name in BUILD_INPUTS:
+        src = ROOT / name
+        if src.is_dir():
+            shutil.copytree(src, dest / name, symlinks=True, ignore=ignore)
+        else:
+            shutil.copy2(src, dest / name)
+
+
+def _can_build_without_isolation() -> bool:
+    """The build backend pyproject.toml asks for is importable here (setuptools >= 77)."""
+    try:
+        import setuptools
+    except ImportError:
+        return False
+    return int(setuptools.__version__.split(".")[0]) >= 77
+
+
+def build_wheel(dest: Path) -> Path:
+    """The wheel of a copy of the sources (without build isolation when this interpreter
+    has the build backend, as ``make test``'s venv does; else pip fetches it)."""
+    tree = dest / "tree"
+    tree.mkdir()
+    _copy_sources(tree)
+    cmd = [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(dest / "dist")]
+    if _can_build_without_isolation():
+        cmd.append("--no-build-isolation")
+    subprocess.run([*cmd, str(tree)], check=True, capture_output=True, text=True, timeout=600)
+    (wheel,) = (dest / "dist").glob("modarm-*.whl")
+    return wheel
+
+
+def install_wheel(wheel: Path, venv: Path) -> Path:
+    """A fresh venv with the wheel installed; its dependencies are this interpreter's (a
+    ``.pth`` file adds their site-packages after the venv's own). Returns its bin folder."""
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True,
+                   timeout=300)
+    bin_dir = venv / ("Scripts" if os.name == "nt" else "bin")
+    py = bin_dir / "python"
+    site = Path(subprocess.run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()"
+                                "['purelib'])"], check=True, capture_output=True, text=True,
+                               env=_clean_env()).stdout.strip())
+    deps = {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]}
+    (site / "_modarm_test_deps.pth").write_text("".join(f"{d}\n" for d in sorted(deps)))
+    subprocess.run([sys.executable, "-m", "pip", "--python", str(py), "install", "-q",
+                    "--no-deps", "--no-index", str(wheel)], check=True, capture_output=True,
+                   text=True, timeout=600, env=_clean_env())
+    return bin_dir
+
+
+def _clean_env() -> dict:
+    """This environment without what would point Python at the checkout."""
     env = dict(os.environ)
-    env["PATH"] = f"{BIN}{os.pathsep}{env.get('PATH', '')}"
-    env.pop("MODARM_EXECUTOR", None)
+    for key in ("PYTHONPATH", "PYTHONHOME", "MODARM_EXECUTOR", "VIRTUAL_ENV", "PYTHONSTARTUP"):
+        env.pop(key, None)
+    return env
+
+
+@dataclass(frozen=True)
+class Install:
+    bin: Path      # the venv's bin folder (python, modarm)
+    folder: Path   # the empty folder outside the repository the README runs in
+    numba: Path    # the numba cache every step shares
+
+
+@pytest.fixture(scope="module")
+def install(tmp_path_factory):
+    base = tmp_path_factory.mktemp("wheel")
+    assert ROOT not in base.resolve().parents
+    bin_dir = install_wheel(build_wheel(base), base / "venv")
+    folder = base / "run"
+    folder.mkdir()
+    inst = Install(bin_dir, folder, base / "numba-cache")
+    where = subprocess.run([str(bin_dir / "python"), "-c", "import modarm; print(modarm.__file__)"],
+                           cwd=folder, env=_env(inst), capture_output=True, text=True,
+                           check=True).stdout.strip()
+    assert Path(where).resolve().is_relative_to((base / "venv").resolve()), where
+    return inst
+
+
+def _env(inst: Install) -> dict:
+    env = _clean_env()
+    env["PATH"] = f"{inst.bin}{os.pathsep}{env.get('PATH', '')}"
+    env["VIRTUAL_ENV"] = str(inst.bin.parent)
     env["MPLBACKEND"] = "Agg"
+    env["NUMBA_CACHE_DIR"] = str(inst.numba)
     return env
 
 
@@ -145,13 +266,13 @@ def _shown(out: str, expected: str) -> bool:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("step", STEPS, ids=[f"line{s.line}" for s in STEPS])
-def test_readme_snippet(step, folder):
+def test_readme_snippet(step, install):
     if step.kind == "python":
-        argv = [sys.executable, "-c", step.code]
+        argv = [str(install.bin / "python"), "-c", step.code]
     else:
         argv = ["bash", "-c", step.code]
-    r = subprocess.run(argv, cwd=folder, env=_env(), capture_output=True, text=True, check=False,
-                       timeout=1800)
+    r = subprocess.run(argv, cwd=install.folder, env=_env(install), capture_output=True,
+                       text=True, check=False, timeout=1800)
     where = f"README.md:{step.line}: {step.code.splitlines()[0]}"
     assert r.returncode == step.status, f"{where}\n{r.stdout}\n{r.stderr}"
     assert "Traceback" not in r.stderr, f"{where}\n{r.stderr}"

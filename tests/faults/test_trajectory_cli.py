@@ -106,6 +106,16 @@ def test_order_and_grid_checked(tmp_path, capsys):
     assert rc == 2 and "--grid" in err
 
 
+@pytest.mark.parametrize("fail", ["2:0", "2:91", "0:5", "4:5", "2"])
+def test_fail_is_1_based_in_both_numbers(tmp_path, capsys, fail):
+    """--fail J:I: joint 1..n and path sample 1..NA; anything else is one line, exit 2,
+    naming both ranges."""
+    rc, _, err = run(capsys, "planar:1,1,1", PATHS / "planar-circle-ok.csv", "--grid", "90,120",
+                     "-o", tmp_path / "o.json", "--fail", fail)
+    assert rc == 2 and len(err.strip().splitlines()) == 1
+    assert "joint 1..3" in err and "path sample 1..90" in err
+
+
 def test_pictures(tmp_path, capsys):
     """The four pictures are the figures of this result: each PNG decodes to its figure's
     size and is drawn on (not blank); the beta(alpha) figure's dashed line is the file's
