@@ -367,8 +367,8 @@ def claim_sec5_witness_survives_refinement() -> Claim:
         best = max(best, float(sig.min(axis=1).max()))
     ok = all(c == 0 for c in counts) and best == 0.0
     return Claim(name, "no continuous beta(alpha) avoids the gray set",
-                 f"sample {i} of 120: surviving postures {counts[0]}/3,600, {counts[1]}/36,000, "
-                 f"{counts[2]}/360,000; at every beta some ROD misses a path point "
+                 f"path sample {i + 1} of 120: surviving postures {counts[0]}/3,600, "
+                 f"{counts[1]}/36,000, {counts[2]}/360,000; at every beta some ROD misses a path point "
                  f"(best worst-ROD sigma_min {best:g}, tolerance {res.acc.sigma_tol:g})", ok)
 
 

@@ -69,8 +69,8 @@ def claim_impossible_path() -> Claim:
     sig = T.planar3r_rod_sigma(m, fine.q.reshape(-1, 3), m.to_base(path))
     n_ok = int((sig > res.acc.sigma_tol).all(axis=1).sum())
     return Claim(name, "no continuous beta(alpha) avoids the gray set",
-                 f"none: at sample {i} of 120, {n_ok} of {sig.shape[0]} postures (beta step "
-                 f"0.1 deg) survive every joint's failure", n_ok == 0)
+                 f"none: at path sample {i + 1} of 120, {n_ok} of {sig.shape[0]} postures "
+                 f"(beta step 0.1 deg) survive every joint's failure", n_ok == 0)
 
 
 CLAIMS = [claim_one_redundant_dof_suffices, claim_impossible_path]
