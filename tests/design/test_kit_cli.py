@@ -30,7 +30,7 @@ def test_check_count_and_dh_of_a_toml_task_with_a_module_database(capsys, tmp_pa
     code, out, _ = _run(capsys, "check", IMPROV_TASK)
     assert code == 0 and "valid task (TOML format), 16 modules" in out
     line = next(x for x in out.splitlines() if "module database" in x)
-    assert line.endswith("src/modarm/data/modules/IMPROV/modules.json")
+    assert line.endswith("IMPROV (shipped with modarm)")  # a shipped database by its name
     assert "end effectors          101, 12, 13, 16 (the search may use any)" in out
     code, out, _ = _run(capsys, "count", IMPROV_TASK, "--max-modules", "9")
     assert code == 0
