@@ -93,6 +93,10 @@ def test_commands_take_example_names(tmp_path, monkeypatch, capsys):
     assert capsys.readouterr().out.startswith("23,401,984 chains of 6 DOF")
     assert main(["check", "PTP_1", "--modules", "IMPROV"]) == 0
     assert "module database        IMPROV (shipped with modarm)" in capsys.readouterr().out
+    assert main(["examples", "IMPROV", "--copy", "kit"]) == 0  # a database of one's own
+    capsys.readouterr()
+    assert main(["check", "PTP_1", "--modules", "kit/IMPROV/modules.json"]) == 0
+    assert "module database        kit/IMPROV/modules.json" in capsys.readouterr().out
     assert main(["template", "scale", "5dof", "template5-points"]) == 0
     assert "smallest scale factor for template 5dof: 1.25" in capsys.readouterr().out
 
