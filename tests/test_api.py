@@ -110,7 +110,8 @@ def test_trajectory_result(tmp_path):
     assert (t.success, t.status) == (True, 0) and t.message.startswith("fault tolerant")
     assert t.alternate["joint"] == 2 and t.alternate["sample"] == 5
     out = tmp_path / "cli.json"
-    assert main(["trajectory", "planar:1,1,1", str(path), "--grid", "36,72", "--fail", "2:6",  # 1-based sample
+    # the command line's sample is 1-based: --fail 2:6 is the library's fail=(2, 5)
+    assert main(["trajectory", "planar:1,1,1", str(path), "--grid", "36,72", "--fail", "2:6",
                  "-o", str(out)]) == 0
     _same_file(t.to_dict(), json.loads(out.read_text()))
 

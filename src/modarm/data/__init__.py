@@ -143,8 +143,8 @@ def close_examples(name: str, kinds=None, n: int = 3) -> list[str]:
 
 def shipped_file(name) -> Path | None:
     """The installed copy of a shipped file named in the repository's layout (a path ending
-    in ``src/modarm/data/REL``, or a relative ``examples/REL``) or by its example name; None when it is
-    none of these or the copy is not there. Callers use it only for a path that is not
+    in ``src/modarm/data/REL``, or a relative ``examples/REL``) or by its example name;
+    None when it is none of these or the copy is not there. Callers use it only for a path that is not
     there itself."""
     text = str(name).replace("\\", "/")
     parts = [p for p in PurePosixPath(text).parts if p not in ("", ".")]

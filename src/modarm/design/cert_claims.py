@@ -368,8 +368,8 @@ def claim_sec5_witness_survives_refinement() -> Claim:
     ok = all(c == 0 for c in counts) and best == 0.0
     return Claim(name, "no continuous beta(alpha) avoids the gray set",
                  f"path sample {i + 1} of 120: surviving postures {counts[0]}/3,600, "
-                 f"{counts[1]}/36,000, {counts[2]}/360,000; at every beta some ROD misses a path point "
-                 f"(best worst-ROD sigma_min {best:g}, tolerance {res.acc.sigma_tol:g})", ok)
+                 f"{counts[1]}/36,000, {counts[2]}/360,000; at every beta some ROD misses a path "
+                 f"point (best worst-ROD sigma_min {best:g}, tolerance {res.acc.sigma_tol:g})", ok)
 
 
 CLAIMS = [claim_fig3_two_link_region, claim_eq1_lookup_table_count,
