@@ -57,12 +57,14 @@ def versions() -> dict:
 
 
 def commit() -> str:
-    """The commit measured; ``+dirty`` when src/ or benchmarks/ differ from it."""
+    """The commit measured; ``+dirty`` when src/ or benchmarks/ (but the records themselves)
+    differ from it."""
     def git(*a):
         return subprocess.run(["git", "-C", str(ROOT), *a], capture_output=True, text=True,
                               check=False).stdout.strip()
     head = git("rev-parse", "--short=10", "HEAD") or "unknown"
-    dirty = git("status", "--porcelain", "--", "src", "benchmarks")
+    dirty = git("status", "--porcelain", "--", "src", "benchmarks", ":!benchmarks/results",
+                ":!benchmarks/RESULTS.md")
     return head + ("+dirty" if dirty else "")
 
 
