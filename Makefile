@@ -65,8 +65,7 @@ bench: setup-test
 	$(BIN)/python benchmarks/scale.py --record
 	$(BIN)/python benchmarks/first_run.py --record
 	$(if $(CI_TIME),$(BIN)/python benchmarks/ci_time.py --record)
-	$(BIN)/modarm reproduce --markdown > benchmarks/results/reproduce.md.tmp
-	mv benchmarks/results/reproduce.md.tmp benchmarks/results/reproduce.md
+	$(BIN)/python benchmarks/reproduce.py --record
 	$(BIN)/python benchmarks/results.py
 
 clean:

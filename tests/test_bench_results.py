@@ -58,5 +58,5 @@ def test_a_changed_record_changes_the_readme(results, tmp_path):
     doc = json.loads(p.read_text())
     doc["rows"][0]["measured"] += " (edited)"
     p.write_text(json.dumps(doc))
-    new = results.update_readme(readme, results.blocks(results.load_records(folder), folder))
+    new = results.update_readme(readme, results.blocks(results.load_records(folder)))
     assert new != readme and "(edited)" in new
