@@ -32,9 +32,11 @@ def main() -> int:
         r = subprocess.run(["bash", ".ci/run"], cwd=clone, env=env, capture_output=True,
                            text=True, check=False)
         wall = time.perf_counter() - t0
-    tail = (r.stdout + r.stderr).strip().splitlines()[-1:] or [""]
-    m = re.search(r"(\d+) passed(?:, (\d+) skipped)?.* in ([\d.]+)s", tail[0])
-    print(f".ci/run: exit {r.returncode}, {wall:.0f} s in all; {tail[0]}")
+    pat = re.compile(r"(\d+) passed(?:, (\d+) skipped)?.* in ([\d.]+)s")
+    summary = [ln for ln in (r.stdout + r.stderr).splitlines() if pat.search(ln)]
+    m = pat.search(summary[-1]) if summary else None
+    print(f".ci/run: exit {r.returncode}, {wall:.0f} s in all; "
+          f"{summary[-1] if summary else 'no pytest summary line'}")
     if r.returncode != 0:
         print((r.stdout + r.stderr)[-4000:])
         return 1

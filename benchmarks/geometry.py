@@ -43,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 from _cobra_chain import assemble, load_db  # benchmarks/_cobra_chain.py, beside this script
+from _record import Recorder, fmt  # the record's start time and load: taken at import
 from numba import njit
 
 from modarm.assembly import parse_assembly, skeleton_anchors, to_dh
@@ -412,8 +413,6 @@ def main(argv=None) -> int:
 
 def record() -> None:
     """The performance table's rows of this run (issue 14's targets)."""
-    from _record import Recorder, fmt
-
     rec = Recorder("geometry")
     m = MEASURED
     rec.row("skeleton-box penetration, 16 segments x 5 boxes (the paper's Fig. 4 task)",

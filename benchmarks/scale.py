@@ -38,6 +38,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _record import Recorder  # the record's start time and load are taken at its import
 
 from modarm.scale.executor import blocks, executor_slots, get_executor, map_ordered
 from modarm.scale.sweep import run_sweep
@@ -219,8 +220,6 @@ def main(argv=None) -> int:
         print(f"(FTWS samples agreeing with the analytic Table 3 region: {100 * agree:.1f}%)")
     print(f"\nload average after: {load()}; target speed-up >= 1.70x on 2 cores")
     if args.record and srows and frows:
-        from _record import Recorder
-
         names = [r[0] for r in srows]
         rec = Recorder("scale")
 
