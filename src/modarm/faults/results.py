@@ -137,7 +137,8 @@ class FTCheckResult:
         :attr:`message`: what ``modarm ft-check`` prints."""
         from modarm.faults.certify import cert_note, cert_summary
 
-        out = []
+        out = [f"points: {_COLUMNS.get(self.space, 'values')}; miss: the best residual "
+               "(length units, plus radians of orientation)"]
         for i, row in enumerate(self.rows):
             where = ", ".join(f"{v:g}" for v in row)
             note = "" if self.check is None else cert_note(self.check, i)
@@ -190,6 +191,13 @@ class FTCheckResult:
     def write(self, path) -> Path:
         """Write :meth:`to_dict` atomically; returns the path."""
         return write_json_atomic(path, self.to_dict())
+
+
+#: the point columns ft-check prints, with their units, by space
+_COLUMNS = {"position": "x, y, z (length units of the robot)",
+            "pose": "x, y, z (length units of the robot), Xrot, Yrot, Zrot (deg)",
+            "planar-position": "x, y (length units of the robot)",
+            "planar-pose": "x, y (length units of the robot), heading (deg)"}
 
 
 @dataclass(frozen=True)
