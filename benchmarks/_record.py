@@ -90,7 +90,7 @@ class Recorder:
     def save(self, argv: list[str] | None = None) -> Path:
         argv = sys.argv if argv is None else argv
         script = Path(argv[0]).name
-        args = [a for a in argv[1:] if a != "--record"]
+        args = [a for a in argv[1:] if a != "--record"]   # the command that measures
         # a baseline checkout's path is the reader's own: shown as DIR
         args = ["DIR" if prev == "--baseline" else a for prev, a in zip([""] + args, args)]
         doc = {"benchmark": self.name,
@@ -107,14 +107,6 @@ class Recorder:
         os.replace(tmp, path)
         print(f"recorded {path.relative_to(ROOT)}")
         return path
-
-
-def recorder_from_argv(name: str) -> Recorder | None:
-    """A Recorder when ``--record`` is among the arguments (removed from sys.argv)."""
-    if "--record" not in sys.argv:
-        return None
-    sys.argv.remove("--record")   # the parsers never see it; the record's command omits it
-    return Recorder(name)
 
 
 def fmt(x: float, digits: int = 3) -> str:

@@ -9,6 +9,7 @@ Targets: under 15 minutes on 2 cores (CI); issue 16: ``make test`` in 4 minutes 
 
 from __future__ import annotations
 
+import argparse
 import os
 import re
 import subprocess
@@ -16,13 +17,15 @@ import tempfile
 import time
 from pathlib import Path
 
-from _record import recorder_from_argv
+from _record import Recorder
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def main() -> int:
-    rec = recorder_from_argv("ci_time")
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--record", action="store_true", help="save the performance table's row (benchmarks/results/)")
+    rec = Recorder("ci_time") if ap.parse_args().record else None
     with tempfile.TemporaryDirectory() as tmp:
         clone = Path(tmp) / "modarm"
         subprocess.run(["git", "clone", "-q", str(ROOT), str(clone)], check=True)

@@ -28,7 +28,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 from _baseline import Clock, emit, modarm_origin, run_child
-from _record import fmt, recorder_from_argv
+from _record import Recorder, fmt
 
 PAPER_EVALUATIONS = 2700
 
@@ -129,7 +129,6 @@ def main() -> None:
         return
     from modarm.scale.sweep import parse_seeds
 
-    rec = recorder_from_argv("design")
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="1-20")
     ap.add_argument("--budget", type=int, default=20_000)
@@ -138,6 +137,7 @@ def main() -> None:
     ap.add_argument("--record", action="store_true",
                     help="save the performance table's row (benchmarks/results/)")
     args = ap.parse_args()
+    rec = Recorder("design") if args.record else None
     seeds = parse_seeds(args.seeds)
     if args.baseline:
         compare(seeds, args.budget, args.baseline, rec)

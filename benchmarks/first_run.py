@@ -10,6 +10,7 @@ announced the compile. Target (issue 16): the kernels compile in 20 s or less.
 
 from __future__ import annotations
 
+import argparse
 import os
 import re
 import subprocess
@@ -18,7 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from _record import recorder_from_argv
+from _record import Recorder
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -40,7 +41,9 @@ def run(cache: str) -> tuple[float, str]:
 
 
 def main() -> int:
-    rec = recorder_from_argv("first_run")
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--record", action="store_true", help="save the performance table's row (benchmarks/results/)")
+    rec = Recorder("first_run") if ap.parse_args().record else None
     print(f"load average before {os.getloadavg()[0]:.2f}")
     with tempfile.TemporaryDirectory() as cache:
         cold, text = run(cache)

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 from _baseline import Clock, emit, run_child
-from _record import recorder_from_argv
+from _record import Recorder
 
 from modarm.scale.sweep import parse_seeds
 
@@ -186,7 +186,6 @@ def main() -> None:
     if len(sys.argv) > 1 and sys.argv[1] == "--child":
         _child(int(sys.argv[2]), int(sys.argv[3]), sys.argv[4])
         return
-    rec = recorder_from_argv("ftdesign")
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--record", action="store_true",
                     help="save the performance table's row (benchmarks/results/; with "
@@ -197,6 +196,7 @@ def main() -> None:
     ap.add_argument("--mode", choices=("general", "task"), default="general")
     ap.add_argument("--baseline", metavar="DIR", help="compare with this checkout's src/")
     args = ap.parse_args()
+    rec = Recorder("ftdesign") if args.record else None
     seeds = parse_seeds(args.seeds)
     if args.baseline:
         compare(seeds, args.budget, args.mode, args.baseline, rec)

@@ -31,7 +31,7 @@ import time
 
 import numpy as np
 from _baseline import Clock, emit, run_child
-from _record import recorder_from_argv
+from _record import Recorder
 
 from modarm.faults.robots import template_5dof
 from modarm.faults.templates import in_table3_ftws, table3_boundary_distance
@@ -83,7 +83,6 @@ def main() -> None:
     if len(sys.argv) > 1 and sys.argv[1] == "--child":
         _child(int(sys.argv[2]), int(sys.argv[3]))
         return
-    rec = recorder_from_argv("ftws")
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--record", action="store_true",
                     help="save the performance table's row (benchmarks/results/)")
@@ -91,6 +90,7 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="51 x 51 grid")
     ap.add_argument("--baseline", metavar="DIR", help="compare with this checkout's src/")
     args = ap.parse_args()
+    rec = Recorder("ftws") if args.record else None
     n = 51 if args.quick else args.grid
     if args.baseline:
         compare(n, args.baseline, rec)

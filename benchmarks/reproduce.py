@@ -9,18 +9,21 @@ saves it with the machine, date, load and commit (benchmarks/results/reproduce.j
 
 from __future__ import annotations
 
+import argparse
 import os
 import subprocess
 import sys
 from pathlib import Path
 
-from _record import recorder_from_argv
+from _record import Recorder
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def main() -> int:
-    rec = recorder_from_argv("reproduce")
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--record", action="store_true", help="save the output (benchmarks/results/)")
+    rec = Recorder("reproduce") if ap.parse_args().record else None
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [str(ROOT / "src")] + [p for p in [os.environ.get("PYTHONPATH")] if p]))
     r = subprocess.run([sys.executable, "-m", "modarm", "reproduce", "--markdown"], env=env,

@@ -90,9 +90,8 @@ def main() -> None:
     if len(sys.argv) > 1 and sys.argv[1] == "--child":
         _child(int(sys.argv[2]))
         return
-    from _record import recorder_from_argv
+    from _record import Recorder
 
-    rec = recorder_from_argv("trajectory")
     ap = argparse.ArgumentParser()
     ap.add_argument("--record", action="store_true",
                     help="save the performance table's row (benchmarks/results/)")
@@ -100,6 +99,7 @@ def main() -> None:
     ap.add_argument("--spatial", action="store_true")
     ap.add_argument("--baseline", metavar="DIR", help="compare with this checkout's src/")
     args = ap.parse_args()
+    rec = Recorder("trajectory") if args.record else None
     g = args.grid
     if args.baseline:
         compare(g, args.baseline, rec=rec)

@@ -127,6 +127,11 @@ def _robot(robot):
     return r.source, r.chain
 
 
+def _loaded(robot):
+    """A spec or path loaded once (:func:`load_robot`); a Robot or DHChain as given."""
+    return load_robot(robot) if isinstance(robot, (str, os.PathLike)) else robot
+
+
 def _world(robot, task, physical):
     """The posture check of a robot in its task's world (:mod:`modarm.design.posture_check`),
     or None.
@@ -345,6 +350,7 @@ def ft_check(robot, points, *, order: int = 1, space: str | None = None,
     from modarm.faults.workspace import check_points, planar_failing, planar_lengths
 
     t0 = time.perf_counter()
+    robot = _loaded(robot)
     spec, chain = _robot(robot)
     space = _space(chain, space)
     k = check_order(chain, order)
@@ -426,6 +432,7 @@ def ftws(robot, *, order: int = 1, plane: str | None = None, grid: int | None = 
     from modarm.faults.results import FTWSResult
     from modarm.faults.workspace import critical_values, ftws_grid
 
+    robot = _loaded(robot)
     spec, chain = _robot(robot)
     space = _space(chain, space)
     world = _world(robot, task, physical)

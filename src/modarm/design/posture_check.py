@@ -56,7 +56,6 @@ class PostureCheck:
 def posture_check(task, assembly) -> PostureCheck:
     """The :class:`PostureCheck` of an assembly (a paper assembly or a module chain) in
     ``task``: its obstacles, link volumes or radius, self-collision and loads."""
-    from modarm.design.bodies import needs_bodies
     from modarm.design.penalty import conf_model, kernel_problem
 
     model = conf_model(task)

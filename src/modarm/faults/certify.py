@@ -408,7 +408,7 @@ def cert_summary(fc) -> str:
     n_c = int(np.sum(fc.certified))
     world = (fc.settings or {}).get("physical")
     if world:   # only the reach is proved (modarm.faults.ftcheck._reach_only_certificate)
-        n_r = sum(bool(v.startswith("sampled: reach certified")) for v in fc.verdicts)
+        n_r = int(fc.settings.get("reach_certified", 0))
         return (f"reach certified for every frozen value: {n_r} of {n_ok} fault tolerant "
                 f"points; {world}: checked at the sampled values only")
     return (f"certified for every frozen value: {n_c} of {n_ok} fault tolerant points "

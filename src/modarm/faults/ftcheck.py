@@ -478,8 +478,9 @@ def _reach_only_certificate(fc: FaultCheck, posture_check) -> FaultCheck:
                      "sampled: reach certified, the task's world at the samples"
                      for v in fc.verdicts)
     P = fc.fault_tolerant.size
+    settings = {**fc.settings, "reach_certified": int(np.sum(fc.certified))}
     return replace(fc, certified=np.zeros(P, bool), margin=np.full(P, np.nan),
-                   verdicts=verdicts)
+                   verdicts=verdicts, settings=settings)
 
 
 def is_axisymmetric(chain: DHChain, joint_limits: bool = False) -> bool:
