@@ -78,6 +78,7 @@ class Recorder:
         self.name = name
         self.rows: list[dict] = []
         self.tables: dict[str, list[str]] = {}
+        self.data: dict = {}   # numbers results.py combines across records (JSON values)
 
     def row(self, what: str, measured: str, target: str) -> None:
         """One row of the README's performance table."""
@@ -100,6 +101,8 @@ class Recorder:
                "machine": machine(), "load": [round(_LOAD0, 2), round(os.getloadavg()[0], 2)],
                "versions": versions(), "commit": commit(),
                "rows": self.rows, "tables": self.tables}
+        if self.data:
+            doc["data"] = self.data
         RESULTS.mkdir(exist_ok=True)
         path = RESULTS / f"{self.name}.json"
         tmp = path.with_suffix(".tmp")

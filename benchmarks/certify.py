@@ -8,7 +8,9 @@ on ``examples/ft-task.points.csv`` (pose, joint limits), and Table 3's template 
 order, after one warm-up (numba compilation); prints medians of wall and CPU seconds, their
 ratio, cells, and the verdicts with the certified sigma margins.
 
-    python benchmarks/certify.py [--design ft.json] [--reps 3]
+    python benchmarks/certify.py [--design ft.json] [--reps 3] [--record]
+
+``--record`` saves the table in ``benchmarks/results/certify.json`` (the README embeds it).
 """
 
 from __future__ import annotations
@@ -20,6 +22,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from _record import Recorder  # benchmarks/_record.py; the record's start and load are taken here
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -34,7 +38,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--design", default=None, help="the FT design JSON (default: design it)")
     ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--record", action="store_true",
+                    help="save the table in benchmarks/results/certify.json")
     args = ap.parse_args()
+    table = ["| case | points | sampled check: wall, CPU | certification: wall, CPU | "
+             "CPU ratio | certified cells | verdicts |", "|---|---|---|---|---|---|---|"]
 
     from modarm.cli import main as cli
     from modarm.cli_inputs import load_robot
@@ -73,9 +81,21 @@ def main() -> None:
         print(f"  sampled check : {sw:.2f} s wall, {sc:.2f} s CPU")
         print(f"  certification : {cw:.2f} s wall, {cc:.2f} s CPU "
               f"({cc / max(sc, 1e-9):.2f}x the sampled CPU), {int(last.cells.sum())} cells")
+        verdicts = []
         for i in range(len(T)):
             m = "" if np.isnan(last.margin[i]) else f", sigma margin {last.margin[i]:.4f}"
             print(f"    point {i + 1}: {last.verdict(i)}{m}")
+            verdicts.append(last.verdict(i).split(":")[0])
+        kinds = ", ".join(f"{verdicts.count(k)} {k}" for k in sorted(set(verdicts)))
+        margins = last.margin[~np.isnan(last.margin)]
+        if margins.size:
+            kinds += f" (sigma margin >= {margins.min():.4f})"
+        table.append(f"| {name} | {len(T)} | {sw:.2f} s, {sc:.2f} s | {cw:.2f} s, {cc:.2f} s | "
+                     f"{cc / max(sc, 1e-9):.2f}x | {int(last.cells.sum()):,} | {kinds} |")
+    if args.record:
+        rec = Recorder("certify")
+        rec.table("certify", table)
+        rec.save()
 
 
 if __name__ == "__main__":

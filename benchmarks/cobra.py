@@ -20,8 +20,13 @@ the trajectory and all).
 
     python benchmarks/cobra.py [--seeds 0-9] [--budget 20000] [--timor /work/tvenv/bin/python]
                                [--sets geometric_primitive_modules,IMPROV] [--no-timor-ga]
+                               [--record]
 
 Without timor's interpreter (``--timor`` or MODARM_TIMOR_PYTHON) only modarm's rows run.
+``--record`` saves modarm's rows in ``benchmarks/results/cobra.json`` and, when the GA ran,
+the GA's in ``benchmarks/results/cobra-ga.json`` (timor's GA does not depend on modarm's
+code, so ``--no-timor-ga --record`` keeps the GA's last record); ``benchmarks/results.py``
+joins them into the README's table.
 """
 
 from __future__ import annotations
@@ -36,6 +41,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from _record import Recorder  # benchmarks/_record.py: the record's start and load are taken here
 
 from modarm.scale.sweep import parse_seeds
 
@@ -112,6 +119,8 @@ def main() -> int:
     ap.add_argument("--timor", default=os.environ.get("MODARM_TIMOR_PYTHON"),
                     help="timor-python's interpreter (default $MODARM_TIMOR_PYTHON)")
     ap.add_argument("--no-timor-ga", action="store_true", help="skip timor's GA runs")
+    ap.add_argument("--record", action="store_true",
+                    help="save the rows in benchmarks/results/cobra.json (and cobra-ga.json)")
     args = ap.parse_args()
     seeds = parse_seeds(args.seeds)
     sets = [s for s in args.sets.split(",") if s]
@@ -123,6 +132,7 @@ def main() -> int:
           f"{seeds[0]}..{seeds[-1]}; scratch {scratch}")
     _modarm_run(sets[0], 10_000, 30, scratch, None)      # compile the kernels before timing
     table = []
+    notes = {"modarm design": [], "timor GA": []}   # for the record: rejections, GA time
     for db_name in sets:
         rows = []
         for s in seeds:
@@ -134,6 +144,11 @@ def main() -> int:
                      f"; timor's checker: {'valid' if r['timor_valid'] else 'rejects'}"
                      + (f" ({r['why']})" if r["why"] else "")), flush=True)
         table.append((db_name, "modarm design", rows))
+        bad = [f"seed {r['seed']} ({r['why'] or 'rejected'})" for r in rows
+               if r["timor_valid"] is False]
+        if bad:
+            notes["modarm design"].append(f"timor's checker rejects modarm's {db_name} "
+                                          "solutions of " + ", ".join(bad))
         if args.timor and not args.no_timor_ga:
             t0 = time.perf_counter()
             ga = _timor_ga(db_name, seeds, args.timor, scratch)
@@ -141,7 +156,10 @@ def main() -> int:
                 print(f"timor GA {db_name} seed {r['seed']}: {'valid' if r['ok'] else 'none'} "
                       f"after {r['evals']} evaluations, {r['wall']:.2f} s "
                       f"({r['ms_per_eval']} ms per evaluation)", flush=True)
-            print(f"  (timor GA runs took {time.perf_counter() - t0:.0f} s in all)")
+            spent = time.perf_counter() - t0
+            print(f"  (timor GA runs took {spent:.0f} s in all)")
+            notes["timor GA"].append(f"timor's GA on {db_name}: {len(seeds)} seeds took "
+                                     f"{spent:.0f} s in all")
             table.append((db_name, "timor GA", ga))
     print()
     head = ("| module set | method | valid assemblies | evaluations to the first (median, "
@@ -150,6 +168,7 @@ def main() -> int:
     print(head)
     print("|" + "---|" * 7)
     med = {}
+    lines = {"modarm design": [], "timor GA": []}
     for db_name, method, rows in table:
         ok = [r for r in rows if r["ok"]]
         ev = [r["evals"] for r in ok]
@@ -162,15 +181,26 @@ def main() -> int:
             acc = f"{sum(bool(r['timor_valid']) for r in rows)}/{len(rows)}"
         rng_e = f"{min(ev)}-{max(ev)}" if ev else "-"
         rng_w = f"{min(wall):.2f}-{max(wall):.2f}" if wall else "-"
-        print(f"| {db_name} | {method} | {len(ok)}/{len(rows)} | "
-              f"{_median(ev) if ev else '-'} ({rng_e}) | "
-              f"{_median(wall):.2f} ({rng_w}) | {_median(per):.1f} | {acc} |")
+        line = (f"| {db_name} | {method} | {len(ok)}/{len(rows)} | "
+                f"{_median(ev) if ev else '-'} ({rng_e}) | "
+                f"{_median(wall):.2f} ({rng_w}) | {_median(per):.1f} | {acc} |")
+        print(line)
+        lines[method].append(line)
     print()
     for db_name in sets:
         a, b = med.get((db_name, "modarm design")), med.get((db_name, "timor GA"))
         if a and b and not (math.isnan(a) or math.isnan(b)):
             print(f"{db_name}: timor GA / modarm median wall time to the first valid assembly "
                   f"= {b / a:.1f}x")
+    if args.record:
+        for name, method in (("cobra", "modarm design"), ("cobra-ga", "timor GA")):
+            if lines[method]:
+                rec = Recorder(name)
+                rec.table(name, [head, "|" + "---|" * 7, *lines[method]])
+                rec.data["median_wall_s"] = {db: None if math.isnan(v) else v
+                                              for (db, m), v in med.items() if m == method}
+                rec.data["notes"] = notes[method]
+                rec.save()
     return 0
 
 

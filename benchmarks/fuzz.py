@@ -2,7 +2,9 @@
 
 Run by hand (not part of the tests; the suite runs 5,000 of these cases)::
 
-    .venv/bin/python benchmarks/fuzz.py [--scale 1.0] [--seed 1]
+    .venv/bin/python benchmarks/fuzz.py [--scale 1.0] [--seed 1] [--record]
+
+(``--record``: the table goes to ``benchmarks/results/fuzz.json``, which the README embeds.)
 
 The cases are those of ``tests/hardening/hardening_fuzz.py`` (seeds: the repository's example
 files; 1-4 random edits each: lines deleted, repeated or swapped, tokens replaced by
@@ -27,7 +29,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests" / "hardening"))
 
-from hardening_fuzz import kinds, run_kind
+from _record import Recorder  # noqa: E402 - benchmarks/_record.py, beside this script
+from hardening_fuzz import kinds, run_kind  # noqa: E402
 
 #: cases per kind at --scale 1 (60,000 in all)
 CASES = {"paper": 20000, "toml": 10000, "path": 8000, "points": 8000, "spec": 8000,
@@ -53,7 +56,11 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scale", type=float, default=1.0, help="multiply every case count")
     ap.add_argument("--seed", type=int, default=1, help="fuzz seed (cases differ per seed)")
+    ap.add_argument("--record", action="store_true",
+                    help="save the table in benchmarks/results/fuzz.json")
     args = ap.parse_args()
+    table = ["| kind | cases | still loaded | refused | refusal locates the problem | findings | "
+             "cases/s | x a valid file's load |", "|---|---|---|---|---|---|---|---|"]
     ks = kinds()
     total = refused = findings = 0
     wall = 0.0
@@ -74,6 +81,9 @@ def main() -> int:
             print(f"{kind.name:<26} {t.cases:>7,} {t.accepted:>7,} {t.refused:>8,} "
                   f"{share:>10} {len(t.findings):>9} {t.cases / t.seconds:>8,.0f} "
                   f"{per / base:>12.2f}x")
+            table.append(f"| {kind.name} | {t.cases:,} | {t.accepted:,} | {t.refused:,} | "
+                         f"{share} | {len(t.findings)} | {t.cases / t.seconds:,.0f} | "
+                         f"{per / base:.2f}x |")
             for f in t.findings[:10]:
                 print(f"    finding: {f}")
             total += t.cases
@@ -82,6 +92,10 @@ def main() -> int:
             wall += t.seconds
     print(f"\n{total:,} cases in {wall:.1f} s ({total / wall:,.0f} cases/s): {refused:,} refused, "
           f"{total - refused:,} loaded, {findings} findings")
+    if args.record:
+        rec = Recorder("fuzz")
+        rec.table("fuzz", table)
+        rec.save()
     return 1 if findings else 0
 
 

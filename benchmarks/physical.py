@@ -3,7 +3,9 @@ evaluation (issue 14).
 
 Run by hand (not part of the tests)::
 
-    .venv/bin/python benchmarks/physical.py [--chains N] [--repeat R]
+    .venv/bin/python benchmarks/physical.py [--chains N] [--repeat R] [--record]
+
+(``--record``: the table goes to ``benchmarks/results/physical.json``, which the README embeds.)
 
 For random chains of a module set in CoBRA's PTP_3 (the milling machine as a triangle mesh,
 self-collision and torque limits), each P_conf evaluation (the design penalty of one chain:
@@ -31,6 +33,7 @@ import argparse
 import dataclasses
 
 import numpy as np
+from _record import Recorder  # benchmarks/_record.py: the record's start and load are taken here
 from _timing import best_cpu_time  # benchmarks/_timing.py, beside this script
 
 from modarm.design.bodies import body_problem, inactive_body
@@ -78,7 +81,11 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--chains", type=int, default=10)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--record", action="store_true",
+                    help="save the table in benchmarks/results/physical.json")
     a = ap.parse_args(argv)
+    table = ["| module set | chains with a torque term | full model | without the torque term | "
+             "skeleton only | torque share | full / skeleton |", "|---|---|---|---|---|---|---|"]
     print("PTP_3, random 6-DOF chains, CPU time per P_conf evaluation (one thread)")
     print(f"{'module set':30s} {'torque term':>12s} {'full ms':>9s} {'no torque':>10s} "
           f"{'skeleton':>9s} {'torque share':>13s} {'full/skeleton':>14s}")
@@ -88,6 +95,13 @@ def main(argv=None):
         print(f"{kit:30s} {tt:>12s} {r['full_ms']:9.2f} {r['no_torque_ms']:10.2f} "
               f"{r['skeleton_ms']:9.2f} {100 * r['torque_share']:12.1f}% "
               f"{r['full_over_skeleton']:13.2f}x")
+        table.append(f"| {kit} | {tt} | {r['full_ms']:.2f} ms | {r['no_torque_ms']:.2f} ms | "
+                     f"{r['skeleton_ms']:.2f} ms | {100 * r['torque_share']:.1f} % | "
+                     f"{r['full_over_skeleton']:.2f}x |")
+    if a.record:
+        rec = Recorder("physical")
+        rec.table("physical", table)
+        rec.save()
 
 
 if __name__ == "__main__":

@@ -7,7 +7,8 @@ The records are ``benchmarks/results/*.json``, written by each benchmark's ``--r
 (:mod:`_record`; ``benchmarks/reproduce.py`` records ``modarm reproduce --markdown``).
 The README holds each generated table between ``<!-- results:KEY -->`` and
 ``<!-- /results:KEY -->``: ``performance`` (the rows of every record, in :data:`ORDER`),
-``scale`` (benchmarks/scale.py's own table) and ``reproduce``. ``make bench`` runs the
+``scale`` (benchmarks/scale.py's own table), ``reproduce``, ``certify``, ``physical``,
+``fuzz``, and ``cobra`` (modarm's rows and timor's GA's, two records, joined). ``make bench`` runs the
 benchmarks with ``--record`` and then this script; ``tests/test_bench_results.py`` fails when
 the README or RESULTS.md differ from what this script would write.
 """
@@ -54,16 +55,45 @@ def table(records: list[dict], key: str) -> list[str]:
     """A benchmark's own table ``key`` (the first record that has it), with its source."""
     for r in records:
         if key in r.get("tables", {}):
-            return r["tables"][key] + ["", f"(`{r['command']}`, {r['date']}, load "
-                                           f"{r['load'][0]:.1f} before, {r['load'][1]:.1f} "
-                                           f"after, commit {r['commit']})"]
+            return r["tables"][key] + ["", f"({_source(r)})"]
     return ["(not recorded: run `make bench`)"]
+
+
+def _source(r: dict) -> str:
+    return (f"`{r['command']}`, {r['date']}, load {r['load'][0]:.1f} before, "
+            f"{r['load'][1]:.1f} after, commit {r['commit']}")
+
+
+def joined(records: list[dict], keys: tuple[str, ...]) -> list[str]:
+    """The tables ``keys`` of several records as one (the first's header), each record's
+    source below it, and for CoBRA the ratio of the medians of wall time (GA / modarm)."""
+    have = {r["benchmark"]: r for r in records if set(keys) & set(r.get("tables", {}))}
+    parts = [(k, have[k]) for k in keys if k in have]
+    if not parts:
+        return ["(not recorded: run `make bench`)"]
+    out = parts[0][1]["tables"][parts[0][0]][:2]
+    for k, r in parts:
+        out += r["tables"][k][2:]
+    out.append("")
+    out += [f"({k}: {_source(r)})" for k, r in parts]
+    notes = [n for _, r in parts for n in r.get("data", {}).get("notes", [])]
+    if notes:
+        out += ["", *[f"- {n}." for n in notes]]
+    a = have.get(keys[0], {}).get("data", {}).get("median_wall_s", {})
+    b = have.get(keys[-1], {}).get("data", {}).get("median_wall_s", {}) if len(keys) > 1 else {}
+    ratios = [f"{db}: {b[db] / a[db]:.1f}x" for db in a if a[db] and b.get(db)]
+    if ratios:
+        out += ["", "Median wall time to the first valid assembly, timor's GA / modarm: "
+                + ", ".join(ratios) + "."]
+    return out
 
 
 def blocks(records: list[dict]) -> dict[str, list[str]]:
     """Every generated README block by key."""
     return {"performance": performance_table(records), "scale": table(records, "scale"),
-            "reproduce": table(records, "reproduce")}
+            "reproduce": table(records, "reproduce"), "certify": table(records, "certify"),
+            "physical": table(records, "physical"), "fuzz": table(records, "fuzz"),
+            "cobra": joined(records, ("cobra", "cobra-ga"))}
 
 
 def results_md(records: list[dict]) -> str:
