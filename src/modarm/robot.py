@@ -409,16 +409,32 @@ class Robot:
         local = np.einsum("pij,pj->pi", Finv[:, :3, :3], points) + Finv[:, :3, 3]
         return idx, local
 
+    def task_body(self, task):
+        """The design's bodies in ``task`` (:meth:`modarm.design.penalty.ConfModel.body`):
+        module bodies or capsules against the obstacles, self-collision, holding torques;
+        None when the task needs only the skeleton model or the robot has no assembly."""
+        if self.assembly is None:
+            return None
+        from modarm.design.penalty import conf_model
+
+        if not self.uses_module_db:
+            _check_design_of(self.assembly, task)  # a design of another task: one line
+        model = conf_model(task)
+        chain, anchors = model.compiled(self.assembly)
+        return model.body(self.assembly, chain, anchors)
+
     def failure_postures(self, task, joints, values):
         """The design's postures with ``joints`` (0-based) frozen at ``values`` (radians,
         lengths): per task point the best reduced-order posture, searched from the design's
-        own one (reach and obstacles, :func:`modarm.design.ft_penalty.failure_postures`).
+        own one (:func:`modarm.design.ft_penalty.failure_postures`: the reach, and the
+        obstacles with the design's bodies, self-collision and holding torques when the
+        task has them (:meth:`task_body`), else the skeleton against the box obstacles).
 
         Returns
         -------
         q : ndarray, shape (K, n)
         score : ndarray, shape (K,)
-            Reach + obstacle score per point (0: the failure is survived there).
+            Reach + physical score per point (0: the failure is survived there).
         """
         from modarm.design.ft_penalty import failure_postures
         from modarm.design.penalty import make_problem
@@ -445,7 +461,7 @@ class Robot:
             if 1 <= p <= len(task.points):
                 q0[p - 1] = self.posture(p)
         return failure_postures(chain, anchors, make_problem(task), q0, list(joints),
-                                list(values))
+                                list(values), body=self.task_body(task))
 
 
 def _check_design_of(assembly, task) -> None:

@@ -316,7 +316,7 @@ def task_ft_penalty(task, assembly, breakdown=None, settings: FTSettings | None 
 
 
 def failure_postures(chain: DHChain, anchors, problem, postures, joints, angles,
-                     n_starts: int = 24, max_iter: int = 60):
+                     n_starts: int = 24, max_iter: int = 60, body=None):
     """The best ROD posture at every task point for one failure (for pictures and reports).
 
     Parameters
@@ -330,13 +330,18 @@ def failure_postures(chain: DHChain, anchors, problem, postures, joints, angles,
         Frozen joints, 0-based.
     angles : sequence of float, length k
         Their angles, radians.
+    body : BodyProblem or None
+        The assembly's bodies (:meth:`modarm.design.penalty.ConfModel.body`): with it the
+        postures are searched and scored with the module bodies (or capsules) against the
+        obstacles, self-collision and the free joints' holding torques, as the fault
+        tolerance term does; None: the skeleton against the box obstacles.
 
     Returns
     -------
     q : ndarray, shape (K, n)
         Full postures (the frozen joints at their angles).
     score : ndarray, shape (K,)
-        Reach + obstacle score of each (0: the failure is survived there; capped at 1e6).
+        Reach + physical score of each (0: the failure is survived there; capped at 1e6).
     """
     n = chain.n
     joints = [int(j) for j in np.atleast_1d(joints)]
@@ -351,7 +356,7 @@ def failure_postures(chain: DHChain, anchors, problem, postures, joints, angles,
     post = np.where(np.isfinite(post), post, 0.0)
     _, _, out_point, _, _, _, _, wq = _run_ft_kernel(
         chain, anchors, problem, post, np.ones(Kp, dtype=np.bool_), sets, ang, n_starts,
-        max_iter, 1e6, math.inf, False)
+        max_iter, 1e6, math.inf, False, body)
     free = [i for i in range(n) if i not in joints]
     q = np.empty((Kp, n))
     q[:, joints] = angles

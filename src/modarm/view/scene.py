@@ -273,15 +273,18 @@ def failure_sweep(robot, task, joint: int, values=None, step_deg: float = STEP_D
     For each point, the sweep starts at the value nearest the point's own (fault-free)
     joint value, from the design's posture, and continues outwards in both directions,
     each solve starting from its neighbour's solution (continuation), through
-    :func:`modarm.design.ft_penalty.failure_postures` (reach and obstacles of the design's
-    skeleton term; its fixed restarts when the continuation start fails).
+    :func:`modarm.design.ft_penalty.failure_postures` (the reach, and the design's bodies
+    against the obstacles and each other with the free joints' holding torques when the task
+    has them, else its skeleton against the box obstacles; its fixed restarts when the
+    continuation start fails).
 
     Returns
     -------
     dict
         ``values`` (A,) radians or lengths; ``q`` (A, K, n) postures; ``score`` (A, K) the
-        reach + obstacle score (0: survived); ``obstacle`` (A, K) its obstacle part (the
-        skeleton's penetration depths into the box obstacles, the term the score counts);
+        reach + physical score (0: survived); ``obstacle`` (A, K) its physical part (with
+        bodies: their depths into the obstacles and each other plus the torque term; else
+        the skeleton's penetration depths into the box obstacles);
         ``miss`` (A, K) position error of the tool (lengths); ``angle_miss`` (A, K)
         orientation error (radians).
     """
@@ -295,6 +298,7 @@ def failure_sweep(robot, task, joint: int, values=None, step_deg: float = STEP_D
     anchors = robot.skeleton_anchors(task)
     if anchors is None:
         anchors = (np.arange(chain.n + 1), np.zeros((chain.n + 1, 3)))
+    body = robot.task_body(task)
     K, A, n = len(task.points), len(vals), chain.n
     q = np.full((A, K, n), np.nan)
     score = np.full((A, K), np.nan)
@@ -309,7 +313,7 @@ def failure_sweep(robot, task, joint: int, values=None, step_deg: float = STEP_D
             start = q0
             for i in order:
                 qi, si = failure_postures(chain, anchors, problem, start[None], [joint],
-                                          [vals[i]])
+                                          [vals[i]], body=body)
                 q[i, p], score[i, p] = qi[0], si[0]
                 start = qi[0]
     T = fk(chain, np.where(np.isfinite(q), q, 0.0))
@@ -320,9 +324,29 @@ def failure_sweep(robot, task, joint: int, values=None, step_deg: float = STEP_D
     bad = ~np.all(np.isfinite(q), axis=-1)
     miss[bad] = np.nan
     ang[bad] = np.nan
-    return {"values": vals, "q": q, "score": score, "obstacle": _penetration(chain, anchors,
-                                                                             task, q),
+    obstacle = (_penetration(chain, anchors, task, q) if body is None
+                else _physical(robot, task, joint, q))
+    return {"values": vals, "q": q, "score": score, "obstacle": obstacle,
+            "blocked": ("enters an obstacle" if body is None
+                        else "collides (an obstacle or itself) or overloads a joint"),
             "miss": miss, "angle_miss": ang}
+
+
+def _physical(robot, task, joint, q) -> np.ndarray:
+    """The physical part of the score at postures q (A, K, n) with ``joint`` failed: the
+    bodies' depths into the obstacles and each other plus the holding-torque term
+    (:mod:`modarm.design.posture_check`, the terms the fault tolerance term counts), (A, K)."""
+    from modarm.design.posture_check import posture_check
+
+    pc = posture_check(task, robot.assembly)
+    locked = np.zeros(q.shape[-1], dtype=bool)
+    locked[joint] = True
+    flat = q.reshape(-1, q.shape[-1])
+    ok = np.all(np.isfinite(flat), axis=1)
+    out = np.full(flat.shape[0], np.nan)
+    if ok.any():
+        out[ok] = pc(locked, flat[ok])
+    return out.reshape(q.shape[:2])
 
 
 def _penetration(chain, anchors, task, q) -> np.ndarray:
@@ -444,7 +468,7 @@ def design_scene(robot, task, *, failures="auto", step_deg: float = STEP_DEG,
         sweeps.append({"joint": j + 1, "prismatic": pr,
                        "values": _r(s["values"] if pr else np.degrees(s["values"])),
                        "F": frames, "score": _nan_none(s["score"]),
-                       "obstacle": _nan_none(s["obstacle"]),
+                       "obstacle": _nan_none(s["obstacle"]), "blocked": s["blocked"],
                        "miss": _nan_none(s["miss"]),
                        "angle_miss_deg": _nan_none(np.degrees(s["angle_miss"]))})
     if rod_pts:   # the view's box holds most of the ROD postures too (not every outlier)

@@ -473,10 +473,10 @@
           text = `survived: the ROD reaches task point ${state.point} (tool off by ${off})`;
         } else if (s !== null && s - obs <= 1e-9 * Math.max(1, s)) {
           text = `NOT survived: the ROD reaches task point ${state.point} (tool off by ` +
-            `${off}) but enters an obstacle (penetration ${fmt(obs)}; score ${fmt(s)})`;
+            `${off}) but ${sw.blocked} (depth ${fmt(obs)}; score ${fmt(s)})`;
         } else if (s !== null) {
           text = `NOT survived: the tool misses task point ${state.point} by ${off}` +
-            (obs > 0 ? ` and the arm enters an obstacle (penetration ${fmt(obs)})` : "") +
+            (obs > 0 ? ` and the arm ${sw.blocked} (depth ${fmt(obs)})` : "") +
             ` (score ${fmt(s)})`;
         }
         $("info").textContent = text;
