@@ -401,7 +401,7 @@ def ftws(robot, *, order: int = 1, plane: str | None = None, grid: int | None = 
          joint_limits: bool = False, n_angles: int | None = None, n_starts: int = 8,
          n_orientations: int = 8, seed: int = 0, method: str = "auto",
          workers: int | None = None, executor=None, critical: bool = False, task=None,
-         physical: bool | None = None):
+         physical: bool | None = None, certify: bool = False, progress=None):
     """A cross-section of the k-th order fault tolerant workspace (paper Secs. 3-4): a
     ``grid x grid`` sample of a plane, each point inside when every k-ROD, for every frozen
     value, still reaches it.
@@ -424,6 +424,16 @@ def ftws(robot, *, order: int = 1, plane: str | None = None, grid: int | None = 
         Also sample the critical values (tool positions at singular postures) for pictures.
     task, physical : as :func:`ft_check`: a design's cross-section in its task's world
         (obstacles, self-collision, holding torques) by default.
+    certify : bool
+        Also certify every cell the sampling calls fault tolerant, for every frozen value
+        (:func:`modarm.faults.workspace.certify_cells`, order 1; k >= 2 or prismatic joints:
+        "sampled, not certified"): the grid's ``certificate`` has each cell's status and
+        certified margin, and a cell failing between the samples is outside. Off by default:
+        it costs about a hundred times the sampled grid (README, "Fault tolerance
+        certified"). Same result for any ``workers``/``executor``. A numeric grid only (the
+        closed form is exact).
+    progress : callable ``info -> None``, optional
+        Called during the certification with ``{"phase": "certify", "done", "total"}``.
 
     Returns
     -------
@@ -452,7 +462,8 @@ def ftws(robot, *, order: int = 1, plane: str | None = None, grid: int | None = 
     with _executor(executor, workers) as ex:
         g = ftws_grid(chain, order, plane=plane, grid=n, bounds=bounds, offset=offset,
                       space=space, joint_limits=joint_limits, method=method,
-                      n_orientations=n_orientations, rng=seed, executor=ex, **kw)
+                      n_orientations=n_orientations, rng=seed, executor=ex,
+                      certify=bool(certify), progress=progress, **kw)
     wall = time.perf_counter() - t0
     crit = critical_values(chain, space, plane=plane, rng=seed) if critical else None
     return FTWSResult(robot=spec, chain=chain, order=int(order), space=space, grid=g, n=n,

@@ -288,7 +288,7 @@ def certify_points(chain: DHChain, targets, *, space: str | None = None,
 
 def attach_certificate(chain: DHChain, targets, fc, *, space: str,
                        joint_limits: bool = False, rng=0, workers: int | None = 1,
-                       executor=None, **kw):
+                       executor=None, progress=None, **kw):
     """A :class:`~modarm.faults.ftcheck.FaultCheck` with the certificate added.
 
     Every target the sampled check passed is certified (:func:`certify_points`, order 1):
@@ -297,8 +297,9 @@ def attach_certificate(chain: DHChain, targets, fc, *, space: str,
     frozen value without ROD posture (between the samples) becomes not fault tolerant, with
     that joint and value, and ``miss`` the best residual of 64 IK starts there.
     Order k != 1: nothing is certified (verdict "sampled"). ``workers``/``executor`` as
-    for :func:`~modarm.faults.ftcheck.check_points` (blocks of targets; the result does not
-    depend on them: every target uses the same seeded restarts).
+    for :func:`~modarm.faults.ftcheck.check_points` (chunks of targets, :func:`certify_many`;
+    the result does not depend on them: every target uses the same seeded restarts);
+    ``progress(done, total)`` after each chunk of the targets certified.
     """
     from dataclasses import replace
 
@@ -321,7 +322,7 @@ def attach_certificate(chain: DHChain, targets, fc, *, space: str,
     fj, fa, miss = fc.failing_joints.copy(), fc.failing_angles.copy(), fc.miss.copy()
     if todo.size:
         res = _certify_blocks(chain, Tt[todo], space, joint_limits, rng, workers, executor,
-                              kw)
+                              kw, progress)
         settings["lipschitz"] = res.settings.get("lipschitz")
         base = chain if joint_limits else chain.without_limits()
         rows = space_rows(space)
@@ -348,38 +349,80 @@ def attach_certificate(chain: DHChain, targets, fc, *, space: str,
                    settings=settings)
 
 
+#: targets per certification job: the unit of progress and of load balance (the result does
+#: not depend on it: every target is certified alone, with the same seeded restarts)
+CHUNK = 32
+
+
 def _certify_job(job) -> Certification:
     chain, Tt, space, joint_limits, rng, kw = job
     return certify_points(chain, Tt, space=space, joint_limits=joint_limits, rng=rng, **kw)
 
 
-def _certify_blocks(chain, Tt, space, joint_limits, rng, workers, executor, kw):
-    """:func:`certify_points` over blocks of targets on ``executor`` (else ``workers``
-    local processes, :func:`modarm.faults.ftcheck._groups`), merged in target order."""
+def certify_many(chain: DHChain, Tt, *, space: str, joint_limits: bool = False, rng=0,
+                 workers: int | None = 1, executor=None, progress=None,
+                 chunk: int = CHUNK, **kw) -> Certification:
+    """:func:`certify_points` of many targets, in chunks of ``chunk`` targets run on
+    ``executor`` (else ``workers`` local processes; None: one per usable core when there are
+    at least two chunks), merged in target order.
+
+    The result is the same whatever ``workers``, ``executor`` and ``chunk`` are: a target's
+    certificate depends only on it, the chain and the seeded restarts, which every chunk
+    draws alike from ``rng``. ``progress(done, total)`` is called in this process after each
+    chunk (in target order) with the number of targets certified so far.
+    """
     import contextlib
+    import os
 
-    from modarm.faults.ftcheck import _groups
-    from modarm.scale.executor import executor_slots, get_executor, map_ordered
+    from modarm.scale.executor import get_executor
 
+    Tt = np.ascontiguousarray(Tt, dtype=float)
     P = Tt.shape[0]
-    n_blocks = workers if executor is None else 4 * executor_slots(executor)
-    groups = [g for g in _groups(P, n_blocks) if g.size]
-    if len(groups) == 1:
-        return _certify_job((chain, Tt, space, joint_limits, rng, kw))
-    with (contextlib.nullcontext(executor) if executor is not None
-          else get_executor(None, len(groups))) as ex:
-        parts = map_ordered(_certify_job, [(chain, Tt[g], space, joint_limits, rng, kw)
-                                           for g in groups], ex)
+    chunk = max(1, int(chunk))
+    pieces = [np.arange(s, min(s + chunk, P)) for s in range(0, P, chunk)] or [np.arange(0)]
+    if workers is None:
+        try:
+            cores = len(os.sched_getaffinity(0))
+        except (AttributeError, OSError):  # pragma: no cover
+            cores = 1
+        workers = cores if len(pieces) >= 2 else 1
+    workers = max(1, min(int(workers), len(pieces)))
+    jobs = [(chain, Tt[g], space, joint_limits, rng, kw) for g in pieces]
+    parts = []
+    if executor is None and workers == 1:
+        for g, job in zip(pieces, jobs):
+            parts.append(_certify_job(job))
+            if progress is not None:
+                progress(int(g[-1]) + 1 if g.size else 0, P)
+    else:
+        with (contextlib.nullcontext(executor) if executor is not None
+              else get_executor(None, workers)) as ex:
+            futures = [ex.submit(_certify_job, job) for job in jobs]
+            try:
+                for g, f in zip(pieces, futures):
+                    parts.append(f.result())
+                    if progress is not None:
+                        progress(int(g[-1]) + 1 if g.size else 0, P)
+            finally:
+                for f in futures:
+                    f.cancel()
+    if len(parts) == 1:
+        return parts[0]
+
     def merged(name):
-        first = getattr(parts[0], name)
-        out = np.empty((P,) + first.shape[1:], dtype=first.dtype)
-        for g, part in zip(groups, parts):
-            out[g] = getattr(part, name)
-        return out
+        return np.concatenate([getattr(part, name) for part in parts], axis=0)
+
     settings = dict(parts[0].settings)
     settings.pop("stop_postures", None)
     return Certification(parts[0].joints, *(merged(f) for f in (
         "status", "reason", "sigma", "slack", "worst", "stop", "cells")), settings=settings)
+
+
+def _certify_blocks(chain, Tt, space, joint_limits, rng, workers, executor, kw,
+                    progress=None):
+    """:func:`certify_many` (the name ft-check's certificate used)."""
+    return certify_many(chain, Tt, space=space, joint_limits=joint_limits, rng=rng,
+                        workers=workers, executor=executor, progress=progress, **kw)
 
 
 def _targets(targets, space):

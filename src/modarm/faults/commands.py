@@ -88,7 +88,9 @@ def register(subparsers) -> None:
                  "modarm ftws template:5dof --plane xz --grid 101 --bounds 0 3 -3 3 "
                  "--png out/fig8.png",
                  "modarm ftws 'template:5dof?a=0.3&b=0.2&scale=1.25' --grid 31   # Table 3, "
-                 "scaled"))
+                 "scaled",
+                 "modarm ftws template:5dof --grid 41 --bounds 0 3 -3 3 --certify   # proved, "
+                 "not sampled"))
     p.add_argument("robot", metavar="ROBOT", type=InputFile("robot"), help=ROBOT_HELP)
     _common(p)
     p.add_argument("--plane", default=None,
@@ -103,6 +105,13 @@ def register(subparsers) -> None:
                    help="orientations per point for pose spaces (default 8)")
     p.add_argument("--no-critical", action="store_true",
                    help="do not compute critical values for the picture")
+    p.add_argument("--certify", action="store_true",
+                   help="also prove every cell the sampling calls fault tolerant for every "
+                        "frozen value (order 1; about 100x the sampled grid's time): each "
+                        "cell certified, sampled (not certified) or failing between the "
+                        "samples (then outside)")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="no progress line on stderr (--certify)")
     p.add_argument("-o", "--output", default=None, help="write modarm.ftws/1 JSON here")
     p.add_argument("--png", default=None, help="draw the cross-section (like the paper's Fig. 8)")
     p.set_defaults(run=run_ftws)
@@ -191,12 +200,19 @@ def run_ftws(args) -> int:
     if args.bounds is not None:
         u0, u1, v0, v1 = args.bounds
         bounds = ((u0, u1), (v0, v1))
-    result = api.ftws(robot, order=args.order, plane=args.plane, grid=args.grid, bounds=bounds,
-                      offset=args.offset, space=args.space, joint_limits=args.joint_limits,
-                      n_angles=args.angles, n_starts=args.starts,
-                      n_orientations=args.orientations, seed=args.seed, method=args.method,
-                      workers=args.workers, executor=cli_spec(args.executor),
-                      critical=bool(args.png) and not args.no_critical, **_world_args(args))
+    progress = CertifyProgress() if args.certify and not args.quiet else None
+    try:
+        result = api.ftws(robot, order=args.order, plane=args.plane, grid=args.grid,
+                          bounds=bounds, offset=args.offset, space=args.space,
+                          joint_limits=args.joint_limits, n_angles=args.angles,
+                          n_starts=args.starts, n_orientations=args.orientations,
+                          seed=args.seed, method=args.method, workers=args.workers,
+                          executor=cli_spec(args.executor),
+                          critical=bool(args.png) and not args.no_critical,
+                          certify=args.certify, progress=progress, **_world_args(args))
+    finally:
+        if progress is not None:
+            progress.close()
     lines = result.lines()
     print(f"{args.robot}: {lines[0]}")
     for line in lines[1:]:
@@ -218,6 +234,46 @@ def run_ftws(args) -> int:
                         title=f"{args.robot}  order {args.order}  ({result.space})")
         print(f"  wrote {args.png}")
     return 0
+
+
+class CertifyProgress:
+    """The certification's progress line on stderr: targets certified of all, elapsed time
+    and an estimate of the rest (redrawn in place on a terminal, else a line every few
+    seconds)."""
+
+    def __init__(self, stream=None, interval: float = 5.0):
+        import sys
+        import time
+
+        self.stream = stream or sys.stderr
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.interval = 0.2 if self.tty else interval
+        self.clock = time.perf_counter
+        self.t0 = self.clock()
+        self.last: float | None = None
+        self.info = None
+
+    def line(self, info) -> str:
+        done, total = info["done"], info["total"]
+        t = self.clock() - self.t0
+        eta = f", about {t * (total - done) / done:.0f} s left" if 0 < done < total else ""
+        return f"certifying: {done}/{total} targets, {t:.0f} s{eta}"
+
+    def __call__(self, info) -> None:
+        self.info = info
+        now = self.clock()
+        if self.last is not None and now - self.last < self.interval \
+                and info["done"] < info["total"]:
+            return
+        self.last = now
+        self.stream.write(("\r" + self.line(info).ljust(72)) if self.tty
+                          else self.line(info) + "\n")
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.tty and self.info is not None:
+            self.stream.write("\n")
+            self.stream.flush()
 
 
 def _same_target(a, b) -> bool:

@@ -266,6 +266,18 @@ class FTWSResult:
         if g.settings.get("physical"):
             out.append(f"  in the task's world: every ROD posture also meets "
                        f"{g.settings['physical']}")
+        c = getattr(g, "certificate", None)
+        if c is not None:
+            out.append(f"  {c.summary()}")
+            if c.n_failed:
+                out.append(f"  {c.n_failed} cell(s) the sampled check passed fail between the "
+                           "samples: not fault tolerant (outside in the count above)")
+            m = c.margin[np.isfinite(c.margin)]
+            if m.size:
+                out.append(f"  certified sigma margin: min {m.min():.3g}, median "
+                           f"{np.median(m):.3g} over the certified cells")
+        elif g.settings.get("certificate"):
+            out.append(f"  {g.settings['certificate']}")
         return out
 
     def to_dict(self) -> dict:
@@ -290,7 +302,30 @@ class FTWSResult:
         }
         if g.annulus is not None:
             doc["annulus"] = list(g.annulus)
+        c = getattr(g, "certificate", None)
+        if c is not None:
+            doc["certificate"] = self._certificate(c)
         return doc
+
+    @staticmethod
+    def _certificate(c) -> dict:
+        """The ``certificate`` record: per cell (row-major, like ``points``) its status and
+        certified margin, the verdict where not certified, and the counts."""
+        from modarm.faults.workspace import STATUS_NAMES
+
+        status = c.status.reshape(-1)
+        margin = c.margin.reshape(-1)
+        return {
+            "status": [STATUS_NAMES[int(s)] for s in status],
+            "margin": [float(m) if np.isfinite(m) else None for m in margin],
+            "verdict": [v or None for v in c.verdicts],
+            "summary": {"fault_tolerant_sampled": c.n_checked, "certified": c.n_certified,
+                        "sampled": c.n_sampled, "fails": c.n_failed,
+                        **({"reach_certified": int(c.settings["reach_certified"])}
+                           if "reach_certified" in c.settings else {})},
+            "settings": {k: v for k, v in c.settings.items() if k != "reach_certified"},
+            "message": c.summary(),
+        }
 
     def write(self, path) -> Path:
         """Write :meth:`to_dict` atomically; returns the path."""

@@ -78,6 +78,9 @@ class FTWSGrid:
     method : str
         "closed-form" or "numeric".
     settings : dict
+    certificate : GridCertificate or None
+        With ``certify`` (numeric grids): each cell's certified / sampled / fails status and
+        certified margin (:func:`certify_cells`).
     """
 
     plane: str
@@ -93,6 +96,77 @@ class FTWSGrid:
     axisymmetric: bool
     method: str
     settings: dict = field(default_factory=dict)
+    certificate: GridCertificate | None = None
+
+
+#: a cell's certificate status: outside (the sampled check already failed it), certified for
+#: every frozen value, fault tolerant at the samples only, or failing between the samples
+OUTSIDE, CERT_CERTIFIED, CERT_SAMPLED, CERT_FAILS = -1, 0, 1, 2
+STATUS_NAMES = {OUTSIDE: None, CERT_CERTIFIED: "certified", CERT_SAMPLED: "sampled",
+                CERT_FAILS: "fails"}
+
+
+@dataclass(frozen=True)
+class GridCertificate:
+    """The certification of an FTWS grid's sampled fault tolerant cells
+    (:mod:`modarm.faults.certify`, order 1).
+
+    A cell is all its targets (one for positions, ``orientations`` for poses): certified when
+    every one is, fails when one has a frozen value without ROD posture (between the
+    samples: the cell is then outside the grid's FTWS), else sampled.
+
+    Attributes
+    ----------
+    status : ndarray of int, shape (Nv, Nu)
+        :data:`OUTSIDE` (-1), :data:`CERT_CERTIFIED` (0), :data:`CERT_SAMPLED` (1) or
+        :data:`CERT_FAILS` (2).
+    margin : ndarray, shape (Nv, Nu)
+        Certified sigma margin (the smallest over the cell's targets of the lower bound, over
+        every frozen value, of the ROD Jacobian's smallest singular value); nan unless
+        certified.
+    verdicts : tuple of str, length Nv * Nu
+        Per cell (row-major), the first verdict that is not "certified" among its targets
+        (:meth:`modarm.faults.certify.Certification.verdict`); "" when certified or outside.
+    settings : dict
+        The certificate's settings (order, Lipschitz constant, floor, ...); ``physical``
+        (the task's world, checked at the samples only) and ``reach_certified`` (cells whose
+        reach is proved) in a task's world.
+    """
+
+    status: np.ndarray
+    margin: np.ndarray
+    verdicts: tuple
+    settings: dict = field(default_factory=dict)
+
+    @property
+    def n_checked(self) -> int:
+        """Cells the sampled check called fault tolerant (all were certified or tried)."""
+        return int(np.sum(self.status != OUTSIDE))
+
+    @property
+    def n_certified(self) -> int:
+        return int(np.sum(self.status == CERT_CERTIFIED))
+
+    @property
+    def n_sampled(self) -> int:
+        return int(np.sum(self.status == CERT_SAMPLED))
+
+    @property
+    def n_failed(self) -> int:
+        return int(np.sum(self.status == CERT_FAILS))
+
+    def summary(self) -> str:
+        """``"certified for every frozen value: N of M fault tolerant cells; K sampled, not
+        certified; F fail between samples"`` (M: the cells the sampling calls fault
+        tolerant; in a task's world, what of it is proved)."""
+        world = self.settings.get("physical")
+        tail = f"; {self.n_failed} fail between samples"
+        if world:
+            return (f"reach certified for every frozen value: "
+                    f"{self.settings.get('reach_certified', 0)} of {self.n_checked} fault "
+                    f"tolerant cells; {world}: checked at the sampled values only{tail}")
+        return (f"certified for every frozen value: {self.n_certified} of {self.n_checked} "
+                f"fault tolerant cells; {self.n_sampled} sampled, not certified{tail}")
 
 
 def reach_bound(chain: DHChain) -> float:
@@ -153,7 +227,8 @@ def _grid_margin(u, v, inside, boundary) -> np.ndarray:
 def ftws_grid(chain: DHChain, order: int = 1, *, plane: str = "xz", grid: int = 101,
               bounds=None, offset: float = 0.0, space: str | None = None,
               joint_limits: bool = False, method: str = "auto", n_orientations: int = 8,
-              rng: np.random.Generator | int | None = 0, **check_kw) -> FTWSGrid:
+              rng: np.random.Generator | int | None = 0, certify: bool = False,
+              progress=None, **check_kw) -> FTWSGrid:
     """Classify a ``grid x grid`` sample of a plane cross-section as inside/outside the FTWS.
 
     Parameters
@@ -177,8 +252,17 @@ def ftws_grid(chain: DHChain, order: int = 1, *, plane: str = "xz", grid: int = 
     method : {"auto", "closed-form", "numeric"}
         "auto" uses the planar closed form when exact (planar positional, no limits).
     rng : seed of the random IK starts and orientations.
+    certify : bool
+        Numeric grids: certify every cell the sampling calls fault tolerant
+        (:func:`certify_cells`, order 1; the grid's ``certificate``); a cell whose
+        certificate finds a failure between the samples is outside. The closed form is
+        exact and needs none.
+    progress : callable ``info -> None``, optional
+        Called during the certification with ``{"phase": "certify", "done", "total"}``
+        (targets).
     **check_kw
-        Passed to :func:`check_points` (n_angles, n_starts, max_iter, parallel, ...).
+        Passed to :func:`check_points` (n_angles, n_starts, max_iter, parallel, workers,
+        executor, ...).
 
     Returns
     -------
@@ -233,6 +317,8 @@ def ftws_grid(chain: DHChain, order: int = 1, *, plane: str = "xz", grid: int = 
             annulus = (float(radii[0][0]), float(radii[0][1]))
         inside = inside.reshape(U.shape)
         settings.update({"method": "closed-form", "radii": [list(x) for x in radii]})
+        if certify:   # nothing to certify: the classification is exact
+            settings["certificate"] = "exact (closed form) for every frozen value"
         boundary = trace_boundary(u, v, inside)
         return FTWSGrid(plane, u, v, pts, inside, fj.reshape(U.shape + (k,)),
                         fa.reshape(U.shape + (k,)), margin, boundary, annulus, axisym,
@@ -240,6 +326,14 @@ def ftws_grid(chain: DHChain, order: int = 1, *, plane: str = "xz", grid: int = 
     targets, n_or = _grid_targets(flat, space, n_orientations, rng)
     res = check_points(chain, targets, k, space=space, joint_limits=joint_limits, rng=rng,
                        **check_kw)
+    cert = None
+    if certify:
+        res, cert = certify_cells(chain, targets, res, n_or, space=space,
+                                  joint_limits=joint_limits, shape=U.shape,
+                                  workers=check_kw.get("workers", 1),
+                                  executor=check_kw.get("executor"),
+                                  posture_check=check_kw.get("posture_check"),
+                                  progress=progress)
     ft = res.fault_tolerant.reshape(-1, n_or)
     inside = ft.all(axis=1)
     first_bad = np.argmin(ft, axis=1)
@@ -250,9 +344,76 @@ def ftws_grid(chain: DHChain, order: int = 1, *, plane: str = "xz", grid: int = 
     boundary = trace_boundary(u, v, inside)
     margin = _grid_margin(u, v, inside, boundary)
     settings.update({"method": "numeric", "orientations": n_or, **res.settings})
+    settings.pop("certify", None)
     return FTWSGrid(plane, u, v, pts, inside, fj.reshape(U.shape + (k,)),
                     fa.reshape(U.shape + (k,)), margin, boundary, None, axisym, "numeric",
-                    settings)
+                    settings, cert)
+
+
+def certify_cells(chain: DHChain, targets, fc: FaultCheck, n_or: int, *, space: str,
+                  joint_limits: bool, shape, workers=1, executor=None, posture_check=None,
+                  progress=None) -> tuple[FaultCheck, GridCertificate]:
+    """Certify the cells a sampled :class:`FaultCheck` of grid targets calls fault tolerant.
+
+    ``targets`` are the grid's (cells x ``n_or``, row-major: a cell's orientations are
+    consecutive) and ``fc`` their sampled check. Only cells whose every target passed are
+    certified (:func:`modarm.faults.certify.attach_certificate`, order 1; k >= 2 and
+    prismatic chains: every cell "sampled, not certified"). Returns the check with the
+    failures the certificate found between the samples (those targets not fault tolerant,
+    with the joint and frozen value), and the cells' :class:`GridCertificate`. The result
+    does not depend on ``workers``/``executor``.
+    """
+    from dataclasses import replace
+
+    from modarm.faults.certify import attach_certificate
+    from modarm.faults.ftcheck import _reach_only_certificate
+
+    ft0 = np.asarray(fc.fault_tolerant, bool)
+    cells = ft0.reshape(-1, n_or).all(axis=1)
+    todo = np.repeat(cells, n_or)            # the targets of sampled fault tolerant cells
+    report = None
+    if progress is not None:
+        def report(done, total):
+            progress({"phase": "certify", "done": int(done), "total": int(total)})
+    # the other targets of a failed cell are not worth certifying: marked failed here only
+    cert = attach_certificate(chain, targets, replace(fc, fault_tolerant=ft0 & todo),
+                              space=space, joint_limits=joint_limits, workers=workers,
+                              executor=executor, progress=report)
+    if posture_check is not None:
+        cert = _reach_only_certificate(cert, posture_check)
+    keep = todo[:, None]
+    merged = replace(fc, fault_tolerant=np.where(todo, cert.fault_tolerant, ft0),
+                     failing_joints=np.where(keep, cert.failing_joints, fc.failing_joints),
+                     failing_angles=np.where(keep, cert.failing_angles, fc.failing_angles),
+                     miss=np.where(todo, cert.miss, fc.miss))
+    t_ok = np.asarray(cert.certified, bool).reshape(-1, n_or)
+    t_fail = (todo & ~np.asarray(cert.fault_tolerant, bool)).reshape(-1, n_or)
+    status = np.full(cells.size, OUTSIDE)
+    status[cells] = CERT_SAMPLED
+    status[cells & t_ok.all(axis=1)] = CERT_CERTIFIED
+    status[cells & t_fail.any(axis=1)] = CERT_FAILS
+    m = np.asarray(cert.margin, float).reshape(-1, n_or)
+    with np.errstate(invalid="ignore"):
+        margin = np.where(status == CERT_CERTIFIED, np.min(m, axis=1), np.nan)
+    verdicts = []
+    for c in range(cells.size):
+        if status[c] in (OUTSIDE, CERT_CERTIFIED):
+            verdicts.append("")
+            continue
+        vs = cert.verdicts[c * n_or:(c + 1) * n_or]
+        bad = [v for v in vs if v.startswith("fails")] if status[c] == CERT_FAILS else \
+            [v for v in vs if v != "certified"]
+        verdicts.append(bad[0] if bad else "")
+    settings = {key: cert.settings[key] for key in ("lipschitz", "physical")
+                if cert.settings.get(key) is not None}
+    settings["order"] = int(fc.failing_joints.shape[-1])
+    if posture_check is not None:
+        # the reach proved for every target of a cell: counted by cells
+        reach = np.array([v.startswith("sampled: reach certified") for v in cert.verdicts])
+        settings["reach_certified"] = int(np.sum(cells & reach.reshape(-1, n_or).all(axis=1)
+                                                 & (status != CERT_FAILS)))
+    return merged, GridCertificate(status.reshape(shape), margin.reshape(shape),
+                                   tuple(verdicts), settings)
 
 
 def random_rotations(n: int, rng) -> np.ndarray:
