@@ -275,7 +275,8 @@ def test_certification_does_not_depend_on_the_worker_count():
     pts = _on_circle(np.array([0.6, 0.9, 1.2, 1.4, 0.7]), 9)
     fc = check_points(chain, pts, 1)
     one = attach_certificate(chain, pts, fc, space="planar-position", workers=1)
-    two = attach_certificate(chain, pts, fc, space="planar-position", workers=2)
+    # chunks of 2 targets: three jobs on two processes (the default chunk is larger)
+    two = attach_certificate(chain, pts, fc, space="planar-position", workers=2, chunk=2)
     assert one.verdicts == two.verdicts
     np.testing.assert_array_equal(one.margin, two.margin)
     assert one.certified.all()
