@@ -15,6 +15,13 @@ Prints, measured in this run:
 
 Target (issue 4): under 60 s on 2 cores for the 101 x 101 grid.
 
+``--certify`` instead measures the certification (issue 17, ``modarm ftws --certify``): the
+same grid on one worker per core without and with ``certify=True`` (after warming both
+kernels), the ratio of the wall times, the cells certified / sampled, not certified / failing
+between the samples, that the certified grid's sampled classification is the plain grid's but
+for those failures, and where the not certified cells lie (distance to the analytic
+boundary). With ``--record`` its row is saved as the record ``ftws_certify``.
+
 ``--baseline DIR`` (a checkout of the previous code, see ``_baseline.py``) instead runs the
 grid in child processes on this tree and on DIR, alternating (1 worker, then one per core),
 and prints whether the classification, failing joints and angles and margins are identical
@@ -79,6 +86,57 @@ def compare(n: int, baseline: str, rec=None) -> None:
         rec.save()
 
 
+def certify_cost(n: int, rec=None) -> None:
+    """The Table 3 grid on one worker per core, sampled and certified (see the docstring)."""
+    from modarm.faults.certify import certify_points
+
+    chain = template_5dof(0.3, 0.2)
+    cores = len(os.sched_getaffinity(0))
+    check_points(chain, np.array([[1.0, 0.0, 0.5]]), 1, n_angles=4)   # numba caches warm
+    certify_points(chain, np.array([[1.0, 0.0, 0.5]]), space="position")
+    print(f"{n}x{n} Table 3 grid, {cores} workers; load average before "
+          f"{os.getloadavg()[0]:.2f}", flush=True)
+    kw = dict(plane="xz", grid=n, bounds=((0, 3), (-3, 3)), workers=cores)
+    with Clock() as plain_c:
+        plain = ftws_grid(chain, 1, **kw)
+    print(f"  sampled:   {plain_c.wall:7.1f} s (cpu here {plain_c.cpu:.1f} s), "
+          f"{int(plain.fault_tolerant.sum())} inside", flush=True)
+    with Clock() as cert_c:
+        g = ftws_grid(chain, 1, certify=True, **kw)
+    c = g.certificate
+    ratio = cert_c.wall / plain_c.wall
+    per = (cert_c.wall - plain_c.wall) / max(c.n_checked, 1)
+    print(f"  certified: {cert_c.wall:7.1f} s: {ratio:.0f}x the sampled grid, "
+          f"{1e3 * per:.0f} ms per fault tolerant cell ({cores} workers)")
+    print(f"  {c.summary()}")
+    same = np.array_equal(plain.fault_tolerant & (c.status != 2), g.fault_tolerant)
+    print(f"  sampled classification unchanged but for the {c.n_failed} failing cells: {same}")
+    X, Z = np.meshgrid(g.u, g.v)
+    d = table3_boundary_distance(X, Z)
+    ana = in_table3_ftws(np.stack([X, np.zeros_like(X), Z], -1))
+    print(f"  certified cells outside the analytic region: "
+          f"{int(np.sum((c.status == 0) & ~ana))}")
+    sampled = c.status == 1
+    if sampled.any():
+        r0 = np.hypot(X, Z)
+        print(f"  not certified cells: {int(sampled.sum())}, distance to the analytic boundary "
+              f"median {np.median(d[sampled]):.3f} (max {d[sampled].max():.3f}); "
+              f"{int(np.sum(sampled & (X < 1e-9)))} on the first axis, "
+              f"{int(np.sum(sampled & (np.abs(r0 - 1.0) < 1e-9) & (np.abs(Z) < 1e-9)))} "
+              "at (1, 0, 0)")
+    m = c.margin[np.isfinite(c.margin)]
+    if m.size:
+        print(f"  certified sigma margin: min {m.min():.3g}, median {np.median(m):.3g}")
+    print(f"load average after {os.getloadavg()[0]:.2f}")
+    if rec is not None:
+        rec.row(f"Table 3 FTWS cross-section, {n} x {n}, certified (`ftws --certify`)",
+                f"**{cert_c.wall:.0f} s** on {cores} workers, {ratio:.0f}x the sampled grid "
+                f"({plain_c.wall:.1f} s); {c.n_certified:,} of {c.n_checked:,} fault tolerant "
+                f"cells certified, {c.n_sampled:,} sampled, not certified, {c.n_failed} fail "
+                "between samples", "issue 17: certified, not sampled (no time target)")
+        rec.save()
+
+
 def main() -> None:
     if len(sys.argv) > 1 and sys.argv[1] == "--child":
         _child(int(sys.argv[2]), int(sys.argv[3]))
@@ -89,9 +147,15 @@ def main() -> None:
     ap.add_argument("--grid", type=int, default=101)
     ap.add_argument("--quick", action="store_true", help="51 x 51 grid")
     ap.add_argument("--baseline", metavar="DIR", help="compare with this checkout's src/")
+    ap.add_argument("--certify", action="store_true",
+                    help="the certification's cost: the grid sampled and certified (record "
+                         "ftws_certify)")
     args = ap.parse_args()
-    rec = Recorder("ftws") if args.record else None
     n = 51 if args.quick else args.grid
+    if args.certify:
+        certify_cost(n, Recorder("ftws_certify") if args.record else None)
+        return
+    rec = Recorder("ftws") if args.record else None
     if args.baseline:
         compare(n, args.baseline, rec)
         return
