@@ -152,7 +152,7 @@ def test_order_two_and_closed_form_are_not_certified():
     g = ftws_grid(chain, 2, plane="xy", grid=3, bounds=((0.5, 1.5), (0.0, 1.0)),
                   method="numeric", n_angles=8, certify=True, workers=1)
     c = g.certificate
-    assert c.n_checked > 0 and c.n_certified == 0 and c.n_sampled == c.n_checked
+    assert c.n_checked == 2 and c.n_certified == 0 and c.n_sampled == c.n_checked
     assert all(v == "sampled, not certified: order k != 1"
                for v, s in zip(c.verdicts, c.status.reshape(-1)) if s == CERT_SAMPLED)
     exact = ftws_grid(chain, 1, plane="xy", grid=5, certify=True)
@@ -166,7 +166,7 @@ def test_cli_certify_prints_the_summary_and_writes_the_cells(tmp_path, capsys):
     out = tmp_path / "g.json"
     rc = main(["ftws", "planar:1.5,1,1,1", "--method", "numeric", "--grid", "2", "--bounds",
                repr(x0 - 0.5), repr(x0), repr(y0), repr(y0 + 0.5), "--certify",
-               "--workers", "1", "-o", str(out)])
+               "--workers", "1", "-o", str(out), "--png", str(tmp_path / "g.png")])
     cap = capsys.readouterr()
     assert rc == 0
     assert ("certified for every frozen value: 2 of 3 fault tolerant cells; 0 sampled, not "
@@ -174,6 +174,7 @@ def test_cli_certify_prints_the_summary_and_writes_the_cells(tmp_path, capsys):
     assert "2 of 4 samples fault tolerant" in cap.out
     assert "1 cell(s) the sampled check passed fail between the samples" in cap.out
     assert "certifying: 3/3 targets" in cap.err   # progress on stderr
+    assert (tmp_path / "g.png").stat().st_size > 0   # the picture with its certified cells
     doc = json.loads(out.read_text())
     cert = doc["certificate"]
     assert cert["status"] == ["certified", "fails", "certified", None]
@@ -198,3 +199,25 @@ def test_cli_certify_quiet_has_no_progress(capsys):
     cap = capsys.readouterr()
     assert rc == 0 and cap.err == ""
     assert "certified for every frozen value:" in cap.out
+
+
+def test_in_the_task_world_only_the_reach_is_certified():
+    """A design in its task's world: obstacles, self-collision and loads are checked at the
+    samples only, so no cell is "certified"; the reach is, and is counted as such."""
+    from pathlib import Path
+
+    from modarm import api
+    root = Path(__file__).resolve().parents[2]
+    robot = api.load_robot(root / "examples" / "improv-task-ft.json")
+    r = api.ftws(robot, order=1, plane="xy", offset=0.15, grid=2, joint_limits=True,
+                 bounds=((0.3, 0.5), (-0.1, 0.1)), space="position", n_starts=4,
+                 n_angles=6, workers=1, certify=True)   # 6 samples: the world is costly
+    c = r.grid.certificate
+    assert c.n_checked == 2 and c.n_certified == 0
+    assert c.n_sampled + c.n_failed == c.n_checked
+    assert c.settings["physical"] and 0 <= c.settings["reach_certified"] <= c.n_sampled
+    assert c.summary().startswith("reach certified for every frozen value: ")
+    assert "checked at the sampled values only" in c.summary()
+    doc = r.to_dict()["certificate"]
+    assert doc["summary"]["reach_certified"] == c.settings["reach_certified"]
+    assert "certified" not in doc["status"]

@@ -1,5 +1,6 @@
 """Pictures of fault tolerant workspaces (the paper's Fig. 8): inside region, its boundary,
-and the critical values (where the full Jacobian is singular). matplotlib is imported inside
+the critical values (where the full Jacobian is singular) and, for a certified grid, which
+cells are only sampled and which fail between the samples. matplotlib is imported inside
 the functions only; figures use the Agg canvas, never pyplot windows.
 
 The boundary is drawn as a smooth curve, not along the sample cells' edges: with the
@@ -163,6 +164,8 @@ def render_ftws(grid, path, *, critical=None, overlay=None, title: str | None = 
     Parameters
     ----------
     grid : FTWSGrid
+        With a ``certificate``: the sampled, not certified cells are shaded orange, the
+        cells failing between the samples crossed.
     path : str or Path
     critical : ndarray, shape (M, 2), optional
         Critical values in plane coordinates (dots; isolated samples are left out and
@@ -196,8 +199,14 @@ def render_ftws(grid, path, *, critical=None, overlay=None, title: str | None = 
                 label="FTWS boundary" + (" (smoothed samples)" if kind == "smoothed" else ""))
     elif inside.all():
         ax.axhspan(lo[1], hi[1], color="#bcd7f0", zorder=0)
+    cert = getattr(grid, "certificate", None)
     if inside.any():
-        ax.fill_between([], [], color="#bcd7f0", label="fault tolerant (inside)")
+        what = "fault tolerant (inside)"
+        if cert is not None:
+            what = f"fault tolerant, certified for every frozen value ({cert.n_certified} cells)"
+        ax.fill_between([], [], color="#bcd7f0", label=what)
+    if cert is not None:
+        _draw_certificate(ax, grid, cert, du, dv)
     if critical is not None and len(critical):
         kept, isolated = filter_critical(critical, lo, hi)
         if len(kept):
@@ -229,6 +238,8 @@ def render_ftws(grid, path, *, critical=None, overlay=None, title: str | None = 
     ax.set_aspect("equal")
     n_in = int(inside.sum())
     sub = f"{n_in}/{inside.size} samples inside, {grid.method}"
+    if cert is not None:
+        sub += f", {cert.n_certified} certified"
     if grid.annulus is not None:
         sub += f", annulus [{grid.annulus[0]:.4g}, {grid.annulus[1]:.4g}]"
     title = _title_text(title)
@@ -238,6 +249,29 @@ def render_ftws(grid, path, *, critical=None, overlay=None, title: str | None = 
     fig.tight_layout()
     fig.savefig(path, dpi=dpi)
     return path
+
+
+def _draw_certificate(ax, grid, cert, du, dv) -> None:
+    """The certificate's cells on the picture: sampled, not certified cells shaded (orange,
+    translucent, over the inside colour), cells failing between the samples crossed."""
+    from matplotlib.colors import ListedColormap
+
+    status = np.asarray(cert.status)
+    u, v = np.asarray(grid.u, float), np.asarray(grid.v, float)
+    sampled = status == 1
+    if sampled.any():
+        ue = np.r_[u - du, u[-1] + du]
+        ve = np.r_[v - dv, v[-1] + dv]
+        ax.pcolormesh(ue, ve, np.ma.masked_where(~sampled, np.ones(status.shape)),
+                      cmap=ListedColormap(["#f4a259"]), alpha=0.75, shading="flat",
+                      zorder=2, edgecolors="none")
+        ax.fill_between([], [], color="#f4a259", alpha=0.75,
+                        label=f"sampled, not certified ({int(sampled.sum())} cells)")
+    fails = status == 2
+    if fails.any():
+        U, V = np.meshgrid(u, v)
+        ax.plot(U[fails], V[fails], "x", color="#c0392b", ms=4, mew=1.2, zorder=5,
+                label=f"passed at the samples, fails between them ({int(fails.sum())})")
 
 
 def _aspect(grid) -> float:
