@@ -429,9 +429,9 @@ def ftws(robot, *, order: int = 1, plane: str | None = None, grid: int | None = 
         (:func:`modarm.faults.workspace.certify_cells`, order 1; k >= 2 or prismatic joints:
         "sampled, not certified"): the grid's ``certificate`` has each cell's status and
         certified margin, and a cell failing between the samples is outside. Off by default:
-        it costs about a hundred times the sampled grid (README, "Fault tolerance
-        certified"). Same result for any ``workers``/``executor``. A numeric grid only (the
-        closed form is exact).
+        it costs several times the sampled grid (README, "Certified cross-sections"). Same
+        result for any ``workers``/``executor``. A numeric grid only (the closed form is
+        exact).
     progress : callable ``info -> None``, optional
         Called during the certification with ``{"phase": "certify", "done", "total"}``.
 

@@ -107,7 +107,7 @@ def register(subparsers) -> None:
                    help="do not compute critical values for the picture")
     p.add_argument("--certify", action="store_true",
                    help="also prove every cell the sampling calls fault tolerant for every "
-                        "frozen value (order 1; about 100x the sampled grid's time): each "
+                        "frozen value (order 1; several times the sampled grid's time): each "
                         "cell certified, sampled (not certified) or failing between the "
                         "samples (then outside)")
     p.add_argument("-q", "--quiet", action="store_true",
