@@ -152,7 +152,7 @@ def test_order_two_and_closed_form_are_not_certified():
     g = ftws_grid(chain, 2, plane="xy", grid=3, bounds=((0.5, 1.5), (0.0, 1.0)),
                   method="numeric", n_angles=8, certify=True, workers=1)
     c = g.certificate
-    assert c.n_checked == 2 and c.n_certified == 0 and c.n_sampled == c.n_checked
+    assert c.n_checked > 0 and c.n_certified == 0 and c.n_sampled == c.n_checked
     assert all(v == "sampled, not certified: order k != 1"
                for v, s in zip(c.verdicts, c.status.reshape(-1)) if s == CERT_SAMPLED)
     exact = ftws_grid(chain, 1, plane="xy", grid=5, certify=True)

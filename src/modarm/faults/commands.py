@@ -88,9 +88,7 @@ def register(subparsers) -> None:
                  "modarm ftws template:5dof --plane xz --grid 101 --bounds 0 3 -3 3 "
                  "--png out/fig8.png",
                  "modarm ftws 'template:5dof?a=0.3&b=0.2&scale=1.25' --grid 31   # Table 3, "
-                 "scaled",
-                 "modarm ftws template:5dof --grid 41 --bounds 0 3 -3 3 --certify   # proved, "
-                 "not sampled"))
+                 "scaled"))
     p.add_argument("robot", metavar="ROBOT", type=InputFile("robot"), help=ROBOT_HELP)
     _common(p)
     p.add_argument("--plane", default=None,
