@@ -27,12 +27,16 @@ import numpy as np
 from modarm._jit import njit
 from modarm.geometry._kernels import skeleton_penetration_posture
 from modarm.kinematics._kernels import (
+    frames_from_into,
+    frames_into,
     ik_solve_one,
     ik_work,
+    jacobian_into,
     pose_error_into,
     posture_into,
     project_joint,
     rotation_log_into,
+    tool_into,
 )
 from modarm.kinematics.manipulability import isotropy_one, scale_into, sigma_ratio_one
 from modarm.design._body_kernels import physical_active, physical_terms, physical_work
@@ -232,12 +236,23 @@ def posture_terms(model, prob, point, q, ws, terms, raw):
     pose_error_into(prob.nominal[point], ws.T, True, ws.Rerr, e)
     pe = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
     re = math.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5])
-    char_length = prob.char_length
     if prob.tol_mode[point] == 0:
         terms[REACH] = (max(0.0, pe - prob.tol_sph[point, 0])
-                        + char_length * max(0.0, re - prob.tol_sph[point, 1]))
+                        + prob.char_length * max(0.0, re - prob.tol_sph[point, 1]))
     else:
         terms[REACH] = box_excess(prob, point, ws.T, ws.Rerr)
+    _other_terms(model, prob, q, ws, terms, raw)
+    raw[0] = pe
+    raw[1] = re
+    return terms[0] + terms[1] + terms[2] + terms[3] + terms[4] + terms[5]
+
+
+@njit(cache=True, _nrt=False)
+def _other_terms(model, prob, q, ws, terms, raw):
+    """Every term but the reach one of the posture ``q`` whose frames ``ws.F`` and Jacobian
+    ``ws.J`` are computed: limits, obstacles, isotropy, self-collision, torque into ``terms``,
+    ``raw[2:6]``."""
+    F = ws.F
     q_min = model.lo
     q_max = model.hi
     lim = 0.0
@@ -278,15 +293,26 @@ def posture_terms(model, prob, point, q, ws, terms, raw):
     terms[OBSTACLES] = pen
     terms[SELF] = slf
     terms[TORQUE] = tq
-    mi = _measure(model, ws.J, ws.Jc, char_length, prob.measure)
+    mi = _measure(model, ws.J, ws.Jc, prob.char_length, prob.measure)
     terms[ISOTROPY] = max(0.0, prob.mi_min - mi)
-    raw[0] = pe
-    raw[1] = re
     raw[2] = mi
     raw[3] = pen
     raw[4] = slf
     raw[5] = ratio
-    return terms[0] + terms[1] + terms[2] + terms[3] + terms[4] + terms[5]
+
+
+@njit(cache=True, _nrt=False)
+def _other_from(model, prob, q, ws, i0, k0, terms, raw):
+    """:func:`_other` of posture ``q`` whose frames ``0 .. i0`` are already in ``ws.F``
+    (``k0`` free joints before joint ``i0``): the refinement's gradient, which needs neither
+    the reach term nor the frames a perturbation of joint ``i0`` leaves alone. The same bits
+    as :func:`posture_terms` followed by :func:`_other`."""
+    F = ws.F
+    frames_from_into(model, q, F, i0, k0)
+    tool_into(F[F.shape[0] - 1], model.tool, ws.T)
+    jacobian_into(F, model, ws.T, ws.J)
+    _other_terms(model, prob, q, ws, terms, raw)
+    return _other(terms)
 
 
 @njit(cache=True, _nrt=False)
@@ -330,12 +356,16 @@ def refine_posture(model, prob, point, Tt, rows, ik_tol, ik_iter, q, iters, ws, 
         for r in range(6):
             for j in range(n):
                 Jg[r, j] = J[r, j]
-        for j in range(n):
-            for i in range(n):
-                qt[i] = q[i]
+        # one joint perturbed at a time, last joint first: perturbing joint j leaves frames
+        # 0 .. free[j] alone, so the kinematics resumes there (frames of q computed once)
+        frames_into(model, q, ws.F)
+        for i in range(n):
+            qt[i] = q[i]
+        for j in range(n - 1, -1, -1):
             qt[j] = q[j] + h if q[j] + h <= q_max[j] else q[j] - h
-            posture_terms(model, prob, point, qt, ws, tt, rt)
-            g[j] = (_other(tt) - base_other) / (qt[j] - q[j])
+            o = _other_from(model, prob, qt, ws, model.free[j], j, tt, rt)
+            g[j] = (o - base_other) / (qt[j] - q[j])
+            qt[j] = q[j]
         # null-space projection of g
         for a_ in range(6):
             for b_ in range(a_ + 1):
