@@ -43,30 +43,73 @@ def module_ops(assembly: Assembly, catalog) -> list[tuple]:
     """
     ops: list[tuple] = []
     j = 0
-    R = catalog.orientations
     for row in assembly.rows:
-        ops.append(("T", float(catalog.link(row.link).length)))
-        if row.orientation % R:
-            ops.append(("R", 2.0 * math.pi * row.orientation / R))
-        if row.is_wrist:
-            w = catalog.wrist(row.joint)
-            ops += [("T", w.l1), ("J", j), ("S",), ("J", j + 1), ("S",), ("J", j + 2),
-                    ("T", w.l2)]
-            j += 3
-            continue
-        m = catalog.joint(row.joint)
-        if m.type == 0:
-            ops += [("T", m.l1), ("J", j), ("T", m.d + m.l2)]
-        elif m.type == 1:
-            ops += [("J", j), ("T", m.d), ("S",), ("T", m.l1 + m.l2)]
-        elif m.type == 2:
-            ops += [("T", m.l1), ("S",), ("J", j), ("T", m.d + m.l2)]
-        elif m.type == 3:
-            ops += [("T", m.l1), ("S",), ("J", j), ("T", m.d), ("S",), ("T", m.l2)]
-        else:  # validated at the boundary; this is a programming error
-            raise ValueError(f"unknown joint type {m.type}")
-        j += 1
+        row_ops, j = _row_ops(row, catalog, j)
+        ops += row_ops
     return ops
+
+
+def _row_ops(row, catalog, j: int) -> tuple[list[tuple], int]:
+    """The operations of one row (a link and its joint module) whose first joint is joint
+    ``j``, and the index of the next row's first joint."""
+    R = catalog.orientations
+    ops = [("T", float(catalog.link(row.link).length))]
+    if row.orientation % R:
+        ops.append(("R", 2.0 * math.pi * row.orientation / R))
+    if row.is_wrist:
+        w = catalog.wrist(row.joint)
+        ops += [("T", w.l1), ("J", j), ("S",), ("J", j + 1), ("S",), ("J", j + 2),
+                ("T", w.l2)]
+        return ops, j + 3
+    m = catalog.joint(row.joint)
+    if m.type == 0:
+        ops += [("T", m.l1), ("J", j), ("T", m.d + m.l2)]
+    elif m.type == 1:
+        ops += [("J", j), ("T", m.d), ("S",), ("T", m.l1 + m.l2)]
+    elif m.type == 2:
+        ops += [("T", m.l1), ("S",), ("J", j), ("T", m.d + m.l2)]
+    elif m.type == 3:
+        ops += [("T", m.l1), ("S",), ("J", j), ("T", m.d), ("S",), ("T", m.l2)]
+    else:  # validated at the boundary; this is a programming error
+        raise ValueError(f"unknown joint type {m.type}")
+    return ops, j + 1
+
+
+#: entries a :func:`module_walk` memo keeps before it starts afresh (about 1 kB each)
+WALK_MEMO_SIZE = 16384
+
+
+def module_walk(assembly: Assembly, catalog, world_T_base=None, memo: dict | None = None
+                ) -> list[tuple]:
+    """``(op, world_T after op)`` at q = 0 for every operation of :func:`module_ops`.
+
+    ``memo`` (a dict owned by the caller, for one catalog and one ``world_T_base``) keeps the
+    walk of every prefix of rows seen, so that assemblies sharing their first rows (a search's
+    neighbours) walk only the rest; the transforms are the very arrays the walk computed (the
+    same bits, read-only), and the memo starts afresh past :data:`WALK_MEMO_SIZE` entries.
+    """
+    base = np.eye(4) if world_T_base is None else np.asarray(world_T_base, dtype=float)
+    if memo is None:
+        return list(_walk(module_ops(assembly, catalog), base))
+    if len(memo) >= WALK_MEMO_SIZE:
+        memo.clear()
+    out: list[tuple] = []
+    T = base
+    j = 0
+    key: tuple = ()
+    for row in assembly.rows:
+        key = (key, row)
+        hit = memo.get(key)
+        if hit is None:
+            ops, j_next = _row_ops(row, catalog, j)
+            seg = list(_walk(ops, T))
+            for _, Ti in seg:
+                Ti.flags.writeable = False
+            hit = memo[key] = (seg, j_next)
+        seg, j = hit
+        out += seg
+        T = seg[-1][1]
+    return out
 
 
 def joint_limits(assembly: Assembly, catalog) -> tuple[np.ndarray, np.ndarray]:
@@ -137,17 +180,18 @@ def module_skeleton(assembly: Assembly, catalog, q, world_T_base=None) -> np.nda
     return np.stack(pts, axis=-2)
 
 
-def to_dh(assembly: Assembly, catalog, world_T_base=None) -> DHChain:
+def to_dh(assembly: Assembly, catalog, world_T_base=None, walk=None) -> DHChain:
     """The standard D-H chain of an assembly (DESIGN.md's convention), with joint limits.
 
     The chain's forward kinematics equals :func:`module_fk` for every q (tested), and the
     tool frame of the chain is the module chain's final interface frame. The frames are placed
     by :func:`modarm.kinematics.dh_extract.dh_from_axes` on the joint axes at q = 0.
+    ``walk``: the assembly's :func:`module_walk` in ``world_T_base`` when the caller has it.
     """
     base = np.eye(4) if world_T_base is None else np.asarray(world_T_base, dtype=float)
     axes = []  # (point, direction) of each joint axis at q = 0, world frame
     T_end = base
-    for op, T in _walk(module_ops(assembly, catalog), base):
+    for op, T in (walk if walk is not None else _walk(module_ops(assembly, catalog), base)):
         if op[0] == "J":
             axes.append((T[:3, 3].copy(), T[:3, 2].copy()))
         T_end = T
@@ -159,7 +203,8 @@ def to_dh(assembly: Assembly, catalog, world_T_base=None) -> DHChain:
     return chain
 
 
-def skeleton_anchors(assembly: Assembly, catalog, world_T_base=None, chain: DHChain | None = None):
+def skeleton_anchors(assembly: Assembly, catalog, world_T_base=None, chain: DHChain | None = None,
+                     walk=None):
     """Skeleton points attached to D-H frames, for fast skeletons from ``fk_frames``.
 
     Returns
@@ -169,6 +214,8 @@ def skeleton_anchors(assembly: Assembly, catalog, world_T_base=None, chain: DHCh
     local_points : ndarray, shape (P, 3)
         The point in that frame, so that the world point is
         ``fk_frames(chain, q)[..., frame_index[k], :, :] @ [local_points[k], 1]``.
+
+    ``walk``: the assembly's :func:`module_walk` in ``world_T_base`` when the caller has it.
     """
     base = np.eye(4) if world_T_base is None else np.asarray(world_T_base, dtype=float)
     if chain is None:
@@ -180,7 +227,7 @@ def skeleton_anchors(assembly: Assembly, catalog, world_T_base=None, chain: DHCh
     idx = [0]
     pts = [base[:3, 3]]
     joints_seen = 0
-    for op, T in _walk(module_ops(assembly, catalog), base):
+    for op, T in (walk if walk is not None else _walk(module_ops(assembly, catalog), base)):
         if op[0] == "J":
             joints_seen = op[1] + 1
         elif op[0] == "T" and op[1] != 0.0:

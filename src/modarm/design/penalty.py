@@ -49,6 +49,7 @@ import numpy as np
 
 from modarm._jit import kernel_array
 from modarm.assembly import skeleton_anchors, to_dh
+from modarm.assembly.to_dh import module_walk
 from modarm.design import _kernels as K
 from modarm.errors import RequestError
 from modarm.geometry.boxes import TOUCH_RTOL, boxes_from_task, skeleton_penetration
@@ -545,9 +546,13 @@ class PenaltyModel:
         return to_dh(assembly, self.task.catalog, self.problem.world_T_base)
 
     def compiled(self, assembly):
-        chain = self.chain(assembly)
-        idx, local = skeleton_anchors(assembly, self.task.catalog, self.problem.world_T_base,
-                                      chain=chain)
+        """The assembly's D-H chain and skeleton anchors (one module walk for both, its
+        prefixes shared with earlier assemblies through this model's walk memo)."""
+        cat = self.task.catalog
+        base = self.problem.world_T_base
+        walk = module_walk(assembly, cat, base, self.__dict__.setdefault("_walks", {}))
+        chain = to_dh(assembly, cat, base, walk=walk)
+        idx, local = skeleton_anchors(assembly, cat, base, chain=chain, walk=walk)
         return chain, (np.ascontiguousarray(idx, dtype=np.int64),
                        np.ascontiguousarray(local, dtype=float))
 
