@@ -14,7 +14,9 @@ are then per seed under that load.
 ``--baseline DIR`` (a checkout of the previous code, see ``_baseline.py``) runs every seed
 twice, in child processes on this tree and on DIR, alternating, and prints per seed whether
 the two give the same assembly, penalty, postures and evaluation count, and the ratio of
-their evaluation rates (CPU time, less sensitive to other load than wall time; both shown).
+their evaluation rates (CPU time, less sensitive to other load than wall time; both shown),
+and the CPU time per evaluation split into the P_conf kernel and the rest (the Python that
+prepares each assembly, the annealer).
 """
 
 from __future__ import annotations
@@ -46,6 +48,30 @@ def _one(args):
         str(r.assembly)
 
 
+def _time_kernel():
+    """Wrap the P_conf kernel's entry (``modarm.design.penalty.K.conf_penalty``, in every
+    tree since the search's first kernel) to add up its CPU time: the per-evaluation split
+    between the kernel and the Python around it. Returns the running totals (seconds)."""
+    import modarm.design.penalty as pen
+
+    spent = {"kernel": 0.0, "calls": 0}
+    kern = getattr(pen, "K", None)
+    if kern is None or not hasattr(kern, "conf_penalty"):
+        return None
+    inner = kern.conf_penalty
+
+    def timed(*args):
+        t = time.thread_time()
+        try:
+            return inner(*args)
+        finally:
+            spent["kernel"] += time.thread_time() - t
+            spent["calls"] += 1
+
+    kern.conf_penalty = timed
+    return spent
+
+
 def _child(seed: int, budget: int) -> None:
     """One seed, timed after a warm-up that compiles (or loads) the kernels; one JSON line."""
     from modarm.data import paper_fig4_path
@@ -54,13 +80,16 @@ def _child(seed: int, budget: int) -> None:
 
     task = load_task(paper_fig4_path())
     design(task, seed=0, budget=1)
+    spent = _time_kernel()
+    if spent is not None:
+        spent["kernel"] = 0.0
     with Clock() as c:
         r = design(task, seed=seed, budget=budget)
     q = np.ascontiguousarray(r.breakdown.q)
     emit(seed=seed, success=bool(r.success), evaluations=int(r.evaluations), trials=int(r.trials),
          chains=int(r.chains), wall=c.wall, cpu=c.cpu, assembly=str(r.assembly),
          penalty=repr(float(r.penalty)), postures=hashlib.sha1(q.tobytes()).hexdigest(),
-         origin=modarm_origin())
+         origin=modarm_origin(), kernel_cpu=None if spent is None else spent["kernel"])
 
 
 TARGET = ("issue 16: 20/20; evaluations median <= 400, max <= 2,000; wall median <= 1 s, "
@@ -119,8 +148,25 @@ def compare(seeds, budget, baseline, rec=None) -> None:
           f"ratio {cpu_b / cpu_a:.3f}x")
     print(f"evaluations / wall s  this tree {ev / wall_a:.0f}, baseline {ev / wall_b:.0f}: "
           f"ratio {wall_b / wall_a:.3f}x; load average after {os.getloadavg()[0]:.2f}")
+    _split(rows, ev)
     _row(rec, seeds, budget, evs, walls, sum(bool(r[0]["success"]) for r in rows),
          ev / cpu_a, same=sum(r[2] for r in rows), ratio=cpu_b / cpu_a)
+
+
+def _split(rows, ev) -> None:
+    """CPU time per evaluation: the P_conf kernel and the rest (Python around it, the
+    annealer), this tree and the baseline (the kernel's share from :func:`_time_kernel`)."""
+    out = []
+    for side, label in ((0, "this tree"), (1, "baseline")):
+        k = [r[side].get("kernel_cpu") for r in rows]
+        if any(v is None for v in k):
+            return
+        cpu = sum(r[side]["cpu"] for r in rows)
+        out.append((label, 1e3 * cpu / ev, 1e3 * sum(k) / ev))
+    print("CPU ms per evaluation  " + "; ".join(
+        f"{label} {tot:.2f} (kernel {ker:.2f}, rest {tot - ker:.2f})" for label, tot, ker in out)
+        + f"; ratios kernel {out[1][2] / out[0][2]:.3f}x, rest "
+        f"{(out[1][1] - out[1][2]) / (out[0][1] - out[0][2]):.3f}x")
 
 
 def main() -> None:
