@@ -25,14 +25,25 @@ from typing import NamedTuple
 import numpy as np
 
 from modarm._jit import njit
-from modarm.geometry._kernels import skeleton_penetration_posture
+from modarm.geometry._kernels import (
+    _absmax3,
+    _all_finite,
+    _box_scale,
+    _pair_penetration,
+    _to_local,
+    skeleton_penetration_posture,  # noqa: F401 (the reference of skeleton_penetration)
+)
 from modarm.kinematics._kernels import (
+    frames_from_into,
+    frames_into,
     ik_solve_one,
     ik_work,
+    jacobian_into,
     pose_error_into,
     posture_into,
     project_joint,
     rotation_log_into,
+    tool_into,
 )
 from modarm.kinematics.manipulability import isotropy_one, scale_into, sigma_ratio_one
 from modarm.design._body_kernels import physical_active, physical_terms, physical_work
@@ -232,12 +243,100 @@ def posture_terms(model, prob, point, q, ws, terms, raw):
     pose_error_into(prob.nominal[point], ws.T, True, ws.Rerr, e)
     pe = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
     re = math.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5])
-    char_length = prob.char_length
     if prob.tol_mode[point] == 0:
         terms[REACH] = (max(0.0, pe - prob.tol_sph[point, 0])
-                        + char_length * max(0.0, re - prob.tol_sph[point, 1]))
+                        + prob.char_length * max(0.0, re - prob.tol_sph[point, 1]))
     else:
         terms[REACH] = box_excess(prob, point, ws.T, ws.Rerr)
+    _other_terms(model, prob, q, ws, terms, raw)
+    raw[0] = pe
+    raw[1] = re
+    return terms[0] + terms[1] + terms[2] + terms[3] + terms[4] + terms[5]
+
+
+@njit(cache=True, _nrt=False)
+def _beyond(x, y, z, lo0, lo1, lo2, hi0, hi1, hi2):
+    """Bit mask of the faces of a world box ``[lo, hi]`` that the point lies beyond."""
+    m = 0
+    if x > hi0:
+        m |= 1
+    elif x < lo0:
+        m |= 2
+    if y > hi1:
+        m |= 4
+    elif y < lo1:
+        m |= 8
+    if z > hi2:
+        m |= 16
+    elif z < lo2:
+        m |= 32
+    return m
+
+
+@njit(cache=True, _nrt=False)
+def skeleton_penetration(points, boxes_T, boxes_half, radius, rtol):
+    """:func:`modarm.geometry._kernels.skeleton_penetration_posture` (the same bits), with
+    the pairs that cannot touch skipped before their box coordinates are computed.
+
+    A segment whose two end points lie beyond the same face of the box's world bounding box
+    grown by ``radius`` and a margin (``1e-8`` of the coordinate scale, far above rounding) is
+    farther than ``radius`` from the box: the reference adds exactly 0.0 for it, so skipping it
+    leaves the running sum, summed in the same order over the other pairs, unchanged.
+    """
+    P = points.shape[0]
+    if not _all_finite(points):
+        return math.nan
+    total = 0.0
+    if P < 2:
+        return total
+    amax = 0.0
+    for k in range(P):
+        amax = max(amax, _absmax3(points[k, 0], points[k, 1], points[k, 2]))
+    for b in range(boxes_T.shape[0]):
+        T = boxes_T[b]
+        h0 = boxes_half[b, 0]
+        h1 = boxes_half[b, 1]
+        h2 = boxes_half[b, 2]
+        bscale = _box_scale(T, boxes_half[b])
+        bscale = max(bscale, radius)
+        grow = radius + 1e-8 * (1.0 + bscale + amax)
+        e0 = abs(T[0, 0]) * h0 + abs(T[0, 1]) * h1 + abs(T[0, 2]) * h2 + grow
+        e1 = abs(T[1, 0]) * h0 + abs(T[1, 1]) * h1 + abs(T[1, 2]) * h2 + grow
+        e2 = abs(T[2, 0]) * h0 + abs(T[2, 1]) * h1 + abs(T[2, 2]) * h2 + grow
+        lo0, hi0 = T[0, 3] - e0, T[0, 3] + e0
+        lo1, hi1 = T[1, 3] - e1, T[1, 3] + e1
+        lo2, hi2 = T[2, 3] - e2, T[2, 3] + e2
+        m_prev = _beyond(points[0, 0], points[0, 1], points[0, 2], lo0, lo1, lo2, hi0, hi1, hi2)
+        have_prev = False
+        px = py = pz = pn = 0.0
+        for k in range(1, P):
+            m_k = _beyond(points[k, 0], points[k, 1], points[k, 2], lo0, lo1, lo2, hi0, hi1,
+                          hi2)
+            if m_prev & m_k:
+                m_prev = m_k
+                have_prev = False
+                continue
+            if not have_prev:
+                px, py, pz = _to_local(T, points[k - 1, 0], points[k - 1, 1], points[k - 1, 2])
+                pn = _absmax3(points[k - 1, 0], points[k - 1, 1], points[k - 1, 2])
+            x, y, z = _to_local(T, points[k, 0], points[k, 1], points[k, 2])
+            n = _absmax3(points[k, 0], points[k, 1], points[k, 2])
+            scale = bscale
+            scale = max(scale, pn)
+            scale = max(scale, n)
+            total += _pair_penetration(px, py, pz, x, y, z, h0, h1, h2, radius, rtol * scale)
+            px, py, pz, pn = x, y, z, n
+            have_prev = True
+            m_prev = m_k
+    return total
+
+
+@njit(cache=True, _nrt=False)
+def _other_terms(model, prob, q, ws, terms, raw):
+    """Every term but the reach one of the posture ``q`` whose frames ``ws.F`` and Jacobian
+    ``ws.J`` are computed: limits, obstacles, isotropy, self-collision, torque into ``terms``,
+    ``raw[2:6]``."""
+    F = ws.F
     q_min = model.lo
     q_max = model.hi
     lim = 0.0
@@ -273,20 +372,30 @@ def posture_terms(model, prob, point, q, ws, terms, raw):
             z = anchor_local[k, 2]
             for r in range(3):
                 pts[k, r] = Fk[r, 0] * x + Fk[r, 1] * y + Fk[r, 2] * z + Fk[r, 3]
-        pen = skeleton_penetration_posture(pts, prob.boxes_T, prob.boxes_half, prob.radius,
-                                           prob.rtol)
+        pen = skeleton_penetration(pts, prob.boxes_T, prob.boxes_half, prob.radius, prob.rtol)
     terms[OBSTACLES] = pen
     terms[SELF] = slf
     terms[TORQUE] = tq
-    mi = _measure(model, ws.J, ws.Jc, char_length, prob.measure)
+    mi = _measure(model, ws.J, ws.Jc, prob.char_length, prob.measure)
     terms[ISOTROPY] = max(0.0, prob.mi_min - mi)
-    raw[0] = pe
-    raw[1] = re
     raw[2] = mi
     raw[3] = pen
     raw[4] = slf
     raw[5] = ratio
-    return terms[0] + terms[1] + terms[2] + terms[3] + terms[4] + terms[5]
+
+
+@njit(cache=True, _nrt=False)
+def _other_from(model, prob, q, ws, i0, k0, terms, raw):
+    """:func:`_other` of posture ``q`` whose frames ``0 .. i0`` are already in ``ws.F``
+    (``k0`` free joints before joint ``i0``): the refinement's gradient, which needs neither
+    the reach term nor the frames a perturbation of joint ``i0`` leaves alone. The same bits
+    as :func:`posture_terms` followed by :func:`_other`."""
+    F = ws.F
+    frames_from_into(model, q, F, i0, k0)
+    tool_into(F[F.shape[0] - 1], model.tool, ws.T)
+    jacobian_into(F, model, ws.T, ws.J)
+    _other_terms(model, prob, q, ws, terms, raw)
+    return _other(terms)
 
 
 @njit(cache=True, _nrt=False)
@@ -330,12 +439,16 @@ def refine_posture(model, prob, point, Tt, rows, ik_tol, ik_iter, q, iters, ws, 
         for r in range(6):
             for j in range(n):
                 Jg[r, j] = J[r, j]
-        for j in range(n):
-            for i in range(n):
-                qt[i] = q[i]
+        # one joint perturbed at a time, last joint first: perturbing joint j leaves frames
+        # 0 .. free[j] alone, so the kinematics resumes there (frames of q computed once)
+        frames_into(model, q, ws.F)
+        for i in range(n):
+            qt[i] = q[i]
+        for j in range(n - 1, -1, -1):
             qt[j] = q[j] + h if q[j] + h <= q_max[j] else q[j] - h
-            posture_terms(model, prob, point, qt, ws, tt, rt)
-            g[j] = (_other(tt) - base_other) / (qt[j] - q[j])
+            o = _other_from(model, prob, qt, ws, model.free[j], j, tt, rt)
+            g[j] = (o - base_other) / (qt[j] - q[j])
+            qt[j] = q[j]
         # null-space projection of g
         for a_ in range(6):
             for b_ in range(a_ + 1):
