@@ -11,7 +11,13 @@ wall time, and its designs' ft-check verdict (expected: not fault tolerant), wit
 the medians. Target: every seed solved and confirmed, median wall under 5 minutes on 2 cores.
 
     python benchmarks/ftdesign.py [--seeds 1-10] [--budget 20000] [--jobs 1] [--mode general]
-                                  [--baseline DIR]
+                                  [--baseline DIR] [--ft-margin S]
+
+``--ft-margin S`` (issue 17, thin margins) instead compares the fault tolerant design without
+a margin (the baseline of the same run) with the one asking every surviving ROD posture for
+``sigma_min >= S``: per seed solved, evaluations, wall time and the margins obtained (the
+smallest over the points of the search's sampled margin and of the certified margin, with
+how many points are certified); with ``--record`` saved as the ``ftdesign-margin`` record.
 
 ``--baseline DIR`` (a checkout of the previous code, see ``_baseline.py``) instead runs each
 seed's fault tolerant design in child processes on this tree and on DIR, alternating, and
@@ -40,7 +46,8 @@ TASK = Path(__file__).resolve().parents[1] / "examples" / "ft-task.toml"
 
 
 def _one(args):
-    seed, budget, order, mode = args
+    seed, budget, order, mode = args[:4]
+    margin = args[4] if len(args) > 4 else 0.0
     import dataclasses
 
     from modarm.design.penalty import PenaltyModel
@@ -52,6 +59,9 @@ def _one(args):
     if order:
         task = dataclasses.replace(task, options=dataclasses.replace(
             task.options, fault_tolerance=order, fault_tolerance_mode=mode))
+    if margin:
+        task = dataclasses.replace(task, options=dataclasses.replace(
+            task.options, fault_tolerance_margin=margin))
     extra = (2 if mode == "general" else 1) * order
     t = time.perf_counter()
     r = design(task, seed=seed, budget=budget,
@@ -63,6 +73,12 @@ def _one(args):
                           np.stack([p.world_T_point for p in task.points]), 1, space="pose",
                           joint_limits=True, n_angles=144, n_starts=16)
         ok = bool(fc.fault_tolerant.all())
+    if len(args) > 4:  # the margins obtained (the --ft-margin comparison)
+        pts = (r.fault_tolerance or {}).get("points", [])
+        sampled = min((p["margin"] for p in pts if p["margin"] is not None), default=np.nan)
+        cert = [p["certified_margin"] for p in pts if p.get("certified")]
+        return (seed, r.success, r.evaluations, r.chains, wall, r.chain.n, ok,
+                str(r.assembly), sampled, min(cert, default=np.nan), len(cert), len(pts))
     return seed, r.success, r.evaluations, r.chains, wall, r.chain.n, ok, str(r.assembly)
 
 
@@ -86,6 +102,66 @@ def _run(work, jobs):
         for w in work:
             show(_one(w))
     return rows
+
+
+def _run_margins(work, jobs):
+    """The --ft-margin table: :func:`_run` plus the margins obtained."""
+    rows = []
+    print(f"{'seed':>4}  {'solved':>6}  {'evals':>6}  {'wall s':>7}  {'dof':>3}  "
+          f"{'sampled':>7}  {'certified':>9}  {'cert pts':>8}  assembly")
+
+    def show(r):
+        rows.append(r)
+        print(f"{r[0]:>4}  {r[1]!s:>6}  {r[2]:>6}  {r[4]:>7.1f}  {r[5]:>3}  {r[8]:>7.4f}  "
+              f"{r[9]:>9.4f}  {r[10]:>4}/{r[11]:<3}  {r[7]}", flush=True)
+
+    if jobs > 1:
+        with ProcessPoolExecutor(jobs) as ex:
+            for r in ex.map(_one, work):
+                show(r)
+    else:
+        for w in work:
+            show(_one(w))
+    return rows
+
+
+def margins(seeds, budget, mode, margin, jobs, rec=None) -> None:
+    """Fault tolerant design without and with ``--ft-margin margin`` (module docstring)."""
+    _one((seeds[0], budget, 1, mode, margin))  # compile the kernels before timing
+    print(f"task {TASK.name}, --fault-tolerance 1 --ft-mode {mode}; load average before "
+          f"{os.getloadavg()[0]:.2f}; {os.cpu_count()} CPUs; jobs {jobs}")
+    print("
+without a margin")
+    base = _run_margins([(s, budget, 1, mode, 0.0) for s in seeds], jobs)
+    print(f"
+--ft-margin {margin:g}")
+    got = _run_margins([(s, budget, 1, mode, margin) for s in seeds], jobs)
+    print()
+    bm, bw = _summary(base, "without a margin")
+    fm, fw = _summary(got, f"--ft-margin {margin:g}")
+
+    def lowest(rows, i):
+        v = [r[i] for r in rows if r[1] and np.isfinite(r[i])]
+        return (min(v), max(v)) if v else (np.nan, np.nan)
+
+    bs, bc, ms, mc = lowest(base, 8), lowest(base, 9), lowest(got, 8), lowest(got, 9)
+    print(f"  smallest margin per design, sampled: without {bs[0]:.3f}-{bs[1]:.3f}, with "
+          f"{ms[0]:.3f}-{ms[1]:.3f}; certified: without {bc[0]:.3f}-{bc[1]:.3f}, with "
+          f"{mc[0]:.3f}-{mc[1]:.3f}")
+    n_ok = sum(1 for r in got if r[1] and r[8] >= margin
+               and (not np.isfinite(r[9]) or r[9] >= margin))
+    print(f"  designs with every margin >= {margin:g}: {n_ok}/{len(got)}; ratio with / without:"
+          f" evaluations {fm / bm:.1f}x, wall {fw / bw:.1f}x")
+    if rec is not None:
+        solved = sum(bool(r[1]) for r in got)
+        rec.row(f"fault tolerant design with `--ft-margin {margin:g}`, `examples/ft-task.toml`, "
+                f"seeds {seeds[0]}-{seeds[-1]} ({mode})",
+                f"{solved}/{len(got)} designed and confirmed, {n_ok}/{len(got)} with every "
+                f"margin >= {margin:g} (certified {mc[0]:.3f}-{mc[1]:.3f}, sampled "
+                f"{ms[0]:.3f}-{ms[1]:.3f}; without the option sampled {bs[0]:.3f}-{bs[1]:.3f});"
+                f" evaluations median {fm:.0f}, wall median **{fw:.1f} s** (without: {bm:.0f},"
+                f" {bw:.1f} s)", "issue 17: margins >= the one asked")
+        rec.save()
 
 
 def _summary(rows, label):
@@ -195,9 +271,19 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--mode", choices=("general", "task"), default="general")
     ap.add_argument("--baseline", metavar="DIR", help="compare with this checkout's src/")
+    ap.add_argument("--ft-margin", type=float, default=0.0, metavar="S",
+                    help="compare the design without a margin and with --ft-margin S")
     args = ap.parse_args()
-    rec = Recorder("ftdesign") if args.record else None
+    if args.ft_margin and args.baseline:
+        ap.error("--ft-margin: the --baseline comparison is of the design without a margin")
+    if not args.ft_margin >= 0.0:
+        ap.error(f"--ft-margin: expected a number >= 0, got {args.ft_margin}")
+    rec = (Recorder("ftdesign-margin" if args.ft_margin else "ftdesign") if args.record
+           else None)
     seeds = parse_seeds(args.seeds)
+    if args.ft_margin:
+        margins(seeds, args.budget, args.mode, args.ft_margin, args.jobs, rec)
+        return
     if args.baseline:
         compare(seeds, args.budget, args.mode, args.baseline, rec)
         return

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import math
 import os
 import time
 from pathlib import Path
@@ -191,7 +192,8 @@ def _executor(spec, workers):
 
 def design(task, *, seed: int = 0, budget: int = 20_000, workers: int = 1, executor=None,
            fault_tolerance: int | None = None, ft_mode: str | None = None,
-           max_dof: int | None = None, options=None, progress=None):
+           max_dof: int | None = None, options=None, progress=None,
+           ft_margin: float | None = None):
     """Design an assembly for a task by simulated annealing on the penalty (paper Sec. 2).
 
     Parameters
@@ -210,6 +212,11 @@ def design(task, *, seed: int = 0, budget: int = 20_000, workers: int = 1, execu
         Require k-fault tolerance at every task point (``"general"``: frozen at any value in
         the joint's range; ``"task"``: at any value the fault-free motion passes through);
         default: the task's options.
+    ft_margin : float, optional
+        The margin asked of every surviving ROD posture: sigma_min of the ROD Jacobian
+        (position rows / characteristic length) at least this, in the fifth penalty term and
+        in the confirmation (certified margins); default: the task's
+        ``fault_tolerance_margin`` (0: none).
     max_dof : int, optional
         Let the DOF grow up to this (default with fault tolerance: dof + 2k general,
         dof + k task).
@@ -227,7 +234,7 @@ def design(task, *, seed: int = 0, budget: int = 20_000, workers: int = 1, execu
     from modarm.design import search
     from modarm.scale.executor import stop_now
 
-    task = task_with_fault_tolerance(_as_task(task), fault_tolerance, ft_mode)
+    task = task_with_fault_tolerance(_as_task(task), fault_tolerance, ft_mode, ft_margin)
     if max_dof is not None and max_dof < task.dof:
         raise RequestError(f"max_dof: expected at least the task's dof {task.dof}, "
                            f"got {max_dof}")
@@ -247,18 +254,30 @@ def design(task, *, seed: int = 0, budget: int = 20_000, workers: int = 1, execu
     return result
 
 
-def task_with_fault_tolerance(task, order, mode):
+def task_with_fault_tolerance(task, order, mode, margin=None):
     """The task with fault tolerance options applied (validated); the task itself when
-    neither is given."""
+    none is given. ``margin`` (``--ft-margin``): a number >= 0, and only with an order
+    k >= 1 when it is positive."""
     o = task.options
     k = o.fault_tolerance if order is None else int(order)
     if k < 0:
         raise RequestError(f"--fault-tolerance: expected an order k >= 0, got {k}")
     m = mode or o.fault_tolerance_mode
-    if (k, m) == (o.fault_tolerance, o.fault_tolerance_mode):
+    s = o.fault_tolerance_margin
+    if margin is not None:
+        try:
+            s = float(margin)
+        except (TypeError, ValueError):
+            s = math.nan
+        if not (math.isfinite(s) and s >= 0.0):
+            raise RequestError(f"--ft-margin: expected a sigma_min margin >= 0, got {margin!r}")
+        if s > 0.0 and k < 1:
+            raise RequestError(f"--ft-margin: expected a fault tolerance order k >= 1 with "
+                               f"it (--fault-tolerance K), got k = {k}")
+    if (k, m, s) == (o.fault_tolerance, o.fault_tolerance_mode, o.fault_tolerance_margin):
         return task
     return dataclasses.replace(task, options=dataclasses.replace(
-        o, fault_tolerance=k, fault_tolerance_mode=m))
+        o, fault_tolerance=k, fault_tolerance_mode=m, fault_tolerance_margin=s))
 
 
 # --------------------------------------------------------------------------- fault tolerance

@@ -138,8 +138,21 @@ def _rod_sigma_min(F, rod, T, J, Jc, char_length):
 
 
 @njit(cache=True)
+def _margin_score(rod, prob, Tt, q, F, T, Rerr, e, pts, raw, bw, sigma_req, J, Jc):
+    """:func:`_score` plus the margin shortfall ``max(0, sigma_req - sigma_min(J_c(q)))``
+    (the ROD Jacobian, position rows / L_c, of the posture just scored). With
+    ``sigma_req <= 0`` exactly :func:`_score` (no Jacobian is computed)."""
+    v = _score(rod, prob, Tt, q, F, T, Rerr, e, pts, raw, bw)
+    if sigma_req > 0.0:
+        sg = _rod_sigma_min(F, rod, T, J, Jc, prob.char_length)
+        if sg < sigma_req:
+            v += sigma_req - sg
+    return v
+
+
+@njit(cache=True)
 def ft_kernel(model, prob, targets, postures, reached, sets, angles, unit_starts, max_iter,
-              cap, bound, detail, out):
+              cap, bound, detail, out, sigma_req=0.0):
     """The fifth term of one assembly (see :mod:`modarm.design.ft_penalty`).
 
     Parameters
@@ -155,6 +168,10 @@ def ft_kernel(model, prob, targets, postures, reached, sets, angles, unit_starts
     max_iter : LM iterations per start; cap : score of one failure at most.
     bound : stop once the partial sum reaches it (inf: never).
     detail : also compute the margin (smallest ROD sigma_min over survived failures).
+    sigma_req : the margin required (0: none). A ROD posture then survives only when its
+        sigma_min is at least ``sigma_req``; the shortfall ``sigma_req - sigma_min`` adds to
+        its score (:func:`_margin_score`), so the fallback starts also run for a posture
+        that reaches with too small a margin.
     out : FTOut
         Overwritten (see :class:`FTOut`): per point the worst failure (largest score; when
         all survived, the one with the smallest sigma_min if ``detail``), its score, the
@@ -275,7 +292,8 @@ def ft_kernel(model, prob, targets, postures, reached, sets, angles, unit_starts
                             q0[m] = postures[p, i]
                             m += 1
                 ik_solve_one(rod, Tt, q0, rows, max_iter, ik_tp, ik_tr, qb, iw)
-                best = _score(rod, prob, Tt, qb, F, T, Rerr, e, pts, raw, bw)
+                best = _margin_score(rod, prob, Tt, qb, F, T, Rerr, e, pts, raw, bw, sigma_req,
+                                     J, Jc)
                 s = -1 if (w >= 0 and okA[w]) else 0
                 while best > 0.0 and s < S:
                     m = 0
@@ -289,7 +307,8 @@ def ft_kernel(model, prob, targets, postures, reached, sets, angles, unit_starts
                                 q0[m] = lo[m] + (hi[m] - lo[m]) * unit_starts[s, i]
                             m += 1
                     ik_solve_one(rod, Tt, q0, rows, max_iter, ik_tp, ik_tr, qt, iw)
-                    v = _score(rod, prob, Tt, qt, F, T, Rerr, e, pts, raw, bw)
+                    v = _margin_score(rod, prob, Tt, qt, F, T, Rerr, e, pts, raw, bw,
+                                      sigma_req, J, Jc)
                     if v < best:
                         best = v
                         for i in range(dof):

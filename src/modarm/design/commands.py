@@ -64,6 +64,12 @@ def register(sub) -> None:
                    help="general: frozen at any angle in the joint's range (paper Secs. 3-4); "
                         "task: at any angle the fault-free motion through the task points "
                         "passes through (Sec. 5) (default: the task's option, else general)")
+    p.add_argument("--ft-margin", type=float, default=None, metavar="S",
+                   help="with --fault-tolerance: after any failure the ROD posture must keep "
+                        "sigma_min >= S (its Jacobian's smallest singular value, position "
+                        "rows / the characteristic length), in the search and in the "
+                        "certified confirmation (default: the task's "
+                        "fault_tolerance_margin, else 0: none)")
     p.add_argument("--max-dof", type=int, default=None, metavar="N",
                    help="let the DOF grow up to N (default with fault tolerance: dof + 2K "
                         "general, dof + K task; without: the task's dof)")
@@ -114,6 +120,7 @@ def _bounds():
 
     return {"seed": SEED, "budget": BUDGET, "workers": WORKERS,
             "fault_tolerance": Bound(None, L.MAX_DOF - 1), "max_dof": Bound(1, L.MAX_DOF),
+            "ft_margin": Bound(0.0),
             "max_modules": Bound(2, 10_000)}
 
 
@@ -130,7 +137,8 @@ def run(args) -> int:
     task = api.load_task(args.task, modules=args.modules, base=args.base,
                          end_effector=args.end_effector, max_modules=args.max_modules)
     check_outputs(task_inputs(args.task, task), [("-o", args.output)])
-    task = api.task_with_fault_tolerance(task, args.fault_tolerance, args.ft_mode)
+    task = api.task_with_fault_tolerance(task, args.fault_tolerance, args.ft_mode,
+                                         args.ft_margin)
     if args.max_dof is not None and args.max_dof < task.dof:
         raise RequestError(f"--max-dof: expected at least the task's dof {task.dof}, "
                            f"got {args.max_dof}")

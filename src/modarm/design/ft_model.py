@@ -39,11 +39,18 @@ class Confirmation:
         The fifth term on the dense grid (reach + obstacles of the ROD postures).
     ft_check : FaultCheck or None
         :func:`modarm.faults.ftcheck.check_points` with joint limits (general mode).
+    margins : ndarray, shape (K,), or None
+        With a margin requirement: per point the margin the confirmation measured, the
+        certified one where the point is certified, else the dense term's sampled one.
+    shortfall : float
+        ``sum_p max(0, sigma_req - margins[p])`` (0 without a margin requirement).
     """
 
     fault_tolerant: bool
     dense: FTTerm
     ft_check: object = None
+    margins: np.ndarray | None = None
+    shortfall: float = 0.0
 
 
 def confirm(task, assembly, breakdown=None, settings: FTSettings | None = None, *,
@@ -58,6 +65,13 @@ def confirm(task, assembly, breakdown=None, settings: FTSettings | None = None, 
     between the samples fails the confirmation, and ``dense.extra["certificate"]`` records
     per point whether it is certified or only sampled (``certified``, ``margin``,
     ``verdicts``).
+
+    With a margin requirement ``sigma_req`` (``options.fault_tolerance_margin > 0``) the dense
+    term requires it of every sampled failure, and a design is confirmed only when every
+    point's certified margin (the dense term's sampled margin where the point is not
+    certified) is at least ``sigma_req``: ``margins``, ``shortfall`` and
+    ``dense.extra["margin_met"]`` say which. The certification's sigma is computed with the
+    task's characteristic length (position rows / L_c), the normalisation of the term.
     """
     st = settings or FTSettings()
     dense = task_ft_penalty(task, assembly, breakdown, st, detail=True,
@@ -66,18 +80,35 @@ def confirm(task, assembly, breakdown=None, settings: FTSettings | None = None, 
     fc = None
     if independent and task.options.fault_tolerance_mode == "general":
         from modarm.design.penalty import conf_model
+        from modarm.faults.certify import attach_certificate
         from modarm.faults.ftcheck import check_points
 
         model = conf_model(task)
-        fc = check_points(model.chain(assembly), model.problem.targets,
-                          task.options.fault_tolerance, space="pose", joint_limits=True,
-                          tol_pos=0.1 * task.options.tolerance_position,
-                          tol_rot=0.1 * task.options.tolerance_angle, certify=True)
+        chain = model.chain(assembly)
+        targets = model.problem.targets
+        # check_points(..., certify=True), with the certificate's sigma in the term's units
+        fc = check_points(chain, targets, task.options.fault_tolerance, space="pose",
+                          joint_limits=True, tol_pos=0.1 * task.options.tolerance_position,
+                          tol_rot=0.1 * task.options.tolerance_angle)
+        fc = attach_certificate(chain, targets, fc, space="pose", joint_limits=True,
+                                Lc=float(task.options.characteristic_length))
         ok = ok and bool(np.all(fc.fault_tolerant))
         dense.extra["certificate"] = {"certified": [bool(v) for v in fc.certified],
                                       "margin": [float(v) for v in fc.margin],
                                       "verdicts": list(fc.verdicts)}
-    return Confirmation(fault_tolerant=ok, dense=dense, ft_check=fc)
+    req = float(dense.margin_required)
+    if req <= 0.0:
+        return Confirmation(fault_tolerant=ok, dense=dense, ft_check=fc)
+    margins = np.asarray(dense.margin, dtype=float).copy()
+    if fc is not None:
+        certified = np.asarray(fc.certified, dtype=bool)
+        margins[certified] = np.asarray(fc.margin, dtype=float)[certified]
+    margins = np.where(np.isfinite(margins), margins, -np.inf)
+    met = margins >= req
+    shortfall = float(np.sum(np.minimum(req - margins[~met], req + st.cap)))
+    dense.extra["margin_met"] = [bool(v) for v in met]
+    return Confirmation(fault_tolerant=ok and bool(np.all(met)), dense=dense, ft_check=fc,
+                        margins=margins, shortfall=shortfall)
 
 
 class FTPenaltyModel:
@@ -87,8 +118,10 @@ class FTPenaltyModel:
     ``P = P_conf + P_ft`` with P_ft on the search grid (``settings.n_angles``); computed only
     when P_conf itself is complete (an early-stopped P_conf is already a bound). When that sum
     is zero, the design is confirmed (:func:`confirm`) before zero is returned: a dense miss
-    replaces P_ft by the dense term, an ft-check miss by ``tolerance_position`` (so a design
-    is a solution exactly when the dense checks agree).
+    replaces P_ft by the dense term, an ft-check miss by ``tolerance_position``, a margin
+    below the required one (certified, or sampled where not certified) by the margins'
+    shortfall (so a design is a solution exactly when the dense checks agree). The margin
+    requirement is the task's ``options.fault_tolerance_margin``.
 
     Same interface as :class:`PenaltyModel` (``__call__(assembly, bound)``, ``breakdown``,
     ``evaluations``, ``_cache``, ``_bounds``, ``chain``, ``compiled``); :meth:`ft_term` gives
@@ -111,6 +144,7 @@ class FTPenaltyModel:
         self.confirm_solutions = confirm_solutions
         self.order = int(o.fault_tolerance)
         self.mode = o.fault_tolerance_mode
+        self.margin = float(o.fault_tolerance_margin)
         self._cache: dict = {}
         self._bounds: dict = {}
         self._ft: dict = {}
@@ -152,7 +186,7 @@ class FTPenaltyModel:
             return tot, dc_replace(bd, total=tot)
         ft = ft_penalty(chain, anchors, self.problem, bd.q, breakdown_reached(bd), self.order,
                         self.mode, self.ft_settings, bound=bound - total, detail=False,
-                        body=self._body(assembly, chain, anchors))
+                        body=self._body(assembly, chain, anchors), margin=self.margin)
         tot = total + ft.total
         if not ft.complete:
             return tot, None
@@ -161,7 +195,14 @@ class FTPenaltyModel:
             self._confirmed[assembly] = c
             ft = c.dense
             if not c.fault_tolerant:
-                tot = ft.total if ft.total > 0.0 else float(self.task.options.tolerance_position)
+                if ft.total > 0.0:
+                    tot = ft.total
+                elif c.ft_check is not None and not np.all(c.ft_check.fault_tolerant):
+                    tot = float(self.task.options.tolerance_position)
+                elif c.shortfall > 0.0:
+                    tot = c.shortfall  # only the certified margins fall short
+                else:
+                    tot = float(self.task.options.tolerance_position)
         self._ft[assembly] = ft
         return tot, dc_replace(bd, total=tot)
 
@@ -183,7 +224,7 @@ class FTPenaltyModel:
         chain, anchors = self.compiled(assembly)
         return ft_penalty(chain, anchors, self.problem, bd.q, breakdown_reached(bd),
                           self.order, self.mode, self.ft_settings, detail=detail,
-                          body=self._body(assembly, chain, anchors))
+                          body=self._body(assembly, chain, anchors), margin=self.margin)
 
     def _body(self, assembly, chain, anchors):
         """The assembly's physical side (the P_conf model's, built once per assembly)."""

@@ -23,13 +23,21 @@ Frozen angles (``mode``):
 The term (lengths in the task's unit)::
 
     P_ft = sum over points p of  (1 / |F|) sum over failures f = (J, theta_J) in F of
-           min(cap, P_reach(q_f) + P_obs(q_f))
+           min(cap, P_reach(q_f) + P_obs(q_f) + P_margin(q_f))
+
+    P_margin(q) = max(0, sigma_req - sigma_min(J_c(q)))
 
 ``q_f`` the best ROD posture found (so ``P_lim(q_f) = 0``: the IK keeps free joints in their
 ranges and frozen angles are in range by construction), ``P_reach``/``P_obs`` the design's
-terms (:mod:`modarm.design.penalty`). A point whose fault-free posture does not reach the pose
-scores ``cap`` (no ROD posture to continue from). ``P_ft`` is zero exactly when every sampled
-failure is survived.
+terms (:mod:`modarm.design.penalty`). ``P_margin`` is the margin requirement
+(``options.fault_tolerance_margin``, ``modarm design --ft-margin``; 0 by default, and then the
+term is the one without it, bit for bit): ``J_c`` the ROD's 6 x (n - k) Jacobian with its
+position rows divided by the characteristic length (the normalisation of the ``margin`` this
+term reports and of the certified margin of :mod:`modarm.faults.certify`); like the isotropy
+term (Eq. 5) it is zero when the margin is met and grows in proportion to the shortfall, so a
+ROD posture counts as surviving only when it reaches with ``sigma_min >= sigma_req``. A point
+whose fault-free posture does not reach the pose scores ``cap`` (no ROD posture to continue
+from). ``P_ft`` is zero exactly when every sampled failure is survived.
 
 Speed: one numba call per assembly solves every ROD and frozen angle of every point. The
 angles of a joint are swept outwards from the fault-free posture's angle, each ROD IK starting
@@ -162,6 +170,8 @@ class FTTerm:
     worst_q : ndarray, shape (K, n - k)
         The ROD posture of the worst failure (free joints).
     order, mode, n_angles : the requirement checked.
+    margin_required : float
+        The margin asked of every surviving ROD posture (``sigma_req``; 0: none).
     prismatic : ndarray of bool, shape (n,), or None
         Which joints of the chain are prismatic (their frozen values are lengths).
     """
@@ -179,6 +189,9 @@ class FTTerm:
     n_angles: int
     extra: dict = field(default_factory=dict)
     prismatic: np.ndarray | None = None
+
+    #: the margin required (sigma_min of every surviving ROD posture, 0: none)
+    margin_required: float = 0.0
 
     def is_prismatic(self, joint: int) -> bool:
         """Joint ``joint`` (0-based) is prismatic."""
@@ -206,14 +219,17 @@ class FTTerm:
                                      for j, a in zip(js, self.worst_angles[p]))
                 else:
                     what = "the fault-free posture does not reach the point"
-                out.append(f"point {p + 1}: fault tolerance ({what}; penalty {self.point[p]:.3g})")
+                req = (f"; sigma_min >= {self.margin_required:g} required"
+                       if self.margin_required > 0.0 else "")
+                out.append(f"point {p + 1}: fault tolerance ({what}; penalty "
+                           f"{self.point[p]:.3g}{req})")
         return out
 
 
 def ft_penalty(chain: DHChain, anchors, problem, postures, reached, order: int,
                mode: str = "general", settings: FTSettings | None = None, *,
                bound: float = math.inf, detail: bool = False, n_angles: int | None = None,
-               n_starts: int | None = None, body=None) -> FTTerm:
+               n_starts: int | None = None, body=None, margin: float = 0.0) -> FTTerm:
     """The fifth penalty term of one assembly (module docstring).
 
     Parameters
@@ -240,6 +256,9 @@ def ft_penalty(chain: DHChain, anchors, problem, postures, reached, order: int,
         The assembly's physical side (:func:`modarm.design.bodies.body_problem`): every ROD
         posture must also avoid obstacles with the bodies' volume, avoid itself, and hold
         the load with the joints still free.
+    margin : float
+        ``sigma_req``: a ROD posture survives only with ``sigma_min(J_c) >= margin`` (the
+        module docstring's ``P_margin``); 0: no margin (the term without it, bit for bit).
 
     Returns
     -------
@@ -255,18 +274,27 @@ def ft_penalty(chain: DHChain, anchors, problem, postures, reached, order: int,
     angles = np.ascontiguousarray(frozen_angles(chain, sets, A, mode,
                                                 postures[reached] if mode == "task" else None))
     S = int(st.n_starts if n_starts is None else n_starts)
+    margin = check_margin(margin)
     total, complete, out_point, ws, wa, wsc, mg, wq = _run_ft_kernel(
         chain, anchors, problem, postures, reached, sets, angles, S, st.max_iter, st.cap,
-        bound, detail, body)
+        bound, detail, body, margin)
     wj = np.where(ws[:, None] >= 0, sets[np.maximum(ws, 0)], -1)
     return FTTerm(prismatic=chain.prismatic.copy(), total=float(total), complete=bool(complete),
                   point=out_point,
                   worst_joints=wj, worst_angles=wa, worst_score=wsc, margin=mg, worst_q=wq,
-                  order=int(order), mode=mode, n_angles=A)
+                  order=int(order), mode=mode, n_angles=A, margin_required=margin)
+
+
+def check_margin(margin) -> float:
+    """A valid margin requirement ``sigma_req`` (a finite number >= 0), as a float."""
+    m = float(margin)
+    if not (math.isfinite(m) and m >= 0.0):
+        raise RequestError(f"fault tolerance margin: expected a number >= 0, got {margin!r}")
+    return m
 
 
 def _run_ft_kernel(chain, anchors, problem, postures, reached, sets, angles, n_starts,
-                   max_iter, cap, bound, detail, body=None):
+                   max_iter, cap, bound, detail, body=None, margin=0.0):
     """Call :func:`~modarm.design._ft_kernels.ft_kernel` for one chain and problem with
     fresh output buffers.
 
@@ -282,7 +310,7 @@ def _run_ft_kernel(chain, anchors, problem, postures, reached, sets, angles, n_s
     total, complete = FK.ft_kernel(
         chain.kernel_model(), kernel_problem(anchors, problem, body), problem.targets, postures,
         reached, sets, angles, unit_starts(n, n_starts), int(max_iter), float(cap),
-        float(bound), bool(detail), out)
+        float(bound), bool(detail), out, float(margin))
     return (total, complete, out.point, out.worst_set, out.worst_angles, out.worst_score,
             out.margin, out.worst_q)
 
@@ -311,12 +339,13 @@ def task_ft_penalty(task, assembly, breakdown=None, settings: FTSettings | None 
     chain, anchors = model.compiled(assembly)
     bd = breakdown if breakdown is not None else model.breakdown(assembly)
     kw.setdefault("body", model.body(assembly, chain, anchors))
+    kw.setdefault("margin", o.fault_tolerance_margin)
     return ft_penalty(chain, anchors, model.problem, bd.q, breakdown_reached(bd),
                       o.fault_tolerance, o.fault_tolerance_mode, settings, **kw)
 
 
 def failure_postures(chain: DHChain, anchors, problem, postures, joints, angles,
-                     n_starts: int = 24, max_iter: int = 60):
+                     n_starts: int = 24, max_iter: int = 60, margin: float = 0.0):
     """The best ROD posture at every task point for one failure (for pictures and reports).
 
     Parameters
@@ -330,13 +359,16 @@ def failure_postures(chain: DHChain, anchors, problem, postures, joints, angles,
         Frozen joints, 0-based.
     angles : sequence of float, length k
         Their angles, radians.
+    margin : float
+        ``sigma_req`` as for :func:`ft_penalty` (its shortfall is part of the score).
 
     Returns
     -------
     q : ndarray, shape (K, n)
         Full postures (the frozen joints at their angles).
     score : ndarray, shape (K,)
-        Reach + obstacle score of each (0: the failure is survived there; capped at 1e6).
+        Reach + obstacle (+ margin shortfall) score of each (0: the failure is survived
+        there; capped at 1e6).
     """
     n = chain.n
     joints = [int(j) for j in np.atleast_1d(joints)]
@@ -351,7 +383,7 @@ def failure_postures(chain: DHChain, anchors, problem, postures, joints, angles,
     post = np.where(np.isfinite(post), post, 0.0)
     _, _, out_point, _, _, _, _, wq = _run_ft_kernel(
         chain, anchors, problem, post, np.ones(Kp, dtype=np.bool_), sets, ang, n_starts,
-        max_iter, 1e6, math.inf, False)
+        max_iter, 1e6, math.inf, False, None, check_margin(margin))
     free = [i for i in range(n) if i not in joints]
     q = np.empty((Kp, n))
     q[:, joints] = angles
@@ -372,6 +404,12 @@ def ft_summary(term: FTTerm, confirmed: bool) -> dict:
     mode) each point also has ``certified`` (its fault tolerance proved for every frozen
     value, :mod:`modarm.faults.certify`), ``certified_margin`` (the proved sigma margin, or
     null) and ``certificate`` ("certified", "sampled, not certified: ...", "fails ...").
+
+    With a margin requirement (``term.margin_required > 0``) the record also has
+    ``margin_required`` and, per point after the confirmation, ``margin_met``: the point's
+    certified margin (its sampled ``margin`` where not certified) is at least the margin
+    asked. Without one these keys are absent (the record of a design without the option is
+    unchanged).
     """
     ok = bool(confirmed and term.complete and term.total == 0.0)
     points = []
@@ -392,9 +430,16 @@ def ft_summary(term: FTTerm, confirmed: bool) -> dict:
             points[-1].update({"certified": bool(cert["certified"][p]),
                                "certified_margin": _f(cert["margin"][p]),
                                "certificate": cert["verdicts"][p]})
-    return {"order": int(term.order), "mode": term.mode, "achieved": int(term.order) if ok else 0,
-            "confirmed": ok, "n_angles": int(term.n_angles), "penalty": _f(term.total),
-            "points": points}
+        met = term.extra.get("margin_met") if term.extra else None
+        if term.margin_required > 0.0 and met is not None:
+            points[-1]["margin_met"] = bool(met[p])
+    out = {"order": int(term.order), "mode": term.mode,
+           "achieved": int(term.order) if ok else 0,
+           "confirmed": ok, "n_angles": int(term.n_angles), "penalty": _f(term.total),
+           "points": points}
+    if term.margin_required > 0.0:
+        out["margin_required"] = float(term.margin_required)
+    return out
 
 
 def _failure_record(term: FTTerm, joints, values) -> dict:

@@ -362,13 +362,16 @@ def design(task, *, seed: int = 0, budget: int = 20_000, workers: int = 1,
 
 def design_inputs(task, seed: int, budget: int, workers: int, options: SearchOptions) -> dict:
     """The ``inputs`` a design file records: what ``modarm design`` was given (the task file,
-    seed, budget, workers; the fault tolerance options when the search uses them)."""
+    seed, budget, workers; the fault tolerance options when the search uses them, the
+    margin ``ft_margin`` only when one is asked)."""
     inputs = {"task": str(task.source), "seed": int(seed), "budget": int(budget),
               "workers": int(workers)}
     if task.options.fault_tolerance > 0 or options.max_dof is not None:
         inputs.update({"fault_tolerance": int(task.options.fault_tolerance),
                        "ft_mode": task.options.fault_tolerance_mode,
                        "max_dof": max_dof_for(task, options)})
+        if task.options.fault_tolerance > 0 and task.options.fault_tolerance_margin > 0.0:
+            inputs["ft_margin"] = float(task.options.fault_tolerance_margin)
     return inputs
 
 

@@ -87,6 +87,8 @@ def summary(task, fmt: str) -> str:
     o = task.options
     fault = (f"order {o.fault_tolerance} ({o.fault_tolerance_mode})" if o.fault_tolerance
              else "none")
+    if o.fault_tolerance and o.fault_tolerance_margin > 0.0:
+        fault += f", sigma_min margin >= {o.fault_tolerance_margin:g}"
     cat_rows, n_modules = _catalog_rows(task)
     rows = [
         ("degrees of freedom", str(task.dof)),

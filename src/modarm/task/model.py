@@ -460,6 +460,9 @@ class TaskOptions:
     fault_tolerance, fault_tolerance_mode
         Order k of fault tolerance required of a design (0: none) and ``"general"`` or
         ``"task"``.
+    fault_tolerance_margin
+        The margin asked of every surviving ROD posture: its sigma_min (the ROD Jacobian with
+        position rows divided by ``characteristic_length``) at least this (0: none).
     payload_mass, payload_com
         A payload at the tool (kg, 0: none) and its centre of mass in the tool frame: the
         joints must hold it with the modules' own weight (the torque requirement).
@@ -474,6 +477,7 @@ class TaskOptions:
     isotropy_measure: str = "isotropy"
     fault_tolerance: int = 0
     fault_tolerance_mode: str = "general"
+    fault_tolerance_margin: float = 0.0
     payload_mass: float = 0.0
     payload_com: tuple[float, float, float] = (0.0, 0.0, 0.0)
 

@@ -51,6 +51,7 @@ line of the key (found by scanning the text). Layout (3-D)::
     isotropy_measure = "isotropy"                # or "sigma_ratio"
     fault_tolerance = 0
     fault_tolerance_mode = "general"             # or "task"
+    fault_tolerance_margin = 0.0                 # sigma_min asked after a failure (0: none)
     payload_mass = 0.0                           # kg held at the tool (torque requirement)
     payload_com = [0.0, 0.0, 0.0]                # its centre of mass in the tool frame
 
@@ -446,7 +447,7 @@ def _parse_options(t: Any, dof: int, loc: _Locator, file: str) -> TaskOptions:
     where = _keys(t, ("options",), _OPTION_KEYS, (), loc, file)
     kwargs: dict[str, Any] = {}
     for key in ("tolerance_position", "tolerance_angle_deg", "characteristic_length",
-                "link_radius", "payload_mass"):
+                "link_radius", "payload_mass", "fault_tolerance_margin"):
         if key in t:
             kwargs[key] = _float(t[key], where, key)
     if "base_pose" in t:
@@ -573,6 +574,8 @@ def format_toml(task: Task, folder=None) -> str:
             f"isotropy_measure = {_s(o.isotropy_measure)}  # or \"sigma_ratio\"",
             f"fault_tolerance = {o.fault_tolerance}  # order k (0: none)",
             f"fault_tolerance_mode = {_s(o.fault_tolerance_mode)}  # \"general\" or \"task\"",
+            (f"fault_tolerance_margin = {_f(o.fault_tolerance_margin)}"
+             "  # sigma_min asked after a failure (0: none)"),
             f"payload_mass = {_f(o.payload_mass)}  # kg at the tool (0: none)",
             f"payload_com = {_arr(o.payload_com)}  # its centre of mass in the tool frame"]
     return "\n".join(out) + "\n"

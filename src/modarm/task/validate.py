@@ -21,7 +21,7 @@ The rules (DESIGN.md; the paper's Fig. 4):
   ``(0, 0, heading)``;
 * options: tolerances and characteristic length ``> 0``, link radius ``>= 0``,
   ``0 <= fault_tolerance < dof``, measure ``"isotropy"`` or ``"sigma_ratio"``, mode
-  ``"general"`` or ``"task"``.
+  ``"general"`` or ``"task"``, ``fault_tolerance_margin >= 0``.
 
 And the bounds of :mod:`modarm.limits` (README, "Reliability"), so that nothing accepted
 overflows, exhausts memory or runs for days later: ``dof <= MAX_DOF``, ``R <=
@@ -347,6 +347,8 @@ def check_options(options: TaskOptions, dof: int, where: Where) -> None:
     if options.fault_tolerance_mode not in FAULT_TOLERANCE_MODES:
         where.fail("fault_tolerance_mode", " or ".join(map(repr, FAULT_TOLERANCE_MODES)),
                    show(options.fault_tolerance_mode))
+    _length(options.fault_tolerance_margin, where,
+            "fault_tolerance_margin (a sigma_min margin)", "fault_tolerance_margin")
     _length(options.payload_mass, where, "payload_mass (kg)", "payload_mass")
     _vector(options.payload_com, 3, where, "payload_com (x, y, z in the tool frame)",
             "payload_com")
