@@ -130,11 +130,9 @@ def margins(seeds, budget, mode, margin, jobs, rec=None) -> None:
     _one((seeds[0], budget, 1, mode, margin))  # compile the kernels before timing
     print(f"task {TASK.name}, --fault-tolerance 1 --ft-mode {mode}; load average before "
           f"{os.getloadavg()[0]:.2f}; {os.cpu_count()} CPUs; jobs {jobs}")
-    print("
-without a margin")
+    print("\nwithout a margin")
     base = _run_margins([(s, budget, 1, mode, 0.0) for s in seeds], jobs)
-    print(f"
---ft-margin {margin:g}")
+    print(f"\n--ft-margin {margin:g}")
     got = _run_margins([(s, budget, 1, mode, margin) for s in seeds], jobs)
     print()
     bm, bw = _summary(base, "without a margin")

@@ -160,7 +160,8 @@ def test_margin_zero_is_the_term_without_it_bit_for_bit():
                                                              fault_tolerance_margin=1e-300))
     space = move_space(t0, SearchOptions())
     rng = np.random.default_rng(5)
-    m0, m1 = FTPenaltyModel(t0, confirm_solutions=False), FTPenaltyModel(t1, confirm_solutions=False)
+    m0 = FTPenaltyModel(t0, confirm_solutions=False)
+    m1 = FTPenaltyModel(t1, confirm_solutions=False)
     for _ in range(6):
         a = space.random(rng)
         assert m0(a) == m1(a)
@@ -221,8 +222,18 @@ def test_confirmation_refuses_a_design_below_the_margin(margin_result):
         task.options, fault_tolerance_margin=ask))
     c = confirm(higher, r.assembly)
     assert not c.fault_tolerant
+    from modarm.design.ft_penalty import ft_summary
+    from modarm.design.result import ft_failures
+
+    rec = ft_summary(c.dense, False)
+    assert not rec["confirmed"] and rec["margin_required"] == ask
     if c.dense.total == 0.0:  # the dense sampled term passed: the certificate refuses it
         assert c.shortfall > 0.0 and not all(c.dense.extra["margin_met"])
+        short = [p for p in rec["points"] if not p["margin_met"]]
+        said = ft_failures(rec)
+        assert len(said) == len(short)
+        assert all("fault tolerance margin (certified" in t and f"< {ask:g} required" in t
+                   for t in said)
     m = FTPenaltyModel(higher)
     assert m(r.assembly) > 0.0
 

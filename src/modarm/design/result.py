@@ -260,9 +260,11 @@ class DesignResult:
         ft = self.fault_tolerance
         if ft is not None:
             how = "confirmed by the dense check" if ft["confirmed"] else "not confirmed"
+            req = (f"; sigma_min margin >= {ft['margin_required']:g} required"
+                   if ft.get("margin_required") else "")
             parts += ["", (f"Fault tolerance ({ft['mode']}, order {ft['order']}): achieved "
                            f"order {ft['achieved']} ({how}; {ft['n_angles']} frozen angles "
-                           "per joint)"), ft_table(ft)]
+                           f"per joint{req})"), ft_table(ft)]
         return "\n".join(parts)
 
 
@@ -301,6 +303,12 @@ def ft_failures(summary: dict | None) -> list[str]:
                           for j, a in zip(wf["joints"], wf["angles_deg"]))
                 if wf else "the fault-free posture does not reach the point")
         out.append(f"point {p['point']}: fault tolerance ({what}; score {p['score']:.3g})")
+    for p in (summary or {}).get("points", []):
+        if p["fault_tolerant"] and p.get("margin_met") is False:
+            got = (f"certified {p['certified_margin']:.3g}" if p.get("certified")
+                   else f"sampled {p['margin']:.3g}" if p["margin"] is not None else "none")
+            out.append(f"point {p['point']}: fault tolerance margin ({got} < "
+                       f"{summary['margin_required']:g} required)")
     if summary and not out and not summary.get("confirmed"):
         out.append("fault tolerance: not confirmed by the dense check")
     return out
