@@ -415,6 +415,73 @@ def test_box_triangle_sat_matches_gjk():
     assert n_over > 50
 
 
+def _random_cylinder_triangle(rng):
+    W = pose_matrix(rng.normal(size=3) * 0.2, rng.uniform(-np.pi, np.pi, 3))
+    prm = np.zeros(8)
+    prm[0], prm[1] = rng.uniform(0.05, 0.4), rng.uniform(0.02, 0.5)
+    T = rng.normal(size=(3, 3)) * rng.choice([0.15, 0.6])
+    if rng.uniform() < 0.3:  # a triangle in a plane parallel to the axis, or holding it
+        T[:, :] = W[:3, 3] + rng.normal(size=(3, 1)) * W[:3, 2] * 0.5 \
+            + rng.normal(size=(3, 1)) * W[:3, rng.integers(0, 2)] * 0.5 \
+            + (rng.normal() * 0.3) * W[:3, 1 - rng.integers(0, 2)]
+    return W, prm, T
+
+
+def test_cylinder_triangle_overlap_matches_coal():
+    """The exact cylinder-triangle test (clip to the caps' slab, 2-D distance to the axis)
+    against coal's GJK on the same pair, wherever coal's distance is clear of 0."""
+    coal = pytest.importorskip("coal")
+    rng = np.random.default_rng(11)
+    P = np.zeros((9, 3))
+    n_meet = n_apart = 0
+    for _ in range(3000):
+        W, prm, T = _random_cylinder_triangle(rng)
+        ours = M.cylinder_triangle_overlap(W, prm, T, P)
+        bvh = coal.BVHModelOBBRSS()
+        bvh.beginModel(1, 3)
+        bvh.addTriangle(*[np.asarray(t, float) for t in T])
+        bvh.endModel()
+        meets = []
+        for shrink, margin in ((1e-6, 0.0), (0.0, 1e-6)):  # a thinner, a thicker cylinder
+            req = coal.CollisionRequest()
+            req.security_margin = margin
+            meets.append(coal.collide(coal.Cylinder(prm[0] - shrink, 2 * (prm[1] - shrink)),
+                                      coal.Transform3s(W[:3, :3], W[:3, 3]), bvh,
+                                      coal.Transform3s(), req, coal.CollisionResult()) > 0)
+        if meets[0] != meets[1]:
+            continue  # touching to 1e-6: either answer is right
+        assert ours == meets[0], (W, prm, T)
+        n_meet += meets[0]
+        n_apart += not meets[0]
+    assert n_meet > 300 and n_apart > 300
+
+
+def test_cylinder_triangle_overlap_matches_dense_sampling():
+    """The same test against dense sampling of the triangle (60 x 60 barycentric grid): a
+    sample inside the cylinder proves they meet; samples all farther from the cylinder than
+    the grid's spacing times the triangle's size prove they are apart."""
+    rng = np.random.default_rng(12)
+    P = np.zeros((9, 3))
+    u, v = np.meshgrid(np.linspace(0, 1, 61), np.linspace(0, 1, 61))
+    keep = (u + v) <= 1 + 1e-12
+    bary = np.stack([1 - u[keep] - v[keep], u[keep], v[keep]], axis=1)
+    n_meet = n_apart = 0
+    for _ in range(1500):
+        W, prm, T = _random_cylinder_triangle(rng)
+        ours = M.cylinder_triangle_overlap(W, prm, T, P)
+        local = (bary @ T - W[:3, 3]) @ W[:3, :3]
+        rho = np.hypot(local[:, 0], local[:, 1])
+        dist = np.hypot(np.maximum(rho - prm[0], 0.0), np.maximum(np.abs(local[:, 2]) - prm[1], 0.0))
+        spacing = np.linalg.norm(T[:, None] - T[None], axis=2).max() / 60
+        if ((rho < prm[0]) & (np.abs(local[:, 2]) < prm[1])).any():
+            n_meet += 1
+            assert ours, (W, prm, T)
+        elif dist.min() > spacing:  # every point of the triangle is within spacing of a sample
+            n_apart += 1
+            assert not ours, (W, prm, T)
+    assert n_meet > 200 and n_apart > 200
+
+
 def test_state_placement_is_what_the_frames_say():
     """A shape on frame 1 is placed by frames[1] @ frame_T_body @ pose (NumPy check)."""
     rng = np.random.default_rng(7)

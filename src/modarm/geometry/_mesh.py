@@ -340,6 +340,76 @@ def segment_triangle_mtd(a, b, T):
     return max(best, 0.0)
 
 
+@njit(cache=True, inline="always", _nrt=False)
+def _seg2_dist2(ax, ay, bx, by):
+    """Squared distance from the origin to the 2-D segment a-b."""
+    dx, dy = bx - ax, by - ay
+    dd = dx * dx + dy * dy
+    t = 0.0
+    if dd > 0.0:
+        t = min(1.0, max(0.0, -(ax * dx + ay * dy) / dd))
+    px, py = ax + t * dx, ay + t * dy
+    return px * px + py * py
+
+
+@njit(cache=True, _nrt=False)
+def cylinder_triangle_overlap(W, prm, T, P):
+    """Whether the solid cylinder (world frame W, axis W[:, 2], radius prm[0], half length
+    prm[1]) and triangle T (3, 3) meet (touching counts). ``P``: scratch, (>= 9, 3).
+
+    Exact, no iteration: the part of the triangle between the caps' planes (the triangle
+    clipped to the slab ``|z| <= h``, a convex polygon of at most 6 vertices) must come
+    within R of the axis, i.e. its projection along the axis must come within R of the
+    axis point in the plane (a 2-D point-polygon distance).
+    """
+    R, h = prm[0], prm[1]
+    # the triangle in the cylinder's frame (x, y across the axis, z along it): P[0:3]
+    for i in range(3):
+        px, py, pz = T[i, 0] - W[0, 3], T[i, 1] - W[1, 3], T[i, 2] - W[2, 3]
+        P[i, 0] = W[0, 0] * px + W[1, 0] * py + W[2, 0] * pz
+        P[i, 1] = W[0, 1] * px + W[1, 1] * py + W[2, 1] * pz
+        P[i, 2] = W[0, 2] * px + W[1, 2] * py + W[2, 2] * pz
+    if (min(P[0, 2], min(P[1, 2], P[2, 2])) > h
+            or max(P[0, 2], max(P[1, 2], P[2, 2])) < -h):
+        return False
+    # clip to -h <= z <= h (Sutherland-Hodgman, both planes in one pass per edge): P[3:3+n]
+    n = 0
+    for i in range(3):
+        j = (i + 1) % 3
+        za, zb = P[i, 2], P[j, 2]
+        if -h <= za <= h:
+            P[3 + n, 0] = P[i, 0]
+            P[3 + n, 1] = P[i, 1]
+            n += 1
+        # crossings of the open edge a-b with the planes z = -h and z = h, in order from a
+        z1, z2 = -h, h
+        if za > zb:
+            z1, z2 = h, -h
+        for q in range(2):
+            zc = z1 if q == 0 else z2
+            if (za - zc) * (zb - zc) < 0.0:
+                t = (zc - za) / (zb - za)
+                P[3 + n, 0] = P[i, 0] + t * (P[j, 0] - P[i, 0])
+                P[3 + n, 1] = P[i, 1] + t * (P[j, 1] - P[i, 1])
+                n += 1
+    if n == 0:
+        return False
+    best = P[3, 0] * P[3, 0] + P[3, 1] * P[3, 1]
+    pos = False
+    neg = False
+    for i in range(n):
+        j = (i + 1) % n
+        ax, ay, bx, by = P[3 + i, 0], P[3 + i, 1], P[3 + j, 0], P[3 + j, 1]
+        best = min(best, _seg2_dist2(ax, ay, bx, by))
+        cr = ax * by - ay * bx  # the side of edge i the axis point is on
+        pos = pos or cr > 0.0
+        neg = neg or cr < 0.0
+    if best <= R * R:
+        return True
+    # the axis point inside the polygon (of positive area: not all on one line)
+    return n >= 3 and (pos != neg)
+
+
 @njit(cache=True, _nrt=False)
 def box_triangle_mtd(W, h, T):
     """Overlap of a box (world frame W, half extents h) and triangle T: the minimum
@@ -785,13 +855,18 @@ def _surface(sh, s, st, mesh, c, tol, ws, stack):
                             nmet += 1
                         best = max(best, depth)
                         continue
-                    # do they meet? (GJK, stopping at a separating plane)
-                    d, _, status = gjk(kind, W[s], sh.params[s], sh.verts, sh.vstart[s],
-                                       sh.vcount[s], A[s], B[s], TRIANGLE, W[s], sh.params[s],
-                                       T, 0, 3, A[s], B[s], 0.5 * (A[s, 0] + B[s, 0]) - T[0, 0],
-                                       0.5 * (A[s, 1] + B[s, 1]) - T[0, 1],
-                                       0.5 * (A[s, 2] + B[s, 2]) - T[0, 2], r + tol,
-                                       max(SZ[s], tol * 1e9), ws[0])
+                    if kind == CYLINDER and r == 0.0:  # do they meet? (exact test)
+                        if not cylinder_triangle_overlap(W[s], sh.params[s], T, ws[1]):
+                            continue
+                        status = 1
+                        d = 0.0
+                    else:  # do they meet? (GJK, stopping at a separating plane)
+                        d, _, status = gjk(kind, W[s], sh.params[s], sh.verts, sh.vstart[s],
+                                           sh.vcount[s], A[s], B[s], TRIANGLE, W[s], sh.params[s],
+                                           T, 0, 3, A[s], B[s], 0.5 * (A[s, 0] + B[s, 0]) - T[0, 0],
+                                           0.5 * (A[s, 1] + B[s, 1]) - T[0, 1],
+                                           0.5 * (A[s, 2] + B[s, 2]) - T[0, 2], r + tol,
+                                           max(SZ[s], tol * 1e9), ws[0])
                     if status != 1:  # apart: within the margin counts, beyond it not
                         if r - d > tol:
                             crossing = True
@@ -949,13 +1024,32 @@ def shape_mesh_penetration(sh, s, st, mesh, m, rtol, ws, stack):
     return pen if pen > tol else 0.0
 
 
+@njit(cache=True, inline="always", _nrt=False)
+def _near(sh, s, st, mesh, m, rtol):
+    """Whether shape s's bounding box meets one of obstacle m's components' (padded by the
+    touching tolerance, as :func:`shape_mesh_penetration` pads them): else its depth is 0.
+    Tested here, inline, because a call passes the mesh's ~30 arrays (a third of a clear
+    posture's time went to calls that found nothing)."""
+    _, A, B, LO, HI, SZ = st
+    scale = max(mesh.obs_scale[m], SZ[s])
+    scale = max(scale, max(abs(A[s, 0]), max(abs(A[s, 1]), abs(A[s, 2]))))
+    scale = max(scale, max(abs(B[s, 0]), max(abs(B[s, 1]), abs(B[s, 2]))))
+    tol = rtol * scale
+    for c in range(mesh.obs_cstart[m], mesh.obs_cstart[m] + mesh.obs_ccount[m]):
+        if _box_overlap(LO, HI, s, mesh.node_lo, mesh.node_hi, mesh.comp_root[c], tol):
+            return True
+    return False
+
+
 @njit(cache=True, _nrt=False)
 def mesh_terms(rob, st, mesh, rtol, ws, stack, out):
     """Penetration of each robot shape into each mesh obstacle, into out (R, M); the sum."""
     total = 0.0
     for m in range(mesh.obs_cstart.shape[0]):
         for i in range(rob.kind.shape[0]):
-            p = shape_mesh_penetration(rob, i, st, mesh, m, rtol, ws, stack)
+            p = 0.0
+            if _near(rob, i, st, mesh, m, rtol):
+                p = shape_mesh_penetration(rob, i, st, mesh, m, rtol, ws, stack)
             out[i, m] = p
             total += p
     return total
@@ -967,7 +1061,8 @@ def mesh_total(rob, st, mesh, rtol, ws, stack):
     total = 0.0
     for m in range(mesh.obs_cstart.shape[0]):
         for i in range(rob.kind.shape[0]):
-            total += shape_mesh_penetration(rob, i, st, mesh, m, rtol, ws, stack)
+            if _near(rob, i, st, mesh, m, rtol):
+                total += shape_mesh_penetration(rob, i, st, mesh, m, rtol, ws, stack)
     return total
 
 
