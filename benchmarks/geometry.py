@@ -2,7 +2,7 @@
 
 Run by hand (not part of the tests)::
 
-    .venv/bin/python benchmarks/geometry.py [--quick] [--no-coal]
+    .venv/bin/python benchmarks/geometry.py [--quick] [--no-coal] [--baseline DIR]
 
 Every rate is measured in this run on one thread (best of several repeats, CPU time), and
 every comparison is a ratio against a baseline measured in the same run:
@@ -27,6 +27,11 @@ every comparison is a ratio against a baseline measured in the same run:
 6. **Mesh loading**: modarm's STL reader against trimesh's.
 7. **coal's depth of a sphere inside a cylinder** against the closed form
    ``r + min(R - rho, L/2 - |z|)`` (and modarm's), on random poses.
+
+``--baseline DIR`` (a checkout of the previous code, see ``_baseline.py``) measures the
+rows of sections 2 and 3 (capsules vs the Fig. 4 boxes, PTP_3's mesh) on this tree and on
+``DIR/src`` in child processes, alternating, and prints the ratios and whether the two
+trees' values are equal (largest difference otherwise); nothing else runs.
 """
 
 from __future__ import annotations
@@ -42,6 +47,7 @@ from functools import partial
 from pathlib import Path
 
 import numpy as np
+from _baseline import emit, modarm_origin, run_child
 from _cobra_chain import assemble, load_db  # benchmarks/_cobra_chain.py, beside this script
 from _record import Recorder, fmt  # the record's start time and load: taken at import
 from numba import njit
@@ -391,15 +397,83 @@ def coal_cylinder_section(n):
           f"{bad_ours}; worst coal {worst[0]:.4f} for {worst[1]:.4f} (modarm {worst[2]:.4f})")
 
 
+def child(n_fast, n_mesh, repeat) -> None:
+    """Sections 2 and 3's rates and values on the modarm first on the path (public calls
+    only, so that an older tree runs them too): one JSON line each."""
+    task = load_task(ROOT / "examples" / "paper-fig4.task")
+    assembly = parse_assembly("10/4/1 14/4/3 3/3/0 12/6/3 14/0/W")
+    chain = to_dh(assembly, task.catalog, task.options.world_T_base)
+    idx, local = skeleton_anchors(assembly, task.catalog, task.options.world_T_base,
+                                  chain=chain)
+    F = np.ascontiguousarray(fk_frames(chain, random_q(chain, (n_fast,), 0)))
+    boxes_T, boxes_half = gb.boxes_from_task(task)
+    obstacles = gc.obstacle_shapes_from_boxes(boxes_T, boxes_half)
+    for radius in (0.0, 0.05):
+        model = gc.collision_model(gc.skeleton_bodies(idx, local, radius)[0], obstacles)
+        gc.obstacle_penetration(model, F[:8])
+        t = best_cpu(partial(gc.obstacle_penetration, model, F), repeat)
+        v = gc.obstacle_penetration(model, F)
+        emit(key=f"capsules vs the Fig. 4 boxes, radius {radius}", rate=n_fast / t,
+             values=v[:5000].tolist(), origin=modarm_origin())
+    machine = gm.load_mesh(DATA / "QUASER_MV205_v3_compressed.stl", 0.001, PTP3_POSE)
+    arrays = gm.mesh_arrays([machine])
+    for capsules in (False, True):
+        chain, bodies, *_ = primitive_robot(capsules)
+        F = np.ascontiguousarray(fk_frames_ref(chain, random_q(chain, (n_mesh,), 0)))
+        model = gc.collision_model(bodies, meshes=arrays)
+        gc.penetration(model, F[:4])
+        t = best_cpu(partial(gc.penetration, model, F), repeat)
+        v = gc.penetration(model, F)[0]
+        name = "capsules" if capsules else "primitive shapes"
+        emit(key=f"PTP_3 mesh, {name}", rate=n_mesh / t, values=v.tolist(),
+             origin=modarm_origin())
+
+
+def compare(baseline, n_fast, n_mesh, repeat, rounds=2) -> None:
+    """This tree against ``baseline``, alternating; the best rate of each."""
+    script = str(Path(__file__).resolve())
+    args = [str(n_fast), str(n_mesh), str(repeat)]
+    best: dict = {}
+    values: dict = {}
+    print(f"load average before: {os.getloadavg()[0]:.2f}; baseline {baseline}")
+    for i in range(rounds):
+        for tree in ([None, baseline] if i % 2 == 0 else [baseline, None]):
+            for r in run_child(script, args, tree):
+                k = (r["key"], tree)
+                best[k] = max(best.get(k, 0.0), r["rate"])
+                values[k] = np.asarray(r["values"])
+    for key in dict.fromkeys(k for k, _ in best):
+        a, b = best[(key, None)], best[(key, baseline)]
+        va, vb = values[(key, None)], values[(key, baseline)]
+        same = np.array_equal(va, vb)
+        diff = "values equal bit for bit" if same else (
+            f"values differ: max |this - baseline| = {np.abs(va - vb).max():.3e} "
+            f"({(va != vb).sum()} of {va.size} postures)")
+        print(f"  {key}: this tree {a:12,.0f} postures/s, baseline {b:12,.0f} -> "
+              f"{a / b:.2f}x; {diff}")
+    print(f"load average after: {os.getloadavg()[0]:.2f}")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller batches")
     ap.add_argument("--no-coal", action="store_true", help="skip the coal baselines")
     ap.add_argument("--record", action="store_true",
                     help="save the performance table's rows (benchmarks/results/)")
+    ap.add_argument("--baseline", metavar="DIR",
+                    help="compare sections 2 and 3 with this checkout's src/ (only that)")
+    ap.add_argument("--child", nargs=3, type=int, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     n_fast, n_ref, n_mesh, repeat = ((20_000, 200, 2_000, 2) if args.quick
                                      else (200_000, 2_000, 20_000, 5))
+    if args.child:
+        child(*args.child)
+        return 0
+    if args.baseline:
+        if args.record:
+            ap.error("--record measures this tree alone: run it without --baseline")
+        compare(args.baseline, n_fast, n_mesh, repeat)
+        return 0
     fig4_sections(n_fast, n_ref, repeat)
     robots = ptp3_sections(n_mesh, repeat, not args.no_coal)
     statics_section(robots[False], repeat)

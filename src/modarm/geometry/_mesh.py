@@ -844,6 +844,9 @@ def _surface(sh, s, st, mesh, c, tol, ws, stack):
                     best = max(best, o)
                     continue
                 else:  # cylinder, convex piece: bounds first, GJK/EPA later if needed
+                    cyl = kind == CYLINDER and r == 0.0  # (exact overlap test, small call)
+                    if cyl and not cylinder_triangle_overlap(W[s], sh.params[s], T, ws[1]):
+                        continue
                     apart, exact, depth, up = _tri_bounds(sh, s, st, T, mesh.normal[t])
                     if apart:
                         continue
@@ -855,9 +858,7 @@ def _surface(sh, s, st, mesh, c, tol, ws, stack):
                             nmet += 1
                         best = max(best, depth)
                         continue
-                    if kind == CYLINDER and r == 0.0:  # do they meet? (exact test)
-                        if not cylinder_triangle_overlap(W[s], sh.params[s], T, ws[1]):
-                            continue
+                    if cyl:  # they meet (tested above)
                         status = 1
                         d = 0.0
                     else:  # do they meet? (GJK, stopping at a separating plane)
@@ -972,7 +973,8 @@ def shape_mesh_penetration(sh, s, st, mesh, m, rtol, ws, stack):
 
     Work is saved without changing the value: boxes, spheres and capsules have closed-form
     depths against a triangle (separating axes, segment distances); for cylinders and
-    convex pieces cheap bounds (:func:`_tri_bounds`) settle most triangles, the probes (a
+    convex pieces cheap bounds (:func:`_tri_bounds`) settle most triangles (for a cylinder
+    an exact overlap test, :func:`cylinder_triangle_overlap`, comes first), the probes (a
     lower bound of the result) come next, and a triangle left over gets GJK/EPA only if its
     upper bound could raise the result.
     """
@@ -1008,7 +1010,12 @@ def shape_mesh_penetration(sh, s, st, mesh, m, rtol, ws, stack):
                   and LO[s, 2] >= mesh.node_lo[root, 2] and HI[s, 0] <= mesh.node_hi[root, 0]
                   and HI[s, 1] <= mesh.node_hi[root, 1]
                   and HI[s, 2] <= mesh.node_hi[root, 2]):
-                if _wholly_inside(sh, s, st, mesh, c, stack):
+                # the centre's grid cell first, here: outside the solid (the usual answer)
+                # it decides without a call that passes the mesh's arrays
+                g = _cell_index(mesh, c, A[s, 0], A[s, 1], A[s, 2])
+                if g >= 0 and mesh.grid[g] == OUT:
+                    pass
+                elif _wholly_inside(sh, s, st, mesh, c, stack):
                     best = _probe_depths(sh, s, st, mesh, c, False, stack, -1, best, 0)
         for k in range(ncand):
             t = stack[STACK + k]
