@@ -119,14 +119,10 @@ def _crossing(ai, di, hi, si, aj, dj, hj, sj):
 
 @njit(cache=True)
 def _g_min_at(t, m, a0, a1, a2, b0, b1, b2, h0, h1, h2):
-    """min(m, g(t)) for a candidate t strictly inside (0, 1); m otherwise.
-
-    g is evaluated in either case and then selected: whether a candidate lies inside is
-    data-dependent, and a mispredicted branch costs more than the evaluation.
-    """
-    g = _g_at(t, a0, a1, a2, b0, b1, b2, h0, h1, h2)
-    inside = (t > 0.0) & (t < 1.0)
-    return min(m, g) if inside else m
+    """min(m, g(t)) for a candidate t strictly inside (0, 1); m otherwise."""
+    if 0.0 < t < 1.0:
+        return min(m, _g_at(t, a0, a1, a2, b0, b1, b2, h0, h1, h2))
+    return m
 
 
 @njit(cache=True, inline="always")
