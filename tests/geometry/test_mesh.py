@@ -471,7 +471,8 @@ def test_cylinder_triangle_overlap_matches_dense_sampling():
         ours = M.cylinder_triangle_overlap(W, prm, T, P)
         local = (bary @ T - W[:3, 3]) @ W[:3, :3]
         rho = np.hypot(local[:, 0], local[:, 1])
-        dist = np.hypot(np.maximum(rho - prm[0], 0.0), np.maximum(np.abs(local[:, 2]) - prm[1], 0.0))
+        dist = np.hypot(np.maximum(rho - prm[0], 0.0),
+                        np.maximum(np.abs(local[:, 2]) - prm[1], 0.0))
         spacing = np.linalg.norm(T[:, None] - T[None], axis=2).max() / 60
         if ((rho < prm[0]) & (np.abs(local[:, 2]) < prm[1])).any():
             n_meet += 1
