@@ -498,15 +498,21 @@ def trajectory(robot, path, *, order: int = 1, grid: tuple[int, int] | None = No
     Parameters
     ----------
     robot : Robot, DHChain or spec
-        One redundant DOF for the path: n = m + 1 (m = 2 planar, 3 spatial); joint limits
-        are ignored (Sec. 5 assumes none).
+        One redundant DOF for the path: n = m + 1 (m = 2 planar, 3 spatial); for
+        ``order=2`` a planar revolute 4R (n = m + 2). Joint limits are ignored (Sec. 5
+        assumes none).
     path : path or array_like, shape (P, m)
         A CSV of ``x,y`` or ``x,y,z`` points (the first not repeated at the end), or the
         points; resampled to ``grid[0]`` points equally spaced in arc length.
     order : int
-        1 (the only order implemented).
+        1, or 2 for a planar 4R (:mod:`modarm.faults.trajectory.order2`: the frozen angles
+        are sampled, 48 per joint; the trajectory found is then verified by simulating
+        every first failure at every path sample with its exact angle and every second
+        failure along the continuation, by Newton tracking).
     grid : (NA, NB), optional
-        Path samples and beta samples (default 360 x 360 planar, 48 x 48 spatial).
+        Path samples and beta samples (default 360 x 360 planar, 48 x 48 spatial; order 2:
+        36 x 36, NB samples of the last link's angle and NB of the 3R's beta, the frozen
+        3Rs' grids 2 NB and, in the verification, 4 NB).
     sigma_tol : float
         A ROD with sigma_min <= this counts as singular.
     window : int
@@ -517,7 +523,7 @@ def trajectory(robot, path, *, order: int = 1, grid: tuple[int, int] | None = No
 
     Returns
     -------
-    FTTrajectoryResult
+    FTTrajectoryResult, or Order2TrajectoryResult for ``order=2``
     """
     from modarm.faults import trajectory as T
     from modarm.faults.results import FTTrajectoryResult
@@ -527,12 +533,21 @@ def trajectory(robot, path, *, order: int = 1, grid: tuple[int, int] | None = No
     t0 = time.perf_counter()
     spec, chain = _robot(robot)
     chain = chain.without_limits()
-    if order != 1:
+    if order not in (1, 2):
         raise RequestError(f"--order: task specific fault tolerance is implemented for order "
-                           f"1, got {order}")
+                           f"1 (n = m + 1) and 2 (planar 4R, n = m + 2), got {order}")
     space = T.task_space(chain)
     m = 2 if space == "planar-position" else 3
-    na, nb = grid or ((48, 48) if m == 3 else (360, 360))
+    if order == 2 and (space != "planar-position" or chain.dof != 4):
+        raise RequestError(f"--order 2: implemented for planar revolute chains with n = m + 2 "
+                           f"= 4 joints (planar positions); robot {spec!r} has n = "
+                           f"{chain.dof}" + ("" if space == "planar-position" else
+                                              f" and works in {space}")
+                           + " (order 1 needs n = m + 1)")
+    if order == 2 and fail is not None:
+        raise RequestError("--fail: the alternate trajectory is written for order 1 only "
+                           "(order 2 simulates every failure sequence itself)")
+    na, nb = grid or ((48, 48) if m == 3 else (36, 36) if order == 2 else (360, 360))
     if not (3 <= na <= most and 8 <= nb <= most):
         raise RequestError(f"--grid: expected 3 <= NA <= {most} and 8 <= NB <= {most}, "
                            f"got {na},{nb}")
@@ -540,10 +555,11 @@ def trajectory(robot, path, *, order: int = 1, grid: tuple[int, int] | None = No
         raise RequestError(f"--window: expected an integer >= 1, got {window}")
     if not sigma_tol > 0:
         raise RequestError(f"--sigma-tol: expected a number > 0, got {sigma_tol}")
-    if chain.dof != m + 1:
+    if order == 1 and chain.dof != m + 1:
         raise RequestError(f"robot {spec!r} has n = {chain.dof} joints; a task specific "
                            f"fault tolerant trajectory needs one redundant DOF: n = m + 1 = "
-                           f"{m + 1} for {space}")
+                           f"{m + 1} for {space}"
+                           + (" (a planar 4R: --order 2)" if chain.dof == 4 and m == 2 else ""))
     if fail is not None:
         j, i = fail
         if not (1 <= j <= chain.dof and 0 <= i < na):
@@ -559,6 +575,21 @@ def trajectory(robot, path, *, order: int = 1, grid: tuple[int, int] | None = No
     T.check_closed_path(points, lines, file)
     check_reach(chain, points, lines, file, space, rng=seed)
     samples = T.resample_closed(points, na)
+    if order == 2:
+        inputs = {"path": file, "order": 2, "grid": [na, nb], "sigma_tol": sigma_tol,
+                  "window": window, "fail": None}
+        try:
+            res = T.fault_tolerant_trajectory_order2(chain, samples, nphi=nb, nb=nb,
+                                                     nb3=2 * nb, sigma_tol=sigma_tol,
+                                                     window=window)
+        except T.PathFileError as exc:
+            raise T.PathFileError(file, None, exc.expected,
+                                  exc.got + " (between listed points)") from None
+        ver = (T.verify_order2(chain, samples, res.q, sigma_tol=sigma_tol, nb3=4 * nb,
+                               window=window) if res.fault_tolerant else None)
+        return T.Order2TrajectoryResult(robot=spec, chain=chain, analysis=res,
+                                        verification=ver, inputs=inputs, seed=seed,
+                                        wall_s=time.perf_counter() - t0)
     try:
         res = T.fault_tolerant_trajectory(chain, samples, order=order, nb=nb,
                                           sigma_tol=sigma_tol, window=window, rng=seed)

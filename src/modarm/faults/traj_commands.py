@@ -8,6 +8,11 @@
 ``--fail J:I``: joint J (1..n) freezes at path sample I (1..NA), both numbered from 1 as
 everywhere on the command line; the library's ``fail=`` takes a 0-based sample.
 
+``--order 2`` (a planar revolute 4R, two redundant DOFs for planar positions): a trajectory
+that survives any two successive joint failures
+(:mod:`modarm.faults.trajectory.order2`), then verified by simulating every failure
+sequence at the path samples; exit 0 only when it is found and the verification passes.
+
 ROBOT as for ``modarm ftws`` (``planar:1,1,1``, ``template:...``, a ``modarm.robot/1`` file or a
 design result). PATH is a CSV of the points of a closed path, ``x,y`` (planar robot) or
 ``x,y,z``, optional header row, the first point not repeated at the end. The path is resampled
@@ -41,9 +46,13 @@ def register(subparsers) -> None:
     p.add_argument("robot", metavar="ROBOT", type=InputFile("robot"), help=ROBOT_HELP)
     p.add_argument("path", metavar="PATH", type=InputFile("path"),
                    help="CSV of x,y[,z] points of a closed path (or an example's name)")
-    p.add_argument("--order", type=int, default=1, help="order of fault tolerance (only 1)")
+    p.add_argument("--order", type=int, default=1,
+                   help="order of fault tolerance: 1 (n = m + 1), or 2 for a planar 4R "
+                        "(n = m + 2; the trajectory found is verified by simulating failure "
+                        "sequences; no --png, no --fail)")
     p.add_argument("--grid", default=None, metavar="NA,NB",
-                   help="path samples and beta samples (default 360,360 planar, 48,48 spatial)")
+                   help="path samples and beta samples (default 360,360 planar, 48,48 spatial, "
+                        "36,36 for --order 2)")
     p.add_argument("-o", "--output", required=True, metavar="FILE",
                    help="result file (modarm.trajectory/1 JSON)")
     p.add_argument("--png", default=None, metavar="DIR",
@@ -59,10 +68,10 @@ def register(subparsers) -> None:
     p.set_defaults(run=run)
 
 
-def _parse_grid(text, spatial: bool):
+def _parse_grid(text, spatial: bool, order: int = 1):
     from modarm.errors import RequestError
     if text is None:
-        return (48, 48) if spatial else (360, 360)
+        return (48, 48) if spatial else (36, 36) if order == 2 else (360, 360)
     try:
         na, nb = (int(v) for v in text.split(","))
     except ValueError:
@@ -141,12 +150,17 @@ def run(args) -> int:
     args.result_file = (args.output, "modarm.trajectory/1")  # what a bug below still writes
     chain = robot.chain
     spatial = T.task_space(chain) != "planar-position"
-    grid = _parse_grid(args.grid, spatial=spatial)
-    if args.order != 1:
+    grid = _parse_grid(args.grid, spatial=spatial, order=args.order)
+    if args.order not in (1, 2):
         from modarm.errors import RequestError
 
-        raise RequestError(f"--order: task specific fault tolerance is implemented for order 1, "
-                           f"got {args.order}")
+        raise RequestError(f"--order: task specific fault tolerance is implemented for order 1 "
+                           f"and, for a planar 4R, order 2, got {args.order}")
+    if args.order == 2 and args.png:
+        from modarm.errors import RequestError
+
+        raise RequestError("--png: the pictures are drawn for order 1 only (order 2's "
+                           "preimage is 2-D per path point)")
     fail = _parse_fail(args.fail, chain.dof, grid[0])
     result = api.trajectory(robot, args.path, order=args.order, grid=grid,
                             sigma_tol=args.sigma_tol, window=args.window,

@@ -43,7 +43,10 @@ resampling closed paths), :mod:`~modarm.faults.trajectory.planar3r` (the closed 
 :mod:`~modarm.faults.trajectory.preimage` (the self-motion surface, numerically),
 :mod:`~modarm.faults.trajectory.rod_tracking` (following the path after a failure; the
 acceptable postures), :mod:`~modarm.faults.trajectory.cycle_search` (the grid search) and
-:mod:`~modarm.faults.trajectory.analysis` (the whole analysis). Every public name is
+:mod:`~modarm.faults.trajectory.analysis` (the whole analysis) and
+:mod:`~modarm.faults.trajectory.order2` (order 2, k = 2 redundant DOFs: the planar 4R,
+with its own definition and an independent verification by simulated failure sequences).
+Every public name is
 importable from ``modarm.faults.trajectory`` as before the split.
 """
 
@@ -69,6 +72,15 @@ from modarm.faults.trajectory.cycle_search import (
     build_edges,
     find_cycle,
     step_threshold,
+)
+from modarm.faults.trajectory.order2 import (
+    Order2Result,
+    Order2TrajectoryResult,
+    Order2Verification,
+    PlanarLinks,
+    fault_tolerant_trajectory_order2,
+    planar_links_of,
+    verify_order2,
 )
 from modarm.faults.trajectory.paths import (
     PathFileError,
@@ -105,12 +117,15 @@ from modarm.faults.trajectory.rod_tracking import (
 )
 
 __all__ = [
-    "TWO_PI", "Acceptability", "CycleSearch", "Edges", "PathFileError", "Planar3R", "Preimage",
+    "TWO_PI", "Acceptability", "CycleSearch", "Edges", "Order2Result", "Order2TrajectoryResult",
+    "Order2Verification", "PathFileError", "Planar3R", "PlanarLinks", "Preimage",
     "TrajectoryResult", "acceptability", "alternate_trajectory", "build_edges",
-    "check_closed_path", "continuation_preimage", "fault_tolerant_trajectory", "find_cycle",
+    "check_closed_path", "continuation_preimage", "fault_tolerant_trajectory",
+    "fault_tolerant_trajectory_order2", "find_cycle",
     "joint_distance", "min_norm_step", "newton_project", "null_vectors", "periodic_joints",
     "planar3r_cases", "planar3r_ik", "planar3r_of", "planar3r_preimage", "planar3r_rod_sigma",
+    "planar_links_of",
     "planar3r_rod_sigma_ref", "read_path_csv", "resample_closed", "resample_loop", "sigma_min",
     "step_threshold", "task_fk_jac", "task_rows", "task_space", "trace_loops", "track_rods",
-    "track_rods_fast", "wrap",
+    "track_rods_fast", "verify_order2", "wrap",
 ]

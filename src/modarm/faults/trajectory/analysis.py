@@ -108,7 +108,8 @@ def fault_tolerant_trajectory(chain: DHChain, path, *, order: int = 1, nb: int =
                               sigma_tol: float = 1e-3, window: int = 3, smooth: bool = True,
                               substeps: int = 2, rng=0, closed_form: bool = True,
                               maximin: bool = True) -> TrajectoryResult:
-    """Find a first order fault tolerant joint trajectory for a closed path, or prove none.
+    """Find a first (or, planar 4R, second) order fault tolerant joint trajectory for a
+    closed path, or prove on the grid that none exists.
 
     Parameters
     ----------
@@ -119,7 +120,12 @@ def fault_tolerant_trajectory(chain: DHChain, path, *, order: int = 1, nb: int =
     path : array_like, shape (NA, m)
         Closed path samples ``p(alpha_k)``, ``alpha_k = k / NA`` (first not repeated).
     order : int
-        Order of fault tolerance; only 1 (one redundant DOF) is supported.
+        Order of fault tolerance: 1 (one redundant DOF), or 2 for a planar revolute 4R
+        (n = m + 2), dispatched to
+        :func:`~modarm.faults.trajectory.order2.fault_tolerant_trajectory_order2` with
+        ``nphi = nb`` (it returns an
+        :class:`~modarm.faults.trajectory.order2.Order2Result`; ``smooth``, ``maximin``,
+        ``substeps``, ``closed_form`` and ``rng`` are order 1's).
     nb : int
         Beta samples per self-motion loop.
     sigma_tol : float
@@ -144,13 +150,19 @@ def fault_tolerant_trajectory(chain: DHChain, path, *, order: int = 1, nb: int =
     Raises
     ------
     RequestError
-        ``order != 1`` or ``n != m + 1``.
+        ``order`` not 1 or 2, ``n != m + order``, or order 2 for a chain that is not a
+        planar revolute 4R.
     PathFileError
         A path sample out of reach.
     """
+    if order == 2:
+        from modarm.faults.trajectory.order2 import fault_tolerant_trajectory_order2
+
+        return fault_tolerant_trajectory_order2(chain, path, nphi=nb, nb=nb,
+                                                sigma_tol=sigma_tol, window=window)
     if order != 1:
-        raise RequestError(f"task specific fault tolerance is implemented for order 1 only, "
-                           f"got --order {order}")
+        raise RequestError(f"task specific fault tolerance is implemented for order 1 (n = m + "
+                           f"1) and order 2 (planar 4R, n = m + 2), got --order {order}")
     chain = chain.without_limits()
     space = task_space(chain)
     m = len(task_rows(space))
