@@ -551,6 +551,10 @@ def trajectory(robot, path, *, order: int = 1, grid: tuple[int, int] | None = No
     if not (3 <= na <= most and 8 <= nb <= most):
         raise RequestError(f"--grid: expected 3 <= NA <= {most} and 8 <= NB <= {most}, "
                            f"got {na},{nb}")
+    if order == 2 and not (na <= 120 and nb <= 64):
+        raise RequestError(f"--grid: order 2 expects NA <= 120 and NB <= 64 (its grid is "
+                           f"NA x NB x NB per sheet, 4 x 48 frozen 3R grids of NA x 4 NB), "
+                           f"got {na},{nb}")
     if window < 1:
         raise RequestError(f"--window: expected an integer >= 1, got {window}")
     if not sigma_tol > 0:

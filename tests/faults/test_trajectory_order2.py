@@ -235,6 +235,7 @@ def test_cli_order2_writes_a_verified_trajectory(tmp_path, capsys):
 @pytest.mark.parametrize("extra, match", [
     (["--png", "PNG"], "--png: the pictures are drawn for order 1 only"),
     (["--fail", "1:2"], "--fail: the alternate trajectory is written for order 1 only"),
+    (["--grid", "24,80"], "--grid: order 2 expects NA <= 120 and NB <= 64"),
 ])
 def test_cli_order2_declines_order1_options(tmp_path, capsys, extra, match):
     from modarm.cli import main

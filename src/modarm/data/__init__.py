@@ -71,6 +71,8 @@ EXAMPLES: tuple[Example, ...] = (
             "a circle a planar 3R follows fault tolerantly (Sec. 5)"),
     Example("planar-circle-impossible", "examples/paths/planar-circle-impossible.csv", "path",
             "a circle with no fault tolerant trajectory for the planar 3R"),
+    Example("planar4r-circle-ok", "examples/paths/planar4r-circle-ok.csv", "path",
+            "a circle the unit planar 4R follows 2-fault tolerantly (--order 2)"),
     Example("spatial4-robot", "examples/paths/spatial4.robot.json", "robot",
             "a positional spatial 4R (modarm.robot/1) for the spatial paths"),
     Example("spatial4-circle-ok", "examples/paths/spatial4-circle-ok.csv", "path",

@@ -39,10 +39,10 @@ def register(subparsers) -> None:
                     "path samples and joints are numbered from 1, angles in degrees.",
         **epilog("modarm trajectory planar:1,1,1 planar-circle-ok -o out/traj.json --png "
                  "out/traj/",
-                 "modarm trajectory planar:1,1,1 planar-circle-impossible -o out/none.json   "
-                 "# exit 1",
                  "modarm trajectory spatial4-robot spatial4-circle-ok --grid 48,48 --fail 3:11 "
-                 "-o out/sp.json"))
+                 "-o out/sp.json",
+                 "modarm trajectory planar:1,1,1,1 planar4r-circle-ok --order 2 -o out/t2.json  "
+                 "# any 2 failures"))
     p.add_argument("robot", metavar="ROBOT", type=InputFile("robot"), help=ROBOT_HELP)
     p.add_argument("path", metavar="PATH", type=InputFile("path"),
                    help="CSV of x,y[,z] points of a closed path (or an example's name)")

@@ -104,7 +104,7 @@ def _smooth(chain, q_traj, path, space, passes: int = 3):
     return wrap(q, per), err
 
 
-def fault_tolerant_trajectory(chain: DHChain, path, *, order: int = 1, nb: int = 360,
+def fault_tolerant_trajectory(chain: DHChain, path, *, order: int = 1, nb: int | None = None,
                               sigma_tol: float = 1e-3, window: int = 3, smooth: bool = True,
                               substeps: int = 2, rng=0, closed_form: bool = True,
                               maximin: bool = True) -> TrajectoryResult:
@@ -123,11 +123,11 @@ def fault_tolerant_trajectory(chain: DHChain, path, *, order: int = 1, nb: int =
         Order of fault tolerance: 1 (one redundant DOF), or 2 for a planar revolute 4R
         (n = m + 2), dispatched to
         :func:`~modarm.faults.trajectory.order2.fault_tolerant_trajectory_order2` with
-        ``nphi = nb`` (it returns an
+        ``nphi = nb`` and ``nb3 = 2 nb`` (it returns an
         :class:`~modarm.faults.trajectory.order2.Order2Result`; ``smooth``, ``maximin``,
         ``substeps``, ``closed_form`` and ``rng`` are order 1's).
-    nb : int
-        Beta samples per self-motion loop.
+    nb : int, optional
+        Beta samples per self-motion loop (default 360; order 2: 36).
     sigma_tol : float
         A ROD whose Jacobian's smallest singular value drops to ``sigma_tol`` or below (or
         that cannot reach) counts as failed.
@@ -158,8 +158,10 @@ def fault_tolerant_trajectory(chain: DHChain, path, *, order: int = 1, nb: int =
     if order == 2:
         from modarm.faults.trajectory.order2 import fault_tolerant_trajectory_order2
 
-        return fault_tolerant_trajectory_order2(chain, path, nphi=nb, nb=nb,
+        nb = 36 if nb is None else nb
+        return fault_tolerant_trajectory_order2(chain, path, nphi=nb, nb=nb, nb3=2 * nb,
                                                 sigma_tol=sigma_tol, window=window)
+    nb = 360 if nb is None else nb
     if order != 1:
         raise RequestError(f"task specific fault tolerance is implemented for order 1 (n = m + "
                            f"1) and order 2 (planar 4R, n = m + 2), got --order {order}")

@@ -553,7 +553,8 @@ def fault_tolerant_trajectory_order2(chain: DHChain, path, *, nphi: int = 36, nb
         raise RequestError(f"order 2 task specific fault tolerance is implemented for planar "
                            f"revolute chains with n = m + 2 = 4 joints (planar positions); the "
                            f"robot has n = {chain.dof}"
-                           + ("" if space == "planar-position" else f" and works in {space}"))
+                           + ("" if space == "planar-position" else f" and works in {space}")
+                           + "; order 1 needs n = m + 1")
     path = np.asarray(path, dtype=float)
     if path.ndim != 2 or path.shape[1] != 2:
         raise RequestError(f"the robot works in planar positions (m = 2); the path has "
