@@ -236,9 +236,9 @@ class Frozen3R:
     """Order-1 tables of the 3Rs left by one frozen joint at sampled angles.
 
     ``q`` (n, nv, NA, K3, 3) grid postures of the other joints (flat (sheet, beta) nodes,
-    padded to two sheets), ``valid`` (n, nv, NA, K3) which nodes exist, ``viable`` (n, nv, NA, K3), ``accept`` the same for order-1
-    acceptability alone, ``thr`` (n, nv) each grid's step bound, ``values`` (nv,) the
-    sampled frozen angles.
+    padded to two sheets), ``valid`` (n, nv, NA, K3) which nodes exist, ``viable`` (n, nv,
+    NA, K3) the viable ones, ``accept`` the order-1 acceptable ones, ``thr`` (n, nv) each
+    grid's step bound, ``values`` (nv,) the sampled frozen angles.
     """
 
     q: np.ndarray
@@ -725,13 +725,14 @@ def verify_order2(chain: DHChain, path, q_traj, *, sigma_tol: float = 1e-3, nb3:
     """Simulate failure sequences of up to two joints on a 4R trajectory.
 
     For each first failure (joint ``j1``, path sample ``i1``; all of them, or ``first`` of
-    them drawn at random with ``rng``, or the 0-based ``pairs`` given) the 3R with ``j1`` frozen at its *exact* angle
-    ``q_traj[i1, j1]`` plans a continuation from the posture it is in on its own grid
-    (``nb3`` beta samples, closed form: the greedy walk through its viable set). Every
-    second failure (each remaining joint, each sample of the continuation including the
-    first failure's instant) is then simulated by Newton tracking of the D-H chain with both
-    joints locked (:func:`~modarm.faults.trajectory.rod_tracking.track_rods_fast`): it must
-    follow the repeating path back to its start posture with sigma_min > ``sigma_tol``.
+    them drawn at random with ``rng``, or the 0-based ``pairs`` given) the 3R with ``j1``
+    frozen at its *exact* angle ``q_traj[i1, j1]`` plans a continuation from the posture it
+    is in on its own grid (``nb3`` beta samples, closed form: the greedy walk through its
+    viable set). Every second failure (each remaining joint, each sample of the continuation
+    including the first failure's instant) is then simulated by Newton tracking of the D-H
+    chain with both joints locked
+    (:func:`~modarm.faults.trajectory.rod_tracking.track_rods_fast`): it must follow the
+    repeating path back to its start posture with sigma_min > ``sigma_tol``.
     """
     chain = chain.without_limits()
     m4 = planar_links_of(chain)
