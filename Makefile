@@ -7,18 +7,24 @@ OUT    := out
 
 .PHONY: demo test setup setup-test reproduce bench clean
 
+# pip without its version check and without compiling every installed module to bytecode
+# at install time (Python compiles what it imports, once): most of a fresh install's time
+PIP    := $(BIN)/python -m pip --disable-pip-version-check
+PIP_INSTALL := $(PIP) install -q --no-compile
+
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install -q --upgrade pip 'setuptools>=77' wheel  # wheel builds (tests/test_readme.py)
 
 # core install (numpy, scipy, numba, matplotlib)
 $(VENV)/.core: pyproject.toml | $(BIN)/python
-	$(BIN)/pip install -q -e .
+	$(PIP_INSTALL) -e .
 	touch $@
 
-# everything the tests use, optional extras included, so that their tests run, not skip
+# everything the tests use, optional extras included, so that their tests run, not skip;
+# setuptools and wheel: tests/test_readme.py builds the wheel without build isolation
 $(VENV)/.all: pyproject.toml | $(BIN)/python
-	$(BIN)/pip install -q -e '.[all]'
+	$(PIP_INSTALL) --upgrade pip 'setuptools>=77' wheel
+	$(PIP_INSTALL) -e '.[all]'
 	touch $@ $(VENV)/.core
 
 setup: $(VENV)/.core
@@ -44,8 +50,9 @@ demo: setup
 	@echo "results in $(OUT)/"
 
 ## test: the whole test suite, optional extras installed
+## (one numba cache for the whole run, also the README's wheel install's: tests/test_readme.py)
 test: setup-test
-	$(BIN)/python -m pytest -q -n auto --dist loadfile
+	NUMBA_CACHE_DIR=$(CURDIR)/$(VENV)/numba-cache $(BIN)/python -m pytest -q -n auto --dist loadfile
 
 reproduce: setup
 	$(BIN)/modarm reproduce

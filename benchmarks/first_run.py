@@ -50,7 +50,10 @@ def main() -> int:
         warm, _ = run(cache)
     m = re.search(r"after (\d+) evaluations", text)
     evals = int(m.group(1)) if m else None
-    announced = "compiling numba kernels" in text
+    sys.path.insert(0, str(ROOT / "src"))
+    from modarm._jit import COMPILE_NOTICE
+
+    announced = COMPILE_NOTICE in text
     print(f"empty cache: {cold:.1f} s ({evals} evaluations; compile announced: {announced}); "
           f"cached: {warm:.1f} s; load average after {os.getloadavg()[0]:.2f}")
     if rec is not None:

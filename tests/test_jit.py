@@ -135,3 +135,61 @@ def _fresh_notice(monkeypatch, stream):
                     if isinstance(x, _jit._CompileNotice))
     monkeypatch.setattr(listener, "shown", False)
     monkeypatch.setattr(_io, "compile_notice_stream", stream)
+
+
+def test_a_kernel_is_cached_under_its_place_in_the_package(tmp_path, monkeypatch):
+    """With NUMBA_CACHE_DIR, a modarm kernel's cache is NUMBA_CACHE_DIR/modarm/FOLDER, the
+    same for every install of the same sources (the README's wheel and the checkout); a
+    function outside the package keeps numba's own place (a folder named by a digest)."""
+    from numba.core import config
+
+    from modarm.kinematics import _kernels as kk
+
+    monkeypatch.setattr(config, "CACHE_DIR", str(tmp_path))
+    here = _jit._CacheImpl(kk.ik_solve_one.py_func)
+    assert isinstance(here.locator, _jit._PackageCacheLocator)
+    assert Path(here.locator.get_cache_path()) == tmp_path / "modarm" / "kinematics"
+
+    def outside(x):
+        return x
+
+    there = _jit._CacheImpl(outside)
+    assert not isinstance(there.locator, _jit._PackageCacheLocator)
+    assert Path(there.locator.get_cache_path()).parent == tmp_path
+    monkeypatch.setattr(config, "CACHE_DIR", "")
+    assert not isinstance(_jit._CacheImpl(kk.ik_solve_one.py_func).locator,
+                          _jit._PackageCacheLocator)
+
+
+def test_a_child_of_the_command_line_says_so_when_it_compiles_not_when_it_loads(tmp_path):
+    """The notice follows NOTICE_ENV into child processes (a pool's forkserver), and only
+    a compile shows it: the same kernel loaded from numba's cache is silent."""
+    import os
+    import subprocess
+    import sys
+
+    (tmp_path / "kmod.py").write_text("from modarm._jit import njit\n\n\n@njit\n"
+                                      "def f(x):\n    return x + 1\n")
+    code = "import kmod; assert kmod.f(1) == 2"
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"),
+               PYTHONPATH=os.pathsep.join([str(tmp_path), str(SRC.parent)]))
+
+    def stderr(notice: str | None) -> str:
+        e = dict(env)
+        e.pop(_jit.NOTICE_ENV, None)
+        if notice is not None:
+            e[_jit.NOTICE_ENV] = notice
+        return subprocess.run([sys.executable, "-c", code], env=e, capture_output=True,
+                              text=True, check=True, timeout=300).stderr
+
+    assert stderr(None) == ""                                  # compiles, silently
+    (tmp_path / "kmod.py").write_text((tmp_path / "kmod.py").read_text() + "# edited\n")
+    assert stderr("1") == _jit.COMPILE_NOTICE + "\n"           # compiles again, says so
+    assert stderr("1") == ""                                   # loads: silent
+
+
+def test_the_command_line_names_the_notice_variable_of_the_decorator():
+    from modarm import cli
+
+    assert cli._NOTICE_ENV == _jit.NOTICE_ENV
+    assert _jit.COMPILE_NOTICE == "compiling kernels (first run only)"

@@ -5,7 +5,10 @@ are this interpreter's, reached through a ``.pth`` file: no download), and the R
 first command, ``modarm examples --copy examples``, puts the shipped examples there. So a
 README command that names a file the wheel does not ship fails here. Each ```python block
 runs in a new interpreter of that environment, each ``modarm`` command of a ```sh,
-```console or plain block in a shell, all sharing one numba cache. Printed output shown in
+```console or plain block in a shell, all sharing one numba cache: ``NUMBA_CACHE_DIR``'s when
+it is set (``make test`` sets it for the whole run: the wheel's kernels are the checkout's,
+filed under their place in the package, so what the other tests compiled loads here), else a
+fresh one (every kernel compiles, as on a user's first run). Printed output shown in
 the README is compared line by line: a ```console block's lines after ``$ COMMAND``, and
 the plain block right after a ```python block. The README may show an excerpt: its lines
 must appear in the output in order, one after another (a console block often shows the
@@ -233,7 +236,8 @@ def install(tmp_path_factory):
     bin_dir = install_wheel(build_wheel(base), base / "venv")
     folder = base / "run"
     folder.mkdir()
-    inst = Install(bin_dir, folder, base / "numba-cache")
+    shared = os.environ.get("NUMBA_CACHE_DIR")
+    inst = Install(bin_dir, folder, Path(shared) if shared else base / "numba-cache")
     where = subprocess.run([str(bin_dir / "python"), "-c", "import modarm; print(modarm.__file__)"],
                            cwd=folder, env=_env(inst), capture_output=True, text=True,
                            check=True).stdout.strip()

@@ -17,21 +17,33 @@ defines kernels, so any change to any of them recompiles what depends on it.
 Use it exactly like numba's: ``@njit``, ``@njit(cache=True, parallel=True)`` and so on;
 ``cache`` defaults to True. Arrays handed to kernels go through :func:`kernel_array`.
 
-**A word before a long compile.** The first compile of a process says so once on
-:data:`modarm._io.compile_notice_stream` (the command line's standard error), since a first
-run spends a minute or more compiling before any progress line.
+**One cache for every copy of the sources.** With ``NUMBA_CACHE_DIR`` set, numba files a
+kernel's cache under a digest of its source file's folder, so a wheel install and the
+checkout it was built from compile the same kernels twice. Here a modarm kernel is filed
+under its place in the package (``modarm/design``, ...) instead: identical sources share
+their machine code wherever they are installed (the index still checks the source file's
+content and the digest above). Without ``NUMBA_CACHE_DIR`` numba's own places are used.
+
+**A word before a long compile.** The first compile of a process says so once, with
+:data:`COMPILE_NOTICE`, on :data:`modarm._io.compile_notice_stream` (the command line's
+standard error), since a first run spends many seconds compiling before any progress line.
+Only a compile says so: a kernel loaded from the cache does not. A process the command line
+starts (a process pool's forkserver and workers) inherits :data:`NOTICE_ENV` and says so on
+its own standard error when it compiles.
 """
 
 from __future__ import annotations
 
 import functools
 import hashlib
+import os
 import re
+import sys
 from pathlib import Path
 
 import numpy as np
-from numba.core import event, types
-from numba.core.caching import FunctionCache
+from numba.core import config, event, types
+from numba.core.caching import CompileResultCacheImpl, FunctionCache, UserProvidedCacheLocator
 from numba.core.registry import CPUDispatcher
 
 from modarm import _io
@@ -53,8 +65,29 @@ def kernel_sources_digest() -> str:
     return h.hexdigest()
 
 
+class _PackageCacheLocator(UserProvidedCacheLocator):
+    """``NUMBA_CACHE_DIR``/modarm/FOLDER for a kernel of modarm/FOLDER (see the module)."""
+
+    @classmethod
+    def get_suitable_cache_subpath(cls, py_file):
+        rel = Path(py_file).resolve().parent.relative_to(_PACKAGE)
+        return os.path.join("modarm", *rel.parts)
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        if not config.CACHE_DIR or not Path(py_file).resolve().is_relative_to(_PACKAGE):
+            return None
+        return super().from_function(py_func, py_file)
+
+
+class _CacheImpl(CompileResultCacheImpl):
+    _locator_classes = [_PackageCacheLocator, *CompileResultCacheImpl._locator_classes]
+
+
 class _Cache(FunctionCache):
     """numba's function cache, keyed also by :func:`kernel_sources_digest`."""
+
+    _impl_class = _CacheImpl
 
     def _index_key(self, sig, codegen):
         return super()._index_key(sig, codegen) + (kernel_sources_digest(),)
@@ -72,18 +105,29 @@ class KernelDispatcher(CPUDispatcher):
         self._cache = _Cache(self.py_func)
 
 
-COMPILE_NOTICE = "compiling numba kernels (first run only: later runs load them from the cache)"
+#: what a command prints when it starts compiling (issue 16's wording)
+COMPILE_NOTICE = "compiling kernels (first run only)"
+#: set (to "1") by the command line while it runs: its child processes announce compiles too
+NOTICE_ENV = "MODARM_COMPILE_NOTICE"
+
+
+def _notice_stream():
+    if _io.compile_notice_stream is not None:
+        return _io.compile_notice_stream
+    return sys.stderr if os.environ.get(NOTICE_ENV) == "1" else None
 
 
 class _CompileNotice(event.Listener):
-    """Writes :data:`COMPILE_NOTICE` at the first compile of a :class:`KernelDispatcher`."""
+    """Writes :data:`COMPILE_NOTICE` at the first compile of a :class:`KernelDispatcher`
+    (numba's ``numba:compile`` event: a compile, never a load from the cache)."""
 
     shown = False
 
     def on_start(self, ev):
-        stream = _io.compile_notice_stream
-        if stream is None or self.shown or not isinstance(ev.data.get("dispatcher"),
-                                                          KernelDispatcher):
+        if self.shown or not isinstance(ev.data.get("dispatcher"), KernelDispatcher):
+            return
+        stream = _notice_stream()
+        if stream is None:
             return
         self.shown = True
         try:

@@ -121,10 +121,16 @@ def _write_failure(args, exc: BaseException) -> str:
     return f" (wrote {path} with success false)"
 
 
+#: modarm._jit.NOTICE_ENV (not imported: importing numba would slow ``--help``)
+_NOTICE_ENV = "MODARM_COMPILE_NOTICE"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run ``modarm ARGS``; return the exit status (see the module docstring)."""
     _signals.install()
     _io.compile_notice_stream = sys.stderr
+    notice_env = os.environ.get(_NOTICE_ENV)
+    os.environ[_NOTICE_ENV] = "1"  # a process pool's forkserver and workers say so too
     try:
         return _main(argv)
     except KeyboardInterrupt:  # a second Ctrl-C while the first one was being handled
@@ -133,6 +139,10 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_INTERRUPTED
     finally:
         _io.compile_notice_stream = None
+        if notice_env is None:
+            os.environ.pop(_NOTICE_ENV, None)
+        else:
+            os.environ[_NOTICE_ENV] = notice_env
         _signals.uninstall()
 
 
