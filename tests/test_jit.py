@@ -138,9 +138,10 @@ def _fresh_notice(monkeypatch, stream):
 
 
 def test_a_kernel_is_cached_under_its_place_in_the_package(tmp_path, monkeypatch):
-    """With NUMBA_CACHE_DIR, a modarm kernel's cache is NUMBA_CACHE_DIR/modarm/FOLDER, the
-    same for every install of the same sources (the README's wheel and the checkout); a
-    function outside the package keeps numba's own place (a folder named by a digest)."""
+    """With NUMBA_CACHE_DIR, a modarm kernel's cache is NUMBA_CACHE_DIR/modarm-DIGEST/FOLDER
+    (DIGEST of the kernel sources), the same for every install of the same sources (the
+    README's wheel and the checkout); a function outside the package keeps numba's own place
+    (a folder named by a digest of its folder's path)."""
     from numba.core import config
 
     from modarm.kinematics import _kernels as kk
@@ -148,7 +149,8 @@ def test_a_kernel_is_cached_under_its_place_in_the_package(tmp_path, monkeypatch
     monkeypatch.setattr(config, "CACHE_DIR", str(tmp_path))
     here = _jit._CacheImpl(kk.ik_solve_one.py_func)
     assert isinstance(here.locator, _jit._PackageCacheLocator)
-    assert Path(here.locator.get_cache_path()) == tmp_path / "modarm" / "kinematics"
+    digest = _jit.kernel_sources_digest()
+    assert Path(here.locator.get_cache_path()) == tmp_path / f"modarm-{digest[:16]}" / "kinematics"
 
     def outside(x):
         return x

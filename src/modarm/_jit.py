@@ -20,9 +20,10 @@ Use it exactly like numba's: ``@njit``, ``@njit(cache=True, parallel=True)`` and
 **One cache for every copy of the sources.** With ``NUMBA_CACHE_DIR`` set, numba files a
 kernel's cache under a digest of its source file's folder, so a wheel install and the
 checkout it was built from compile the same kernels twice. Here a modarm kernel is filed
-under its place in the package (``modarm/design``, ...) instead: identical sources share
-their machine code wherever they are installed (the index still checks the source file's
-content and the digest above). Without ``NUMBA_CACHE_DIR`` numba's own places are used.
+under the digest above and its place in the package (``modarm-DIGEST/design``, ...)
+instead: identical sources share their machine code wherever they are installed, and two
+different versions of modarm never write into one folder. Without ``NUMBA_CACHE_DIR``
+numba's own places are used.
 
 **A word before a long compile.** The first compile of a process says so once, with
 :data:`COMPILE_NOTICE`, on :data:`modarm._io.compile_notice_stream` (the command line's
@@ -66,12 +67,13 @@ def kernel_sources_digest() -> str:
 
 
 class _PackageCacheLocator(UserProvidedCacheLocator):
-    """``NUMBA_CACHE_DIR``/modarm/FOLDER for a kernel of modarm/FOLDER (see the module)."""
+    """``NUMBA_CACHE_DIR``/modarm-DIGEST/FOLDER for a kernel of modarm/FOLDER (DIGEST: the
+    start of :func:`kernel_sources_digest`; see the module)."""
 
     @classmethod
     def get_suitable_cache_subpath(cls, py_file):
         rel = Path(py_file).resolve().parent.relative_to(_PACKAGE)
-        return os.path.join("modarm", *rel.parts)
+        return os.path.join(f"modarm-{kernel_sources_digest()[:16]}", *rel.parts)
 
     @classmethod
     def from_function(cls, py_func, py_file):
