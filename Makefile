@@ -59,20 +59,28 @@ reproduce: setup
 
 ## bench: every benchmark with --record, then benchmarks/RESULTS.md and the README's tables
 ## from the records (BASELINE=DIR: a checkout of the previous code, for the ratios;
-## CI_TIME=1 also times .ci/run on a fresh clone, about 8 minutes)
+## CI_TIME=1 also times .ci/run on a fresh clone, about 12 minutes; TIMOR_GA=1 reruns timor's
+## GA beside modarm in benchmarks/cobra.py, about 50 minutes, else its last record is kept;
+## cobra.py checks the exported solutions with timor's checker when MODARM_TIMOR_PYTHON is set)
 BASELINE ?=
 CI_TIME ?=
+TIMOR_GA ?=
 bench: setup-test
 	$(BIN)/python benchmarks/kinematics.py --record
 	$(BIN)/python benchmarks/geometry.py --record
 	$(BIN)/python benchmarks/design.py --record $(if $(BASELINE),--baseline $(BASELINE))
 	$(BIN)/python benchmarks/ftdesign.py --record $(if $(BASELINE),--baseline $(BASELINE))
 	$(BIN)/python benchmarks/ftws.py --record $(if $(BASELINE),--baseline $(BASELINE))
+	$(BIN)/python benchmarks/ftws.py --certify --record
 	$(BIN)/python benchmarks/trajectory.py --record $(if $(BASELINE),--baseline $(BASELINE))
 	$(BIN)/python benchmarks/scale.py --record
 	$(BIN)/python benchmarks/first_run.py --record
 	$(if $(CI_TIME),$(BIN)/python benchmarks/ci_time.py --record)
 	$(BIN)/python benchmarks/reproduce.py --record
+	$(BIN)/python benchmarks/certify.py --record
+	$(BIN)/python benchmarks/physical.py --chains 6 --repeat 3 --record
+	$(BIN)/python benchmarks/fuzz.py --record
+	$(BIN)/python benchmarks/cobra.py --record $(if $(TIMOR_GA),,--no-timor-ga)
 	$(BIN)/python benchmarks/results.py
 
 clean:
