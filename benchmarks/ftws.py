@@ -114,8 +114,8 @@ def certify_cost(n: int, rec=None) -> None:
     X, Z = np.meshgrid(g.u, g.v)
     d = table3_boundary_distance(X, Z)
     ana = in_table3_ftws(np.stack([X, np.zeros_like(X), Z], -1))
-    print(f"  certified cells outside the analytic region: "
-          f"{int(np.sum((c.status == 0) & ~ana))}")
+    outside = int(np.sum((c.status == 0) & ~ana))
+    print(f"  certified cells outside the analytic region: {outside}")
     sampled = c.status == 1
     if sampled.any():
         r0 = np.hypot(X, Z)
@@ -133,7 +133,8 @@ def certify_cost(n: int, rec=None) -> None:
                 f"**{cert_c.wall:.0f} s** on {cores} workers, {ratio:.0f}x the sampled grid "
                 f"({plain_c.wall:.1f} s); {c.n_certified:,} of {c.n_checked:,} fault tolerant "
                 f"cells certified, {c.n_sampled:,} sampled, not certified, {c.n_failed} fail "
-                "between samples", "issue 17: certified, not sampled (no time target)")
+                f"between samples; {outside} certified cells outside the paper's analytic region",
+                "issue 17: certified, not sampled (no time target)")
         rec.save()
 
 
