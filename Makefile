@@ -70,6 +70,7 @@ bench: setup-test
 	$(BIN)/python benchmarks/geometry.py --record
 	$(BIN)/python benchmarks/design.py --record $(if $(BASELINE),--baseline $(BASELINE))
 	$(BIN)/python benchmarks/ftdesign.py --record $(if $(BASELINE),--baseline $(BASELINE))
+	$(BIN)/python benchmarks/ftdesign.py --ft-margin 0.06 --seeds 1-5 --record
 	$(BIN)/python benchmarks/ftws.py --record $(if $(BASELINE),--baseline $(BASELINE))
 	$(BIN)/python benchmarks/ftws.py --certify --record
 	$(BIN)/python benchmarks/trajectory.py --record $(if $(BASELINE),--baseline $(BASELINE))
