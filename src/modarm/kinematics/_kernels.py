@@ -58,55 +58,19 @@ def frames_into(model, q, F):
 
     ``q`` (dof,) are the free joint values.
     """
-    params = model.params
-    ca = model.ca
-    sa = model.sa
     base = model.base
-    n = params.shape[0]
     for r in range(4):
         for c in range(4):
             F[0, r, c] = base[r, c]
-    k = 0
-    for i in range(n):
-        if model.locked[i]:
-            v = model.locked_q[i]
-        else:
-            v = q[k]
-            k += 1
-        if model.prismatic[i]:
-            th = params[i, 3]
-            d = params[i, 0] + v
-        else:
-            th = v + params[i, 3]
-            d = params[i, 0]
-        ct = math.cos(th)
-        st = math.sin(th)
-        c_a = ca[i]
-        s_a = sa[i]
-        a = params[i, 1]
-        # T_{i+1} = T_i Rz(th) Tz(d) Tx(a) Rx(alpha), column by column
-        for r in range(3):
-            x = F[i, r, 0]
-            y = F[i, r, 1]
-            z = F[i, r, 2]
-            x1 = ct * x + st * y
-            y1 = ct * y - st * x
-            F[i + 1, r, 0] = x1
-            F[i + 1, r, 1] = c_a * y1 + s_a * z
-            F[i + 1, r, 2] = c_a * z - s_a * y1
-            F[i + 1, r, 3] = F[i, r, 3] + d * z + a * x1
-        F[i + 1, 3, 0] = 0.0
-        F[i + 1, 3, 1] = 0.0
-        F[i + 1, 3, 2] = 0.0
-        F[i + 1, 3, 3] = 1.0
+    frames_from_into(model, q, F, 0, 0)
 
 
 @njit(cache=True, _nrt=False)
 def frames_from_into(model, q, F, i0, k0):
     """Frames ``i0 + 1 .. n`` of one posture into ``F`` (n + 1, 4, 4), frames ``0 .. i0``
     being already those of ``q`` (dof,); ``k0`` is the number of free joints before joint
-    ``i0``. The very operations of :func:`frames_into` (the same bits): a posture that differs
-    from the last one only in joints ``i0`` and later resumes there."""
+    ``i0``. :func:`frames_into` is this from joint 0 after the base: a posture that differs
+    from the last one only in joints ``i0`` and later resumes there, with the same bits."""
     params = model.params
     ca = model.ca
     sa = model.sa
@@ -129,6 +93,7 @@ def frames_from_into(model, q, F, i0, k0):
         c_a = ca[i]
         s_a = sa[i]
         a = params[i, 1]
+        # T_{i+1} = T_i Rz(th) Tz(d) Tx(a) Rx(alpha), column by column
         for r in range(3):
             x = F[i, r, 0]
             y = F[i, r, 1]
