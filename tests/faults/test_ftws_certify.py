@@ -184,11 +184,13 @@ def test_cli_certify_prints_the_summary_and_writes_the_cells(tmp_path, capsys):
                                "fails": 1}
     assert doc["fault_tolerant"] == [True, False, True, False]
     assert doc["failing"][1]["joints"] == [1]
-    # without --certify: no certificate, no progress, the cell passes at the samples
+    # without --certify: no certificate, no progress, the cell passes at the samples, and
+    # the output says that it was only sampled
     rc = main(["ftws", "planar:1.5,1,1,1", "--method", "numeric", "--grid", "2", "--bounds",
                repr(x0 - 0.5), repr(x0), repr(y0), repr(y0 + 0.5), "-o", str(out)])
     cap = capsys.readouterr()
-    assert "certified" not in cap.out and cap.err == ""
+    assert "certified for every frozen value" not in cap.out and cap.err == ""
+    assert "sampled at the frozen values, not certified (--certify" in cap.out
     assert "certificate" not in json.loads(out.read_text())
 
 

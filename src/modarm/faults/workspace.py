@@ -345,6 +345,9 @@ def ftws_grid(chain: DHChain, order: int = 1, *, plane: str = "xz", grid: int = 
     margin = _grid_margin(u, v, inside, boundary)
     settings.update({"method": "numeric", "orientations": n_or, **res.settings})
     settings.pop("certify", None)
+    if cert is None:
+        settings["certificate"] = ("sampled at the frozen values, not certified (--certify "
+                                   "proves each fault tolerant cell for every frozen value)")
     return FTWSGrid(plane, u, v, pts, inside, fj.reshape(U.shape + (k,)),
                     fa.reshape(U.shape + (k,)), margin, boundary, None, axisym, "numeric",
                     settings, cert)
