@@ -56,6 +56,10 @@ def versions() -> dict:
     return out
 
 
+def _head() -> str:
+    return commit()
+
+
 def commit() -> str:
     """The commit measured; ``+dirty`` when src/ or benchmarks/ (but the records themselves)
     differ from it."""
@@ -88,7 +92,9 @@ class Recorder:
         """A markdown table of the benchmark's own (embedded in the README by ``key``)."""
         self.tables[key] = list(lines)
 
-    def save(self, argv: list[str] | None = None) -> Path:
+    def save(self, argv: list[str] | None = None, commit: str | None = None) -> Path:
+        """Write the record; ``commit``: the commit measured when it is not this checkout's
+        HEAD (a fresh clone's)."""
         argv = sys.argv if argv is None else argv
         script = Path(argv[0]).name
         args = [a for a in argv[1:] if a != "--record"]   # the command that measures
@@ -99,7 +105,7 @@ class Recorder:
                "date": _T0.strftime("%Y-%m-%d"),
                "started_utc": _T0.strftime("%Y-%m-%dT%H:%M:%SZ"),
                "machine": machine(), "load": [round(_LOAD0, 2), round(os.getloadavg()[0], 2)],
-               "versions": versions(), "commit": commit(),
+               "versions": versions(), "commit": commit or _head(),
                "rows": self.rows, "tables": self.tables}
         if self.data:
             doc["data"] = self.data

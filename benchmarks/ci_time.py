@@ -29,6 +29,9 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         clone = Path(tmp) / "modarm"
         subprocess.run(["git", "clone", "-q", str(ROOT), str(clone)], check=True)
+        # the commit measured is the clone's (the checkout may move on while this runs)
+        head = subprocess.run(["git", "-C", str(clone), "rev-parse", "--short=10", "HEAD"],
+                              capture_output=True, text=True, check=True).stdout.strip()
         env = {k: v for k, v in os.environ.items() if not k.startswith(("VIRTUAL_ENV",
                                                                           "PYTHONPATH"))}
         t0 = time.perf_counter()
@@ -50,7 +53,7 @@ def main() -> int:
                 f"**{int(wall // 60)} min {wall % 60:.0f} s** in all: {passed:,} tests passed "
                 f"({skipped} skipped) in {int(t // 60)} min {t % 60:.0f} s on 2 workers",
                 "< 15 min; issue 16: make test <= 4 min")
-        rec.save()
+        rec.save(commit=head)
     return 0
 
 
