@@ -94,6 +94,12 @@ def _run(work, jobs):
         print(f"{r[0]:>4}  {r[1]!s:>6}  {r[2]:>6}  {r[3]:>6}  {r[4]:>7.1f}  {r[5]:>3}  "
               f"{v:>8}  {r[7]}", flush=True)
 
+    _each(work, jobs, show)
+    return rows
+
+
+def _each(work, jobs, show):
+    """``show(_one(w))`` for every ``w`` of ``work``, in order, on ``jobs`` processes."""
     if jobs > 1:
         with ProcessPoolExecutor(jobs) as ex:
             for r in ex.map(_one, work):
@@ -101,7 +107,6 @@ def _run(work, jobs):
     else:
         for w in work:
             show(_one(w))
-    return rows
 
 
 def _run_margins(work, jobs):
@@ -115,13 +120,7 @@ def _run_margins(work, jobs):
         print(f"{r[0]:>4}  {r[1]!s:>6}  {r[2]:>6}  {r[4]:>7.1f}  {r[5]:>3}  {r[8]:>7.4f}  "
               f"{r[9]:>9.4f}  {r[10]:>4}/{r[11]:<3}  {r[7]}", flush=True)
 
-    if jobs > 1:
-        with ProcessPoolExecutor(jobs) as ex:
-            for r in ex.map(_one, work):
-                show(r)
-    else:
-        for w in work:
-            show(_one(w))
+    _each(work, jobs, show)
     return rows
 
 

@@ -78,6 +78,7 @@ from modarm.faults.trajectory.planar3r import (
     planar3r_cases,
     planar3r_ik,
     planar3r_preimage,
+    planar_revolute,
     planar3r_rod_sigma,
 )
 from modarm.faults.trajectory.rod_tracking import track_rods_fast
@@ -153,13 +154,9 @@ class PlanarLinks:
 def planar_links_of(chain: DHChain, tol: float = 1e-12) -> PlanarLinks | None:
     """The link model of a planar revolute chain (every joint free, every ``alpha = 0``,
     base z up), or None."""
-    if chain.dof != chain.n or chain.has_prismatic:
-        return None
-    if np.any(np.abs(wrap(chain.alpha)) > tol):
+    if not planar_revolute(chain, tol):
         return None
     R = np.asarray(chain.world_T_base)[:3, :3]
-    if abs(R[2, 2] - 1.0) > 1e-9:
-        return None
     a = np.asarray(chain.a, dtype=float).copy()
     vlast = np.array([a[-1] + chain.n_T_tool[0, 3], chain.n_T_tool[1, 3]])
     l = np.abs(a)

@@ -47,19 +47,26 @@ class Planar3R:
         return max(0.0, 2 * lmax - float(np.sum(self.l))), float(np.sum(self.l))
 
 
+def planar_revolute(chain: DHChain, tol: float = 1e-12) -> bool:
+    """Every joint a free revolute one, every ``alpha = 0``, the base z axis the world's:
+    a planar revolute chain (d and the tool's z offset only lift the plane)."""
+    if chain.dof != chain.n or chain.has_prismatic:
+        return False
+    if np.any(np.abs(wrap(chain.alpha)) > tol):
+        return False
+    R = np.asarray(chain.world_T_base)[:3, :3]
+    return abs(R[2, 2] - 1.0) <= 1e-9
+
+
 def planar3r_of(chain: DHChain, tol: float = 1e-12) -> Planar3R | None:
     """The closed-form planar 3R model of a chain, or None if it is not one.
 
     A chain qualifies when it has 3 free revolute joints, every ``alpha = 0`` and the base z
     axis is the world z axis (d and the tool's z offset only lift the plane).
     """
-    if chain.n != 3 or chain.dof != 3 or chain.has_prismatic:
-        return None
-    if np.any(np.abs(wrap(chain.alpha)) > tol):
+    if chain.n != 3 or not planar_revolute(chain, tol):
         return None
     R = np.asarray(chain.world_T_base)[:3, :3]
-    if abs(R[2, 2] - 1.0) > 1e-9:
-        return None
     a = np.asarray(chain.a, dtype=float)
     tx, ty = chain.n_T_tool[0, 3], chain.n_T_tool[1, 3]
     v3 = np.array([a[2] + tx, ty])
