@@ -302,6 +302,7 @@ def ptp3_sections(n_mesh, repeat, with_coal):
             qs = [np.ascontiguousarray(x) for x in chain.full_q(q[:nq])]
             t_col, _ = coal_rate(pin, pmodel, g_obs, qs, "collide", max(1, repeat // 2))
             t_dist, _ = coal_rate(pin, pmodel, g_obs, qs, "distance", 1)
+            MEASURED[("coal mesh", capsules)] = (nq / t_col, nq / t_dist)
             # agreement on the last posture: coal's boolean (surfaces) vs our depth
             print(f"    coal computeCollisions   {rate(nq, t_col)}  -> numba / coal = "
                   f"{(n_mesh / t_all) / (nq / t_col):.2f}x")
@@ -309,10 +310,12 @@ def ptp3_sections(n_mesh, repeat, with_coal):
                   f"{(n_mesh / t_all) / (nq / t_dist):.2f}x")
             if not capsules:
                 t_scol, _ = coal_rate(pin, pmodel, g_self, qs, "collide", max(1, repeat // 2))
+                MEASURED["self"] = (len(pairs), n_mesh / t_self, nq / t_scol)
                 print(f"== 4. self-collision, {len(pairs)} pairs: numba "
                       f"{rate(n_mesh, t_self)}; coal computeCollisions {rate(nq, t_scol)} "
                       f"-> numba / coal = {(n_mesh / t_self) / (nq / t_scol):.2f}x")
         elif not capsules:
+            MEASURED["self"] = (len(pairs), n_mesh / t_self, None)
             print(f"== 4. self-collision, {len(pairs)} pairs: numba {rate(n_mesh, t_self)}")
     return out
 
@@ -341,6 +344,7 @@ def statics_section(robot, repeat):
     print(f"== 5. statics ({len(robot['masses'])} bodies + payload, {chain.dof} joints)")
     print(f"    gravity torques          {rate(N, t)}  ({per * 1e9:.0f} ns per posture)")
     MEASURED["torque_share"] = (postures * per / t_eval, t_eval)
+    MEASURED["torque_ns"] = (per * 1e9, len(robot["masses"]), chain.dof, postures)
     print(f"    one design evaluation    {t_eval * 1e3:.1f} ms; torques at {postures} postures "
           f"would take {postures * per * 1e3:.3f} ms = {postures * per / t_eval:.2%} of it")
 
@@ -349,6 +353,7 @@ def loading_section(repeat):
     path = DATA / "QUASER_MV205_v3_compressed.stl"
     t_own = best_cpu(lambda: gm.read_stl(path), repeat)
     print("== 6. loading the machine's ASCII STL")
+    MEASURED["stl"] = (t_own, None)
     print(f"    modarm read_stl          {t_own * 1e3:8.2f} ms")
     try:
         import trimesh
@@ -356,6 +361,7 @@ def loading_section(repeat):
         print("    trimesh: not installed")
         return
     t_tm = best_cpu(lambda: trimesh.load(path), repeat)
+    MEASURED["stl"] = (t_own, t_tm)
     print(f"    trimesh.load             {t_tm * 1e3:8.2f} ms  -> trimesh / modarm = "
           f"{t_tm / t_own:.2f}x")
 
@@ -392,6 +398,7 @@ def coal_cylinder_section(n):
         bad_ours += abs(out[0, 0] - exact) > 1e-8
         if abs(d - exact) > abs(worst[0] - worst[1]):
             worst = (d, exact, out[0, 0])
+    MEASURED["coal_cylinder"] = (total, int(bad_coal), int(bad_ours), *worst)
     print(f"== 7. a sphere centred inside a cylinder, {total} random cases: coal's signed "
           f"distance is off the closed form by > 1e-4 in {bad_coal}, modarm's by > 1e-8 in "
           f"{bad_ours}; worst coal {worst[0]:.4f} for {worst[1]:.4f} (modarm {worst[2]:.4f})")
@@ -511,7 +518,55 @@ def record() -> None:
     rec.row("torque term: joint torques of the 19-body robot at every posture one design "
             "evaluation looks at (the Fig. 4 task's penalty of the Table 1 assembly)",
             f"**{share:.1%}** of that {t_eval * 1e3:.1f} ms evaluation", "issue 14: <= 10 %")
+    rec.table("geometry", geometry_table(m))
     rec.save(["benchmarks/geometry.py", *sys.argv[1:]])
+
+
+def geometry_table(m: dict) -> list[str]:
+    """The README's collision-model table: modarm's kernels beside coal and trimesh."""
+    def coal_ratio(ours, key, i):
+        c = m.get(key)
+        return "" if c is None else f"; coal {fmt(c[i])}/s ({ours / c[i]:.1f}x slower)"
+
+    out = ["| what | modarm | beside it |", "|---|---|---|"]
+    r5, x5, _ = m[("capsules", 0.05)]
+    r0 = m[("capsules", 0.0)][0]
+    out.append(f"| capsule links vs the Fig. 4 boxes (16 capsules x 5 boxes, from the D-H "
+               f"frames), radius 0 / 0.05 | **{fmt(r0)} / {fmt(r5)} postures/s** | "
+               f"{x5:.2f}x the skeleton term as the design penalty computes it, equal to it "
+               "bit for bit |")
+    for caps, name in ((False, "a 6-DOF robot of geometric_primitive_modules shapes (29 "
+                        "cylinders, spheres, a box)"),
+                       (True, "the same robot with capsules for its cylinders")):
+        a, c, f, frac = m[("mesh", caps)]
+        cm = m.get(("coal mesh", caps))
+        coal = ("-" if cm is None else
+                f"coal {fmt(cm[0])}/s booleans ({a / cm[0]:.1f}x slower), {fmt(cm[1])}/s "
+                f"distances ({a / cm[1]:.0f}x slower)")
+        out.append(f"| PTP_3's machine vs {name}, random postures ({frac:.0%} enter the "
+                   f"machine) | **{fmt(a)} postures/s** ({fmt(f)}/s clear of the machine, "
+                   f"{fmt(c)}/s entering it) | {coal} |")
+    if "self" in m:
+        n, ours, theirs = m["self"]
+        out.append(f"| self-collision of the primitive-shape robot, {n} pairs after pruning | "
+                   f"**{fmt(ours)} postures/s** | "
+                   + ("-" if theirs is None else
+                      f"coal {fmt(theirs)}/s ({ours / theirs:.1f}x slower)") + " |")
+    ns, nb, dof, postures = m["torque_ns"]
+    share, t_eval = m["torque_share"]
+    out.append(f"| gravity torques, {nb} bodies + payload, {dof} joints | **{ns:.0f} ns per "
+               f"posture** | at all {postures:,} postures a Fig. 4 design evaluation looks at: "
+               f"{share:.1%} of that evaluation ({t_eval * 1e3:.1f} ms) |")
+    own, tm = m["stl"]
+    out.append(f"| reading PTP_3's ASCII STL (748 triangles) | **{own * 1e3:.1f} ms** | "
+               + ("-" if tm is None else f"trimesh {tm * 1e3:.1f} ms") + " |")
+    if "coal_cylinder" in m:
+        total, bad_c, bad_o, wc, we, wo = m["coal_cylinder"]
+        out.append(f"| signed distance of a sphere centred inside a cylinder, {total:,} random "
+                   f"cases, against the closed form | off by > 1e-8 in **{bad_o}** | coal "
+                   f"off by > 1e-4 in {bad_c:,} (worst {wc:.3f} where the answer is "
+                   f"{we:.3f}) |")
+    return out
 
 
 if __name__ == "__main__":

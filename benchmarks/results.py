@@ -8,7 +8,7 @@ The records are ``benchmarks/results/*.json``, written by each benchmark's ``--r
 The README holds each generated table between ``<!-- results:KEY -->`` and
 ``<!-- /results:KEY -->``: ``performance`` (the rows of every record, in :data:`ORDER`),
 ``scale`` (benchmarks/scale.py's own table), ``reproduce``, ``certify``, ``physical``,
-``fuzz``, and ``cobra`` (modarm's rows and timor's GA's, two records, joined). ``make bench`` runs the
+``fuzz``, ``geometry`` (benchmarks/geometry.py's collision table), and ``cobra`` (modarm's rows and timor's GA's, two records, joined). ``make bench`` runs the
 benchmarks with ``--record`` and then this script; ``tests/test_bench_results.py`` fails when
 the README or RESULTS.md differ from what this script would write.
 """
@@ -93,6 +93,7 @@ def blocks(records: list[dict]) -> dict[str, list[str]]:
     return {"performance": performance_table(records), "scale": table(records, "scale"),
             "reproduce": table(records, "reproduce"), "certify": table(records, "certify"),
             "physical": table(records, "physical"), "fuzz": table(records, "fuzz"),
+            "geometry": table(records, "geometry"),
             "cobra": joined(records, ("cobra", "cobra-ga"))}
 
 
