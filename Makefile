@@ -82,6 +82,7 @@ bench: setup-test
 	$(BIN)/python benchmarks/physical.py --chains 6 --repeat 3 --record
 	$(BIN)/python benchmarks/fuzz.py --record
 	$(BIN)/python benchmarks/cobra.py --record $(if $(TIMOR_GA),,--no-timor-ga)
+	$(BIN)/python benchmarks/cobra.py --task PTP_3 --seeds 1-3 --no-timor-ga --record
 	$(BIN)/python benchmarks/results.py
 
 clean:

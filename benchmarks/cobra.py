@@ -1,5 +1,7 @@
 """Benchmark: CoBRA's PTP_1 designed by modarm and by timor-python's GA, side by side.
 
+(``--task PTP_3``: another shipped CoBRA task, modarm only, recorded as ``cobra-PTP_3``.)
+
 For each module set (geometric_primitive_modules, IMPROV) and seed: modarm's design search
 (``modarm.design.search.design`` on the CoBRA task read with ``--modules``) and timor's genetic
 algorithm (``../shared/peer/timor_ga_baseline.py``, timor's class defaults: population 20, 100
@@ -51,21 +53,21 @@ PEER = Path("/work/shared/peer/timor_ga_baseline.py")
 SHARED = Path("/work/shared/cobra")
 
 
-def _modarm_run(db_name, seed, budget, out_dir, timor):
+def _modarm_run(db_name, seed, budget, out_dir, timor, task_name="PTP_1"):
     from modarm.design.search import design
     from modarm.export.cobra import export_cobra
     from modarm.modules import sample_db_path
     from modarm.task import load_task
     from modarm.task.cobra_format import sample_task_path
 
-    task = load_task(sample_task_path("PTP_1"), modules=sample_db_path(db_name))
+    task = load_task(sample_task_path(task_name), modules=sample_db_path(db_name))
     t0 = time.perf_counter()
     r = design(task, seed=seed, budget=budget)
     wall = time.perf_counter() - t0
     row = {"seed": seed, "ok": bool(r.success), "evals": int(r.evaluations), "wall": wall,
-           "modules": len(r.assembly), "timor_valid": None, "why": ""}
+           "modules": len(r.assembly), "timor_valid": None, "why": "", "torque": None}
     if r.success and timor:
-        out = Path(out_dir) / f"{db_name}-{seed}"
+        out = Path(out_dir) / f"{task_name}-{db_name}-{seed}"
         try:
             export_cobra(task, r.assembly, r.breakdown.q, out, seed=seed,
                          computation_time=r.wall_s)
@@ -73,13 +75,14 @@ def _modarm_run(db_name, seed, budget, out_dir, timor):
             row["timor_valid"], row["why"] = False, f"export: {e}"
             return row
         res = subprocess.run([timor, str(HERE / "timor_check.py"), "solution",
-                              str(out / "solution-simple_PTP_1.json"), "--task",
-                              str(out / "simple" / "PTP_1.json")], capture_output=True,
+                              str(out / f"solution-simple_{task_name}.json"), "--task",
+                              str(out / "simple" / f"{task_name}.json")], capture_output=True,
                              text=True, check=False)
         try:
             v = json.loads(res.stdout.strip().splitlines()[-1])
             row["timor_valid"] = bool(v["valid"])
             row["why"] = ",".join(k for k, ok in v["constraints"].items() if not ok)
+            row["torque"] = v.get("max_torque_ratio")
         except (IndexError, ValueError, KeyError):
             row["timor_valid"], row["why"] = False, "checker failed: " + res.stderr[-200:]
     return row
@@ -113,6 +116,9 @@ def _median(xs):
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--task", default="PTP_1",
+                    help="the CoBRA task (simple/NAME, shipped with modarm); the GA runs only "
+                         "for PTP_1")
     ap.add_argument("--seeds", default="0-9")
     ap.add_argument("--budget", type=int, default=20_000)
     ap.add_argument("--sets", default="geometric_primitive_modules,IMPROV")
@@ -130,13 +136,13 @@ def main() -> int:
     scratch = tempfile.mkdtemp(prefix="modarm-cobra-bench-")
     print(f"load average before: {os.getloadavg()[0]:.2f}; {os.cpu_count()} CPUs; seeds "
           f"{seeds[0]}..{seeds[-1]}; scratch {scratch}")
-    _modarm_run(sets[0], 10_000, 30, scratch, None)      # compile the kernels before timing
+    _modarm_run(sets[0], 10_000, 30, scratch, None, args.task)   # compile before timing
     table = []
     notes = {"modarm design": [], "timor GA": []}   # for the record: rejections, GA time
     for db_name in sets:
         rows = []
         for s in seeds:
-            r = _modarm_run(db_name, s, args.budget, scratch, args.timor)
+            r = _modarm_run(db_name, s, args.budget, scratch, args.timor, args.task)
             rows.append(r)
             print(f"modarm {db_name} seed {s}: {'valid' if r['ok'] else 'none'} after "
                   f"{r['evals']} evaluations, {r['wall']:.2f} s, {r['modules']} modules"
@@ -149,7 +155,12 @@ def main() -> int:
         if bad:
             notes["modarm design"].append(f"timor's checker rejects modarm's {db_name} "
                                           "solutions of " + ", ".join(bad))
-        if args.timor and not args.no_timor_ga:
+        torques = [r["torque"] for r in rows if r["timor_valid"] and r["torque"] is not None]
+        if torques and max(torques) > 0:
+            notes["modarm design"].append(
+                f"{db_name}: the largest joint torque along the accepted trajectories, by "
+                f"timor's inverse dynamics, is {max(torques):.2f} of its limit")
+        if args.timor and not args.no_timor_ga and args.task == "PTP_1":
             t0 = time.perf_counter()
             ga = _timor_ga(db_name, seeds, args.timor, scratch)
             for r in ga:
@@ -193,7 +204,9 @@ def main() -> int:
             print(f"{db_name}: timor GA / modarm median wall time to the first valid assembly "
                   f"= {b / a:.1f}x")
     if args.record:
-        for name, method in (("cobra", "modarm design"), ("cobra-ga", "timor GA")):
+        names = ((("cobra", "modarm design"), ("cobra-ga", "timor GA")) if args.task == "PTP_1"
+                 else ((f"cobra-{args.task}", "modarm design"),))
+        for name, method in names:
             if lines[method]:
                 rec = Recorder(name)
                 rec.table(name, [head, "|" + "---|" * 7, *lines[method]])

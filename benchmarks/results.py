@@ -94,7 +94,8 @@ def blocks(records: list[dict]) -> dict[str, list[str]]:
             "reproduce": table(records, "reproduce"), "certify": table(records, "certify"),
             "physical": table(records, "physical"), "fuzz": table(records, "fuzz"),
             "geometry": table(records, "geometry"),
-            "cobra": joined(records, ("cobra", "cobra-ga"))}
+            "cobra": joined(records, ("cobra", "cobra-ga")),
+            "cobra-PTP_3": joined(records, ("cobra-PTP_3",))}
 
 
 def results_md(records: list[dict]) -> str:
