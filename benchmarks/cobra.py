@@ -136,7 +136,10 @@ def main() -> int:
     scratch = tempfile.mkdtemp(prefix="modarm-cobra-bench-")
     print(f"load average before: {os.getloadavg()[0]:.2f}; {os.cpu_count()} CPUs; seeds "
           f"{seeds[0]}..{seeds[-1]}; scratch {scratch}")
-    _modarm_run(sets[0], 10_000, 30, scratch, None, args.task)   # compile before timing
+    # compile every kernel before timing: a whole untimed run, success path included (a run cut
+    # short by a small budget leaves the kernels of a found design uncompiled, and the first
+    # timed seed paid for them: 188 s for PTP_3's seed 1, 18 s once cached)
+    _modarm_run(sets[0], seeds[0], args.budget, scratch, None, args.task)
     table = []
     notes = {"modarm design": [], "timor GA": []}   # for the record: rejections, GA time
     for db_name in sets:
