@@ -95,7 +95,9 @@ class Effort(NamedTuple):
     The first ``n_base`` starts always run; the others only at a point whose best posture
     penalty is in ``(0, close)``; IK runs ``max_iter`` iterations to ``ik_tol``; the
     ``n_refine`` best reached postures are refined for ``refine_iter`` iterations, each IK
-    correction back onto the pose running ``refine_ik_iter`` iterations.
+    correction back onto the pose running ``refine_ik_iter`` iterations; a refinement stops
+    once its step has shrunk below ``refine_min_step`` (radians; 1e-4 in the reference
+    penalty: about nine failed steps in a row from the first one, 0.3).
     """
 
     n_base: int
@@ -105,6 +107,7 @@ class Effort(NamedTuple):
     n_refine: int
     refine_iter: int
     refine_ik_iter: int
+    refine_min_step: float
 
 
 class PostureWork(NamedTuple):
@@ -405,14 +408,15 @@ def _other(terms):
 
 @njit(cache=True)
 def refine_posture(model, prob, point, Tt, rows, ik_tol, ik_iter, q, iters, ws, iw, terms,
-                   raw):
+                   raw, min_step=1e-4):
     """Improve a reached posture ``q`` (n,) in place on the posture penalty; returns it.
 
     Each iteration: the forward-difference gradient ``g`` of limits + obstacles + isotropy,
     projected on the null space of the pose Jacobian (``N g = g - J^T (J J^T + mu I)^-1 J g``),
     a step of length ``step`` along ``-N g / |N g|`` (projected on the limits), then IK back
     onto the pose from there; the step is kept when the posture penalty decreased (and grows),
-    else it shrinks. Stops at zero, after ``iters`` iterations or when the step is tiny. The IK
+    else it shrinks. Stops at zero, after ``iters`` iterations or when the step is below
+    ``min_step`` (each failed step multiplies it by 0.4, from 0.3 at the start). The IK
     correction runs ``ik_iter`` iterations to ``ik_tol``.
     ``terms``/``raw`` describe ``q`` on return; ``ws`` is a :class:`PostureWork`, ``iw`` an
     :class:`~modarm.kinematics._kernels.IKWork`.
@@ -512,7 +516,7 @@ def refine_posture(model, prob, point, Tt, rows, ik_tol, ik_iter, q, iters, ws, 
             step = min(step * 1.5, 1.0)
         else:
             step *= 0.4
-            if step < 1e-4:
+            if step < min_step:
                 break
     # leave terms/raw describing q
     cur = posture_terms(model, prob, point, q, ws, terms, raw)
@@ -626,7 +630,8 @@ def conf_penalty(model, prob, targets, unit_starts, effort, bound, out_terms, ou
                     for j in range(n):
                         qbest[j] = qs[s, j]
                     p = refine_posture(model, prob, k, Tt, rows, ik_tol, effort.refine_ik_iter,
-                                       qbest, refine_iter, ws, iw, terms, raw)
+                                       qbest, refine_iter, ws, iw, terms, raw,
+                                       effort.refine_min_step)
                     if p < best:
                         best = p
                         for c in range(N_TERMS):

@@ -415,7 +415,8 @@ def conf_penalty(chain: DHChain, anchors, problem: Problem, settings, unit_start
     raw = np.empty((Kp, K.N_TERMS))
     q = np.empty((Kp, n))
     effort = K.Effort(int(st.starts), float(st.close), int(st.max_iter), float(st.ik_tol),
-                      int(st.n_refine), int(st.refine_iter), int(st.refine_ik_iter))
+                      int(st.n_refine), int(st.refine_iter), int(st.refine_ik_iter),
+                      float(st.refine_min_step))
     total, complete = K.conf_penalty(chain.kernel_model(), kernel_problem(anchors, problem, body),
                                      problem.targets, np.ascontiguousarray(unit_starts), effort,
                                      float(bound), terms, raw, q)
@@ -504,7 +505,8 @@ class Settings:
     ``starts`` IK starts per point always; ``extra_starts`` more at a point whose best posture
     penalty is still in ``(0, close)``; the ``n_refine`` best reached postures are refined for
     ``refine_iter`` iterations, each ending with an IK correction of ``refine_ik_iter``
-    iterations; IK runs ``max_iter`` iterations to ``ik_tol``.
+    iterations; IK runs ``max_iter`` iterations to ``ik_tol``; a refinement gives up once its
+    step (shrunk by 0.4 per failed step from 0.3) is below ``refine_min_step``.
     """
 
     starts: int = 16
@@ -515,6 +517,7 @@ class Settings:
     n_refine: int = 3
     refine_iter: int = 25
     refine_ik_iter: int = 20
+    refine_min_step: float = 1e-4
 
 
 @dataclass
