@@ -193,7 +193,7 @@ def _executor(spec, workers):
 def design(task, *, seed: int = 0, budget: int = 20_000, workers: int = 1, executor=None,
            fault_tolerance: int | None = None, ft_mode: str | None = None,
            max_dof: int | None = None, options=None, progress=None,
-           ft_margin: float | None = None):
+           ft_margin: float | None = None, search: str | None = None):
     """Design an assembly for a task by simulated annealing on the penalty (paper Sec. 2).
 
     Parameters
@@ -222,6 +222,10 @@ def design(task, *, seed: int = 0, budget: int = 20_000, workers: int = 1, execu
         dof + k task).
     options : SearchOptions, optional
         Tuning of the annealing chains (:class:`modarm.design.search.SearchOptions`).
+    search : str, optional
+        The search profile: ``"default"`` (the reference search) or ``"fast"`` (cheaper
+        penalty settings, :data:`modarm.design.search.FAST_SETTINGS`); default: the task's
+        ``options.search``. Not together with ``options``.
     progress : callable, optional
         Called with ``{"chain", "evaluations", "best", "current", "temperature"}``.
 
@@ -231,24 +235,26 @@ def design(task, *, seed: int = 0, budget: int = 20_000, workers: int = 1, execu
         ``success``, ``status``/``message`` (stop reason), ``assembly``, ``penalty``,
         ``evaluations``, ``to_dict()`` / ``write(path)`` giving ``modarm.design/1``.
     """
-    from modarm.design import search
+    from modarm.design import search as search_mod
     from modarm.scale.executor import stop_now
 
     task = task_with_fault_tolerance(_as_task(task), fault_tolerance, ft_mode, ft_margin)
     if max_dof is not None and max_dof < task.dof:
         raise RequestError(f"max_dof: expected at least the task's dof {task.dof}, "
                            f"got {max_dof}")
-    opts = options or search.SearchOptions()
+    if options is not None and search is not None:
+        raise RequestError("search: give a search profile or options, not both")
+    opts = options or search_mod.profile_options(search or task.options.search)
     if max_dof is not None:
         opts = dataclasses.replace(opts, max_dof=int(max_dof))
     if executor is None and workers == 1:
-        return search.design(task, seed=seed, budget=budget, workers=1, options=opts,
-                             progress=progress)
+        return search_mod.design(task, seed=seed, budget=budget, workers=1, options=opts,
+                                 progress=progress)
     from modarm.scale.executor import get_executor
 
     with get_executor(executor, workers) as ex:
-        result = search.design(task, seed=seed, budget=budget, workers=workers, options=opts,
-                               progress=progress, executor=ex)
+        result = search_mod.design(task, seed=seed, budget=budget, workers=workers,
+                                   options=opts, progress=progress, executor=ex)
         if result.message == "interrupted":
             stop_now(ex)  # Ctrl-C: the speculative chains still running are not waited for
     return result

@@ -193,6 +193,32 @@ def test_fig4_design_passes_independent_recheck(seed, fig4_path, fig4_task, tmp_
     assert "Table 1" in printed and "Table 2" in printed
 
 
+@pytest.mark.slow
+def test_fast_search_design_passes_independent_and_reference_recheck(fig4_path, fig4_task,
+                                                                     tmp_path, capsys):
+    """Issue 16's fast profile (``--search fast``) searches less per evaluation; what it calls a
+    solution is still one: the independent recheck above, and the reference penalty (plain
+    NumPy terms, :func:`modarm.design.penalty.posture_terms_ref`) zero at every posture."""
+    from modarm.assembly import assembly_from_json
+    from modarm.design.penalty import PenaltyModel, posture_terms_ref
+
+    out = tmp_path / "fast.json"
+    rc = main(["design", str(fig4_path), "--search", "fast", "--seed", "1", "-o", str(out),
+               "--quiet"])
+    assert rc == 0
+    doc = json.loads(out.read_text())
+    assert doc["success"] is True and doc["penalty"] == 0.0
+    assert doc["inputs"]["search"] == "fast"
+    recheck(doc, fig4_task)
+    model = PenaltyModel(fig4_task)          # the default (reference) settings
+    chain, anchors = model.compiled(assembly_from_json(doc["assembly"]))
+    q = np.radians([p["theta_deg"] for p in doc["postures"]])
+    for k in range(len(fig4_task.points)):
+        terms = posture_terms_ref(chain, anchors, model.problem, k, q[k])
+        assert terms.tolist() == [0.0] * 6, (k, terms)
+    capsys.readouterr()
+
+
 def test_recheck_rejects_paper_table1(fig4_task):
     """The recheck is not vacuous: Table 1's own postures found by the search's penalty fail it."""
     from modarm.assembly import parse_assembly

@@ -50,7 +50,11 @@ def test_toml_is_valid_toml_with_names():
                                                           [-266.0, 266.0]]
     assert data["obstacles"][4] == {"center": [-1.0, 0.0, 1.0], "rotation_deg": [0.0] * 3,
                                     "size": [1.9, 4.0, 2.0]}
-    assert set(data["options"]) == {f.name for f in dataclasses.fields(TaskOptions)}
+    # every option; ``search`` (the design search's profile) only when it is not the default,
+    # so that files written before it existed stay byte for byte what the writer gives
+    assert set(data["options"]) == {f.name for f in dataclasses.fields(TaskOptions)} - {"search"}
+    fast = dataclasses.replace(read_paper(FIG4), options=TaskOptions(search="fast"))
+    assert tomllib.loads(format_toml(fast))["options"]["search"] == "fast"
 
 
 def test_every_option_round_trips():

@@ -73,6 +73,11 @@ def register(sub) -> None:
     p.add_argument("--max-dof", type=int, default=None, metavar="N",
                    help="let the DOF grow up to N (default with fault tolerance: dof + 2K "
                         "general, dof + K task; without: the task's dof)")
+    p.add_argument("--search", choices=("default", "fast"), default=None,
+                   help="search profile: default (the reference search) or fast (one refined "
+                        "posture per point, a refinement that gives up sooner: fewer CPU "
+                        "seconds per evaluation; see README \"Performance\") (default: the "
+                        "task's options.search, else default)")
     p.set_defaults(run=run)
 
 
@@ -148,7 +153,7 @@ def run(args) -> int:
     try:
         result = api.design(task, seed=args.seed, budget=args.budget, workers=args.workers,
                             executor=cli_spec(args.executor), max_dof=args.max_dof,
-                            progress=progress)
+                            progress=progress, search=args.search)
     except Exception as exc:
         partial = getattr(exc, "design_result", None)
         if partial is not None and not isinstance(exc, ModarmError):

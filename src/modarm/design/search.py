@@ -37,6 +37,7 @@ from modarm.design.penalty import REQUIREMENTS, Breakdown, PenaltyModel, Setting
 from modarm.design.result import STATUS_OF, DesignResult
 from modarm.errors import RequestError
 from modarm.scale.executor import cancel_token, executor_slots, process_pool
+from modarm.task.validate import SEARCH_PROFILES
 
 
 @dataclass(frozen=True)
@@ -60,6 +61,9 @@ class SearchOptions:
     grow from ``task.dof`` to ``max_dof`` (``None``: ``task.dof + 2k`` in general mode, the
     paper's two redundant DOFs per order, ``task.dof + k`` in task mode). Without fault
     tolerance ``max_dof`` also lets the DOF grow; ``None`` keeps it at ``task.dof``.
+
+    ``profile`` names the search profile these options came from (:func:`profile_options`;
+    a design file records it in its inputs when it is not ``"default"``).
     """
 
     chain_budget: int = 4000
@@ -77,6 +81,28 @@ class SearchOptions:
     settings: Settings = field(default_factory=Settings)
     max_dof: int | None = None
     ft_settings: object = None
+    profile: str = "default"
+
+
+#: the penalty settings of the ``"fast"`` search profile (issue 16), measured on the Fig. 4
+#: task's seeds 1-20 (``python benchmarks/design.py --search fast``): one refined posture per
+#: point instead of three (the refinement was half of the kernel's time), and a refinement
+#: that gives up after five failed steps in a row (its step below 1e-2 instead of 1e-4:
+#: the steps from 1e-2 down changed almost no value). The IK tolerance stays 1e-11: looser
+#: ones saved 2 % (the starts that converge do so quadratically; the others stall first).
+FAST_SETTINGS = Settings(n_refine=1, refine_min_step=1e-2)
+
+
+def profile_options(profile: str = "default", **changes) -> SearchOptions:
+    """The :class:`SearchOptions` of a search profile (:data:`SEARCH_PROFILES`):
+    ``"default"``, the reference search every ratio is measured against, or ``"fast"``
+    (:data:`FAST_SETTINGS`); ``changes`` replace fields."""
+    if profile not in SEARCH_PROFILES:
+        raise RequestError(f"search: expected one of {', '.join(SEARCH_PROFILES)}, "
+                           f"got {profile!r}")
+    base = SearchOptions() if profile == "default" else SearchOptions(settings=FAST_SETTINGS,
+                                                                      profile="fast")
+    return replace(base, **changes) if changes else base
 
 
 @dataclass(frozen=True)
@@ -293,8 +319,9 @@ def design(task, *, seed: int = 0, budget: int = 20_000, workers: int = 1,
         Maximum P_conf evaluations over all chains.
     workers : int
         Processes running chains concurrently (same result for every value).
-    options : SearchOptions
-        Chain length, cooling, penalty settings.
+    options : SearchOptions or None
+        Chain length, cooling, penalty settings; None: those of the task's search profile
+        (``task.options.search``, :func:`profile_options`).
     progress : callable ``info -> None`` or None
         Called with ``{"chain", "evaluations", "best", "current", "temperature"}`` (evaluations
         counted over all chains so far; with ``workers > 1`` only when chains finish).
@@ -309,7 +336,7 @@ def design(task, *, seed: int = 0, budget: int = 20_000, workers: int = 1,
         raise RequestError(f"budget: expected at least 1 evaluation, got {budget}")
     if workers < 1:
         raise RequestError(f"workers: expected at least 1, got {workers}")
-    options = options or SearchOptions()
+    options = options or profile_options(task.options.search)
     move_space(task, options)  # validate before any work
     if task.options.fault_tolerance > 0:
         from modarm.design.ft_penalty import check_mode
@@ -366,6 +393,8 @@ def design_inputs(task, seed: int, budget: int, workers: int, options: SearchOpt
     margin ``ft_margin`` only when one is asked)."""
     inputs = {"task": str(task.source), "seed": int(seed), "budget": int(budget),
               "workers": int(workers)}
+    if options.profile != "default":
+        inputs["search"] = options.profile
     if task.options.fault_tolerance > 0 or options.max_dof is not None:
         inputs.update({"fault_tolerance": int(task.options.fault_tolerance),
                        "ft_mode": task.options.fault_tolerance_mode,

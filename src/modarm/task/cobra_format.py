@@ -819,6 +819,8 @@ def _angles_from_json(d, fail) -> dict:
 def _options_to_json(o: TaskOptions) -> dict:
     d = dataclasses.asdict(o)
     d.pop("base_pose")  # the CoBRA file's basePlacement holds it
+    if d["search"] == "default":
+        d.pop("search")  # written only when asked for (files before the option stay the same)
     return d
 
 

@@ -466,6 +466,10 @@ class TaskOptions:
     payload_mass, payload_com
         A payload at the tool (kg, 0: none) and its centre of mass in the tool frame: the
         joints must hold it with the modules' own weight (the torque requirement).
+    search
+        The design search's profile (issue 16): ``"default"`` (the reference search) or
+        ``"fast"`` (cheaper penalty settings, :data:`modarm.design.search.FAST_SETTINGS`);
+        ``modarm design --search`` overrides it.
     """
 
     tolerance_position: float = 1e-3
@@ -480,6 +484,7 @@ class TaskOptions:
     fault_tolerance_margin: float = 0.0
     payload_mass: float = 0.0
     payload_com: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    search: str = "default"
 
     @property
     def world_T_base(self) -> np.ndarray:

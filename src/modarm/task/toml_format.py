@@ -54,6 +54,7 @@ line of the key (found by scanning the text). Layout (3-D)::
     fault_tolerance_margin = 0.0                 # sigma_min asked after a failure (0: none)
     payload_mass = 0.0                           # kg held at the tool (torque requirement)
     payload_com = [0.0, 0.0, 0.0]                # its centre of mass in the tool frame
+    search = "default"                           # design search profile, or "fast"
 
 A module database (a CoBRA/timor ``modules.json``) may be the catalog instead: the design
 then searches chains of its modules::
@@ -460,7 +461,7 @@ def _parse_options(t: Any, dof: int, loc: _Locator, file: str) -> TaskOptions:
             where.fail("first_joint_vertical", "first_joint_vertical: true or false",
                        f"{_type_name(value)} {v.show(value)}")
         kwargs["first_joint_vertical"] = t["first_joint_vertical"]
-    for key in ("isotropy_measure", "fault_tolerance_mode"):
+    for key in ("isotropy_measure", "fault_tolerance_mode", "search"):
         if key in t:
             kwargs[key] = _str(t, key, where)
     if "fault_tolerance" in t:
@@ -578,6 +579,8 @@ def format_toml(task: Task, folder=None) -> str:
              "  # sigma_min asked after a failure (0: none)"),
             f"payload_mass = {_f(o.payload_mass)}  # kg at the tool (0: none)",
             f"payload_com = {_arr(o.payload_com)}  # its centre of mass in the tool frame"]
+    if o.search != "default":
+        out.append(f"search = {_s(o.search)}  # design search profile")
     return "\n".join(out) + "\n"
 
 

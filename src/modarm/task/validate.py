@@ -58,6 +58,8 @@ from modarm.task.model import (
 
 #: Allowed values of the string options.
 ISOTROPY_MEASURES = ("isotropy", "sigma_ratio")
+#: the design search's profiles (``options.search``, ``modarm design --search``)
+SEARCH_PROFILES = ("default", "fast")
 FAULT_TOLERANCE_MODES = ("general", "task")
 
 _INT_RE = re.compile(r"[+-]?[0-9]+")
@@ -344,6 +346,8 @@ def check_options(options: TaskOptions, dof: int, where: Where) -> None:
     if not 0 <= options.fault_tolerance < dof:
         where.fail("fault_tolerance", f"fault tolerance order k with 0 <= k < dof = {dof}",
                    show(options.fault_tolerance))
+    if options.search not in SEARCH_PROFILES:
+        where.fail("search", " or ".join(map(repr, SEARCH_PROFILES)), show(options.search))
     if options.fault_tolerance_mode not in FAULT_TOLERANCE_MODES:
         where.fail("fault_tolerance_mode", " or ".join(map(repr, FAULT_TOLERANCE_MODES)),
                    show(options.fault_tolerance_mode))
