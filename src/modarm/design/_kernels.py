@@ -416,7 +416,9 @@ def refine_posture(model, prob, point, Tt, rows, ik_tol, ik_iter, q, iters, ws, 
     a step of length ``step`` along ``-N g / |N g|`` (projected on the limits), then IK back
     onto the pose from there; the step is kept when the posture penalty decreased (and grows),
     else it shrinks. Stops at zero, after ``iters`` iterations or when the step is below
-    ``min_step`` (each failed step multiplies it by 0.4, from 0.3 at the start). The IK
+    ``min_step`` (each failed step multiplies it by 0.4, from 0.3 at the start); a failed
+    step leaves ``q`` as it was, so the next iteration reuses its gradient (the very bits a
+    recomputation gives: the gradient is a function of ``q`` alone). The IK
     correction runs ``ik_iter`` iterations to ``ik_tol``.
     ``terms``/``raw`` describe ``q`` on return; ``ws`` is a :class:`PostureWork`, ``iw`` an
     :class:`~modarm.kinematics._kernels.IKWork`.
@@ -436,23 +438,29 @@ def refine_posture(model, prob, point, Tt, rows, ik_tol, ik_iter, q, iters, ws, 
     cur = posture_terms(model, prob, point, q, ws, terms, raw)
     step = 0.3
     h = 1e-6
+    g_q = np.empty(n)       # the gradient at q, kept while a step is rejected (q unchanged)
+    have_g = False
     for it in range(iters):
         if cur <= 0.0:
             break
-        base_other = _other(terms)
         for r in range(6):
             for j in range(n):
                 Jg[r, j] = J[r, j]
-        # one joint perturbed at a time, last joint first: perturbing joint j leaves frames
-        # 0 .. free[j] alone, so the kinematics resumes there (frames of q computed once)
-        frames_into(model, q, ws.F)
-        for i in range(n):
-            qt[i] = q[i]
-        for j in range(n - 1, -1, -1):
-            qt[j] = q[j] + h if q[j] + h <= q_max[j] else q[j] - h
-            o = _other_from(model, prob, qt, ws, model.free[j], j, tt, rt)
-            g[j] = (o - base_other) / (qt[j] - q[j])
-            qt[j] = q[j]
+        if not have_g:
+            base_other = _other(terms)
+            # one joint perturbed at a time, last joint first: perturbing joint j leaves
+            # frames 0 .. free[j] alone, so the kinematics resumes there (frames of q once)
+            frames_into(model, q, ws.F)
+            for i in range(n):
+                qt[i] = q[i]
+            for j in range(n - 1, -1, -1):
+                qt[j] = q[j] + h if q[j] + h <= q_max[j] else q[j] - h
+                o = _other_from(model, prob, qt, ws, model.free[j], j, tt, rt)
+                g_q[j] = (o - base_other) / (qt[j] - q[j])
+                qt[j] = q[j]
+            have_g = True
+        for j in range(n):
+            g[j] = g_q[j]
         # null-space projection of g
         for a_ in range(6):
             for b_ in range(a_ + 1):
@@ -514,6 +522,7 @@ def refine_posture(model, prob, point, Tt, rows, ik_tol, ik_iter, q, iters, ws, 
                 q[j] = qc[j]
             cur = new
             step = min(step * 1.5, 1.0)
+            have_g = False
         else:
             step *= 0.4
             if step < min_step:
