@@ -27,8 +27,8 @@ RESULTS_MD = HERE / "RESULTS.md"
 README = ROOT / "README.md"
 
 #: the order of the performance table (record names; records not listed come last, sorted)
-ORDER = ("kinematics", "geometry", "design", "ftdesign", "ftdesign-margin", "ftws", "ftws_certify",
-         "trajectory", "first_run", "ci_time", "scale", "reproduce")
+ORDER = ("kinematics", "geometry", "design", "design-fast", "ftdesign", "ftdesign-margin",
+         "ftws", "ftws_certify", "trajectory", "first_run", "ci_time", "scale", "reproduce")
 
 
 def load_records(folder: Path = RESULTS_DIR) -> list[dict]:
