@@ -84,12 +84,14 @@ class SearchOptions:
     profile: str = "default"
 
 
-#: the penalty settings of the ``"fast"`` search profile (issue 16), measured on the Fig. 4
-#: task's seeds 1-20 (``python benchmarks/design.py --search fast``): one refined posture per
-#: point instead of three (the refinement was half of the kernel's time), and a refinement
-#: that gives up after five failed steps in a row (its step below 1e-2 instead of 1e-4:
-#: the steps from 1e-2 down changed almost no value). The IK tolerance stays 1e-11: looser
-#: ones saved 2 % (the starts that converge do so quadratically; the others stall first).
+#: the penalty settings of the ``"fast"`` search profile (issue 16): one refined posture per
+#: point instead of three, and a refinement that gives up once its step is below 1e-2 (four
+#: failed steps in a row) instead of 1e-4 (nine). Measured on 800 recorded evaluations of the
+#: Fig. 4 task: the refinement was 49 % of the kernel, one refined posture instead of three
+#: took it from 6.5 to 4.2 ms; an IK tolerance of 1e-8 or 1e-6 instead of 1e-11 saved 2 % (the
+#: starts that converge do so quadratically, the others stall first), 12 refinement
+#: iterations instead of 25 or 30 IK iterations instead of 60 nothing. Seeds 1-20:
+#: ``python benchmarks/design.py --search fast --baseline DIR``.
 FAST_SETTINGS = Settings(n_refine=1, refine_min_step=1e-2)
 
 
