@@ -69,6 +69,7 @@ bench: setup-test
 	$(BIN)/python benchmarks/kinematics.py --record
 	$(BIN)/python benchmarks/geometry.py --record
 	$(BIN)/python benchmarks/design.py --record $(if $(BASELINE),--baseline $(BASELINE))
+	$(BIN)/python benchmarks/design.py --search fast --record $(if $(BASELINE),--baseline $(BASELINE))
 	$(BIN)/python benchmarks/ftdesign.py --record $(if $(BASELINE),--baseline $(BASELINE))
 	$(BIN)/python benchmarks/ftdesign.py --ft-margin 0.06 --seeds 1-5 --record
 	$(BIN)/python benchmarks/ftws.py --record $(if $(BASELINE),--baseline $(BASELINE))
