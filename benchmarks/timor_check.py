@@ -8,6 +8,7 @@ C++ at install, so it lives in a venv of its own. Run it with that venv's python
         --task DIR/simple/PTP_1.json
     /work/tvenv/bin/python benchmarks/timor_check.py task-equal ORIGINAL.json WRITTEN.json
     /work/tvenv/bin/python benchmarks/timor_check.py tolerance CASES.json
+    /work/tvenv/bin/python benchmarks/timor_check.py pairs DB/modules.json MODULE_ID ...
 
 Each mode prints one JSON object on stdout:
 
@@ -19,7 +20,13 @@ Each mode prints one JSON object on stdout:
 * ``task-equal``: loads two task files and reports timor's ``==`` (header, obstacles, goals,
   constraints, frames) -- an oracle for modarm's CoBRA writer;
 * ``tolerance``: for each case ``{"nominal": 4x4, "real": 4x4, "pose": TOLERATED_POSE}``
-  reports timor's ``ToleratedPose.valid`` -- an oracle for modarm's tolerance projections.
+  reports timor's ``ToleratedPose.valid`` -- an oracle for modarm's tolerance projections;
+* ``pairs``: the serial assembly of the given modules (``ModuleAssembly.from_serial_modules``)
+  and the body pairs its robot checks for self-collision (``collision.collisionPairs`` of
+  ``assembly.robot``, by the DB's ``ignore_collisions``), each body as ``[module index,
+  body ID]``, and the pairs in collision at q = 0 -- an oracle for modarm's pair rules.
+  Visual geometry is left out of the DB read (timor loads every visual mesh file, and
+  modarm ships IMPROV without them; collision is unchanged).
 
 timor cannot import offline as installed (it downloads schemata at import). As in
 ``../shared/peer/timor_ga_baseline.py``, HOME is pointed at a scratch folder holding a
@@ -177,6 +184,41 @@ def tolerance_cases(cases_file: Path) -> dict:
     return {"valid": verdicts}
 
 
+def assembly_pairs(db_file: Path, module_ids: list) -> dict:
+    import numpy as np
+    import pinocchio as pin
+    from timor.Module import ModuleAssembly, ModulesDB
+
+    raw = json.loads(db_file.read_text())
+    for m in raw.get("modules", []):
+        for b in m.get("bodies", []):
+            b["visual"] = []
+    tmp = db_file.parent / f".timor-check-{os.getpid()}.json"   # meshes resolve beside it
+    tmp.write_text(json.dumps(raw))
+    try:
+        db = ModulesDB.from_json_file(tmp)
+    finally:
+        tmp.unlink()
+    assembly = ModuleAssembly.from_serial_modules(db, module_ids)
+    robot = assembly.robot
+    ids = list(assembly.internal_module_ids)
+    geoms = robot.collision.geometryObjects
+
+    def body(k):
+        inst, b = geoms[k].name.split(".")[:2]
+        return [ids.index(inst), b]
+
+    cps = list(robot.collision.collisionPairs)
+    robot.update_configuration(np.zeros(robot.dof))
+    robot._update_collision_placement()
+    pin.computeCollisions(robot.model, robot.data, robot.collision, robot.collision_data,
+                          robot.configuration, False)
+    home = [[body(cp.first), body(cp.second)] for cp, res in
+            zip(cps, robot.collision_data.collisionResults) if res.isCollision()]
+    return {"pairs": [[body(cp.first), body(cp.second)] for cp in cps], "home": home,
+            "modules": ids}
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="mode", required=True)
@@ -190,6 +232,9 @@ def main() -> int:
     e.add_argument("b", type=Path)
     t = sub.add_parser("tolerance")
     t.add_argument("cases", type=Path)
+    p = sub.add_parser("pairs")
+    p.add_argument("db", type=Path)
+    p.add_argument("modules", nargs="+")
     ap.add_argument("--home", type=Path, default=None, help="scratch HOME (default: a temp dir)")
     args = ap.parse_args()
     home = args.home or Path(tempfile.mkdtemp(prefix="timor-home-"))
@@ -200,6 +245,8 @@ def main() -> int:
     _quiet()
     if args.mode == "solution":
         out = check_solution(args.solution.resolve(), args.task.resolve())
+    elif args.mode == "pairs":
+        out = assembly_pairs(args.db.resolve(), args.modules)
     elif args.mode == "task-equal":
         out = task_equal(args.a.resolve(), args.b.resolve())
     else:

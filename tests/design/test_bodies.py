@@ -55,24 +55,78 @@ def test_kit_body_poses_equal_the_dbs_own_composition(kit):
     assert adjacent and all(a != b for a, b in adjacent)
 
 
-def test_self_pairs_skip_adjacent_and_home_overlaps(kit):
+def _body_pairs(bp):
+    rob = bp.collision.robot
+    return {tuple(sorted((int(rob.body[i]), int(rob.body[j])))) for i, j in bp.collision.pairs}
+
+
+def _joint_counts(cm, db):
+    """Per body (in the compiled order): (movable joints from the base to it, module,
+    body), composed by the module DB's transforms (modules.chain.walk, no D-H)."""
+    w = walk(cm.chain, db, np.zeros(cm.dof), base_pose=cm.base_pose)
+    return [(int(frame), cm.chain[int(e)].module, bid) for e, bid, frame, _ in w.bodies]
+
+
+def test_self_pairs_follow_timors_ignore_collisions_modes(kit):
+    """The checked body pairs are timor's (``ModuleAssembly.to_pin_robot``): bodies with
+    geometry on different joints, minus, by the DB's ``ignore_collisions`` -- IMPROV's
+    ``rigid_via_joint``: every pair with exactly one joint between them; the default
+    ``via_joint`` (geometric_primitive_modules): the two bodies a joint joins. Pairs that
+    overlap at q = 0 are kept (timor checks them), so such an assembly collides at home."""
     task, db, cm = kit
+    assert B.ignore_collisions(db) == "rigid_via_joint"
     bp = B.body_problem(task, cm.dh, chain_model=cm, db=db)
     assert bp.collide == 1 and bp.torque == 1
-    rob = bp.collision.robot
-    bodies, adjacent = B.kit_bodies(cm, db)
-    adj = {tuple(sorted(p)) for p in adjacent}
-    for i, j in bp.collision.pairs:
-        bi, bj = int(rob.body[i]), int(rob.body[j])
-        assert bi != bj and (min(bi, bj), max(bi, bj)) not in adj
-    home = fk_frames_ref(cm.dh, np.zeros(cm.dh.dof))[None]
-    _, s = penetration_breakdown(bp.collision, home)
-    assert np.all(s == 0.0)
+    bodies, _ = B.kit_bodies(cm, db)
+    jc = _joint_counts(cm, db)
+    assert [(m, b) for _, m, b in jc] == [tuple(n.name.split(".", 1)) for n in bodies]
+    geo = [k for k, b in enumerate(bodies) if b.shapes]
+    want = {(a, b) for a in geo for b in geo if a < b and abs(jc[a][0] - jc[b][0]) >= 2}
+    assert _body_pairs(bp) == want
+
+    from modarm.task.model import load_module_catalog
+
+    gp = load_module_catalog(sample_db_path("geometric_primitive_modules"))
+    gdb = gp.db
+    assert B.ignore_collisions(gdb) == "via_joint"
+    # base, J1 (prismatic), two bent links, J2 (revolute), a straight link ...: the base and
+    # the first straight link overlap at q = 0 (PTP_1's design of seed 1 before the fix)
+    chain = parse_chain("base J1 l_15 l_15 J2 i_15 J1 i_15 l_45 i_15 J1 J2 J1 eef", gdb)
+    gcm = compile_chain(chain, gdb)
+    gtask = _kit_task()
+    import dataclasses
+
+    gtask = dataclasses.replace(gtask, catalog=gp)
+    gbp = B.body_problem(gtask, gcm.dh, chain_model=gcm, db=gdb)
+    gbodies, _ = B.kit_bodies(gcm, gdb)
+    jc = _joint_counts(gcm, gdb)
+    assert [(m, b) for _, m, b in jc] == [tuple(n.name.split(".", 1)) for n in gbodies]
+    joined = set()     # a module's joint: its parent and child body, in the same element
+    e_of = [int(e) for e, *_ in walk(gcm.chain, gdb, np.zeros(gcm.dof),
+                                     base_pose=gcm.base_pose).bodies]
+    for a in range(len(jc)):
+        for b in range(a + 1, len(jc)):
+            if e_of[a] != e_of[b]:
+                continue
+            mod = gdb[jc[a][1]]
+            if any({j.parent, j.child} == {jc[a][2], jc[b][2]} for j in mod.joints):
+                joined.add((a, b))
+    geo = [k for k, b in enumerate(gbodies) if b.shapes]
+    want = {(a, b) for a in geo for b in geo
+            if a < b and jc[a][0] != jc[b][0] and (a, b) not in joined}
+    assert _body_pairs(gbp) == want
+    home = fk_frames_ref(gcm.dh, np.zeros(gcm.dh.dof))[None]
+    _, s = penetration_breakdown(gbp.collision, home)
+    names = [b.name for b in gbodies]
+    rob = gbp.collision.robot
+    hit = {(names[int(rob.body[i])], names[int(rob.body[j])])
+           for (i, j), d in zip(gbp.collision.pairs, s[0]) if d > 0}
+    assert ("base.base", "i_15.i_15") in hit
 
 
 def test_a_folded_posture_collides_with_itself(kit):
     """Somewhere in the joint space a longer IMPROV arm's bodies interpenetrate: the self
-    term sees it (and it is 0 at home, by the pruning)."""
+    term sees it."""
     task, db, _ = kit
     cm = compile_chain(parse_chain("1 21 22 7 22 22 8 29 13", db), db)
     bp = B.body_problem(task, cm.dh, chain_model=cm, db=db)

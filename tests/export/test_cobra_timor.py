@@ -50,24 +50,55 @@ def _ptp1_checked(db, seed, tmp_path) -> dict:
                   "--task", tmp_path / "simple" / "PTP_1.json")
 
 
-# benchmarks/cobra.py lists which seeds timor accepts (7/10 and 8/10 on the final code of
-# 2026-12-17; the others: the open self-collision disagreement below)
-@pytest.mark.parametrize("db, seed", [("geometric_primitive_modules", 0), ("IMPROV", 0)])
+# benchmarks/cobra.py lists which seeds timor accepts (10/10 for both sets on the code of
+# 2026-12-18: seeds 1, 2, 4 and IMPROV's 5 were rejected for self-collisions of pairs that
+# modarm dropped because they overlap at q = 0, which timor's robot of an assembly keeps)
+@pytest.mark.parametrize("db, seed", [("geometric_primitive_modules", 0), ("IMPROV", 0),
+                                      ("geometric_primitive_modules", 2)])
 def test_timor_accepts_a_ptp1_solution_with_either_module_set(db, seed, tmp_path):
     out = _ptp1_checked(db, seed, tmp_path)
     assert out["valid"], out
     assert out["goals"] == {"1": True, "2": True}
 
 
-def test_timor_rejects_only_on_self_collision_where_the_models_disagree(tmp_path):
-    """geometric_primitive_modules seed 2: timor finds a self-collision that modarm's checks
-    (design postures and sampled trajectory) do not - an open disagreement of the two models
-    (which pairs are checked, or a sample between modarm's checks); everything else -- goals,
-    joint limits (q, dq, tau along the trajectory), base placement -- holds."""
-    out = _ptp1_checked("geometric_primitive_modules", 2, tmp_path)
-    assert out["goals"] == {"1": True, "2": True}
-    others = {k: v for k, v in out["constraints"].items() if k != "SelfCollisionFree"}
-    assert others and all(others.values()), out
+def _modarm_pairs(db_name, modules):
+    """modarm's self-collision body pairs of a serial chain, as [[module index, body ID]]."""
+    from modarm.design.bodies import body_problem
+    from modarm.modules import compile_chain, parse_chain
+    from modarm.task.model import Task, TaskOptions, TaskPoint, load_module_catalog
+
+    cat = load_module_catalog(sample_db_path(db_name))
+    db = cat.db
+    cm = compile_chain(parse_chain(" ".join(modules), db), db)
+    task = Task(dof=cm.dof, dims=3, catalog=cat, mi_min=0.0,
+                points=(TaskPoint((0.3, 0.2, 0.5), (0.0, 0.0, 0.0)),), obstacles=(),
+                options=TaskOptions(first_joint_vertical=False), source="pairs-test")
+    bp = body_problem(task, cm.dh, chain_model=cm, db=db)
+    rob = bp.collision.robot
+
+    def body(b):
+        return (int(cm.body_element[b]), str(cm.body_ids[b]))
+
+    return {tuple(sorted((body(int(rob.body[i])), body(int(rob.body[j])))))
+            for i, j in bp.collision.pairs}
+
+
+@pytest.mark.parametrize("db_name, modules", [
+    ("IMPROV", "1 21 7 22 8 29 13"),                     # ignore_collisions: rigid_via_joint
+    ("IMPROV", "1 14 22 6 8 8 8 5 23 4 29 14 4 16"),
+    ("geometric_primitive_modules", "base J1 l_15 l_15 J2 i_15 J1 i_15 l_45 i_15 J1 J2 J1 eef"),
+    ("geometric_primitive_modules", "base J2 J2 i_45 J2 J1 J2 J2 eef"),
+])
+def test_self_collision_pairs_are_timors(db_name, modules):
+    """The body pairs modarm checks for self-collision are exactly those of timor's robot of
+    the same assembly (by the DB's ignore_collisions; pairs overlapping at q = 0 kept: the
+    first geometric_primitive_modules chain has some, which timor reports at q = 0)."""
+    ids = modules.split()
+    out = _timor("pairs", sample_db_path(db_name), *ids)
+    theirs = {tuple(sorted(tuple(b) for b in p)) for p in out["pairs"]}
+    assert _modarm_pairs(db_name, ids) == theirs
+    if ids[1] == "J1" and ids[2] == "l_15":
+        assert [[0, "base"], [5, "i_15"]] in out["home"]
 
 
 def test_timor_accepts_a_paper_catalog_solution(tmp_path):

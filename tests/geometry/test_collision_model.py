@@ -113,6 +113,13 @@ def test_pair_pruning_rules():
     # body c (x = 2..3) stay clear of it, as do all of a, a2 and c of each other.
     left = {tuple(p) for p in pairs.tolist()}
     assert left == {(0, 4), (1, 4), (2, 4), (2, 3)}
+    # without a home posture (timor's robot of a module assembly) the overlapping pairs stay:
+    # they are checked, and at home they collide
+    kept = gc.self_collision_pairs(bodies, None, adjacent=[(2, 3)])
+    assert {tuple(p) for p in kept.tolist()} == left | {(0, 3), (1, 3)}
+    _, per_pair = gc.penetration_breakdown(gc.collision_model(bodies, pairs=kept), home[None])
+    hit = {tuple(p) for p, d in zip(kept.tolist(), per_pair[0]) if d > 0}
+    assert hit == {(0, 3), (1, 3)}
     with pytest.raises(ValueError, match="pairs"):
         gc.collision_model(bodies, pairs=[(0, 9)])
 

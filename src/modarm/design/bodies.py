@@ -8,8 +8,11 @@ Every evaluation of an assembly needs, besides its D-H chain, what its bodies ar
   geometry (boxes, cylinders, spheres, capsules, convex pieces) where the DB gives it;
 * **obstacles** of the task (:func:`task_obstacles`, built once per task);
 * **self-collision pairs**: shapes of different bodies, not joined directly by a joint, not
-  moving rigidly together, not already overlapping at the home posture q = 0
-  (:func:`modarm.geometry.collision.self_collision_pairs`, as timor prunes its pairs);
+  moving rigidly together (:func:`modarm.geometry.collision.self_collision_pairs`); a module
+  database's bodies keep the pairs that overlap at q = 0, as timor's robot of an assembly
+  does (``ModuleAssembly.to_pin_robot``: only ``via_joint`` and same-joint pairs are left
+  out, so timor's checker rejects a posture where they overlap); the paper's capsules drop
+  them (they meet at the joints by construction);
 * **loads** for the statics (module masses and centres of mass, a payload at the tool,
   gravity; :mod:`modarm.kinematics.statics`) with the joints' torque limits.
 
@@ -157,10 +160,35 @@ def _mesh_pieces(path, scale):
                                 "pose": np.eye(4)}))
 
 
+#: timor's ``ignore_collisions`` modes (a module DB's top-level key; ``via_joint`` by default)
+IGNORE_COLLISIONS = ("rigid", "via_joint", "rigid_via_joint")
+
+
+def ignore_collisions(db) -> str:
+    """The DB's ``ignore_collisions`` mode, as timor's ``ModuleAssembly.to_pin_robot`` reads
+    it from the file's top level (IMPROV: ``rigid_via_joint``); ``via_joint`` without one."""
+    import json
+
+    raw = dict(getattr(db, "extra", ()) or ()).get("ignore_collisions")
+    mode = "via_joint" if raw is None else json.loads(raw)
+    if mode not in IGNORE_COLLISIONS:
+        raise RequestError(f"{getattr(db, 'source', '<memory>')}: ignore_collisions: expected "
+                           f"one of {', '.join(IGNORE_COLLISIONS)}, got {mode!r}")
+    return mode
+
+
 def kit_bodies(cm, db) -> tuple[list, list]:
     """Collision bodies of a compiled chain of modules (:class:`modarm.modules.ChainModel`)
-    and the pairs of bodies joined directly by a joint (never checked against each other,
-    timor's ``via_joint`` rule; bodies moving rigidly together are dropped anyway)."""
+    and the pairs of bodies never checked against each other, by the DB's
+    :func:`ignore_collisions` mode as timor applies it (bodies moving rigidly together are
+    dropped anyway):
+
+    * ``rigid``: none more;
+    * ``via_joint`` (the default): the bodies a module's joint joins (parent and child);
+    * ``rigid_via_joint``: any two bodies with exactly one joint between them (in a chain:
+      bodies on consecutive D-H frames), e.g. a link and the far body of the next joint.
+      (timor counts a ``fixed`` joint on the way as one too; no shipped DB has one.)
+    """
     bodies = []
     index = {}
     for b in range(len(cm.body_ids)):
@@ -171,12 +199,18 @@ def kit_bodies(cm, db) -> tuple[list, list]:
         index[(e, cm.body_ids[b])] = b
         bodies.append(Body(int(cm.body_frame[b]), tuple(shapes), np.asarray(cm.frame_T_body[b]),
                            name=f"{cm.chain[e].module}.{cm.body_ids[b]}"))
+    mode = ignore_collisions(db)
     adjacent = []
-    for e, el in enumerate(cm.chain):
-        for j in db[el.module].joints:
-            a, b = index.get((e, j.parent)), index.get((e, j.child))
-            if a is not None and b is not None:
-                adjacent.append((a, b))
+    if mode == "via_joint":
+        for e, el in enumerate(cm.chain):
+            for j in db[el.module].joints:
+                a, b = index.get((e, j.parent)), index.get((e, j.child))
+                if a is not None and b is not None:
+                    adjacent.append((a, b))
+    elif mode == "rigid_via_joint":
+        f = [int(x) for x in cm.body_frame]
+        adjacent = [(a, b) for a in range(len(f)) for b in range(a + 1, len(f))
+                    if abs(f[a] - f[b]) == 1]
     return bodies, adjacent
 
 
@@ -209,7 +243,7 @@ def physical_model(task, dh, *, anchors=None, chain_model=None, db=None) -> Phys
         cm = collision_model(bodies, shapes, meshes, pairs)
         return Physical(cm, *_loads(task, dh, None))
     bodies, adjacent = kit_bodies(chain_model, db)
-    pairs = self_collision_pairs(bodies, home, adjacent)
+    pairs = self_collision_pairs(bodies, None, adjacent)     # timor's pairs: no home pruning
     cm = collision_model(bodies, shapes, meshes, pairs)
     return Physical(cm, *_loads(task, dh, chain_model))
 
@@ -293,7 +327,9 @@ def body_problem(task, dh, *, anchors=None, chain_model=None, db=None):
     else:
         bodies, adjacent = kit_bodies(chain_model, db)
         collide = int(any(b.shapes for b in bodies))
-        if not collide:   # no geometry in the DB: the skeleton term, as before
+        if collide:       # timor's pairs of an assembly: overlaps at q = 0 are kept
+            home = None
+        else:             # no geometry in the DB: the skeleton term, as before
             idx, local = chain_model.skeleton_frame, chain_model.skeleton_local
             bodies, adjacent = skeleton_bodies(idx, local, float(task.options.link_radius))
     has_volume = any(_has_volume(s) for b in bodies for s in b.shapes)

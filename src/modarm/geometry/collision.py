@@ -14,9 +14,8 @@ touching and continuous in the posture):
 
 * :func:`obstacle_penetration` - every robot shape against every obstacle;
 * :func:`self_penetration` - the shape pairs of :func:`self_collision_pairs`: shapes of
-  different bodies, not adjacent, not moving rigidly together, not already overlapping at
-  the home posture (what SRDF ``disable_collisions`` entries and timor's home-pose pruning
-  do).
+  different bodies, not adjacent, not moving rigidly together, and (optionally, what SRDF
+  ``disable_collisions`` entries do) not already overlapping at the home posture.
 
 For numba callers, one :class:`CollisionModel` value carries everything
 (:func:`collision_model`); per posture the kernels :func:`modarm.geometry._collide.place`,
@@ -329,15 +328,20 @@ def self_collision_pairs(robot, home_frames, adjacent=(), rtol: float = TOUCH_RT
     * both belong to the same body, or to two bodies listed in ``adjacent`` (bodies joined
       by a joint or a connector: they touch by construction);
     * both move with the same D-H frame(s) (rigidly together: their depth never changes);
-    * they already overlap at the home posture ``home_frames`` (as timor and pinocchio
-      users do with SRDF-style disabled pairs: a collision there is taken as the modules'
-      design, not a fault - and it can never be detected later).
+    * they already overlap at the home posture ``home_frames`` (SRDF-style disabled pairs:
+      a collision there is taken as the modules' design, not a fault - and it can never be
+      detected later). ``home_frames=None`` skips this rule: timor-python builds the robot
+      of a module assembly (``ModuleAssembly.to_pin_robot``, what its solution checker
+      uses) with every pair of bodies on different joints except those joined by one joint
+      (``via_joint``), overlapping at q = 0 or not (only ``PinRobot``'s own constructor
+      drops home overlaps, and an assembly's robot is built empty and grown).
 
     Parameters
     ----------
     robot : sequence of Body, or ShapeArrays
-    home_frames : array_like, shape (n + 1, 4, 4)
-        D-H frames of the home posture (e.g. ``fk_frames(chain, zeros)``).
+    home_frames : array_like, shape (n + 1, 4, 4), or None
+        D-H frames of the home posture (e.g. ``fk_frames(chain, zeros)``); None: no pair is
+        dropped for overlapping there.
     adjacent : iterable of (int, int)
         Body index pairs.
 
@@ -360,8 +364,8 @@ def self_collision_pairs(robot, home_frames, adjacent=(), rtol: float = TOUCH_RT
                 continue
             cand.append((i, j))
     cand = np.array(cand, np.int64).reshape(-1, 2)
-    if not len(cand):
-        return cand
+    if not len(cand) or home_frames is None:
+        return np.ascontiguousarray(cand)
     H = np.asarray(home_frames, dtype=float)[None]
     model = collision_model(rob, pairs=cand, rtol=rtol)
     _, home = penetration_breakdown(model, H)
