@@ -113,3 +113,60 @@ def test_refusals():
     assert PathChecker(planar3(), wall).posture_free(A)
     with pytest.raises(TrajectoryError, match="from goal a to goal b: no collision-free"):
         plan_trajectory(planar3(), wall, [A, B], ["a", "b"], dt=0.01, max_nodes=60)
+
+
+def _pendulum_torque(hold, coulomb=0.08, inertia=12.0, viscous=0.02):
+    """A torque model like timor's for planar3's joints (limit 1 each): a gravity-like load
+    ``hold * cos(q)`` on joint 1 that holding still at q = 0 needs, rotor inertia, viscous
+    and smooth Coulomb friction on every joint."""
+    def torque(q, dq, ddq):
+        g = np.zeros_like(q)
+        g[..., 0] = hold * np.cos(q[..., 0])
+        return g + inertia * ddq + viscous * dq + coulomb * np.sin(np.arctan(100.0 * dq))
+    return torque
+
+
+@pytest.mark.parametrize("hold, level, over", [(0.5, 0.9, False), (0.95, 1.0, False),
+                                               (1.05, None, True)])
+def test_moves_are_slowed_to_the_torque_limit_where_the_margin_is_out_of_reach(hold, level,
+                                                                              over):
+    """Every move is timed within 0.9 of the torque limits when slowing down can reach that,
+    within the limits themselves when a posture is held above 0.9 of them (no timing gets
+    under the margin), and the overload is reported only where no
+    timing can help (holding still needs more than the limit). Before, a posture held above
+    0.9 kept the move at full speed and its torques went over the limit (timor rejected
+    CoBRA's PTP_1 IMPROV seed 6 at 1.015 times a joint's limit)."""
+    sk = planar3()
+    a, b = np.array([0.0, 0.0, 0.0]), np.array([0.0, 1.2, -0.8])   # joint 1 holds still
+    torque = _pendulum_torque(hold)
+    tr = plan_trajectory(sk, Scene(()), [a, b], ["a", "b"], dt=0.01, torque=torque,
+                         torque_limit=np.ones(3))
+    ratio = np.abs(torque(tr.q, tr.dq, tr.ddq)).max()
+    assert tr.torque_ratio == pytest.approx(ratio, rel=1e-12)
+    fast = plan_trajectory(sk, Scene(()), [a, b], ["a", "b"], dt=0.01)
+    if over:
+        assert tr.static_overload and tr.static_overload[0][1] == 0
+        assert tr.static_overload[0][2] == pytest.approx(hold)
+        assert tr.duration == fast.duration            # nothing to gain: kept as it was
+    else:
+        assert not tr.static_overload
+        assert ratio <= level + 1e-12
+        assert np.abs(torque(fast.q, fast.dq, fast.ddq)).max() > level  # it had to slow
+        assert tr.duration > fast.duration
+
+
+def test_samples_stay_between_the_end_points_to_the_last_bit():
+    """A joint held at a limit stays exactly there, and no sample rounds past an end point:
+    (1 - s) 0.06 + s 0.06 is 0.060000000000000005 for some s, past a prismatic joint's
+    upper limit 0.06 (timor rejected CoBRA PTP_1 geometric_primitive_modules seed 0 so)."""
+    from modarm.motion.trajectory import _piece
+
+    qa = np.array([0.06, 0.0, 0.1, -0.3])
+    qb = np.array([0.06, 0.06, 0.1 + 1e-15, 0.7])
+    s = quintic(np.arange(1, 501) / 500)[0]
+    naive = (1.0 - s)[:, None] * qa + s[:, None] * qb
+    assert (naive[:, 0] > 0.06).any()                  # the rounding this guards against
+    q, dq, _ = _piece(qa, qb, 500, 0.01)
+    assert np.all(q[:, 0] == 0.06) and np.all(dq[:, 0] == 0.0)
+    assert np.all((q >= np.minimum(qa, qb)) & (q <= np.maximum(qa, qb)))
+    np.testing.assert_array_equal(q[-1], qb)

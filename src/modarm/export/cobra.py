@@ -32,10 +32,12 @@ the goals' order, on the task's time step, within the joints' position, velocity
 acceleration limits, at rest at every goal, collision free against the task's obstacles.
 When the task limits torques (``joint`` part ``tau``), every move is slowed down until the
 torques of timor's model (:mod:`modarm.motion.dynamics`) are within the modules' limits; a
-posture that already needs more at rest is reported in the notes (the design's torque
-requirement holds its postures at rest with the task's payload). When the design counts its
-bodies (:func:`modarm.design.bodies.needs_bodies`), every check of the trajectory is the
-bodies' against every obstacle (meshes included) and against each other
+posture that already needs more at rest, or a move that does even at the slowest timing
+(friction does not vanish with speed), is reported in the notes (the design's torque
+requirement holds its postures at rest with the task's payload). Within the limits, moves
+are timed to keep ``0.9`` of them where that is possible, the limit itself otherwise. When
+the design counts its bodies (:func:`modarm.design.bodies.needs_bodies`), every check of the
+trajectory is the bodies' against every obstacle (meshes included) and against each other
 (:mod:`modarm.motion.bodies`, sampled), and each time sample is re-checked.
 """
 
@@ -296,10 +298,12 @@ def solution_for_design(task, assembly, postures, *, seed: int = 0, author=("mod
                          "not checked")
     if torque is not None:
         for t, j, r in traj.static_overload:
-            out_notes.append(f"joint {j + 1} needs {r:.2f} times its torque limit to hold the "
-                             f"posture at t = {t:.2f} s at rest: timor will reject the solution")
+            out_notes.append(f"joint {j + 1} needs {r:.2f} times its torque limit at t = "
+                             f"{t:.2f} s, at rest or moving as slowly as the trajectory may: "
+                             "timor will reject the solution")
         if traj.torque_ratio is not None and traj.torque_ratio > 1.0 and not traj.static_overload:
-            out_notes.append(f"the torques reach {traj.torque_ratio:.2f} times a joint's limit")
+            out_notes.append(f"the torques reach {traj.torque_ratio:.2f} times a joint's limit: "
+                             "timor will reject the solution")
     return CobraSolution(data=data, module_set=module_set, db_file=db_file, db_json=db_json,
                          mesh_files=tuple(meshes), trajectory=traj, signs=signs,
                          notes=tuple(out_notes))

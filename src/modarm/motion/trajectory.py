@@ -82,9 +82,9 @@ class Trajectory:
     torque_ratio : float or None
         The largest ``|tau_j| / limit_j`` over the samples (None: no torque model given).
     static_overload : tuple of (float, int, float)
-        ``(t, joint, ratio)`` where holding a posture of the path at rest already needs more
-        than ``margin`` times a joint's torque limit (no timing can help: the design's
-        postures or path do).
+        ``(t, joint, ratio)`` where a posture of the path needs more than a joint's torque
+        limit at rest, or its move does at the slowest timing tried (friction does not
+        vanish with speed): no timing can help, the design's postures or path must change.
     """
 
     t: np.ndarray
@@ -347,10 +347,11 @@ def plan_trajectory(skeleton: Skeleton, scene: Scene, postures, goal_ids, *, dt:
     torque : callable, optional
         ``torque(q, dq, ddq) -> tau`` (arrays (..., n)), e.g.
         :meth:`modarm.motion.dynamics.Dynamics.torques`. With ``torque_limit`` (n,), every
-        piece is slowed down (its duration grown by 25 % steps) until ``|tau_j| <= margin *
-        limit_j`` at each of its samples, unless holding its postures at rest already needs
-        more (then it keeps its speed and the overload is reported in
-        ``Trajectory.static_overload``).
+        piece is slowed down (its duration grown by 25 % steps, at most 80 times) until
+        ``|tau_j| <= margin * limit_j`` at each of its samples -- or ``<= limit_j`` where
+        the margin cannot be met even at the slowest timing (a posture held near the limit
+        at rest, plus friction) -- unless even that cannot be met (then it keeps its speed
+        and the overload is reported in ``Trajectory.static_overload``).
     body : modarm.design._body_kernels.BodyProblem, optional
         The design's bodies (:func:`modarm.design.bodies.body_problem`): every check is then
         the bodies' against every obstacle and each other (:class:`modarm.motion.bodies.
@@ -472,33 +473,49 @@ def _piece(qa, qb, m, dt):
     T = m * dt
     s, s1, s2 = quintic(np.arange(1, m + 1) / m)
     delta = qb - qa
-    return ((1.0 - s)[:, None] * qa + s[:, None] * qb, (s1 / T)[:, None] * delta,
-            (s2 / (T * T))[:, None] * delta)
+    # between the end points exactly: (1 - s) qa + s qb can round one ulp past them (a
+    # prismatic joint held at its upper limit 0.06 gave 0.060000000000000005, and timor's
+    # limit check rejected the sample)
+    q = np.clip((1.0 - s)[:, None] * qa + s[:, None] * qb, np.minimum(qa, qb), np.maximum(qa, qb))
+    return q, (s1 / T)[:, None] * delta, (s2 / (T * T))[:, None] * delta
 
 
 def _slow_for_torque(piece, qa, qb, m, dt, torque, limit, margin, grow=1.25, most=80.0):
     """The piece stretched (duration x 1.25 steps, at most ``most`` times) until its torques
-    are within ``margin * limit``; with the samples where holding still is already over."""
+    are within ``margin * limit``, or within ``limit`` where the margin is out of reach even
+    at the slowest timing; with the samples (index, joint, ratio) where the limit itself is
+    out of reach (at rest, or moving at the slowest timing)."""
     finite = np.isfinite(limit)
     if not finite.any():
         return piece, m, []
+    lim = limit[finite]
     qs = np.vstack([qa[None], piece[0]])
-    static = np.abs(torque(qs, np.zeros_like(qs), np.zeros_like(qs)))[:, finite] / limit[finite]
-    over = []
-    if np.any(static > margin):
-        kk, jj = np.nonzero(static > margin)
+    static = np.abs(torque(qs, np.zeros_like(qs), np.zeros_like(qs)))[:, finite] / lim
+    # the same path points timed ``most`` times slower: velocities / most, accelerations /
+    # most^2 (a time scaling of the quintic), the floor that slowing down can reach
+    slow = np.abs(torque(piece[0], piece[1] / most, piece[2] / (most * most)))[:, finite] / lim
+    floor = np.vstack([static, slow])
+    if np.any(floor > 1.0):
+        kk, jj = np.nonzero(floor > 1.0)
         idx = np.flatnonzero(finite)
-        seen = set()
+        over, seen = [], set()
         for k, j in zip(kk, jj):
             if idx[j] not in seen:
                 seen.add(idx[j])
-                over.append((int(k), int(idx[j]), float(static[k, j])))
+                kp = int(k) if k < qs.shape[0] else int(k - qs.shape[0] + 1)
+                over.append((kp, int(idx[j]), float(np.max(floor[:, j]))))
         return piece, m, over
+    level = margin if np.all(floor <= margin) else 1.0
     m0 = m
     while True:
-        tau = np.abs(torque(*piece))[:, finite] / limit[finite]
-        if np.all(tau <= margin) or m > most * m0:
-            return piece, m, over
+        tau = np.abs(torque(*piece))[:, finite] / lim
+        if np.all(tau <= level):
+            return piece, m, []
+        if m > most * m0:      # as slow as it gets: within the limit, or reported
+            bad = np.flatnonzero(np.any(tau > 1.0, axis=0))
+            idx = np.flatnonzero(finite)
+            return piece, m, [(int(np.argmax(tau[:, j])) + 1, int(idx[j]), float(tau[:, j].max()))
+                              for j in bad]
         m = max(m + 1, math.ceil(m * grow))
         piece = _piece(qa, qb, m, dt)
 
