@@ -251,3 +251,54 @@ def test_reversed_asymmetric_limits_shrink_to_what_both_conventions_allow(tmp_pa
     assert list(sol.signs) == [1.0, -1.0, 1.0]
     qt = np.array(sol.data["trajectory"]["q"])
     np.testing.assert_allclose(qt[0], q2[0] * [1, -1, 1])
+
+
+# PTP_1's IMPROV design of seed 8 (the search's result on the code of 2026-12-18) and its
+# postures for goals 1 and 2
+SPLIT_CHAIN = "1 21 7 7 8 7 8 4 14 22 4 8 21 16"
+SPLIT_Q = [[-2.9671, 2.670475135458884, -1.0993163180495242, 0.4458600945437246,
+            2.0154979473956907, 1.3963034632371083],
+           [-1.7448883916377245, -2.6733008075210147, 1.1021433156741167, -0.4452908504824685,
+            -2.0149315901736387, -2.9671]]
+
+
+def test_goals_in_parts_of_the_free_space_no_path_joins_are_reposed(tmp_path):
+    """The design's two postures meet their goals, free, but no path joins them: the links
+    before and after module 22 (joints 3 and 4) interpenetrate for joint 3 in (-0.79, 0.79)
+    at every joint 4 value and every value of the other joints, and joint 3 goes from -1.10
+    to +1.10 (its limits, +-2.9671, leave no way round). The export reaches goal 2 with
+    another posture instead (IK, the nearest to goal 1's), and the trajectory is free and
+    meets every goal at every sample the checker looks at."""
+    from modarm.design.bodies import body_problem
+    from modarm.geometry.collision import penetration
+    from modarm.kinematics.reference import fk_frames_ref, fk_ref
+    from modarm.motion.bodies import check_bodies
+    from modarm.motion import skeleton_of
+    from modarm.task.tolerance import tolerance_excess
+
+    task = load_task(sample_task_path("PTP_1"), modules=sample_db_path("IMPROV"))
+    db = task.catalog.db
+    chain = parse_chain(SPLIT_CHAIN, db)
+    Q = np.array(SPLIT_Q)
+    model = compile_chain(chain, db, task.options.world_T_base)
+    bp = body_problem(task, model.dh, chain_model=model, db=db)
+    rng = np.random.default_rng(0)
+    q = rng.uniform(model.dh.q_min, model.dh.q_max, (400, 6))
+    q[:, 2] = rng.uniform(-0.79, 0.79, 400)
+    _, self_depth = penetration(bp.collision, fk_frames_ref(model.dh, q))
+    assert np.all(self_depth > 0)                                   # the band
+    _, at_goals = penetration(bp.collision, fk_frames_ref(model.dh, Q))
+    assert np.all(at_goals == 0) and Q[0, 2] < -0.79 < 0.79 < Q[1, 2]
+
+    sol, _ = export_cobra(task, chain, Q, tmp_path, seed=8)
+    assert any(n.startswith("goal 2: no free path joins") for n in sol.notes)
+    tr = sol.trajectory
+    np.testing.assert_array_equal(tr.q[tr.goal_index["1"]], Q[0])
+    q2 = tr.q[tr.goal_index["2"]]
+    assert q2[2] < -0.79                                            # on goal 1's side
+    assert check_bodies(tr, skeleton_of(task, chain), bp) == []
+    for k, p in enumerate(task.points):
+        T = fk_ref(model.dh, tr.q[tr.goal_index[task.point_ids[k]]])
+        assert tolerance_excess(T, p.world_T_point, p.tolerance_in(task.options),
+                                task.options.characteristic_length, task.frame_poses()) == 0
+    assert np.all((tr.q >= model.dh.q_min) & (tr.q <= model.dh.q_max))

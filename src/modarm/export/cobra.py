@@ -252,19 +252,34 @@ def solution_for_design(task, assembly, postures, *, seed: int = 0, author=("mod
 
     body = (body_problem(task, model.dh, chain_model=model, db=db) if needs_bodies(task)
             else None)
+    scene = Scene.from_task(task) if body is None else None
+    goal_ids = [ids[k] for k in order]
+
+    def plan(P):
+        return plan_trajectory(skel, scene, P, goal_ids, dt=task.time_step, q_min=lo,
+                               q_max=hi, velocity=model.velocity,
+                               acceleration=model.acceleration, seed=seed, torque=torque,
+                               torque_limit=limit, body=body)
+
     try:
-        traj = plan_trajectory(skel, Scene.from_task(task) if body is None else None,
-                               Q[list(order)],
-                               [ids[k] for k in order], dt=task.time_step, q_min=lo, q_max=hi,
-                               velocity=model.velocity, acceleration=model.acceleration,
-                               seed=seed, torque=torque, torque_limit=limit, body=body)
+        traj = plan(Q[list(order)])
     except TrajectoryError as e:
-        if not rev.any():
-            raise
-        joints = ", ".join(str(j + 1) for j in np.flatnonzero(rev))
-        raise TrajectoryError(f"{e} (joints {joints} are passed child to parent: timor reads "
-                              "them as -q, so their limits are what both conventions allow)"
-                              ) from None
+        redo = _reposed(task, model, skel, scene, body, Q[list(order)], list(order), lo, hi,
+                        torque, limit, seed)
+        traj = None
+        if redo is not None:
+            try:
+                traj = plan(redo[0])
+                out_notes += redo[1]
+            except TrajectoryError:
+                traj = None
+        if traj is None:
+            if not rev.any():
+                raise e from None
+            joints = ", ".join(str(j + 1) for j in np.flatnonzero(rev))
+            raise TrajectoryError(f"{e} (joints {joints} are passed child to parent: timor "
+                                  "reads them as -q, so their limits are what both "
+                                  "conventions allow)") from None
     placement = _placement(chain, db, model.base_pose, task.world_T_base)
     elements = list(chain)
     base_conn = _base_connector(chain, db)
@@ -307,6 +322,73 @@ def solution_for_design(task, assembly, postures, *, seed: int = 0, author=("mod
     return CobraSolution(data=data, module_set=module_set, db_file=db_file, db_json=db_json,
                          mesh_files=tuple(meshes), trajectory=traj, signs=signs,
                          notes=tuple(out_notes))
+
+
+#: IK starts per goal when the design's postures cannot be joined (:func:`_reposed`)
+REPOSE_STARTS = 48
+
+
+def _reposed(task, model, skel, scene, body, P, order, lo, hi, torque, limit, seed):
+    """Other postures for the goals after the first, when no path joins the design's.
+
+    The design's postures meet every goal, but two of them can lie in different parts of
+    the free joint space (a self-collision band across a joint's whole range, with limits
+    short of a full turn: PTP_1 IMPROV seed 8). Goal by goal, in the order reached, the
+    inverse kinematics from starts around the previous goal's posture gives postures that
+    meet the goal's tolerance, within the limits, free of obstacles and self-collision and
+    held within the torque limits at rest; the one nearest (skeleton motion bound) the
+    previous posture replaces the design's when the design's is not joined to it by a
+    straight free segment (it may be the design's again). Returns (postures in the order
+    reached, notes), or None when a goal has no such posture.
+    """
+    from modarm.kinematics.ik import ik, random_q
+    from modarm.kinematics.reference import fk_ref
+    from modarm.motion.bodies import BodyChecker
+    from modarm.motion.trajectory import PathChecker
+    from modarm.task.tolerance import tolerance_excess
+
+    checker = BodyChecker(skel, body) if body is not None else PathChecker(skel, scene)
+    rng = np.random.default_rng(seed)
+    frames = task.frame_poses()
+    out = [np.array(P[0], dtype=float)]
+    notes = []
+    ids = task.point_ids
+    for k in range(1, len(P)):
+        prev = out[-1]
+        if checker.segment_free(prev, P[k]):
+            out.append(np.array(P[k], dtype=float))
+            continue
+        pt = task.points[order[k]]
+        span = np.where(np.isfinite(hi - lo), hi - lo, 2.0 * np.pi)
+        starts = np.vstack([prev, prev + rng.normal(scale=0.15, size=(REPOSE_STARTS - 1,
+                                                                       prev.size)) * span])
+        starts = np.vstack([np.clip(starts, lo, hi),
+                            random_q(model.dh, (REPOSE_STARTS,), rng)])
+        # the IK aims at the nominal pose; a start that stalls within the tolerance box (a
+        # goal at the edge of the workspace) is as good as one that converges
+        q = ik(model.dh, pt.world_T_point, starts, space="pose").q
+        ok = (np.all((q >= lo) & (q <= hi), axis=1)
+              & (tolerance_excess(fk_ref(model.dh, q), pt.world_T_point,
+                                  pt.tolerance_in(task.options),
+                                  task.options.characteristic_length, frames) <= 0.0))
+        if body is not None:
+            ok &= checker.depth(q) == 0.0
+        else:
+            ok &= np.array([checker.posture_free(x) for x in q], dtype=bool)
+        if torque is not None:
+            fin = np.isfinite(limit)
+            tau = np.abs(torque(q, np.zeros_like(q), np.zeros_like(q)))[:, fin]
+            ok &= np.all(tau <= limit[fin], axis=1)
+        q = q[ok]
+        if q.size == 0:
+            return None
+        d = skel.motion_bound(q - prev)
+        best = q[int(np.argmin(d))]
+        out.append(best)
+        notes.append(f"goal {ids[order[k]]}: no free path joins the design's posture to the "
+                     "previous goal's; reached with another posture (inverse kinematics, the "
+                     f"nearest to the previous goal's): {np.round(best, 4).tolist()}")
+    return np.array(out), notes
 
 
 def _base_connector(chain, db) -> str:
