@@ -38,7 +38,9 @@ requirement holds its postures at rest with the task's payload). Within the limi
 are timed to keep ``0.9`` of them where that is possible, the limit itself otherwise. When
 the design counts its bodies (:func:`modarm.design.bodies.needs_bodies`), every check of the
 trajectory is the bodies' against every obstacle (meshes included) and against each other
-(:mod:`modarm.motion.bodies`, sampled), and each time sample is re-checked.
+(:mod:`modarm.motion.bodies`, sampled), and each time sample is re-checked. When no path
+joins two of the design's postures (parts of the free joint space that a self-collision
+band separates), the later goal gets another posture (:func:`_reposed`; a note says so).
 """
 
 from __future__ import annotations
@@ -264,8 +266,11 @@ def solution_for_design(task, assembly, postures, *, seed: int = 0, author=("mod
     try:
         traj = plan(Q[list(order)])
     except TrajectoryError as e:
-        redo = _reposed(task, model, skel, scene, body, Q[list(order)], list(order), lo, hi,
-                        torque, limit, seed)
+        try:
+            redo = _reposed(task, model, skel, scene, body, Q[list(order)], list(order), lo,
+                            hi, torque, limit, seed)
+        except (RequestError, ValueError):     # e.g. a chain whose limits cannot be sampled
+            redo = None
         traj = None
         if redo is not None:
             try:
