@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from numba import njit
 
 from modarm.geometry import _collide as C
+from modarm.geometry import _gjk as G
 from modarm.geometry import boxes as gb
 from modarm.geometry import collide_ref as cr
 from modarm.geometry import shapes as gs
@@ -203,3 +205,72 @@ def test_constructors_validate_and_cobra_geometry():
     assert c.kind == gs.CYLINDER and np.allclose(c.params[:2], [0.04, 0.075])
     (k,) = gs.from_cobra({"type": "capsule", "parameters": {"r": 0.1, "z": 1.0}})
     assert np.allclose(k.params[1:7], [0, 0, -0.5, 0, 0, 0.5])
+
+
+@njit
+def _core_sd(kA, WA, pA, vA, kB, WB, pB, vB):
+    """GJK/EPA signed distance of two cores (a triangle: kind TRIANGLE, world vertices)."""
+    ws = G.make_workspace()
+    a = WA[:3, 3].copy()
+    b = WB[:3, 3].copy()
+    if kB == gs.TRIANGLE:
+        b = (vB[0] + vB[1] + vB[2]) / 3
+    sd, _ = G.core_signed_distance(kA, WA, pA, vA, 0, vA.shape[0], a, a, kB, WB, pB, vB, 0,
+                                   vB.shape[0], b, b, a[0] - b[0], a[1] - b[1], a[2] - b[2],
+                                   np.inf, 1.0, ws)
+    return sd
+
+
+def _near_touching_pairs(rng, kind, n):
+    """n cylinders and shapes of ``kind`` placed near touching (from 0.1 into each other to
+    0.2 apart along a random direction; a third share the cylinder's axes: parallel faces)."""
+    out = []
+    for _ in range(n):
+        cyl = gs.cylinder(rng.uniform(0.05, 0.4), rng.uniform(0.05, 0.8),
+                          pose_matrix(np.zeros(3), rng.uniform(-np.pi, np.pi, 3)))
+        T = np.eye(4)
+        T[:3, :3] = cyl.pose[:3, :3] if rng.uniform() < 0.3 else \
+            pose_matrix(np.zeros(3), rng.uniform(-np.pi, np.pi, 3))[:3, :3]
+        if kind == "box":
+            o = gs.box(rng.uniform(0.05, 0.8, 3), T)
+        elif kind == "cylinder":
+            o = gs.cylinder(rng.uniform(0.05, 0.4), rng.uniform(0.05, 0.8), T)
+        elif kind == "convex":
+            o = gs.convex(rng.normal(size=(10, 3)) * rng.uniform(0.05, 0.3, 3), T)
+        else:
+            o = gs.Shape(gs.TRIANGLE, np.eye(4), np.zeros(8), rng.normal(size=(3, 3)) * 0.3)
+        u = rng.normal(size=3)
+        u /= np.linalg.norm(u)
+        gap = cr.support_value(cyl, np.eye(4), u) + cr.support_value(o, np.eye(4), -u)
+        t = (gap + rng.uniform(-0.1, 0.2)) * u
+        if kind == "triangle":
+            o = gs.Shape(gs.TRIANGLE, np.eye(4), np.zeros(8), o.vertices + t)
+        else:
+            o = gs.transformed(o, _shift(t))
+        out.append((cyl, o))
+    return out
+
+
+@pytest.mark.parametrize("kind", ["box", "cylinder", "triangle", "convex"])
+def test_cylinder_pairs_never_overlap_falsely(kind):
+    """Cylinder against box, cylinder, triangle, convex piece, near touching: the signed
+    distance is never below the bound ``-min_u h_A(u) + h_B(-u)`` over sampled directions
+    (each direction's value is a lower bound of the true one: a separating plane when
+    positive). GJK used to report overlaps of pairs 0.05-0.2 apart (about 1 in 1,000 here):
+    a curved core's support points crowd together as GJK converges, the tetrahedron they
+    make is flat to rounding, and its side tests said the origin was inside. Against the
+    support-function oracle (Nelder-Mead) on the first pairs too."""
+    rng = np.random.default_rng(["box", "cylinder", "triangle", "convex"].index(kind) + 40)
+    U = cr.fibonacci_sphere(1500)
+    apart = over = 0
+    for n, (a, b) in enumerate(_near_touching_pairs(rng, kind, 2500)):
+        vb = b.vertices if len(b.vertices) else np.zeros((1, 3))
+        sd = _core_sd(a.kind, a.pose, a.params, np.zeros((1, 3)), b.kind, b.pose, b.params, vb)
+        low = -(cr.support_value(a, np.eye(4), U) + cr.support_value(b, np.eye(4), -U)).min()
+        assert sd >= low - 1e-9, (n, sd, low)
+        apart += low > 1e-3
+        over += sd < -1e-3
+        if n < 5:
+            ref = cr.signed_distance_ref(a, np.eye(4), b, np.eye(4), samples=2000, starts=3)
+            assert sd == pytest.approx(ref, abs=1e-7)
+    assert apart > 500 and over > 50, (apart, over)

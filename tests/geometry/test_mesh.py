@@ -675,3 +675,52 @@ def test_mesh_terms_equal_the_reference_kernels(machine_arrays):
     want = plain(model.robot, st, machine_arrays, model.rtol)
     assert (want > 0).sum() > 40
     np.testing.assert_array_equal(got, want)
+
+
+def test_gjk_cylinder_triangle_apart_is_not_an_overlap():
+    """The pair GJK once called overlapping by 0.006 (the 121st draw below): a flat
+    tetrahedron of three crowded rim points passed its side tests. Oracles: dense sampling
+    of the triangle (the exact point-cylinder distance of each sample: the least is an
+    upper bound of the distance, and short of it by at most the grid spacing), the
+    support-function minimisation, and coal (its GJK stops at 1e-6)."""
+    from modarm.geometry import _gjk as G
+    from modarm.geometry import collide_ref as cr
+
+    rng = np.random.default_rng(12)
+    for _ in range(121):
+        W, prm, T = _random_cylinder_triangle(rng)
+
+    @njit
+    def sd_of(W, prm, T):
+        ws = G.make_workspace()
+        a = W[:3, 3].copy()
+        sd, _ = G.core_signed_distance(gs.CYLINDER, W, prm, T, 0, 0, a, a, gs.TRIANGLE, W, prm,
+                                       T, 0, 3, a, a, a[0] - T[0, 0], a[1] - T[0, 1],
+                                       a[2] - T[0, 2], np.inf, 1.0, ws)
+        return sd
+
+    sd = sd_of(W, prm, T)
+    u, v = np.meshgrid(np.linspace(0, 1, 301), np.linspace(0, 1, 301))
+    keep = (u + v) <= 1 + 1e-12
+    pts = np.stack([1 - u[keep] - v[keep], u[keep], v[keep]], axis=1) @ T
+    local = (pts - W[:3, 3]) @ W[:3, :3]
+    rho = np.hypot(local[:, 0], local[:, 1])
+    dense = np.hypot(np.maximum(rho - prm[0], 0.0),
+                     np.maximum(np.abs(local[:, 2]) - prm[1], 0.0)).min()
+    spacing = np.linalg.norm(T[:, None] - T[None], axis=2).max() / 300
+    assert dense - spacing <= sd <= dense + 1e-12
+    assert dense > 0.04
+    tri = gs.Shape(gs.TRIANGLE, np.eye(4), np.zeros(8), T)
+    assert sd == pytest.approx(cr.signed_distance_ref(gs.cylinder(prm[0], 2 * prm[1], W),
+                                                      np.eye(4), tri, np.eye(4)), abs=1e-9)
+    try:
+        import coal
+    except ImportError:
+        return
+    bvh = coal.BVHModelOBBRSS()
+    bvh.beginModel(1, 3)
+    bvh.addTriangle(*[np.asarray(t, float) for t in T])
+    bvh.endModel()
+    d = coal.distance(coal.Cylinder(prm[0], 2 * prm[1]), coal.Transform3s(W[:3, :3], W[:3, 3]),
+                      bvh, coal.Transform3s(), coal.DistanceRequest(), coal.DistanceResult())
+    assert sd == pytest.approx(d, abs=1e-6)

@@ -217,10 +217,13 @@ def _outside(S, i, j, k, o):
 
 
 @njit(cache=True, _nrt=False)
-def closest_on_simplex(S, n):
+def closest_on_simplex(S, n, boundary=False):
     """Closest point to the origin of the simplex S[:n]; reduces S to the feature holding it.
 
     Returns (vx, vy, vz, n_new); ``n_new == 4`` means the origin is inside the tetrahedron.
+    ``boundary``: the origin is known to lie outside the tetrahedron, so the nearest point
+    of its four faces is the answer (no face is skipped by the side tests, which rounding
+    defeats on a nearly flat tetrahedron).
     """
     if n == 1:
         return S[0, 0], S[0, 1], S[0, 2], 1
@@ -244,7 +247,7 @@ def closest_on_simplex(S, n):
             i, j, k, o = 0, 3, 1, 2
         else:
             i, j, k, o = 1, 3, 2, 0
-        if _outside(S, i, j, k, o):
+        if boundary or _outside(S, i, j, k, o):
             found = True
             x, y, z, m = _tri_closest(S, i, j, k)
             d = x * x + y * y + z * z
@@ -305,7 +308,13 @@ def gjk(kA, WA, pA, vA, vsA, vcA, aA, bA, kB, WB, pB, vB, vsB, vcB, aB, bB,
         n += 1
         nx, ny, nz, n = closest_on_simplex(S, n)
         if n == 4:
-            return 0.0, n, 1
+            if not vw > 0.0:
+                return 0.0, n, 1
+            # v . w > 0: w minimises v . x over M, so the plane v . x = v . w separates the
+            # origin from M and from every simplex in it. The side tests said "inside" on
+            # a nearly flat tetrahedron (a curved core's support points crowd together as
+            # GJK converges): its nearest face point is the answer.
+            nx, ny, nz, n = closest_on_simplex(S, 4, True)
         nvv = nx * nx + ny * ny + nz * nz
         if nvv >= vv:  # no progress (rounding): v is as close as it gets
             return math.sqrt(vv), n, 0
