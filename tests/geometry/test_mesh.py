@@ -483,6 +483,50 @@ def test_cylinder_triangle_overlap_matches_dense_sampling():
     assert n_meet > 200 and n_apart > 200
 
 
+
+def test_cylinder_triangle_depth_is_exact():
+    """The cylinder-triangle depth (min over the faces of their Minkowski difference, no
+    iteration but the ellipse's roots) against the support-function oracle (dense
+    directions, then Nelder-Mead: an upper bound of the minimum, to 1e-9), and never below
+    EPA's (a polytope inside the difference: a lower bound; EPA stops at a tolerance or at
+    its vertex limit, so it is short by up to 0.02 on some of these pairs)."""
+    from modarm.geometry import _gjk as G
+    from modarm.geometry import collide_ref as cr
+
+    @njit
+    def epa_depth(W, prm, T):
+        ws = G.make_workspace()
+        a = W[:3, 3].copy()
+        sd, _ = G.core_signed_distance(gs.CYLINDER, W, prm, T, 0, 0, a, a, gs.TRIANGLE, W, prm,
+                                       T, 0, 3, a, a, a[0] - T[0, 0], a[1] - T[0, 1],
+                                       a[2] - T[0, 2], np.inf, 1.0, ws)
+        return -sd
+
+    rng = np.random.default_rng(13)
+    P = np.zeros((9, 3))
+    n = 0
+    while n < 400:
+        W, prm, T = _random_cylinder_triangle(rng)
+        if not M.cylinder_triangle_overlap(W, prm, T, P):
+            continue
+        d = M.cylinder_triangle_depth(W, prm, T, P)
+        assert d >= epa_depth(W, prm, T) - 1e-12
+        if n < 60:
+            ref = -cr.signed_distance_ref(gs.cylinder(prm[0], 2 * prm[1], W), np.eye(4),
+                                          gs.Shape(gs.TRIANGLE, np.eye(4), np.zeros(8), T),
+                                          np.eye(4), samples=3000, starts=4)
+            assert d == pytest.approx(ref, abs=1e-9), (W, prm, T)
+        n += 1
+    # along a line through the cylinder the depth changes by at most the distance moved
+    W, prm = pose_matrix([0.1, -0.2, 0.3], [0.4, -0.7, 1.1]), np.r_[0.2, 0.3, np.zeros(6)]
+    T0 = rng.normal(size=(3, 3)) * 0.4
+    u = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+    xs = np.linspace(-1.5, 1.5, 3001)
+    d = np.array([M.cylinder_triangle_depth(W, prm, T0 + x * u, P)
+                  if M.cylinder_triangle_overlap(W, prm, T0 + x * u, P) else 0.0 for x in xs])
+    assert d.max() > 0.05 and d[0] == 0.0 and d[-1] == 0.0
+    assert np.abs(np.diff(d)).max() <= (xs[1] - xs[0]) * (1 + 1e-9)
+
 def test_state_placement_is_what_the_frames_say():
     """A shape on frame 1 is placed by frames[1] @ frame_T_body @ pose (NumPy check)."""
     rng = np.random.default_rng(7)

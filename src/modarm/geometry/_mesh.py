@@ -4,10 +4,10 @@ Penetration of a shape (core K, margin r) into one mesh obstacle
 ------------------------------------------------------------------
 For each component c of the mesh whose bounding box meets the shape's:
 
-* **crossing**: ``max over triangles t of r - sd(K, t)`` (GJK/EPA against the triangle,
-  through the component's BVH), over the triangles the shape overlaps. This is the minimum
-  translation that frees the shape from that one triangle: continuous, 0 when the shape
-  only touches the surface.
+* **crossing**: ``max over triangles t of r - sd(K, t)`` (through the component's BVH,
+  over the triangles the shape overlaps; closed forms for points, segments, boxes and
+  cylinders, GJK/EPA for convex pieces). This is the minimum translation that frees the
+  shape from that one triangle: continuous, 0 when the shape only touches the surface.
 * **inside** (closed components only): ``max over probe points v of the shape inside c of
   r + dist(v, surface of c)``. The probes are the shape's corners, centre and extreme
   points (box: centre and 8 corners; capsule: ends and middle; cylinder: centre, cap
@@ -410,6 +410,212 @@ def cylinder_triangle_overlap(W, prm, T, P):
     return n >= 3 and (pos != neg)
 
 
+@njit(cache=True, inline="always", _nrt=False)
+def _cyl_h(P, R, h, ux, uy, uz):
+    """Support function of M = cylinder - triangle at the unit u (cylinder frame: axis z,
+    radius R, half length h; the triangle's vertices P[0:3] in that frame)."""
+    t0 = P[0, 0] * ux + P[0, 1] * uy + P[0, 2] * uz
+    t1 = P[1, 0] * ux + P[1, 1] * uy + P[1, 2] * uz
+    t2 = P[2, 0] * ux + P[2, 1] * uy + P[2, 2] * uz
+    return R * math.sqrt(ux * ux + uy * uy) + h * abs(uz) - min(t0, min(t1, t2))
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def _newton_root(b0, b1, o0, o1, u):
+    """Root u of F = (b0 / (u + o0))^2 + (b1 / (u + o1))^2 - 1 (u = t + e_i^2 of the ellipse
+    equation, shifted so that the nearby pole is at 0 and keeps its precision) by Newton's
+    method from u, where F >= 0 on the side away from F's minimum: F is convex between its
+    poles, so the iterates move monotonically to the root."""
+    for _ in range(60):
+        p0 = u + o0
+        p1 = u + o1
+        if p0 == 0.0 or p1 == 0.0:
+            break
+        r0 = b0 / p0
+        r1 = b1 / p1
+        f = r0 * r0 + r1 * r1 - 1.0
+        df = -2.0 * (r0 * r0 / p0 + r1 * r1 / p1)
+        if not df != 0.0:
+            break
+        step = f / df
+        u -= step
+        if not abs(step) > 1e-15 * (abs(u) + abs(o0) + abs(o1)):
+            break
+    return u
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def _nearest_root(b0, b1, o0):
+    """The root u in [b1, sqrt(b0^2 + b1^2)] of (b0 / (u + o0))^2 + (b1 / u)^2 = 1 (o0 >= 0,
+    b1 > 0): Newton's method on phi^(-1/2) - 1, nearly linear in u (each term is 1 / u^2),
+    kept in the bracket by bisection."""
+    lo = b1
+    hi = math.sqrt(b0 * b0 + b1 * b1)
+    u = lo
+    for _ in range(60):
+        p0 = u + o0
+        r0 = b0 / p0
+        r1 = b1 / u
+        phi = r0 * r0 + r1 * r1
+        if phi > 1.0:
+            lo = u
+        else:
+            hi = u
+        g = 1.0 / math.sqrt(phi)
+        dphi = -2.0 * (r0 * r0 / p0 + r1 * r1 / u)
+        dpsi = -0.5 * g * g * g * dphi
+        un = u - (g - 1.0) / dpsi if dpsi > 0.0 else 0.5 * (lo + hi)
+        if not (lo <= un <= hi):
+            un = 0.5 * (lo + hi)
+        if not abs(un - u) > 1e-15 * hi:
+            return un
+        u = un
+    return u
+
+
+@njit(cache=True, _nrt=False)
+def cylinder_triangle_depth(W, prm, T, P):
+    """Penetration depth (minimum translation distance) of the solid cylinder (world frame
+    W, radius prm[0], half length prm[1]) and triangle T (3, 3) when they meet.
+
+    ``depth = min over unit u of h_M(u)``, M = cylinder - triangle (the origin inside M).
+    The nearest point of M's boundary to an inside point is a smooth point (a ball inside M
+    cannot touch a ridge), so u is the normal of one of M's smooth faces, all of them sums
+    of a 2-D feature of one core and a feature of the other:
+
+    * a cap with anything: u = +-axis;  a rim point with the triangle: u = +-normal;
+    * the side with a vertex or an edge: u across the axis, where ``h_M = R + h_Q(u)`` with
+      Q the triangle's projection along the axis (negated): its edge normals, or the
+      direction of its nearest point when the axis misses it;
+    * a rim with an edge e: u across e; seen along e the rim is an ellipse (semi-axes R and
+      ``R |axis . e|``) and u is its normal at a foot of the normal from the origin: the
+      roots of the ellipse's distance equation (up to 3 minima and saddles; Eberly's
+      parametrisation, the middle interval's minimum in closed form).
+
+    Every candidate is ``h_M`` at a unit direction, an upper bound of the depth, and the
+    depth is one of them: the result is exact to rounding (no tolerance, unlike EPA).
+    ``P``: scratch, (>= 3, 3).
+    """
+    R, h = prm[0], prm[1]
+    for i in range(3):
+        px, py, pz = T[i, 0] - W[0, 3], T[i, 1] - W[1, 3], T[i, 2] - W[2, 3]
+        P[i, 0] = W[0, 0] * px + W[1, 0] * py + W[2, 0] * pz
+        P[i, 1] = W[0, 1] * px + W[1, 1] * py + W[2, 1] * pz
+        P[i, 2] = W[0, 2] * px + W[1, 2] * py + W[2, 2] * pz
+    best = min(_cyl_h(P, R, h, 0.0, 0.0, 1.0), _cyl_h(P, R, h, 0.0, 0.0, -1.0))
+    e1x, e1y, e1z = P[1, 0] - P[0, 0], P[1, 1] - P[0, 1], P[1, 2] - P[0, 2]
+    e2x, e2y, e2z = P[2, 0] - P[0, 0], P[2, 1] - P[0, 1], P[2, 2] - P[0, 2]
+    nx, ny, nz = e1y * e2z - e1z * e2y, e1z * e2x - e1x * e2z, e1x * e2y - e1y * e2x
+    nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+    if nn > 0.0:
+        nx, ny, nz = nx / nn, ny / nn, nz / nn
+        best = min(best, min(_cyl_h(P, R, h, nx, ny, nz), _cyl_h(P, R, h, -nx, -ny, -nz)))
+    # the side: across the axis (the projected triangle's edge normals, its nearest point)
+    qx = qy = 0.0
+    q2 = math.inf
+    for i in range(3):
+        j = (i + 1) % 3
+        ax, ay = P[i, 0], P[i, 1]
+        dx, dy = P[j, 0] - ax, P[j, 1] - ay
+        dd = math.sqrt(dx * dx + dy * dy)
+        if dd > 0.0:
+            best = min(best, min(_cyl_h(P, R, h, dy / dd, -dx / dd, 0.0),
+                                 _cyl_h(P, R, h, -dy / dd, dx / dd, 0.0)))
+            t = min(1.0, max(0.0, -(ax * dx + ay * dy) / (dd * dd)))
+            cx, cy = ax + t * dx, ay + t * dy
+            if cx * cx + cy * cy < q2:
+                q2 = cx * cx + cy * cy
+                qx, qy = cx, cy
+    if q2 > 0.0 and q2 < math.inf:
+        q = math.sqrt(q2)
+        best = min(best, _cyl_h(P, R, h, qx / q, qy / q, 0.0))
+    # a rim with an edge: the feet of the normals from the origin to the rim's ellipse
+    for i in range(3):
+        j = (i + 1) % 3
+        ex, ey, ez = P[j, 0] - P[i, 0], P[j, 1] - P[i, 1], P[j, 2] - P[i, 2]
+        ll = math.sqrt(ex * ex + ey * ey + ez * ez)
+        if not ll > 0.0:
+            continue
+        ex, ey, ez = ex / ll, ey / ll, ez / ll
+        w = math.sqrt(ex * ex + ey * ey)
+        e0 = R
+        e1 = R * abs(ez)
+        if not (w > 1e-12 and e1 > 1e-12 * R):
+            continue  # an edge along the axis or across it: its faces are flat (above)
+        # the ellipse's axes: d1 = z x e / w (semi-axis R), g = (z - ez e) / w (R |ez|)
+        d1x, d1y = -ey / w, ex / w
+        gx, gy, gz = -ez * ex / w, -ez * ey / w, (1.0 - ez * ez) / w
+        for s in range(2):
+            zc = h if s == 0 else -h
+            rx, ry, rz = -P[i, 0], -P[i, 1], zc - P[i, 2]  # rim centre - P[i]
+            y0 = -(d1x * rx + d1y * ry)  # the origin in the ellipse's coordinates
+            y1 = -(gx * rx + gy * ry + gz * rz)
+            rr = math.sqrt(y0 * y0 + y1 * y1)
+            if max(rr - e0, e1 - rr) >= best:
+                continue  # every point of the ellipse is at least best away
+            a0, a1 = abs(y0), abs(y1)
+            for root in range(3):
+                x0 = x1 = math.nan
+                if root == 1 and a1 >= best:
+                    break  # the others lie in the other half: at least a1 away
+                if root == 0:  # the nearest point (same quadrant as the origin)
+                    if a1 > 0.0:  # u = t + e1^2 > 0
+                        u = _nearest_root(e0 * a0, e1 * a1, e0 * e0 - e1 * e1)
+                        x0 = e0 * e0 * a0 / (u + e0 * e0 - e1 * e1)
+                        x1 = e1 * e1 * a1 / u
+                    elif a0 * e0 < e0 * e0 - e1 * e1:
+                        x0 = e0 * e0 * a0 / (e0 * e0 - e1 * e1)
+                        x1 = e1 * math.sqrt(max(0.0, 1.0 - (x0 / e0) ** 2))
+                    else:
+                        x0, x1 = e0, 0.0
+                elif not e0 - e1 > 1e-9 * e0:
+                    break  # a circle: no others (a near-circle's differ by < 1e-9 R)
+                elif a1 > 0.0 and a0 > 0.0:  # the two of the opposite y-half, if any
+                    k = (e0 * e0 * a0 * a0 / (e1 * e1 * a1 * a1)) ** (1.0 / 3.0)
+                    # F's minimum between the poles, t = -(e0^2 + k e1^2) / (1 + k)
+                    d01 = e0 * e0 - e1 * e1
+                    f0 = e0 * a0 * (1.0 + k) / (k * d01) if k > 0.0 else math.inf
+                    f1 = e1 * a1 * (1.0 + k) / d01
+                    if f0 * f0 + f1 * f1 >= 1.0:
+                        break
+                    if root == 1:  # u = t + e0^2, from the pole at -e0^2
+                        u = _newton_root(e0 * a0, e1 * a1, 0.0, e1 * e1 - e0 * e0, e0 * a0)
+                        p0, p1 = u, u + e1 * e1 - e0 * e0
+                    else:  # u = t + e1^2, from the pole at -e1^2
+                        u = _newton_root(e0 * a0, e1 * a1, e0 * e0 - e1 * e1, 0.0, -e1 * a1)
+                        p0, p1 = u + e0 * e0 - e1 * e1, u
+                    if p0 == 0.0 or p1 == 0.0:
+                        continue
+                    x0 = e0 * e0 * a0 / p0
+                    x1 = e1 * e1 * a1 / p1
+                elif a1 > 0.0 and root == 1:  # a0 == 0: the pair at t = -e0^2
+                    x1 = e1 * e1 * a1 / (e1 * e1 - e0 * e0)
+                    if not abs(x1) < e1:
+                        continue
+                    x0 = e0 * math.sqrt(1.0 - (x1 / e1) ** 2)
+                elif a1 > 0.0:  # a0 == 0: the far vertex of the minor axis
+                    x0, x1 = 0.0, -e1
+                else:
+                    break
+                for sg in range(2 if (root == 0 and a1 == 0.0) or (a0 == 0.0 and root == 1)
+                                else 1):
+                    # the ellipse's outward normal at x (signs of the origin's quadrant)
+                    v0 = (x0 if y0 >= 0.0 else -x0) / (e0 * e0)
+                    v1 = (x1 if y1 >= 0.0 else -x1) / (e1 * e1)
+                    if sg == 1:  # the mirror image of a point on an axis
+                        if a1 == 0.0:
+                            v1 = -v1
+                        else:
+                            v0 = -v0
+                    ux = v0 * d1x + v1 * gx
+                    uy = v0 * d1y + v1 * gy
+                    uz = v1 * gz
+                    uu = math.sqrt(ux * ux + uy * uy + uz * uz)
+                    if uu > 0.0:
+                        best = min(best, _cyl_h(P, R, h, ux / uu, uy / uu, uz / uu))
+    return best
+
+
 @njit(cache=True, _nrt=False)
 def box_triangle_mtd(W, h, T):
     """Overlap of a box (world frame W, half extents h) and triangle T: the minimum
@@ -688,12 +894,15 @@ def probe(sh, s, st, k):
 def _tri_sd(sh, s, st, T, tol, ws, stop):
     """Signed distance of shape s's core to triangle T (GJK/EPA; > stop: a lower bound).
 
-    The scale handed to GJK/EPA is 1000 times the coordinates': EPA stops at 1e-6 of them
-    here (1e-9 for primitive pairs), a third less time for cylinders, whose curved sides
-    converge slowly; a depth is then at most that much short (GJK's distances and its
+    A cylinder that meets the triangle takes the exact depth
+    (:func:`cylinder_triangle_depth`) instead of EPA. For convex pieces the scale handed to
+    GJK/EPA is 1000 times the coordinates': EPA stops at 1e-6 of them here (1e-9 for
+    primitive pairs); a depth is then at most that much short (GJK's distances and its
     overlap test keep their accuracy: they are relative to the distance itself).
     """
     W, A, B, _, _, SZ = st
+    if sh.kind[s] == CYLINDER and cylinder_triangle_overlap(W[s], sh.params[s], T, ws[1]):
+        return -cylinder_triangle_depth(W[s], sh.params[s], T, ws[1])
     dx = 0.5 * (A[s, 0] + B[s, 0]) - (T[0, 0] + T[1, 0] + T[2, 0]) / 3.0
     dy = 0.5 * (A[s, 1] + B[s, 1]) - (T[0, 1] + T[1, 1] + T[2, 1]) / 3.0
     dz = 0.5 * (A[s, 2] + B[s, 2]) - (T[0, 2] + T[1, 2] + T[2, 2]) / 3.0
@@ -975,8 +1184,9 @@ def shape_mesh_penetration(sh, s, st, mesh, m, rtol, ws, stack):
     depths against a triangle (separating axes, segment distances); for cylinders and
     convex pieces cheap bounds (:func:`_tri_bounds`) settle most triangles (for a cylinder
     an exact overlap test, :func:`cylinder_triangle_overlap`, comes first), the probes (a
-    lower bound of the result) come next, and a triangle left over gets GJK/EPA only if its
-    upper bound could raise the result.
+    lower bound of the result) come next, and a triangle left over gets its depth (exact for
+    a cylinder, :func:`cylinder_triangle_depth`; EPA for a convex piece) only if its upper
+    bound could raise the result.
     """
     _, A, B, LO, HI, SZ = st
     scale = max(mesh.obs_scale[m], SZ[s])
