@@ -324,7 +324,8 @@ def test_improv_fault_tolerant_design_is_rechecked_and_confirmed_by_ft_check(kit
     task = tomllib.loads(FT_TASK.read_text())
     points = ROOT / "examples" / "improv-ft-task.points.csv"
     out, plain = tmp_path / "ft.json", tmp_path / "plain.json"
-    assert main(["design", str(FT_TASK), "--seed", "1", "--fault-tolerance", "1", "-o", str(out),
+    # seed 2 (375 evaluations): with timor's self-collision pairs seed 1 takes 891
+    assert main(["design", str(FT_TASK), "--seed", "2", "--fault-tolerance", "1", "-o", str(out),
                  "--quiet"]) == 0
     doc = json.loads(out.read_text())
     ft = doc["fault_tolerance"]
