@@ -95,6 +95,24 @@ def fig4_boxes():
     return gb.boxes_from_task(load_task(FIG4))
 
 
+@pytest.fixture(scope="module")
+def fig4_postures():
+    """Skeleton points of the Table 1 design at random postures, and the Fig. 4 boxes."""
+    from modarm.assembly import parse_assembly, skeleton_anchors, to_dh
+    from modarm.kinematics import fk_frames, random_q
+    from modarm.task import load_task
+
+    task = load_task(FIG4)
+    assembly = parse_assembly("10/4/1 14/4/3 3/3/0 12/6/3 14/0/W")
+    base = task.options.world_T_base
+    chain = to_dh(assembly, task.catalog, base)
+    idx, local = skeleton_anchors(assembly, task.catalog, base, chain=chain)
+    F = fk_frames(chain, random_q(chain, (400,), 3))[:, idx]
+    pts = np.einsum("npij,pj->npi", F[..., :3, :3], local) + F[..., :3, 3]
+    boxes_T, boxes_half = gb.boxes_from_task(task)
+    return pts, boxes_T, boxes_half
+
+
 # ----------------------------------------------------------------------------- signed distance
 
 
@@ -144,6 +162,67 @@ def test_segment_box_distance_against_dense_sampling_and_reference():
         scale = np.abs(T[:3, 3]).max() + h.max() + np.abs(p0).max() + np.abs(p1).max()
         ref = gb.segment_box_distance_ref(p0, p1, T, h)
         np.testing.assert_allclose(dist, ref, rtol=0, atol=1e-12 * scale)
+
+
+def exact_inside_min(p0, p1, T, h):
+    """Exact min over the segment of g = max_i |x_i| - h_i (box coordinates), in rationals.
+
+    An oracle independent of the kernel's method: g is the upper envelope of the six lines
+    +-x_i(t) - h_i, so its minimum over [0, 1] lies at t = 0, t = 1 or where two of the
+    lines cross; every such t (all 15 pairs) is evaluated exactly.
+    """
+    from fractions import Fraction as Q
+
+    R = [[Q(float(T[i, j])) for j in range(3)] for i in range(3)]
+    c = [Q(float(T[i, 3])) for i in range(3)]
+    hq = [Q(float(x)) for x in h]
+
+    def local(p):
+        w = [Q(float(p[i])) - c[i] for i in range(3)]
+        return [sum(R[i][j] * w[i] for i in range(3)) for j in range(3)]
+
+    a, b = local(p0), local(p1)
+    d = [b[i] - a[i] for i in range(3)]
+    lines = [(s * a[i] - hq[i], s * d[i]) for i in range(3) for s in (1, -1)]
+    ts = {Q(0), Q(1)}
+    for k, (ak, sk) in enumerate(lines):
+        for al, sl in lines[k + 1:]:
+            if sk != sl:
+                t = (al - ak) / (sk - sl)
+                if 0 < t < 1:
+                    ts.add(t)
+    return float(min(max(abs(a[i] + t * d[i]) - hq[i] for i in range(3)) for t in ts))
+
+
+def test_segment_box_inside_part_against_exact_rational_oracle(fig4_postures):
+    """Where a segment meets a box its signed distance is the exact min of g (1e-12 of the
+    coordinate scale), on Fig. 4 skeletons at random postures and on random boxes and
+    segments of every kind (axis-parallel, zero length, through, inside)."""
+    pts, boxes_T, boxes_half = fig4_postures
+    cases = []
+    for n in range(60):
+        for b in range(len(boxes_T)):
+            cases += [(pts[n, k], pts[n, k + 1], boxes_T[b], boxes_half[b])
+                      for k in range(pts.shape[1] - 1)]
+    rng = np.random.default_rng(41)
+    for trial in range(6):
+        T, h = random_box(rng, flat=trial == 5)
+        p0, p1 = random_segments(rng, T, h, 60)
+        cases += [(p0[k], p1[k], T, h) for k in range(len(p0))]
+    inside = 0
+    for p0, p1, T, h in cases:
+        scale = max(np.abs(T[:3, 3]).max(), h.max(), np.abs(p0).max(), np.abs(p1).max())
+        # only pairs near the box (the rest is the outside part, tested above)
+        if gb.segment_box_distance_ref(p0, p1, T, h, iterations=40) > 0.05 * scale:
+            continue
+        want = exact_inside_min(p0, p1, T, h)
+        got = float(gb.segment_box_distance(p0, p1, T, h))
+        if want <= 0.0:
+            inside += 1
+            assert abs(got - want) <= 1e-12 * scale, (p0, p1, T, h, got, want)
+        else:  # misses the box: its distance is at least min g (g <= sdf)
+            assert got >= want - 1e-12 * scale
+    assert inside > 500  # the test sees many segments that meet a box
 
 
 def test_segment_box_distance_known_values():

@@ -132,7 +132,7 @@ def _gmin(a0, a1, a2, b0, b1, b2, h0, h1, h2):
     den = e1 + e2
     if den > 0.0:
         m = max(m, max(r1 * e2 + f2 * e1, r2 * e1 + f1 * e2) / den)
-    return m
+    return m + 0.0  # -0.0 (a weighted mean of zeros) -> 0.0, as |x| - h gives
 
 
 @njit(cache=True)
