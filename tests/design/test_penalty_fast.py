@@ -7,13 +7,14 @@ import math
 
 import numpy as np
 import pytest
+from numba import njit
 
 from modarm.assembly import parse_assembly, skeleton_anchors, to_dh
 from modarm.assembly.to_dh import module_walk
 from modarm.design import _kernels as K
 from modarm.design.moves import MoveSpace
 from modarm.design.penalty import PenaltyModel, kernel_problem
-from modarm.geometry._kernels import skeleton_penetration_posture
+from modarm.geometry._kernels import segment_penetration_world, skeleton_penetration_posture
 from modarm.geometry.rotations import pose_matrix
 from modarm.kinematics._kernels import frames_from_into, frames_into
 from modarm.kinematics.dh import DHChain
@@ -30,6 +31,18 @@ def _boxes(rng, B):
     return T, rng.uniform(0.05, 0.6, (B, 3))
 
 
+@njit(cache=True)
+def _every_pair(points, boxes_T, boxes_half, radius, rtol):
+    """The obstacle term with nothing skipped: every segment-box pair's depth (one pair at a
+    time, its own coordinates and scale), boxes outer and segments inner."""
+    total = 0.0
+    for b in range(boxes_T.shape[0]):
+        for k in range(1, points.shape[0]):
+            total += segment_penetration_world(points[k - 1], points[k], boxes_T[b],
+                                               boxes_half[b], radius, rtol)
+    return total
+
+
 @pytest.mark.parametrize("radius", [0.0, 0.05, 0.3])
 def test_pruned_skeleton_penetration_is_the_reference_bit_for_bit(radius):
     rng = np.random.default_rng(16)
@@ -41,8 +54,9 @@ def test_pruned_skeleton_penetration_is_the_reference_bit_for_bit(radius):
         if trial % 3 == 0:  # a polyline on a face of box 0 (touching) and just beyond it
             face = T[0, :3, 3] + T[0, :3, 0] * (half[0, 0] + radius * rng.choice([0.0, 1.0]))
             pts = face + np.outer(np.linspace(-0.1, 0.1, 5), T[0, :3, 1])
-        ref = skeleton_penetration_posture(pts, T, half, radius, 1e-12)
+        ref = _every_pair(pts, T, half, radius, 1e-12)
         got = K.skeleton_penetration(pts, T, half, radius, 1e-12)
+        assert skeleton_penetration_posture(pts, T, half, radius, 1e-12) == got
         assert got == ref or (math.isnan(got) and math.isnan(ref))
         assert np.float64(got).tobytes() == np.float64(ref).tobytes()
         hits += ref > 0.0

@@ -451,6 +451,33 @@ def test_skeleton_penetration_sum_breakdown_and_loop():
         assert np.count_nonzero(total) > 0  # the test sees collisions
 
 
+def test_skipped_boxes_change_no_bit(fig4_postures):
+    """The skeleton kernels skip the boxes that the polyline's bounding box misses: the
+    breakdown must be each pair's own depth (segment_box_penetration, nothing skipped) and
+    the total their sum in the kernel's order (boxes outer, segments inner), bit for bit."""
+    pts, boxes_T, boxes_half = fig4_postures
+    pts = pts[:150]
+    skipped = 0
+    for r in (0.0, 0.05, 0.3):
+        brk = gb.skeleton_penetration_breakdown(pts, boxes_T, boxes_half, r)
+        total = gb.skeleton_penetration(pts, boxes_T, boxes_half, r)
+        for b in range(len(boxes_T)):
+            pair = gb.segment_box_penetration(pts[:, :-1], pts[:, 1:], boxes_T[b], boxes_half[b],
+                                              r)
+            np.testing.assert_array_equal(brk[:, :, b], pair)
+        want = np.zeros(len(pts))
+        for b in range(len(boxes_T)):
+            for k in range(pts.shape[1] - 1):
+                want = want + brk[:, k, b]
+        assert total.tobytes() == want.tobytes()
+        lo, hi = pts.min(axis=1), pts.max(axis=1)  # the polyline misses a box by > radius
+        c, h = boxes_T[:, :3, 3], boxes_half
+        miss = ((lo[:, None] > c + h + r + 1e-6) | (hi[:, None] < c - h - r - 1e-6)).any(-1)
+        skipped += miss.sum()
+        assert np.count_nonzero(total) > 10
+    assert skipped > 100  # the skip is exercised
+
+
 def test_numba_equals_reference():
     rng = np.random.default_rng(18)
     boxes = [random_box(rng, flat=i == 2) for i in range(3)]

@@ -267,7 +267,23 @@ def _obstacle_pass(rob, st, obs, sto, rtol, ws, out, store):
     A, B, LO, HI = st[1], st[2], st[3], st[4]
     Wo, LOo, HIo = sto[0], sto[3], sto[4]
     total = 0.0
+    # the bounding box of all robot shapes: an obstacle outside it meets none of them
+    lo0 = lo1 = lo2 = math.inf
+    hi0 = hi1 = hi2 = -math.inf
+    for i in range(rob.kind.shape[0]):
+        lo0 = min(lo0, LO[i, 0])
+        lo1 = min(lo1, LO[i, 1])
+        lo2 = min(lo2, LO[i, 2])
+        hi0 = max(hi0, HI[i, 0])
+        hi1 = max(hi1, HI[i, 1])
+        hi2 = max(hi2, HI[i, 2])
     for j in range(obs.kind.shape[0]):
+        if (lo0 > HIo[j, 0] or LOo[j, 0] > hi0 or lo1 > HIo[j, 1] or LOo[j, 1] > hi1
+                or lo2 > HIo[j, 2] or LOo[j, 2] > hi2):
+            if store:
+                for i in range(rob.kind.shape[0]):
+                    out[i, j] = 0.0
+            continue
         is_box = obs.kind[j] == BOX
         W = Wo[j]
         h0, h1, h2 = obs.params[j, 0], obs.params[j, 1], obs.params[j, 2]

@@ -245,6 +245,36 @@ def _box_scale(T, half):
 
 
 @njit(cache=True, inline="always")
+def _polyline_bounds(points):
+    """World bounding box (lo0, lo1, lo2, hi0, hi1, hi2) of the points (P, 3), P >= 1."""
+    lo0 = hi0 = points[0, 0]
+    lo1 = hi1 = points[0, 1]
+    lo2 = hi2 = points[0, 2]
+    for k in range(1, points.shape[0]):
+        x, y, z = points[k, 0], points[k, 1], points[k, 2]
+        lo0 = min(lo0, x)
+        hi0 = max(hi0, x)
+        lo1 = min(lo1, y)
+        hi1 = max(hi1, y)
+        lo2 = min(lo2, z)
+        hi2 = max(hi2, z)
+    return lo0, lo1, lo2, hi0, hi1, hi2
+
+
+@njit(cache=True, inline="always")
+def _box_misses(T, half, grow, lo0, lo1, lo2, hi0, hi1, hi2):
+    """Whether the world box [lo, hi] lies beyond a face of the box's world bounding box
+    grown by ``grow``: then every segment inside [lo, hi] is farther than ``grow`` from the
+    box."""
+    h0, h1, h2 = half[0], half[1], half[2]
+    e0 = abs(T[0, 0]) * h0 + abs(T[0, 1]) * h1 + abs(T[0, 2]) * h2 + grow
+    e1 = abs(T[1, 0]) * h0 + abs(T[1, 1]) * h1 + abs(T[1, 2]) * h2 + grow
+    e2 = abs(T[2, 0]) * h0 + abs(T[2, 1]) * h1 + abs(T[2, 2]) * h2 + grow
+    return (lo0 > T[0, 3] + e0 or hi0 < T[0, 3] - e0 or lo1 > T[1, 3] + e1
+            or hi1 < T[1, 3] - e1 or lo2 > T[2, 3] + e2 or hi2 < T[2, 3] - e2)
+
+
+@njit(cache=True, inline="always")
 def _pair_penetration(x0, y0, z0, x1, y1, z1, h0, h1, h2, radius, tol):
     """Penetration depth of the capsule (x0..x1, radius) into the box (box coordinates).
 
@@ -322,6 +352,8 @@ def skeleton_penetration_posture(points, boxes_T, boxes_half, radius, rtol):
     total = 0.0
     if P < 2:
         return total
+    lo0, lo1, lo2, hi0, hi1, hi2 = _polyline_bounds(points)
+    amax = max(_absmax3(lo0, lo1, lo2), _absmax3(hi0, hi1, hi2))
     for b in range(boxes_T.shape[0]):
         T = boxes_T[b]
         h0 = boxes_half[b, 0]
@@ -329,6 +361,12 @@ def skeleton_penetration_posture(points, boxes_T, boxes_half, radius, rtol):
         h2 = boxes_half[b, 2]
         bscale = _box_scale(T, boxes_half[b])
         bscale = max(bscale, radius)
+        # A box that the whole polyline's bounding box misses by more than the radius and a
+        # margin far above rounding (1e-8 of the scale) is farther than the radius from
+        # every segment: each pair adds exactly 0.0, so skipping them keeps the sum's bits.
+        if _box_misses(T, boxes_half[b], radius + 1e-8 * (1.0 + bscale + amax),
+                       lo0, lo1, lo2, hi0, hi1, hi2):
+            continue
         px, py, pz = _to_local(T, points[0, 0], points[0, 1], points[0, 2])
         pn = _absmax3(points[0, 0], points[0, 1], points[0, 2])
         for k in range(1, P):
@@ -354,6 +392,8 @@ def skeleton_breakdown_posture(points, boxes_T, boxes_half, radius, rtol, out):
         return
     if P < 2:
         return
+    lo0, lo1, lo2, hi0, hi1, hi2 = _polyline_bounds(points)
+    amax = max(_absmax3(lo0, lo1, lo2), _absmax3(hi0, hi1, hi2))
     for b in range(boxes_T.shape[0]):
         T = boxes_T[b]
         h0 = boxes_half[b, 0]
@@ -361,6 +401,10 @@ def skeleton_breakdown_posture(points, boxes_T, boxes_half, radius, rtol, out):
         h2 = boxes_half[b, 2]
         bscale = _box_scale(T, boxes_half[b])
         bscale = max(bscale, radius)
+        if _box_misses(T, boxes_half[b], radius + 1e-8 * (1.0 + bscale + amax),
+                       lo0, lo1, lo2, hi0, hi1, hi2):  # as skeleton_penetration_posture
+            out[:, b] = 0.0
+            continue
         px, py, pz = _to_local(T, points[0, 0], points[0, 1], points[0, 2])
         pn = _absmax3(points[0, 0], points[0, 1], points[0, 2])
         for k in range(1, P):
