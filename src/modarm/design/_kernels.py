@@ -25,9 +25,14 @@ from typing import NamedTuple
 import numpy as np
 
 from modarm._jit import njit
-# the obstacle term: the geometry kernel itself (it skips the boxes the polyline's bounding box
-# misses; the per-point face masks this module had measured slower on the Fig. 4 task)
-from modarm.geometry._kernels import skeleton_penetration_posture as skeleton_penetration
+from modarm.geometry._kernels import (
+    _absmax3,
+    _all_finite,
+    _box_scale,
+    _pair_penetration,
+    _to_local,
+    skeleton_penetration_posture,  # noqa: F401 (the reference of skeleton_penetration)
+)
 from modarm.kinematics._kernels import (
     frames_from_into,
     frames_into,
@@ -247,6 +252,83 @@ def posture_terms(model, prob, point, q, ws, terms, raw):
     raw[0] = pe
     raw[1] = re
     return terms[0] + terms[1] + terms[2] + terms[3] + terms[4] + terms[5]
+
+
+@njit(cache=True, _nrt=False)
+def _beyond(x, y, z, lo0, lo1, lo2, hi0, hi1, hi2):
+    """Bit mask of the faces of a world box ``[lo, hi]`` that the point lies beyond."""
+    m = 0
+    if x > hi0:
+        m |= 1
+    elif x < lo0:
+        m |= 2
+    if y > hi1:
+        m |= 4
+    elif y < lo1:
+        m |= 8
+    if z > hi2:
+        m |= 16
+    elif z < lo2:
+        m |= 32
+    return m
+
+
+@njit(cache=True, _nrt=False)
+def skeleton_penetration(points, boxes_T, boxes_half, radius, rtol):
+    """:func:`modarm.geometry._kernels.skeleton_penetration_posture` (the same bits), with
+    the pairs that cannot touch skipped before their box coordinates are computed.
+
+    A segment whose two end points lie beyond the same face of the box's world bounding box
+    grown by ``radius`` and a margin (``1e-8`` of the coordinate scale, far above rounding) is
+    farther than ``radius`` from the box: the reference adds exactly 0.0 for it, so skipping it
+    leaves the running sum, summed in the same order over the other pairs, unchanged.
+    """
+    P = points.shape[0]
+    if not _all_finite(points):
+        return math.nan
+    total = 0.0
+    if P < 2:
+        return total
+    amax = 0.0
+    for k in range(P):
+        amax = max(amax, _absmax3(points[k, 0], points[k, 1], points[k, 2]))
+    for b in range(boxes_T.shape[0]):
+        T = boxes_T[b]
+        h0 = boxes_half[b, 0]
+        h1 = boxes_half[b, 1]
+        h2 = boxes_half[b, 2]
+        bscale = _box_scale(T, boxes_half[b])
+        bscale = max(bscale, radius)
+        grow = radius + 1e-8 * (1.0 + bscale + amax)
+        e0 = abs(T[0, 0]) * h0 + abs(T[0, 1]) * h1 + abs(T[0, 2]) * h2 + grow
+        e1 = abs(T[1, 0]) * h0 + abs(T[1, 1]) * h1 + abs(T[1, 2]) * h2 + grow
+        e2 = abs(T[2, 0]) * h0 + abs(T[2, 1]) * h1 + abs(T[2, 2]) * h2 + grow
+        lo0, hi0 = T[0, 3] - e0, T[0, 3] + e0
+        lo1, hi1 = T[1, 3] - e1, T[1, 3] + e1
+        lo2, hi2 = T[2, 3] - e2, T[2, 3] + e2
+        m_prev = _beyond(points[0, 0], points[0, 1], points[0, 2], lo0, lo1, lo2, hi0, hi1, hi2)
+        have_prev = False
+        px = py = pz = pn = 0.0
+        for k in range(1, P):
+            m_k = _beyond(points[k, 0], points[k, 1], points[k, 2], lo0, lo1, lo2, hi0, hi1,
+                          hi2)
+            if m_prev & m_k:
+                m_prev = m_k
+                have_prev = False
+                continue
+            if not have_prev:
+                px, py, pz = _to_local(T, points[k - 1, 0], points[k - 1, 1], points[k - 1, 2])
+                pn = _absmax3(points[k - 1, 0], points[k - 1, 1], points[k - 1, 2])
+            x, y, z = _to_local(T, points[k, 0], points[k, 1], points[k, 2])
+            n = _absmax3(points[k, 0], points[k, 1], points[k, 2])
+            scale = bscale
+            scale = max(scale, pn)
+            scale = max(scale, n)
+            total += _pair_penetration(px, py, pz, x, y, z, h0, h1, h2, radius, rtol * scale)
+            px, py, pz, pn = x, y, z, n
+            have_prev = True
+            m_prev = m_k
+    return total
 
 
 @njit(cache=True, _nrt=False)
