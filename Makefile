@@ -69,6 +69,7 @@ bench: setup-test
 	$(BIN)/python benchmarks/kinematics.py --record
 	$(BIN)/python benchmarks/geometry.py --record
 	$(BIN)/python benchmarks/design.py --record $(if $(BASELINE),--baseline $(BASELINE))
+	$(BIN)/python benchmarks/design.py --search fast --record $(if $(BASELINE),--baseline $(BASELINE))
 	$(BIN)/python benchmarks/ftdesign.py --record $(if $(BASELINE),--baseline $(BASELINE))
 	$(BIN)/python benchmarks/ftdesign.py --ft-margin 0.06 --seeds 1-5 --record
 	$(BIN)/python benchmarks/ftws.py --record $(if $(BASELINE),--baseline $(BASELINE))
@@ -82,6 +83,7 @@ bench: setup-test
 	$(BIN)/python benchmarks/physical.py --chains 6 --repeat 3 --record
 	$(BIN)/python benchmarks/fuzz.py --record
 	$(BIN)/python benchmarks/cobra.py --record $(if $(TIMOR_GA),,--no-timor-ga)
+	$(BIN)/python benchmarks/cobra.py --task PTP_3 --seeds 1-3 --no-timor-ga --record
 	$(BIN)/python benchmarks/results.py
 
 clean:

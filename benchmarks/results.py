@@ -8,7 +8,7 @@ The records are ``benchmarks/results/*.json``, written by each benchmark's ``--r
 The README holds each generated table between ``<!-- results:KEY -->`` and
 ``<!-- /results:KEY -->``: ``performance`` (the rows of every record, in :data:`ORDER`),
 ``scale`` (benchmarks/scale.py's own table), ``reproduce``, ``certify``, ``physical``,
-``fuzz``, and ``cobra`` (modarm's rows and timor's GA's, two records, joined). ``make bench`` runs the
+``fuzz``, ``geometry`` (benchmarks/geometry.py's collision table), and ``cobra`` (modarm's rows and timor's GA's, two records, joined). ``make bench`` runs the
 benchmarks with ``--record`` and then this script; ``tests/test_bench_results.py`` fails when
 the README or RESULTS.md differ from what this script would write.
 """
@@ -27,8 +27,8 @@ RESULTS_MD = HERE / "RESULTS.md"
 README = ROOT / "README.md"
 
 #: the order of the performance table (record names; records not listed come last, sorted)
-ORDER = ("kinematics", "geometry", "design", "ftdesign", "ftdesign-margin", "ftws", "ftws_certify",
-         "trajectory", "first_run", "ci_time", "scale", "reproduce")
+ORDER = ("kinematics", "geometry", "design", "design-fast", "ftdesign", "ftdesign-margin",
+         "ftws", "ftws_certify", "trajectory", "first_run", "ci_time", "scale", "reproduce")
 
 
 def load_records(folder: Path = RESULTS_DIR) -> list[dict]:
@@ -93,7 +93,9 @@ def blocks(records: list[dict]) -> dict[str, list[str]]:
     return {"performance": performance_table(records), "scale": table(records, "scale"),
             "reproduce": table(records, "reproduce"), "certify": table(records, "certify"),
             "physical": table(records, "physical"), "fuzz": table(records, "fuzz"),
-            "cobra": joined(records, ("cobra", "cobra-ga"))}
+            "geometry": table(records, "geometry"),
+            "cobra": joined(records, ("cobra", "cobra-ga")),
+            "cobra-PTP_3": joined(records, ("cobra-PTP_3",))}
 
 
 def results_md(records: list[dict]) -> str:
