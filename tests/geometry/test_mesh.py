@@ -15,6 +15,7 @@ import pytest
 from numba import njit
 
 from modarm.geometry import _collide as C
+from modarm.geometry import _gjk
 from modarm.geometry import _mesh as M
 from modarm.geometry import collision as gc
 from modarm.geometry import mesh as gm
@@ -415,6 +416,17 @@ def test_box_triangle_sat_matches_gjk():
     assert n_over > 50
 
 
+@njit
+def _cylinder_triangle_gjk(W, prm, T):
+    """modarm's GJK/EPA signed distance of a _random_cylinder_triangle pair's cores."""
+    ws = _gjk.make_workspace()
+    a = W[:3, 3].copy()
+    sd, _ = _gjk.core_signed_distance(gs.CYLINDER, W, prm, T, 0, 0, a, a, gs.TRIANGLE, W, prm,
+                                      T, 0, 3, a, a, a[0] - T[0, 0], a[1] - T[0, 1],
+                                      a[2] - T[0, 2], np.inf, 1.0, ws)
+    return sd
+
+
 def _random_cylinder_triangle(rng):
     W = pose_matrix(rng.normal(size=3) * 0.2, rng.uniform(-np.pi, np.pi, 3))
     prm = np.zeros(8)
@@ -493,14 +505,8 @@ def test_cylinder_triangle_depth_is_exact():
     from modarm.geometry import _gjk as G
     from modarm.geometry import collide_ref as cr
 
-    @njit
     def epa_depth(W, prm, T):
-        ws = G.make_workspace()
-        a = W[:3, 3].copy()
-        sd, _ = G.core_signed_distance(gs.CYLINDER, W, prm, T, 0, 0, a, a, gs.TRIANGLE, W, prm,
-                                       T, 0, 3, a, a, a[0] - T[0, 0], a[1] - T[0, 1],
-                                       a[2] - T[0, 2], np.inf, 1.0, ws)
-        return -sd
+        return -_cylinder_triangle_gjk(W, prm, T)
 
     rng = np.random.default_rng(13)
     P = np.zeros((9, 3))
@@ -734,14 +740,7 @@ def test_gjk_cylinder_triangle_apart_is_not_an_overlap():
     for _ in range(121):
         W, prm, T = _random_cylinder_triangle(rng)
 
-    @njit
-    def sd_of(W, prm, T):
-        ws = G.make_workspace()
-        a = W[:3, 3].copy()
-        sd, _ = G.core_signed_distance(gs.CYLINDER, W, prm, T, 0, 0, a, a, gs.TRIANGLE, W, prm,
-                                       T, 0, 3, a, a, a[0] - T[0, 0], a[1] - T[0, 1],
-                                       a[2] - T[0, 2], np.inf, 1.0, ws)
-        return sd
+    sd_of = _cylinder_triangle_gjk
 
     sd = sd_of(W, prm, T)
     u, v = np.meshgrid(np.linspace(0, 1, 301), np.linspace(0, 1, 301))

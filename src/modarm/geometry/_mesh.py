@@ -341,6 +341,16 @@ def segment_triangle_mtd(a, b, T):
 
 
 @njit(cache=True, inline="always", _nrt=False)
+def _triangle_in_frame(W, T, P):
+    """The triangle T (3, 3) in the frame W (world_T_frame, 4x4): ``P[0:3] = R^T (T - o)``."""
+    for i in range(3):
+        px, py, pz = T[i, 0] - W[0, 3], T[i, 1] - W[1, 3], T[i, 2] - W[2, 3]
+        P[i, 0] = W[0, 0] * px + W[1, 0] * py + W[2, 0] * pz
+        P[i, 1] = W[0, 1] * px + W[1, 1] * py + W[2, 1] * pz
+        P[i, 2] = W[0, 2] * px + W[1, 2] * py + W[2, 2] * pz
+
+
+@njit(cache=True, inline="always", _nrt=False)
 def _seg2_dist2(ax, ay, bx, by):
     """Squared distance from the origin to the 2-D segment a-b."""
     dx, dy = bx - ax, by - ay
@@ -364,11 +374,7 @@ def cylinder_triangle_overlap(W, prm, T, P):
     """
     R, h = prm[0], prm[1]
     # the triangle in the cylinder's frame (x, y across the axis, z along it): P[0:3]
-    for i in range(3):
-        px, py, pz = T[i, 0] - W[0, 3], T[i, 1] - W[1, 3], T[i, 2] - W[2, 3]
-        P[i, 0] = W[0, 0] * px + W[1, 0] * py + W[2, 0] * pz
-        P[i, 1] = W[0, 1] * px + W[1, 1] * py + W[2, 1] * pz
-        P[i, 2] = W[0, 2] * px + W[1, 2] * py + W[2, 2] * pz
+    _triangle_in_frame(W, T, P)
     if (min(P[0, 2], min(P[1, 2], P[2, 2])) > h
             or max(P[0, 2], max(P[1, 2], P[2, 2])) < -h):
         return False
@@ -497,11 +503,7 @@ def cylinder_triangle_depth(W, prm, T, P):
     ``P``: scratch, (>= 3, 3).
     """
     R, h = prm[0], prm[1]
-    for i in range(3):
-        px, py, pz = T[i, 0] - W[0, 3], T[i, 1] - W[1, 3], T[i, 2] - W[2, 3]
-        P[i, 0] = W[0, 0] * px + W[1, 0] * py + W[2, 0] * pz
-        P[i, 1] = W[0, 1] * px + W[1, 1] * py + W[2, 1] * pz
-        P[i, 2] = W[0, 2] * px + W[1, 2] * py + W[2, 2] * pz
+    _triangle_in_frame(W, T, P)
     best = min(_cyl_h(P, R, h, 0.0, 0.0, 1.0), _cyl_h(P, R, h, 0.0, 0.0, -1.0))
     e1x, e1y, e1z = P[1, 0] - P[0, 0], P[1, 1] - P[0, 1], P[1, 2] - P[0, 2]
     e2x, e2y, e2z = P[2, 0] - P[0, 0], P[2, 1] - P[0, 1], P[2, 2] - P[0, 2]
