@@ -234,11 +234,11 @@ def physical_model(task, dh, *, anchors=None, chain_model=None, db=None) -> Phys
         The database of ``chain_model``.
     """
     shapes, meshes = task_obstacles(task)
-    home = fk_frames_ref(dh, np.zeros(dh.dof))
     if chain_model is None:
         idx, local = anchors
         r = float(task.options.link_radius)
         bodies, adjacent = skeleton_bodies(idx, local, r)
+        home = fk_frames_ref(dh, np.zeros(dh.dof)) if r > 0.0 else None
         pairs = self_collision_pairs(bodies, home, adjacent) if r > 0.0 else None
         cm = collision_model(bodies, shapes, meshes, pairs)
         return Physical(cm, *_loads(task, dh, None))
@@ -318,7 +318,6 @@ def body_problem(task, dh, *, anchors=None, chain_model=None, db=None):
         return inactive_body()
     char = float(task.options.characteristic_length)
     shapes, meshes = task_obstacles(task)
-    home = fk_frames_ref(dh, np.zeros(dh.dof))
     if chain_model is None:
         idx, local = anchors
         r = float(task.options.link_radius)
@@ -327,13 +326,15 @@ def body_problem(task, dh, *, anchors=None, chain_model=None, db=None):
     else:
         bodies, adjacent = kit_bodies(chain_model, db)
         collide = int(any(b.shapes for b in bodies))
-        if collide:       # timor's pairs of an assembly: overlaps at q = 0 are kept
-            home = None
-        else:             # no geometry in the DB: the skeleton term, as before
+        if not collide:   # no geometry in the DB: the skeleton term, as before
             idx, local = chain_model.skeleton_frame, chain_model.skeleton_local
             bodies, adjacent = skeleton_bodies(idx, local, float(task.options.link_radius))
     has_volume = any(_has_volume(s) for b in bodies for s in b.shapes)
-    pairs = self_collision_pairs(bodies, home, adjacent) if has_volume else None
+    pairs = None
+    if has_volume:    # timor's pairs of an assembly keep the overlaps at q = 0
+        home = None if chain_model is not None and collide else fk_frames_ref(
+            dh, np.zeros(dh.dof))
+        pairs = self_collision_pairs(bodies, home, adjacent)
     cm = collision_model(bodies, shapes if collide else (), meshes if collide else (), pairs)
     loads, limit = _loads(task, dh, chain_model)
     if loads is None or not np.isfinite(limit).any():

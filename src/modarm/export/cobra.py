@@ -358,13 +358,14 @@ def _reposed(task, model, skel, scene, body, P, order, lo, hi, torque, limit, se
     out = [np.array(P[0], dtype=float)]
     notes = []
     ids = task.point_ids
+    span = np.where(np.isfinite(hi - lo), hi - lo, 2.0 * np.pi)
+    fin = None if torque is None else np.isfinite(limit)
     for k in range(1, len(P)):
         prev = out[-1]
         if checker.segment_free(prev, P[k]):
             out.append(np.array(P[k], dtype=float))
             continue
         pt = task.points[order[k]]
-        span = np.where(np.isfinite(hi - lo), hi - lo, 2.0 * np.pi)
         starts = np.vstack([prev, prev + rng.normal(scale=0.15, size=(REPOSE_STARTS - 1,
                                                                        prev.size)) * span])
         starts = np.vstack([np.clip(starts, lo, hi),
@@ -381,7 +382,6 @@ def _reposed(task, model, skel, scene, body, P, order, lo, hi, torque, limit, se
         else:
             ok &= np.array([checker.posture_free(x) for x in q], dtype=bool)
         if torque is not None:
-            fin = np.isfinite(limit)
             tau = np.abs(torque(q, np.zeros_like(q), np.zeros_like(q)))[:, fin]
             ok &= np.all(tau <= limit[fin], axis=1)
         q = q[ok]

@@ -489,6 +489,7 @@ def _slow_for_torque(piece, qa, qb, m, dt, torque, limit, margin, grow=1.25, mos
     if not finite.any():
         return piece, m, []
     lim = limit[finite]
+    idx = np.flatnonzero(finite)      # column -> joint
     qs = np.vstack([qa[None], piece[0]])
     static = np.abs(torque(qs, np.zeros_like(qs), np.zeros_like(qs)))[:, finite] / lim
     # the same path points timed ``most`` times slower: velocities / most, accelerations /
@@ -497,7 +498,6 @@ def _slow_for_torque(piece, qa, qb, m, dt, torque, limit, margin, grow=1.25, mos
     floor = np.vstack([static, slow])
     if np.any(floor > 1.0):
         kk, jj = np.nonzero(floor > 1.0)
-        idx = np.flatnonzero(finite)
         over, seen = [], set()
         for k, j in zip(kk, jj):
             if idx[j] not in seen:
@@ -513,7 +513,6 @@ def _slow_for_torque(piece, qa, qb, m, dt, torque, limit, margin, grow=1.25, mos
             return piece, m, []
         if m > most * m0:      # as slow as it gets: within the limit, or reported
             bad = np.flatnonzero(np.any(tau > 1.0, axis=0))
-            idx = np.flatnonzero(finite)
             return piece, m, [(int(np.argmax(tau[:, j])) + 1, int(idx[j]), float(tau[:, j].max()))
                               for j in bad]
         m = max(m + 1, math.ceil(m * grow))
