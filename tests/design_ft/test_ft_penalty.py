@@ -248,3 +248,55 @@ def test_old_import_paths_still_work():
     assert ftp.FTPenaltyModel is FTPenaltyModel
     with pytest.raises(AttributeError):
         ftp.no_such_name  # noqa: B018
+
+
+def test_reach_after_a_failure_is_judged_by_each_points_own_tolerance():
+    """A point's own tolerance (a loose sphere, a position-only box) decides whether a ROD
+    posture reaches it, as in the fault-free term, not the task-wide one; every reported
+    worst failure re-scores by the NumPy reference with that point's tolerance."""
+    from modarm.design.penalty import PointTolerances
+    from modarm.task.tolerance import PoseTolerance, ToleranceBound
+
+    chain = template_8dof().replace(q_min=np.full(8, -np.pi), q_max=np.full(8, np.pi))
+    rng = np.random.default_rng(5)
+    T, q = _reached_targets(chain, rng, 3)
+    T[1, :3, 3] += T[1, :3, :3] @ [0.0, 0.0, 0.4]  # 0.4 off the fault-free tool pose
+    box = PoseTolerance((ToleranceBound("x", -1e-3, 1e-3), ToleranceBound("y", -1e-3, 1e-3),
+                         ToleranceBound("z", -1e-3, 1e-3)))
+    proj = np.full((3, 3), -1, dtype=np.int64)
+    lo = np.zeros((3, 3))
+    hi = np.zeros((3, 3))
+    from modarm.task.tolerance import PROJECTION_NAMES
+
+    for i, b in enumerate(box.bounds):
+        proj[2, i] = PROJECTION_NAMES.index(b.projection)
+        lo[2, i], hi[2, i] = b.lo, b.hi
+    sph = np.array([[TOL_P, TOL_R], [0.6, math.pi], [TOL_P, TOL_R]])
+    rows = np.tile(np.arange(6, dtype=np.int64), (3, 1))
+    rows[2, :3] = [0, 1, 2]
+    nrows = np.array([6, 6, 3], dtype=np.int64)
+    tl = PointTolerances(np.array([0, 0, 1], dtype=np.int64), sph, proj, lo, hi,
+                         np.zeros((3, 3), dtype=np.int64), np.zeros((3, 3, 3, 3)), rows, nrows,
+                         (None, None, box))
+    from dataclasses import replace
+
+    task_wide = _problem(T)
+    own = replace(task_wide, tolerances=tl, nominal=np.ascontiguousarray(T))
+    anchors = _origins(chain)
+    st = FTSettings(n_angles=5, n_starts=4)
+    ok = np.ones(3, bool)
+    wide = ft_penalty(chain, anchors, task_wide, q, ok, 1, "general", st, detail=True)
+    res = ft_penalty(chain, anchors, own, q, ok, 1, "general", st, detail=True)
+    assert wide.complete and res.complete
+    # judged by the task-wide 1e-3, the moved point is missed after some failure; by its own
+    # tolerance (0.6) every failure reaches it. The position-only box is judged by its own
+    # bounds (an L1 excess of x, y and z, the orientation free): another score.
+    assert wide.point[1] > 0.0 and res.point[1] == 0.0
+    assert wide.point[0] == res.point[0]
+    assert abs(res.point[2] - wide.point[2]) > 1e-3
+    for p in range(3):
+        kw = {"tolerance": box} if p == 2 else {}
+        ref, reach, _ = rod_score_ref(chain, anchors, T[p], res.worst_joints[p],
+                                      res.worst_angles[p], res.worst_q[p], sph[p, 0],
+                                      sph[p, 1], 1.0, own.boxes_T, own.boxes_half, **kw)
+        assert min(ref, 1.0) == pytest.approx(res.worst_score[p], abs=1e-9)

@@ -19,6 +19,7 @@ import numpy as np
 
 from modarm._jit import njit
 from modarm.design._body_kernels import physical_active, physical_terms, physical_work
+from modarm.design._kernels import box_excess
 from modarm.geometry._kernels import skeleton_penetration_posture
 from modarm.kinematics._kernels import (
     frames_into,
@@ -51,17 +52,25 @@ class FTOut(NamedTuple):
 
 
 @njit(cache=True)
-def _score(rod, prob, Tt, q, F, T, Rerr, e, pts, raw, bw):
-    """Reach + obstacle score of one ROD posture q (dof,); raw = (pos err, rot err, depth).
+def _score(rod, prob, p, Tt, q, F, T, Rerr, e, pts, raw, bw):
+    """Reach + obstacle score of one ROD posture q (dof,) at task point p; raw = (pos err,
+    rot err, depth).
 
-    The obstacle and load part is :func:`_physical` (its docstring says what counts)."""
+    The reach part is point p's own tolerance, as in the fault-free term
+    (:func:`modarm.design._kernels.posture_terms`): its spherical form, or its tolerance box
+    around the nominal pose. The obstacle and load part is :func:`_physical` (its docstring
+    says what counts)."""
     n = rod.params.shape[0]
     frames_into(rod, q, F)
     tool_into(F[n], rod.tool, T)
     pose_error_into(Tt, T, True, Rerr, e)
     pe = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
     re = math.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5])
-    reach = max(0.0, pe - prob.tol_pos) + prob.char_length * max(0.0, re - prob.tol_rot)
+    if prob.tol_mode[p] == 0:
+        reach = (max(0.0, pe - prob.tol_sph[p, 0])
+                 + prob.char_length * max(0.0, re - prob.tol_sph[p, 1]))
+    else:
+        reach = box_excess(prob, p, T, Rerr)
     pen, extra = _physical(prob, F, pts, bw)
     raw[0] = pe
     raw[1] = re
@@ -138,11 +147,11 @@ def _rod_sigma_min(F, rod, T, J, Jc, char_length):
 
 
 @njit(cache=True)
-def _margin_score(rod, prob, Tt, q, F, T, Rerr, e, pts, raw, bw, sigma_req, J, Jc):
+def _margin_score(rod, prob, p, Tt, q, F, T, Rerr, e, pts, raw, bw, sigma_req, J, Jc):
     """:func:`_score` plus the margin shortfall ``max(0, sigma_req - sigma_min(J_c(q)))``
     (the ROD Jacobian, position rows / L_c, of the posture just scored). With
     ``sigma_req <= 0`` exactly :func:`_score` (no Jacobian is computed)."""
-    v = _score(rod, prob, Tt, q, F, T, Rerr, e, pts, raw, bw)
+    v = _score(rod, prob, p, Tt, q, F, T, Rerr, e, pts, raw, bw)
     if sigma_req > 0.0:
         sg = _rod_sigma_min(F, rod, T, J, Jc, prob.char_length)
         if sg < sigma_req:
@@ -195,9 +204,6 @@ def ft_kernel(model, prob, targets, postures, reached, sets, angles, unit_starts
     dof = n - k
     S = unit_starts.shape[0]
     P = prob.anchor_idx.shape[0]
-    tol_pos = prob.tol_pos
-    tol_rot = prob.tol_rot
-    rows = np.arange(6)
     F = np.empty((n + 1, 4, 4))
     T = np.empty((4, 4))
     J = np.empty((6, dof))
@@ -216,8 +222,6 @@ def ft_kernel(model, prob, targets, postures, reached, sets, angles, unit_starts
     okA = np.empty(A, dtype=np.bool_)
     order = np.empty(A, dtype=np.int64)
     warm = np.empty(A, dtype=np.int64)
-    ik_tp = 0.1 * tol_pos
-    ik_tr = 0.1 * tol_rot
     nfail = Fn * A
     bw = physical_work(prob.body, n, prob.body.tau_limit.shape[0])
     for p in range(K):
@@ -232,6 +236,11 @@ def ft_kernel(model, prob, targets, postures, reached, sets, angles, unit_starts
     total = 0.0
     for p in range(K):
         Tt = targets[p]
+        # point p's IK rows and tolerances, as the fault-free term's (a position-only box
+        # solves the position rows only)
+        rows = prob.ik_rows[p, :prob.ik_nrows[p]].copy()
+        ik_tp = 0.1 * prob.tol_sph[p, 0]
+        ik_tr = 0.1 * prob.tol_sph[p, 1]
         if not reached[p]:
             out_point[p] = cap
             out_worst_score[p] = cap
@@ -292,7 +301,7 @@ def ft_kernel(model, prob, targets, postures, reached, sets, angles, unit_starts
                             q0[m] = postures[p, i]
                             m += 1
                 ik_solve_one(rod, Tt, q0, rows, max_iter, ik_tp, ik_tr, qb, iw)
-                best = _margin_score(rod, prob, Tt, qb, F, T, Rerr, e, pts, raw, bw, sigma_req,
+                best = _margin_score(rod, prob, p, Tt, qb, F, T, Rerr, e, pts, raw, bw, sigma_req,
                                      J, Jc)
                 s = -1 if (w >= 0 and okA[w]) else 0
                 while best > 0.0 and s < S:
@@ -307,7 +316,7 @@ def ft_kernel(model, prob, targets, postures, reached, sets, angles, unit_starts
                                 q0[m] = lo[m] + (hi[m] - lo[m]) * unit_starts[s, i]
                             m += 1
                     ik_solve_one(rod, Tt, q0, rows, max_iter, ik_tp, ik_tr, qt, iw)
-                    v = _margin_score(rod, prob, Tt, qt, F, T, Rerr, e, pts, raw, bw,
+                    v = _margin_score(rod, prob, p, Tt, qt, F, T, Rerr, e, pts, raw, bw,
                                       sigma_req, J, Jc)
                     if v < best:
                         best = v
@@ -324,7 +333,7 @@ def ft_kernel(model, prob, targets, postures, reached, sets, angles, unit_starts
                     record = sc > worst
                 elif worst <= 0.0:
                     if detail:
-                        _score(rod, prob, Tt, qb, F, T, Rerr, e, pts, raw, bw)
+                        _score(rod, prob, p, Tt, qb, F, T, Rerr, e, pts, raw, bw)
                         sg = _rod_sigma_min(F, rod, T, J, Jc, prob.char_length)
                         if sg < wsig:
                             wsig = sg

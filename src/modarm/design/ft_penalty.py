@@ -3,7 +3,8 @@
 A design is **k-fault tolerant for the task** when at every task point, for every set ``J``
 of k joints and every frozen angle ``theta_J`` of the sampled set, the k-reduced order
 derivative (ROD: the chain with ``J`` locked at ``theta_J``, :meth:`DHChain.lock`) has a
-posture that reaches the point's pose within the task's tolerances, inside the joint limits
+posture that reaches the point's pose within its tolerance (the point's own: spherical or a
+CoBRA-style tolerance box, as in the fault-free term), inside the joint limits
 and without entering an obstacle. Isotropy is not required after a failure.
 
 Frozen angles (``mode``):
@@ -116,8 +117,13 @@ class FTSettings:
 
 def rod_score_ref(chain: DHChain, anchors, target, joints, angles, q_free, tol_pos: float,
                   tol_rot: float, char_length: float, boxes_T, boxes_half,
-                  radius: float = 0.0) -> tuple[float, float, float]:
+                  radius: float = 0.0, *, tolerance=None, nominal=None,
+                  frames=None) -> tuple[float, float, float]:
     """``(P_reach + P_obs, P_reach, P_obs)`` of the ROD posture ``q_free`` (plain NumPy).
+
+    The reach part is ``max(0, |dp| - tol_pos) + char_length max(0, |dtheta| - tol_rot)``
+    from ``target``, or with ``tolerance`` (a :class:`~modarm.task.tolerance.PoseTolerance`
+    box) its excess around ``nominal`` (:func:`~modarm.task.tolerance.tolerance_excess`).
 
     Parameters
     ----------
@@ -135,7 +141,13 @@ def rod_score_ref(chain: DHChain, anchors, target, joints, angles, q_free, tol_p
     T = F[-1] @ rod.n_T_tool
     pe = float(np.linalg.norm(target[:3, 3] - T[:3, 3]))
     re = float(rotation_error(target[:3, :3], T[:3, :3]))
-    reach = max(0.0, pe - tol_pos) + char_length * max(0.0, re - tol_rot)
+    if tolerance is None:
+        reach = max(0.0, pe - tol_pos) + char_length * max(0.0, re - tol_rot)
+    else:
+        from modarm.task.tolerance import tolerance_excess
+
+        reach = float(tolerance_excess(T, target if nominal is None else nominal, tolerance,
+                                       char_length, frames))
     idx, local = anchors
     pts = np.einsum("kij,kj->ki", F[idx, :3, :3], local) + F[idx, :3, 3]
     obs = float(skeleton_penetration(pts, boxes_T, boxes_half, radius)) if len(boxes_T) else 0.0
