@@ -50,9 +50,10 @@ demo: setup
 	@echo "results in $(OUT)/"
 
 ## test: the whole test suite, optional extras installed
-## (one numba cache for the whole run, also the README's wheel install's: tests/test_readme.py)
+## (one numba cache for the whole run, also the README's wheel install's: tests/test_readme.py;
+## the 15 slowest tests are listed at the end: where the suite's time goes)
 test: setup-test
-	NUMBA_CACHE_DIR=$(CURDIR)/$(VENV)/numba-cache $(BIN)/python -m pytest -q -n auto --dist loadfile
+	NUMBA_CACHE_DIR=$(CURDIR)/$(VENV)/numba-cache $(BIN)/python -m pytest -q -n auto --dist loadfile --durations=15
 
 reproduce: setup
 	$(BIN)/modarm reproduce

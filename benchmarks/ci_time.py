@@ -43,6 +43,8 @@ def main() -> int:
     m = pat.search(summary[-1]) if summary else None
     print(f".ci/run: exit {r.returncode}, {wall:.0f} s in all; "
           f"{summary[-1] if summary else 'no pytest summary line'}")
+    for sec, phase, name in _slowest(r.stdout + r.stderr):
+        print(f"  {sec:7.1f} s  {phase:8s} {name}")
     if r.returncode != 0:
         print((r.stdout + r.stderr)[-4000:])
         return 1
@@ -53,8 +55,19 @@ def main() -> int:
                 f"**{int(wall // 60)} min {wall % 60:.0f} s** in all: {passed:,} tests passed "
                 f"({skipped} skipped) in {int(t // 60)} min {t % 60:.0f} s on 2 workers",
                 "< 15 min; issue 16: make test <= 4 min")
+        slow = _slowest(r.stdout + r.stderr)
+        if slow:
+            rec.table("ci-slowest", ["| test (phase) | seconds |", "|---|---|"]
+                      + [f"| `{name}` ({phase}) | {sec:.1f} |" for sec, phase, name in slow])
         rec.save(commit=head)
     return 0
+
+
+def _slowest(out: str) -> list[tuple[float, str, str]]:
+    """The ``--durations`` lines of pytest's output: (seconds, phase, test id)."""
+    pat = re.compile(r"^\s*([\d.]+)s (call|setup|teardown)\s+(\S+)")
+    return [(float(m.group(1)), m.group(2), m.group(3))
+            for m in map(pat.match, out.splitlines()) if m]
 
 
 if __name__ == "__main__":
