@@ -213,7 +213,7 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
                  continuation: bool = True, symmetry: bool = True,
                  rng: np.random.Generator | int | None = 0,
                  executor: Executor | None = None, certify: bool = False,
-                 posture_check=None) -> FaultCheck:
+                 posture_check=None, kernel: bool = True) -> FaultCheck:
     """Decide k-th order general-purpose fault tolerance of targets, numerically.
 
     Parameters
@@ -273,6 +273,13 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
         ``posture_check(locked (n,) bool, q (R, n)) -> (R,)`` scores full postures, 0 where
         valid. A ROD then reaches a target only with a valid posture; the symmetry about the
         first axis is not used (obstacles break it).
+    kernel : bool
+        Sweep each joint set's frozen values in one numba call per block
+        (:mod:`modarm.faults._sweep_kernels`: the stages below with a secant predictor in
+        front, and the refinement continuing along its values); False: the reference loop
+        in Python, one batched IK call per frozen value and stage (always with a
+        ``posture_check``). Both decide every (target, value) by the same stages; the
+        kernel only adds a start in front of them.
 
     Returns
     -------
@@ -285,7 +292,8 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
                            n_angles=n_angles, n_starts=n_starts, max_iter=max_iter,
                            tol_pos=tol_pos, tol_rot=tol_rot, refine=refine, workers=workers,
                            parallel=parallel, continuation=continuation, symmetry=symmetry,
-                           rng=rng, executor=executor, posture_check=posture_check)
+                           rng=rng, executor=executor, posture_check=posture_check,
+                           kernel=kernel)
         res = attach_certificate(chain, targets, res, space=space, joint_limits=joint_limits,
                                  workers=workers, executor=executor)
         return res if posture_check is None else _reach_only_certificate(res, posture_check)
@@ -304,7 +312,8 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
                                 n_angles=n_angles, n_starts=n_starts, max_iter=max_iter,
                                 tol_pos=tol_pos, tol_rot=tol_rot, refine=refine,
                                 workers=workers, parallel=parallel,
-                                continuation=continuation, rng=rng, executor=executor)
+                                continuation=continuation, rng=rng, executor=executor,
+                                kernel=kernel)
     base = chain if joint_limits else chain.without_limits()
     plan = []
     for joints in fault_sets(base, k):
@@ -313,11 +322,18 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
                      frozen_angle_grid(base, joints, n_angles, joint_limits),
                      random_q(template, (n_starts,), rng),
                      random_q(template, (4 * n_starts,), rng)))
+    kern = bool(kernel) and posture_check is None
     cfg = (space, max_iter, tol_pos, tol_rot, parallel, joint_limits, continuation,
-           posture_check)
+           posture_check, kern, 1)
     Pn = Tt.shape[0]
     n_blocks = workers if executor is None else 4 * executor_slots(executor)
+    # the kernel without an executor: one block in this process, its blocks numba threads
+    # (no process pool to start, nothing pickled; the same answers, see _groups)
+    threaded = kern and executor is None
     groups = _groups(Pn, n_blocks)
+    if threaded:
+        cfg = cfg[:-1] + (len(groups),)
+        groups = [np.arange(Pn)]
     # the caller's executor (any object with submit), else this process (one block) or
     # one local pool for both phases
     with (contextlib.nullcontext(executor) if executor is not None
@@ -350,6 +366,9 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
             alive = np.flatnonzero(ft)
             if extra_plan and alive.size:
                 groups = [alive[g] for g in _groups(alive.size, n_blocks)]
+                if threaded:
+                    cfg = cfg[:-1] + (len(groups),)
+                    groups = [alive]
                 jobs = [(base, Tt[g], k, extra_plan, cfg) for g in groups]
                 parts = map_ordered(_refine_block, jobs, ex)
                 for g, p in zip(groups, parts):
@@ -416,7 +435,8 @@ def _groups(n: int, workers: int | None) -> list[np.ndarray]:
 
 def _block_start(job):
     """A block job's solver and its empty answers: all fault tolerant, nothing failing yet."""
-    base, Tt, k, plan, (space, max_iter, tol_pos, tol_rot, parallel, _limits, cont, pc) = job
+    base, Tt, k, plan, (space, max_iter, tol_pos, tol_rot, parallel, _limits, cont, pc,
+                        _kernel, _threads) = job
     solver = _Solver(space_rows(space), max_iter, tol_pos, tol_rot, parallel, pc)
     Pn = Tt.shape[0]
     answers = (np.ones(Pn, bool), np.full((Pn, k), -1, dtype=int), np.full((Pn, k), np.nan),
@@ -424,8 +444,60 @@ def _block_start(job):
     return base, Tt, k, plan, solver, max_iter, cont, answers
 
 
+def _kernel_sweep(job, refine: bool):
+    """:func:`_sweep_block` (or, with ``refine``, :func:`_refine_block`) by the numba kernel
+    :func:`modarm.faults._sweep_kernels.sweep_rod`: one call per joint set, no Python per
+    frozen value. Same stages as :func:`_reach`, with the secant predictor in front (see
+    there); the refinement continues along its sorted extra values too."""
+    from modarm.faults import _sweep_kernels as SK
+
+    base, Tt, k, plan, solver, max_iter, cont, (ft, fj, fa, miss) = _block_start(job)
+    threads = max(1, min(int(job[4][9]), Tt.shape[0]))
+    kern = SK.sweep_rod if threads == 1 else SK.sweep_rod_parallel
+    model = base.kernel_model()
+    targets = np.ascontiguousarray(Tt, dtype=float)
+    fail_g = np.empty(Tt.shape[0], dtype=np.int64)
+    bad_sets = []
+    for joints, grid, starts_a, starts_b in plan:
+        locked = np.array(base.locked, dtype=np.bool_)
+        jcols = np.array(joints, dtype=np.int64)
+        locked[jcols] = True
+        grid = np.ascontiguousarray(grid, dtype=float).reshape(-1, k)
+        bad = np.zeros((threads, grid.shape[0]), dtype=np.bool_)
+        before = ft.copy()
+        with _numba_threads(threads):
+            kern(model, locked, jcols, grid, targets, solver.rows,
+                 np.ascontiguousarray(starts_a, dtype=float),
+                 np.ascontiguousarray(starts_b, dtype=float), int(max_iter),
+                 float(solver.tol_pos), float(solver.tol_rot), bool(cont), bool(cont), True,
+                 ft, fail_g, miss, bad, np.zeros((threads, 9), dtype=np.int64))
+        idx = np.flatnonzero(before & ~ft)
+        fj[idx] = joints
+        fa[idx] = grid[fail_g[idx]]
+        bad_sets.append(set(np.flatnonzero(bad.any(axis=0)).tolist()))
+    return (ft, fj, fa, miss) if refine else (ft, fj, fa, miss, bad_sets)
+
+
+@contextlib.contextmanager
+def _numba_threads(n: int):
+    """numba's thread count ``n`` (at most its pool's) inside the block, restored after."""
+    if n <= 1:
+        yield
+        return
+    import numba
+
+    before = numba.get_num_threads()
+    numba.set_num_threads(max(1, min(n, numba.config.NUMBA_NUM_THREADS)))
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)
+
+
 def _sweep_block(job):
     """Phase 1 for a block of targets: every joint set, every grid angle, in order."""
+    if job[4][8]:
+        return _kernel_sweep(job, refine=False)
     base, Tt, k, plan, solver, max_iter, cont, (ft, fj, fa, miss) = _block_start(job)
     bad_sets = []
     for joints, grid, starts_a, starts_b in plan:
@@ -452,6 +524,8 @@ def _sweep_block(job):
 
 def _refine_block(job):
     """Phase 2 for a block of surviving targets: the extra angles of each joint set."""
+    if job[4][8]:
+        return _kernel_sweep(job, refine=True)
     base, Tt, _k, plan, solver, max_iter, _cont, (ft, fj, fa, miss) = _block_start(job)
     for joints, extra, starts_a, starts_b in plan:
         for angles in extra:

@@ -1,0 +1,370 @@
+"""numba kernel of ft-check's sweep: every frozen value of one joint set, for a block of targets.
+
+:func:`sweep_rod` is :func:`modarm.faults.ftcheck._sweep_block`'s inner loop (and its
+refinement's) in one call: per target, the frozen values in order, each ROD solved by the
+Levenberg-Marquardt IK of :mod:`modarm.kinematics._kernels` (:func:`ik_solve_one`) in the
+stages of :func:`modarm.faults.ftcheck._reach`:
+
+0. (``predict``) from the secant predictor ``q_g = q_{g-1} + r (q_{g-1} - q_{g-2})`` of the
+   last two solutions of the continuation (``r`` the ratio of the frozen value steps; only
+   when both came from the continuation and the steps are parallel);
+1. from the previous frozen value's solution (continuation, ``cont``), when stage 0 failed or
+   did not run;
+2. from every start of ``starts_a`` (``max_iter`` iterations), stopping at the first success;
+3. from every start of ``starts_b`` (``3 max_iter``).
+
+A target fails at the first frozen value where every stage failed (``miss`` the smallest
+residual ``sqrt(pos_err^2 + rot_err^2)`` of all its starts there) and is not tried further.
+Stage 0 only adds a start in front of the reference's stages: a value the reference reaches
+from the same previous solution is reached here too (its stages follow unchanged), and a
+success is a posture within the tolerances either way.
+
+Failures are where the time went (40 random starts that all fail, for every target outside
+the FTWS), so before stages 1-3 a target is failed at once when it is *proved* out of the
+ROD's reach by more than ``tol_pos`` (:func:`reach_lower_bound`: a lower bound of the
+distance from the target to every tool position of the ROD, from the link lengths grouped by
+parallel axes; ``miss`` is then that bound). No IK start can then succeed, so the reference
+fails it there too: the answer is the same, only cheaper.
+
+Targets are independent (no state is shared between them), so the result does not depend on
+how targets are split into blocks or threads.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import prange
+
+from modarm._jit import njit
+from modarm.kinematics import _kernels as K
+
+
+@njit(cache=True)
+def _step_ratio(grid, g):
+    """``r`` with ``grid[g] - grid[g-1] = r (grid[g-1] - grid[g-2])`` when the two steps are
+    parallel and ``0 < r <= 2``; else 0 (no predictor)."""
+    k = grid.shape[1]
+    num = 0.0
+    den = 0.0
+    for c in range(k):
+        s0 = grid[g - 1, c] - grid[g - 2, c]
+        s1 = grid[g, c] - grid[g - 1, c]
+        num += s0 * s1
+        den += s0 * s0
+    if not den > 0.0:
+        return 0.0
+    r = num / den
+    if not (0.0 < r <= 2.0):
+        return 0.0
+    off = 0.0
+    for c in range(k):
+        d = (grid[g, c] - grid[g - 1, c]) - r * (grid[g - 1, c] - grid[g - 2, c])
+        off += d * d
+    if off > 1e-18 * den:
+        return 0.0
+    return r
+
+
+#: how :func:`_reach_bound` proves a ROD out of reach: not at all, from a fixed frame (every
+#: joint up to the first free one locked), or revolved about a free first joint
+B_NONE, B_FIXED, B_REVOLVED = 0, 1, 2
+
+
+@njit(cache=True)
+def _link_groups(model, start):
+    """Reach of links ``start..n-1`` and the tool, grouped by parallel joint axes.
+
+    Link i adds ``d_i z_i + a_i x_{i+1}`` (``x_{i+1}`` perpendicular to ``z_i``). Links whose
+    axes are parallel (the twists between them 0 or pi) form a group: its ``d`` add along the
+    common axis (signed), its ``a`` lie in the plane perpendicular to it. Returns ``(c, rho,
+    R)``: the first group's signed offset ``c`` along ``z_start`` and disk radius ``rho``
+    (the sum of its ``|a|``), and ``R``, the sum over the other groups of ``hypot(|sum d|,
+    sum |a|)`` plus the tool offset's length. Every joint is taken as turning freely (an
+    outer bound, whatever is locked or limited).
+    """
+    n = model.params.shape[0]
+    c = 0.0
+    rho = 0.0
+    R = 0.0
+    first = True
+    i = start
+    while i < n:
+        sgn = 1.0
+        gd = 0.0
+        ga = 0.0
+        while True:
+            gd += sgn * model.params[i, 0]
+            ga += abs(model.params[i, 1])
+            i += 1
+            if i >= n or abs(model.sa[i - 1]) > 1e-12:
+                break
+            if model.ca[i - 1] < 0.0:
+                sgn = -sgn
+        if first:
+            c = gd
+            rho = ga
+            first = False
+        else:
+            R += math.hypot(gd, ga)
+    t = model.tool
+    R += math.sqrt(t[0, 3] * t[0, 3] + t[1, 3] * t[1, 3] + t[2, 3] * t[2, 3])
+    return c, rho, R
+
+
+@njit(cache=True)
+def bound_setup(rod, rows):
+    """How a ROD's reach can be bounded (:func:`reach_lower_bound`): ``(mode, f, c, rho, R)``.
+
+    ``B_FIXED``: joints ``0..f`` are locked, so frame ``f + 1`` does not move; ``B_REVOLVED``:
+    joint 0 is free and revolute, joints ``1..f`` locked. Else (or with a prismatic joint, or
+    without all three position rows) ``B_NONE``."""
+    n = rod.params.shape[0]
+    nrow = 0
+    for r in range(rows.shape[0]):
+        if rows[r] < 3:
+            nrow += 1
+    if nrow < 3:
+        return B_NONE, -1, 0.0, 0.0, 0.0
+    for i in range(n):
+        if rod.prismatic[i]:
+            return B_NONE, -1, 0.0, 0.0, 0.0
+    dof = rod.free.shape[0]
+    if dof == 0:
+        return B_NONE, -1, 0.0, 0.0, 0.0
+    mode = B_NONE
+    f = -1
+    if rod.free[0] > 0:
+        mode = B_FIXED
+        f = rod.free[0] - 1
+    elif dof >= 2 and rod.free[1] >= 2:
+        mode = B_REVOLVED
+        f = rod.free[1] - 1
+    if mode == B_NONE:
+        return B_NONE, -1, 0.0, 0.0, 0.0
+    c, rho, R = _link_groups(rod, f + 1)
+    return mode, f, c, rho, R
+
+
+@njit(cache=True)
+def reach_lower_bound(rod, mode, f, c, rho, R, p, F, q0):
+    """A lower bound of the distance from position ``p`` (3,) to every tool position of the
+    ROD (its frozen values as they are now in ``rod.locked_q``); -inf when none is known.
+
+    ``B_FIXED``: frame ``f + 1`` (origin ``o``, axis ``u``) is fixed; the tool is ``o + c u``
+    plus a point of the disk of radius ``rho`` perpendicular to ``u`` (the first group) plus
+    a vector of length at most ``R``: the bound is the distance from ``p - o - c u`` to that
+    disk, minus ``R``. ``B_REVOLVED``: the same set with joint 0 at 0, inside the ball of
+    radius ``rho + R`` about ``o + c u``, turned about joint 0's axis: the distance from
+    ``p`` to the circle that centre sweeps, minus ``rho + R``. ``F`` (n + 1, 4, 4) and
+    ``q0`` (dof,) zeros are scratch.
+    """
+    if mode == B_NONE:
+        return -np.inf
+    for j in range(q0.shape[0]):
+        q0[j] = 0.0
+    K.frames_into(rod, q0, F)
+    ox = F[f + 1, 0, 3] + c * F[f + 1, 0, 2]
+    oy = F[f + 1, 1, 3] + c * F[f + 1, 1, 2]
+    oz = F[f + 1, 2, 3] + c * F[f + 1, 2, 2]
+    if mode == B_FIXED:
+        ux = F[f + 1, 0, 2]
+        uy = F[f + 1, 1, 2]
+        uz = F[f + 1, 2, 2]
+        wx = p[0] - ox
+        wy = p[1] - oy
+        wz = p[2] - oz
+        wu = wx * ux + wy * uy + wz * uz
+        px = wx - wu * ux
+        py = wy - wu * uy
+        pz = wz - wu * uz
+        wp = math.sqrt(px * px + py * py + pz * pz)
+        return math.hypot(max(wp - rho, 0.0), wu) - R
+    # revolved about joint 0's axis (z of frame 0, through its origin)
+    ax = F[0, 0, 2]
+    ay = F[0, 1, 2]
+    az = F[0, 2, 2]
+    bx = F[0, 0, 3]
+    by = F[0, 1, 3]
+    bz = F[0, 2, 3]
+    hp = (p[0] - bx) * ax + (p[1] - by) * ay + (p[2] - bz) * az
+    rx = p[0] - bx - hp * ax
+    ry = p[1] - by - hp * ay
+    rz = p[2] - bz - hp * az
+    rp = math.sqrt(rx * rx + ry * ry + rz * rz)
+    hc = (ox - bx) * ax + (oy - by) * ay + (oz - bz) * az
+    sx = ox - bx - hc * ax
+    sy = oy - by - hc * ay
+    sz = oz - bz - hc * az
+    rc = math.sqrt(sx * sx + sy * sy + sz * sz)
+    return math.hypot(rp - rc, hp - hc) - (rho + R)
+
+
+@njit(cache=True)
+def _sweep_target(rod, locked_q, jcols, grid, Tt, rows, starts_a, starts_b, max_iter, tol_pos,
+                  tol_rot, cont, predict, wrap, q_prev, q_prev2, q_try, q_out, ws, bad,
+                  n_evals, bmode, bf, bc, brho, bR, F, q0):
+    """One target's sweep (see :func:`sweep_rod`): the index of the first frozen value no
+    stage reaches (-1: none) and the best residual there (or the proof's distance bound)."""
+    dof = rod.free.shape[0]
+    k = jcols.shape[0]
+    chain_len = 0          # consecutive solutions along the continuation
+    for g in range(grid.shape[0]):
+        for c in range(k):
+            locked_q[jcols[c]] = grid[g, c]
+        ok = False
+        best = np.inf
+        stage = 0
+        if cont and dof > 0 and chain_len >= 2 and predict:
+            r = _step_ratio(grid, g)
+            if r > 0.0:
+                for j in range(dof):
+                    d = q_prev[j] - q_prev2[j]
+                    if wrap[j]:
+                        d = (d + math.pi) % (2.0 * math.pi) - math.pi
+                    q_try[j] = q_prev[j] + r * d
+                ok, pe, re, it, st = K.ik_solve_one(rod, Tt, q_try, rows, max_iter, tol_pos,
+                                                    tol_rot, q_out, ws)
+                n_evals[4] += it
+                if not ok:
+                    best = min(best, math.sqrt(pe * pe + re * re))
+        if not ok and bmode != B_NONE:
+            # out of the ROD's reach by more than the tolerance: no start can succeed
+            lb = reach_lower_bound(rod, bmode, bf, bc, brho, bR, Tt[:3, 3], F, q0)
+            if lb > tol_pos + 1e-9 * (1.0 + brho + bR):
+                n_evals[8] += 1
+                bad[g] = True
+                return g, lb
+        if not ok and cont and dof > 0 and chain_len >= 1:
+            stage = 1
+            ok, pe, re, it, st = K.ik_solve_one(rod, Tt, q_prev, rows, max_iter, tol_pos,
+                                                tol_rot, q_out, ws)
+            n_evals[5] += it
+            if not ok:
+                best = min(best, math.sqrt(pe * pe + re * re))
+        from_cont = ok
+        if not ok:
+            stage = 2
+            for s in range(starts_a.shape[0]):
+                ok, pe, re, it, st = K.ik_solve_one(rod, Tt, starts_a[s], rows, max_iter,
+                                                    tol_pos, tol_rot, q_out, ws)
+                n_evals[6] += it
+                if ok:
+                    break
+                best = min(best, math.sqrt(pe * pe + re * re))
+        if not ok:
+            stage = 3
+            for s in range(starts_b.shape[0]):
+                ok, pe, re, it, st = K.ik_solve_one(rod, Tt, starts_b[s], rows, 3 * max_iter,
+                                                    tol_pos, tol_rot, q_out, ws)
+                n_evals[7] += it
+                if ok:
+                    break
+                best = min(best, math.sqrt(pe * pe + re * re))
+        n_evals[stage] += 1
+        if not ok:
+            bad[g] = True
+            return g, best
+        if cont:
+            for j in range(dof):
+                q_prev2[j] = q_prev[j]
+                q_prev[j] = q_out[j]
+            chain_len = chain_len + 1 if from_cont else 1
+    return -1, np.nan
+
+
+@njit(cache=True)
+def _sweep_targets(model, locked, jcols, grid, targets, rows, starts_a, starts_b, max_iter,
+                   tol_pos, tol_rot, cont, predict, use_bound, ft, fail_g, miss, bad, n_evals,
+                   first, stride):
+    """Targets ``first, first + stride, ...`` of :func:`sweep_rod`, with their own scratch
+    (a ROD model whose frozen values only this call changes)."""
+    n = model.params.shape[0]
+    locked_q = model.locked_q.copy()
+    rod = K.with_locks(model, locked, locked_q)
+    dof = rod.free.shape[0]
+    ws = K.ik_work(n, dof)
+    q_prev = np.zeros(dof)
+    q_prev2 = np.zeros(dof)
+    q_try = np.zeros(dof)
+    q_out = np.zeros(dof)
+    wrap = np.zeros(dof, dtype=np.bool_)
+    for j in range(dof):
+        wrap[j] = (not rod.prismatic[rod.free[j]]) and math.isinf(rod.lo[j]) \
+            and math.isinf(rod.hi[j])
+    bmode, bf, bc, brho, bR = bound_setup(rod, rows) if use_bound else (B_NONE, -1, 0.0,
+                                                                       0.0, 0.0)
+    F = np.zeros((n + 1, 4, 4))
+    q0 = np.zeros(dof)
+    for t in range(first, targets.shape[0], stride):
+        fail_g[t] = -1
+        if not ft[t]:
+            continue
+        g, best = _sweep_target(rod, locked_q, jcols, grid, targets[t], rows, starts_a,
+                                starts_b, max_iter, tol_pos, tol_rot, cont, predict, wrap,
+                                q_prev, q_prev2, q_try, q_out, ws, bad, n_evals, bmode, bf,
+                                bc, brho, bR, F, q0)
+        if g >= 0:
+            ft[t] = False
+            fail_g[t] = g
+            miss[t] = best
+
+
+@njit(cache=True)
+def sweep_rod(model, locked, jcols, grid, targets, rows, starts_a, starts_b, max_iter,
+              tol_pos, tol_rot, cont, predict, use_bound, ft, fail_g, miss, bad, n_evals):
+    """Sweep one joint set's frozen values for targets still fault tolerant.
+
+    Parameters
+    ----------
+    model : KernelModel
+        The chain (its limits are the ROD's: -inf/inf where the theory drops them).
+    locked : ndarray of bool, shape (n,)
+        The ROD's locked joints (the chain's own plus ``jcols``).
+    jcols : ndarray of int64, shape (k,)
+        The frozen joints (indices among all n).
+    grid : ndarray, shape (G, k)
+        Frozen values, in sweep order.
+    targets : ndarray, shape (T, 4, 4)
+    rows : ndarray of int64
+        Task rows.
+    starts_a, starts_b : ndarray, shape (Sa, dof), (Sb, dof)
+        The shared random starts of stages 2 and 3.
+    max_iter : int
+    tol_pos, tol_rot : float
+    cont, predict : bool
+        Continuation (stage 1) and the secant predictor (stage 0, needs ``cont``).
+    use_bound : bool
+        Before stages 1-3, fail a target that :func:`reach_lower_bound` proves farther than
+        ``tol_pos`` from every tool position of the ROD (none of their starts could succeed).
+    ft : ndarray of bool, shape (T,)
+        In: targets to sweep (the others are skipped); out: False where one failed here.
+    fail_g : ndarray of int64, shape (T,)
+        Out: index into ``grid`` of the failure (-1 where none here).
+    miss : ndarray, shape (T,)
+        Out: the failure's best residual (untouched where none).
+    bad : ndarray of bool, shape (W, G)
+        Out: row w set where a target of thread w failed (OR the rows).
+    n_evals : ndarray of int64, shape (W, 9)
+        Accumulates, per thread, how many (target, value) pairs ended in stage 0, 1, 2 or 3,
+        the IK iterations run in each stage, and the failures proved by the bound.
+    """
+    _sweep_targets(model, locked, jcols, grid, targets, rows, starts_a, starts_b, max_iter,
+                   tol_pos, tol_rot, cont, predict, use_bound, ft, fail_g, miss, bad[0],
+                   n_evals[0], 0, 1)
+
+
+@njit(cache=True, parallel=True)
+def sweep_rod_parallel(model, locked, jcols, grid, targets, rows, starts_a, starts_b,
+                       max_iter, tol_pos, tol_rot, cont, predict, use_bound, ft, fail_g, miss,
+                       bad, n_evals):
+    """:func:`sweep_rod` in ``W = bad.shape[0]`` numba threads: thread w takes targets
+    w, w + W, ... (interleaved, for balance: a target's cost varies a lot over a grid). The
+    result does not depend on W (targets share nothing)."""
+    W = bad.shape[0]
+    for w in prange(W):
+        _sweep_targets(model, locked, jcols, grid, targets, rows, starts_a, starts_b,
+                       max_iter, tol_pos, tol_rot, cont, predict, use_bound, ft, fail_g,
+                       miss, bad[w], n_evals[w], w, W)
+
