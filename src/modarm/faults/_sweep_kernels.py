@@ -35,7 +35,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import prange
 
 from modarm._jit import njit
 from modarm.kinematics import _kernels as K
@@ -274,46 +273,10 @@ def _sweep_target(rod, locked_q, jcols, grid, Tt, rows, starts_a, starts_b, max_
     return -1, np.nan
 
 
-@njit(cache=True)
-def _sweep_targets(model, locked, jcols, grid, targets, rows, starts_a, starts_b, max_iter,
+@njit(cache=True, nogil=True)
+def sweep_rod(model, locked, jcols, grid, targets, rows, starts_a, starts_b, max_iter,
                    tol_pos, tol_rot, cont, predict, use_bound, ft, fail_g, miss, bad, n_evals,
                    first, stride):
-    """Targets ``first, first + stride, ...`` of :func:`sweep_rod`, with their own scratch
-    (a ROD model whose frozen values only this call changes)."""
-    n = model.params.shape[0]
-    locked_q = model.locked_q.copy()
-    rod = K.with_locks(model, locked, locked_q)
-    dof = rod.free.shape[0]
-    ws = K.ik_work(n, dof)
-    q_prev = np.zeros(dof)
-    q_prev2 = np.zeros(dof)
-    q_try = np.zeros(dof)
-    q_out = np.zeros(dof)
-    wrap = np.zeros(dof, dtype=np.bool_)
-    for j in range(dof):
-        wrap[j] = (not rod.prismatic[rod.free[j]]) and math.isinf(rod.lo[j]) \
-            and math.isinf(rod.hi[j])
-    bmode, bf, bc, brho, bR = bound_setup(rod, rows) if use_bound else (B_NONE, -1, 0.0,
-                                                                       0.0, 0.0)
-    F = np.zeros((n + 1, 4, 4))
-    q0 = np.zeros(dof)
-    for t in range(first, targets.shape[0], stride):
-        fail_g[t] = -1
-        if not ft[t]:
-            continue
-        g, best = _sweep_target(rod, locked_q, jcols, grid, targets[t], rows, starts_a,
-                                starts_b, max_iter, tol_pos, tol_rot, cont, predict, wrap,
-                                q_prev, q_prev2, q_try, q_out, ws, bad, n_evals, bmode, bf,
-                                bc, brho, bR, F, q0)
-        if g >= 0:
-            ft[t] = False
-            fail_g[t] = g
-            miss[t] = best
-
-
-@njit(cache=True)
-def sweep_rod(model, locked, jcols, grid, targets, rows, starts_a, starts_b, max_iter,
-              tol_pos, tol_rot, cont, predict, use_bound, ft, fail_g, miss, bad, n_evals):
     """Sweep one joint set's frozen values for targets still fault tolerant.
 
     Parameters
@@ -344,27 +307,43 @@ def sweep_rod(model, locked, jcols, grid, targets, rows, starts_a, starts_b, max
         Out: index into ``grid`` of the failure (-1 where none here).
     miss : ndarray, shape (T,)
         Out: the failure's best residual (untouched where none).
-    bad : ndarray of bool, shape (W, G)
-        Out: row w set where a target of thread w failed (OR the rows).
-    n_evals : ndarray of int64, shape (W, 9)
-        Accumulates, per thread, how many (target, value) pairs ended in stage 0, 1, 2 or 3,
-        the IK iterations run in each stage, and the failures proved by the bound.
+    bad : ndarray of bool, shape (G,)
+        Out: set where some target of this call failed.
+    n_evals : ndarray of int64, shape (9,)
+        Accumulates how many (target, value) pairs ended in stage 0, 1, 2 or 3, the IK
+        iterations run in each stage, and the failures proved by the bound.
+    first, stride : int
+        This call sweeps targets ``first, first + stride, ...`` (the others are left as
+        they are): the kernel releases the GIL, so ``stride`` threads may each take one
+        ``first`` on the same arrays (interleaved, for balance: a target's cost varies a lot
+        over a grid; targets share nothing, so the result does not depend on ``stride``).
     """
-    _sweep_targets(model, locked, jcols, grid, targets, rows, starts_a, starts_b, max_iter,
-                   tol_pos, tol_rot, cont, predict, use_bound, ft, fail_g, miss, bad[0],
-                   n_evals[0], 0, 1)
-
-
-@njit(cache=True, parallel=True)
-def sweep_rod_parallel(model, locked, jcols, grid, targets, rows, starts_a, starts_b,
-                       max_iter, tol_pos, tol_rot, cont, predict, use_bound, ft, fail_g, miss,
-                       bad, n_evals):
-    """:func:`sweep_rod` in ``W = bad.shape[0]`` numba threads: thread w takes targets
-    w, w + W, ... (interleaved, for balance: a target's cost varies a lot over a grid). The
-    result does not depend on W (targets share nothing)."""
-    W = bad.shape[0]
-    for w in prange(W):
-        _sweep_targets(model, locked, jcols, grid, targets, rows, starts_a, starts_b,
-                       max_iter, tol_pos, tol_rot, cont, predict, use_bound, ft, fail_g,
-                       miss, bad[w], n_evals[w], w, W)
-
+    n = model.params.shape[0]
+    locked_q = model.locked_q.copy()
+    rod = K.with_locks(model, locked, locked_q)
+    dof = rod.free.shape[0]
+    ws = K.ik_work(n, dof)
+    q_prev = np.zeros(dof)
+    q_prev2 = np.zeros(dof)
+    q_try = np.zeros(dof)
+    q_out = np.zeros(dof)
+    wrap = np.zeros(dof, dtype=np.bool_)
+    for j in range(dof):
+        wrap[j] = (not rod.prismatic[rod.free[j]]) and math.isinf(rod.lo[j]) \
+            and math.isinf(rod.hi[j])
+    bmode, bf, bc, brho, bR = bound_setup(rod, rows) if use_bound else (B_NONE, -1, 0.0,
+                                                                       0.0, 0.0)
+    F = np.zeros((n + 1, 4, 4))
+    q0 = np.zeros(dof)
+    for t in range(first, targets.shape[0], stride):
+        fail_g[t] = -1
+        if not ft[t]:
+            continue
+        g, best = _sweep_target(rod, locked_q, jcols, grid, targets[t], rows, starts_a,
+                                starts_b, max_iter, tol_pos, tol_rot, cont, predict, wrap,
+                                q_prev, q_prev2, q_try, q_out, ws, bad, n_evals, bmode, bf,
+                                bc, brho, bR, F, q0)
+        if g >= 0:
+            ft[t] = False
+            fail_g[t] = g
+            miss[t] = best

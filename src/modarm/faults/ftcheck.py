@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import contextlib
 import math
-from concurrent.futures import Executor
+from concurrent.futures import Executor, ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -327,8 +327,8 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
            posture_check, kern, 1)
     Pn = Tt.shape[0]
     n_blocks = workers if executor is None else 4 * executor_slots(executor)
-    # the kernel without an executor: one block in this process, its blocks numba threads
-    # (no process pool to start, nothing pickled; the same answers, see _groups)
+    # the kernel without an executor: one block in this process, its blocks threads (the
+    # kernel releases the GIL; no process pool to start, nothing pickled; the same answers)
     threaded = kern and executor is None
     groups = _groups(Pn, n_blocks)
     if threaded:
@@ -453,7 +453,6 @@ def _kernel_sweep(job, refine: bool):
 
     base, Tt, k, plan, solver, max_iter, cont, (ft, fj, fa, miss) = _block_start(job)
     threads = max(1, min(int(job[4][9]), Tt.shape[0]))
-    kern = SK.sweep_rod if threads == 1 else SK.sweep_rod_parallel
     model = base.kernel_model()
     targets = np.ascontiguousarray(Tt, dtype=float)
     fail_g = np.empty(Tt.shape[0], dtype=np.int64)
@@ -462,36 +461,27 @@ def _kernel_sweep(job, refine: bool):
         locked = np.array(base.locked, dtype=np.bool_)
         jcols = np.array(joints, dtype=np.int64)
         locked[jcols] = True
-        grid = np.ascontiguousarray(grid, dtype=float).reshape(-1, k)
+        grid = np.ascontiguousarray(grid, dtype=float).reshape(len(grid), k)
         bad = np.zeros((threads, grid.shape[0]), dtype=np.bool_)
+        n_evals = np.zeros((threads, 9), dtype=np.int64)
         before = ft.copy()
-        with _numba_threads(threads):
-            kern(model, locked, jcols, grid, targets, solver.rows,
-                 np.ascontiguousarray(starts_a, dtype=float),
-                 np.ascontiguousarray(starts_b, dtype=float), int(max_iter),
-                 float(solver.tol_pos), float(solver.tol_rot), bool(cont), bool(cont), True,
-                 ft, fail_g, miss, bad, np.zeros((threads, 9), dtype=np.int64))
+        args = (model, locked, jcols, grid, targets, solver.rows,
+                np.ascontiguousarray(starts_a, dtype=float),
+                np.ascontiguousarray(starts_b, dtype=float), int(max_iter),
+                float(solver.tol_pos), float(solver.tol_rot), bool(cont), bool(cont), True,
+                ft, fail_g, miss)
+        if threads == 1:
+            SK.sweep_rod(*args, bad[0], n_evals[0], 0, 1)
+        else:   # the kernel releases the GIL: thread w takes targets w, w + threads, ...
+            with ThreadPoolExecutor(threads) as pool:
+                for f in [pool.submit(SK.sweep_rod, *args, bad[w], n_evals[w], w, threads)
+                          for w in range(threads)]:
+                    f.result()
         idx = np.flatnonzero(before & ~ft)
         fj[idx] = joints
         fa[idx] = grid[fail_g[idx]]
         bad_sets.append(set(np.flatnonzero(bad.any(axis=0)).tolist()))
     return (ft, fj, fa, miss) if refine else (ft, fj, fa, miss, bad_sets)
-
-
-@contextlib.contextmanager
-def _numba_threads(n: int):
-    """numba's thread count ``n`` (at most its pool's) inside the block, restored after."""
-    if n <= 1:
-        yield
-        return
-    import numba
-
-    before = numba.get_num_threads()
-    numba.set_num_threads(max(1, min(n, numba.config.NUMBA_NUM_THREADS)))
-    try:
-        yield
-    finally:
-        numba.set_num_threads(before)
 
 
 def _sweep_block(job):
