@@ -12,7 +12,12 @@ reaches it. :func:`check_points` decides this for given targets, numerically, fo
   from the previous value's solution (continuation), then from ``n_starts`` random starts,
   then from ``4 n_starts`` more with a larger iteration budget. Only if all fail is the target
   declared unreachable by that ROD, and the (joints, values) pair reported with the best
-  residual (``miss``: how far the ROD stays from the target, a margin outside);
+  residual (``miss``: how far the ROD stays from the target, a margin outside). The numba
+  sweep (:mod:`modarm.faults._sweep_kernels`, the default without a ``posture_check``) runs
+  these stages per target for all of a joint set's values in one call, with a secant
+  predictor in front of the continuation, and declares a target unreachable at once where a
+  lower bound of its distance to the ROD's reach exceeds the tolerance (no start could
+  succeed there); the refinement then continues along its values too;
 * "refined near failures": after the sweep, surviving targets are re-tested at the values
   halfway between each grid value that made some target fail and its neighbours.
 
@@ -61,7 +66,10 @@ class FaultCheck:
     failing_angles : ndarray, shape (P, k)
         Its frozen angles, radians (nan where tolerant).
     miss : ndarray, shape (P,)
-        Best residual ``sqrt(pos_err^2 + rot_err^2)`` of that ROD (nan where tolerant).
+        Best residual ``sqrt(pos_err^2 + rot_err^2)`` of that ROD (nan where tolerant); where
+        the sweep kernel proved the target out of the ROD's reach without IK, that proof's
+        lower bound of the distance instead (:func:`modarm.faults._sweep_kernels.
+        reach_lower_bound`; exact for the Table 3 template).
     settings : dict
         order, space, n_angles, n_starts, joint_limits, max_iter, seed.
     prismatic : ndarray of bool, shape (n,), or None
