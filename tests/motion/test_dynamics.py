@@ -62,6 +62,9 @@ def test_rigid_body_torques_equal_pinocchio(name, text):
     for k in range(20):
         want = pin.rnea(model, data, q[k], dq[k], ddq[k])
         np.testing.assert_allclose(got[k], want, atol=1e-9, rtol=1e-9)
+    # the statics kernel's torques at rest are pinocchio's generalized gravity
+    want = np.array([pin.computeGeneralizedGravity(model, data, x) for x in q])
+    np.testing.assert_allclose(dyn.gravity_torques(q), want, atol=1e-9, rtol=1e-9)
     # at rest only gravity remains; timor's drive terms on top
     np.testing.assert_allclose(dyn.torques(q, 0 * dq, 0 * ddq), dyn.rigid_body(q, 0 * dq, 0 * ddq))
     extra = dyn.torques(q, dq, ddq) - got

@@ -244,12 +244,16 @@ def solution_for_design(task, assembly, postures, *, seed: int = 0, author=("mod
     hi[rev] = np.minimum(hi[rev], -model.dh.q_min[rev]) + 0.0
     order = task.point_order()
     skel = skeleton_of(task, assembly)
-    torque = limit = None
+    torque = limit = hold = statics = None
     if "tau" in task.requirements.joint and np.isfinite(model.peak_torque).any():
         from modarm.motion.dynamics import Dynamics
 
-        torque = Dynamics.of_chain(model, db, task.gravity).torques
+        dyn = Dynamics.of_chain(model, db, task.gravity)
+        torque, statics = dyn.torques, dyn.gravity_torques
         limit = model.peak_torque
+        # a moving joint needs its Coulomb friction on top of the static torque, even at the
+        # slowest timing: the path's postures are held within what is left
+        hold = np.maximum(limit - np.abs(dyn.coulomb), 0.0)
     from modarm.design.bodies import body_problem, needs_bodies
 
     body = (body_problem(task, model.dh, chain_model=model, db=db) if needs_bodies(task)
@@ -261,7 +265,7 @@ def solution_for_design(task, assembly, postures, *, seed: int = 0, author=("mod
         return plan_trajectory(skel, scene, P, goal_ids, dt=task.time_step, q_min=lo,
                                q_max=hi, velocity=model.velocity,
                                acceleration=model.acceleration, seed=seed, torque=torque,
-                               torque_limit=limit, body=body)
+                               torque_limit=limit, hold=hold, statics=statics, body=body)
 
     try:
         traj = plan(Q[list(order)])

@@ -25,6 +25,7 @@ This is a direct O(n^2) form of the recursion, batched over samples: the NumPy r
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -143,6 +144,25 @@ class Dynamics:
                 m = (moment_c[..., j + 1:, :] + np.cross(arm, f)).sum(-2)
                 tau[..., j] = np.einsum("...i,...i->...", zj, m)
         return tau
+
+    @functools.cached_property
+    def _loads(self):
+        from modarm.kinematics.statics import make_loads
+
+        return make_loads(self.dh, np.arange(self.dh.n + 1), self.com, self.mass,
+                          gravity=self.gravity)
+
+    def gravity_torques(self, q) -> np.ndarray:
+        """The torques at rest, ``torques(q, 0, 0)`` (gravity only: timor's drive terms
+        vanish at rest), by the O(n) statics kernel of :mod:`modarm.kinematics.statics`
+        on the lumped frames: (..., n) -> (..., n), for the planner's many postures."""
+        from modarm.kinematics import fk_frames
+        from modarm.kinematics.statics import gravity_torques
+
+        q = np.asarray(q, dtype=float)
+        if self.dh.dof != self.dh.n:          # locked joints: the reference handles them
+            return self.rigid_body(q, np.zeros_like(q), np.zeros_like(q))
+        return gravity_torques(self.dh, fk_frames(self.dh, q), self._loads)
 
     def torques(self, q, dq, ddq) -> np.ndarray:
         """Joint torques as timor computes them: rigid body + rotor inertia + friction."""

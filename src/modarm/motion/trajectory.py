@@ -168,6 +168,87 @@ class PathChecker:
         return status == 1
 
 
+class HoldingChecker:
+    """A path checker whose postures must also be held at rest within the joints' torques.
+
+    Wraps a :class:`PathChecker` or :class:`~modarm.motion.bodies.BodyChecker`: a posture is
+    free when the inner checker says so *and* its static torques (gravity and the loads, at
+    rest) are within ``hold`` (``|g_j(q)| <= hold_j`` for every joint); a straight segment
+    when every posture on it, sampled at steps that move no skeleton point farther than
+    ``step``, is held so, and the inner checker accepts the segment. The static test comes
+    first (a posture that cannot be held needs no collision check).
+
+    Parameters
+    ----------
+    inner : PathChecker or BodyChecker
+    statics : callable
+        ``statics(q) -> tau`` (arrays (..., n)): the torques that hold postures at rest.
+    hold : ndarray, shape (n,)
+        The largest ``|tau_j|`` a posture of a path may need (``inf``: not limited).
+    step : float, optional
+        Largest skeleton motion between two postures whose torques are checked (default
+        the inner checker's ``step``, the bodies' sampling, or 1/400 of the skeleton's
+        reach).
+    """
+
+    def __init__(self, inner, statics, hold, *, step: float | None = None):
+        self.inner = inner
+        self.skeleton = inner.skeleton
+        self.statics = statics
+        self.hold = np.asarray(hold, dtype=float)
+        self.cols = np.flatnonzero(np.isfinite(self.hold))
+        if step is None:
+            step = getattr(inner, "step", None) or max(inner.skeleton._reach, 1e-9) / 400.0
+        self.step = float(step)
+        self.held_evaluations = 0
+
+    @property
+    def evaluations(self):
+        return self.inner.evaluations
+
+    @property
+    def undecided(self):
+        return self.inner.undecided
+
+    def excess(self, q) -> np.ndarray:
+        """``max_j |tau_j| / hold_j - 1`` of postures (..., n) -> (...); <= 0: held."""
+        q = np.asarray(q, dtype=float)
+        batch = q.shape[:-1]
+        Q = q.reshape(-1, q.shape[-1])
+        self.held_evaluations += Q.shape[0]
+        if self.cols.size == 0:
+            return np.full(batch, -1.0)
+        tau = np.abs(np.asarray(self.statics(Q), dtype=float)[:, self.cols])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.where(tau == 0.0, 0.0, tau / self.hold[self.cols])
+        r = np.where(np.isnan(r), np.inf, r)        # a NaN torque is not held
+        return (np.max(r, axis=1) - 1.0).reshape(batch)
+
+    def held(self, q) -> np.ndarray:
+        """Whether postures (..., n) are held within ``hold`` at rest."""
+        return self.excess(q) <= 0.0
+
+    def clearance(self, q) -> np.ndarray:
+        """The inner checker's clearance where the posture is held, minus its torque excess
+        (a negative number) where it is not."""
+        e = self.excess(q)
+        c = np.asarray(self.inner.clearance(q), dtype=float)
+        return np.where(e <= 0.0, c, -e)
+
+    def posture_free(self, q) -> bool:
+        return bool(self.held(q)) and self.inner.posture_free(q)
+
+    def segment_free(self, qa, qb, ca=None, cb=None) -> bool:
+        qa = np.asarray(qa, dtype=float)
+        qb = np.asarray(qb, dtype=float)
+        length = float(self.skeleton.motion_bound(qb - qa))
+        m = max(1, math.ceil(length / self.step))
+        u = np.linspace(0.0, 1.0, m + 1)[:, None]
+        if not np.all(self.held(qa + u * (qb - qa))):
+            return False
+        return self.inner.segment_free(qa, qb, ca, cb)
+
+
 @dataclass
 class _Tree:
     nodes: list = field(default_factory=list)
@@ -315,6 +396,19 @@ class Planner:
         return path
 
 
+def holding_checker(checker, statics, hold, goals=None) -> HoldingChecker:
+    """``checker`` with the static test of :class:`HoldingChecker`: the torques
+    ``statics(q)`` within ``hold``, per joint raised to what the ``goals`` postures (K, n)
+    need (a goal is where it is: the path should need no more than it)."""
+    h = np.asarray(hold, dtype=float).copy()
+    if goals is not None:
+        G = np.asarray(goals, dtype=float).reshape(-1, h.size)
+        need = np.max(np.abs(statics(G)), axis=0) if G.shape[0] else np.zeros(h.size)
+        fin = np.isfinite(h)
+        h[fin] = np.maximum(h[fin], need[fin])
+    return HoldingChecker(checker, statics, h)
+
+
 def _limits_per_joint(values, prismatic, defaults, margin):
     v = np.asarray(values, dtype=float)
     d = np.where(prismatic, defaults[1], defaults[0])
@@ -324,7 +418,7 @@ def _limits_per_joint(values, prismatic, defaults, margin):
 def plan_trajectory(skeleton: Skeleton, scene: Scene, postures, goal_ids, *, dt: float,
                     q_min=None, q_max=None, velocity=None, acceleration=None,
                     margin: float = 0.9, seed=0, max_nodes: int = 3000, torque=None,
-                    torque_limit=None, body=None) -> Trajectory:
+                    torque_limit=None, hold=None, statics=None, body=None) -> Trajectory:
     """A timed, collision-free joint trajectory through ``postures``, in their order.
 
     Parameters
@@ -351,7 +445,18 @@ def plan_trajectory(skeleton: Skeleton, scene: Scene, postures, goal_ids, *, dt:
         ``|tau_j| <= margin * limit_j`` at each of its samples -- or ``<= limit_j`` where
         the margin cannot be met even at the slowest timing (a posture held near the limit
         at rest, plus friction) -- unless even that cannot be met (then it keeps its speed
-        and the overload is reported in ``Trajectory.static_overload``).
+        and the overload is reported in ``Trajectory.static_overload``). The path itself
+        avoids postures that cannot be held at rest: every posture on it (sampled) needs
+        ``|tau_j(q, 0, 0)| <= hold_j`` (:class:`HoldingChecker`), where a path within that
+        exists (a leg without one is planned as without torques, and its overload reported).
+    hold : array_like, shape (n,), optional
+        The largest static torque a posture of the path may need (default ``torque_limit``;
+        :func:`modarm.export.cobra.solution_for_design` leaves room for Coulomb friction,
+        which a move needs on top even at the slowest timing). Never below what the goal
+        postures themselves need.
+    statics : callable, optional
+        ``statics(q) -> tau``, the same as ``torque(q, 0, 0)`` but faster (e.g.
+        :meth:`modarm.motion.dynamics.Dynamics.gravity_torques`); default that.
     body : modarm.design._body_kernels.BodyProblem, optional
         The design's bodies (:func:`modarm.design.bodies.body_problem`): every check is then
         the bodies' against every obstacle and each other (:class:`modarm.motion.bodies.
@@ -399,21 +504,32 @@ def plan_trajectory(skeleton: Skeleton, scene: Scene, postures, goal_ids, *, dt:
             raise TrajectoryError(f"goal {ids[k]}: the posture collides with {what}"
                                   f"{abs(c) if body is not None else c:.3g})")
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    tl = None if torque is None or torque_limit is None else np.asarray(torque_limit, float)
     planner = Planner(checker, lo, hi, rng, max_nodes=max_nodes)
+    planners = [planner]
+    if tl is not None and np.isfinite(tl).any():
+        if statics is None:
+            def statics(q):
+                return torque(q, np.zeros_like(q), np.zeros_like(q))
+        held = holding_checker(checker, statics, tl if hold is None else hold, P)
+        planners.insert(0, Planner(held, lo, hi, rng, max_nodes=max_nodes))
     corners = [P[0]]
     goal_corner = [0]
     detours = 0
     for k in range(1, P.shape[0]):
-        try:
-            path, detour = planner.connect(P[k - 1], P[k])
-        except TrajectoryError as e:
-            raise TrajectoryError(f"from goal {ids[k - 1]} to goal {ids[k]}: {e}") from None
+        for i, pl in enumerate(planners):
+            try:
+                path, detour = pl.connect(P[k - 1], P[k])
+                break
+            except TrajectoryError as e:
+                if i + 1 == len(planners):
+                    raise TrajectoryError(f"from goal {ids[k - 1]} to goal {ids[k]}: {e}"
+                                          ) from None
         detours += int(detour)
         corners += path[1:]
         goal_corner.append(len(corners) - 1)
     W = np.array(corners)
     # rest-to-rest quintic pieces on the time grid
-    tl = None if torque is None or torque_limit is None else np.asarray(torque_limit, float)
     pieces = []
     overload = []
     k0 = 0
@@ -551,5 +667,6 @@ def check_trajectory(traj: Trajectory, skeleton: Skeleton, scene: Scene, *, q_mi
     return out
 
 
-__all__ = ["DEFAULT_ACCELERATION", "DEFAULT_SPEED", "PathChecker", "Planner", "Trajectory",
-           "TrajectoryError", "check_trajectory", "plan_trajectory", "quintic"]
+__all__ = ["DEFAULT_ACCELERATION", "DEFAULT_SPEED", "HoldingChecker", "PathChecker", "Planner",
+           "Trajectory", "TrajectoryError", "check_trajectory", "holding_checker",
+           "plan_trajectory", "quintic"]
