@@ -267,19 +267,39 @@ def solution_for_design(task, assembly, postures, *, seed: int = 0, author=("mod
                                acceleration=model.acceleration, seed=seed, torque=torque,
                                torque_limit=limit, hold=hold, statics=statics, body=body)
 
+    P = Q[list(order)]
     try:
-        traj = plan(Q[list(order)])
+        traj = plan(P)
     except TrajectoryError as e:
-        try:
-            redo = _reposed(task, model, skel, scene, body, Q[list(order)], list(order), lo,
-                            hi, torque, limit, seed)
-        except (RequestError, ValueError):     # e.g. a chain whose limits cannot be sampled
-            redo = None
         traj = None
-        if redo is not None:
+        # the same poses by joint values a full turn apart, nearer the previous goal's
+        P, wrap_notes = _unwrapped(P, lo, hi, model.dh.prismatic, [ids[k] for k in order])
+        for k in np.flatnonzero(np.any(P != Q[list(order)], axis=1)):
+            p = task.points[order[k]]
+            if float(tolerance_excess(fk_ref(model.dh, P[k]), p.world_T_point,
+                                      p.tolerance_in(task.options),
+                                      task.options.characteristic_length, frames)) > 0.0:
+                P[k] = Q[order[k]]        # the limit's rounding moved it out: keep it
+                wrap_notes = [x for x in wrap_notes if not x.startswith(f"goal {ids[order[k]]}:")]
+        if wrap_notes:
+            try:
+                traj = plan(P)
+                out_notes += wrap_notes
+            except TrajectoryError:
+                traj = None
+        # other postures near one goal kept as designed: the first, then each later one
+        for anchor in range(len(P) if traj is None else 0):
+            try:
+                redo = _reposed(task, model, skel, scene, body, P, list(order), lo, hi, torque,
+                                limit, seed, anchor)
+            except (RequestError, ValueError):  # e.g. a chain whose limits cannot be sampled
+                redo = None
+            if redo is None or (anchor > 0 and np.array_equal(redo[0], P)):
+                continue
             try:
                 traj = plan(redo[0])
-                out_notes += redo[1]
+                out_notes += wrap_notes + redo[1]
+                break
             except TrajectoryError:
                 traj = None
         if traj is None:
@@ -333,20 +353,62 @@ def solution_for_design(task, assembly, postures, *, seed: int = 0, author=("mod
                          notes=tuple(out_notes))
 
 
+#: how far past a limit a joint value a full turn away may round and be clipped back
+WRAP_TOLERANCE = 1e-9
+
+
+def _nearest_turns(q, ref, lo, hi, rev):
+    """``q`` (..., n) with each revolute joint (``rev``) moved by whole turns (the same pose)
+    to the value within the limits nearest ``ref``'s (values that round past a limit by at
+    most :data:`WRAP_TOLERANCE` are clipped to it)."""
+    q = np.array(q, dtype=float)
+    two_pi = 2.0 * math.pi
+    turns = np.round((ref - q) / two_pi)
+    for extra in (0.0, -1.0, 1.0):
+        cand = q + (turns + extra) * two_pi
+        ok = rev & (cand >= lo - WRAP_TOLERANCE) & (cand <= hi + WRAP_TOLERANCE) & \
+            (np.abs(cand - ref) < np.abs(q - ref))
+        q = np.where(ok, np.clip(cand, lo, hi), q)
+    return q
+
+
+def _unwrapped(P, lo, hi, prismatic, goal_ids):
+    """The postures with each revolute joint's value replaced, goal after goal, by the one a
+    whole number of turns away (the same pose) within the limits and nearest the previous
+    goal's value (:func:`_nearest_turns`; a design may hold one goal at +pi and the next at
+    -pi, a full turn of the joint apart). Returns (postures, notes): a note per goal changed."""
+    P = np.array(P, dtype=float)
+    rev = ~np.asarray(prismatic, dtype=bool)
+    notes = []
+    for k in range(1, P.shape[0]):
+        q = _nearest_turns(P[k], P[k - 1], lo, hi, rev)
+        changed = np.flatnonzero(q != P[k])
+        if changed.size:
+            notes.append(f"goal {goal_ids[k]}: joint(s) {', '.join(str(j + 1) for j in changed)}"
+                         " written whole turns from the design's values (the same pose), "
+                         "nearer the previous goal's")
+            P[k] = q
+    return P, notes
+
+
 #: IK starts per goal when the design's postures cannot be joined (:func:`_reposed`)
 REPOSE_STARTS = 48
 
 
-def _reposed(task, model, skel, scene, body, P, order, lo, hi, torque, limit, seed):
-    """Other postures for the goals after the first, when no path joins the design's.
+def _reposed(task, model, skel, scene, body, P, order, lo, hi, torque, limit, seed,
+             anchor: int = 0):
+    """Other postures for the goals, when no path joins the design's.
 
     The design's postures meet every goal, but two of them can lie in different parts of
     the free joint space (a self-collision band across a joint's whole range, with limits
-    short of a full turn: PTP_1 IMPROV seed 8). Goal by goal, in the order reached, the
-    inverse kinematics from starts around the previous goal's posture gives postures that
-    meet the goal's tolerance, within the limits, free of obstacles and self-collision and
-    held within the torque limits at rest; the one nearest (skeleton motion bound) the
-    previous posture replaces the design's when the design's is not joined to it by a
+    short of a full turn: PTP_1 IMPROV seed 8, PTP_3 geometric primitives seed 1). The goal
+    ``anchor`` (in the order reached) keeps its posture; goal by goal away from it (the
+    later ones in the order reached, then the earlier ones backwards), the inverse
+    kinematics from starts around the neighbour's posture (the goal before, or after when
+    going backwards) gives postures that meet the goal's tolerance, within the limits, free
+    of obstacles and self-collision and held within the torque limits at rest; the one
+    nearest (skeleton motion bound, revolute joints by whole turns to their nearest value)
+    the neighbour's replaces the design's when the design's is not joined to it by a
     straight free segment (it may be the design's again). Returns (postures in the order
     reached, notes), or None when a goal has no such posture.
     """
@@ -359,15 +421,17 @@ def _reposed(task, model, skel, scene, body, P, order, lo, hi, torque, limit, se
     checker = BodyChecker(skel, body) if body is not None else PathChecker(skel, scene)
     rng = np.random.default_rng(seed)
     frames = task.frame_poses()
-    out = [np.array(P[0], dtype=float)]
+    out = [np.array(x, dtype=float) for x in P]
     notes = []
     ids = task.point_ids
     span = np.where(np.isfinite(hi - lo), hi - lo, 2.0 * np.pi)
+    rev = ~np.asarray(model.dh.prismatic, dtype=bool)
     fin = None if torque is None else np.isfinite(limit)
-    for k in range(1, len(P)):
-        prev = out[-1]
+    steps = [(k, k - 1) for k in range(anchor + 1, len(P))] + \
+        [(k, k + 1) for k in range(anchor - 1, -1, -1)]
+    for k, nb in steps:
+        prev = out[nb]
         if checker.segment_free(prev, P[k]):
-            out.append(np.array(P[k], dtype=float))
             continue
         pt = task.points[order[k]]
         starts = np.vstack([prev, prev + rng.normal(scale=0.15, size=(REPOSE_STARTS - 1,
@@ -376,7 +440,8 @@ def _reposed(task, model, skel, scene, body, P, order, lo, hi, torque, limit, se
                             random_q(model.dh, (REPOSE_STARTS,), rng)])
         # the IK aims at the nominal pose; a start that stalls within the tolerance box (a
         # goal at the edge of the workspace) is as good as one that converges
-        q = ik(model.dh, pt.world_T_point, starts, space="pose").q
+        q = _nearest_turns(ik(model.dh, pt.world_T_point, starts, space="pose").q, prev, lo,
+                           hi, rev)
         ok = (np.all((q >= lo) & (q <= hi), axis=1)
               & (tolerance_excess(fk_ref(model.dh, q), pt.world_T_point,
                                   pt.tolerance_in(task.options),
@@ -393,10 +458,11 @@ def _reposed(task, model, skel, scene, body, P, order, lo, hi, torque, limit, se
             return None
         d = skel.motion_bound(q - prev)
         best = q[int(np.argmin(d))]
-        out.append(best)
+        out[k] = best
+        which = "previous" if nb < k else "next"
         notes.append(f"goal {ids[order[k]]}: no free path joins the design's posture to the "
-                     "previous goal's; reached with another posture (inverse kinematics, the "
-                     f"nearest to the previous goal's): {np.round(best, 4).tolist()}")
+                     f"{which} goal's; reached with another posture (inverse kinematics, the "
+                     f"nearest to the {which} goal's): {np.round(best, 4).tolist()}")
     return np.array(out), notes
 
 

@@ -201,6 +201,7 @@ class HoldingChecker:
             step = getattr(inner, "step", None) or max(inner.skeleton._reach, 1e-9) / 400.0
         self.step = float(step)
         self.held_evaluations = 0
+        self.refused = 0          # postures refused for their torques
 
     @property
     def evaluations(self):
@@ -222,7 +223,9 @@ class HoldingChecker:
         with np.errstate(divide="ignore", invalid="ignore"):
             r = np.where(tau == 0.0, 0.0, tau / self.hold[self.cols])
         r = np.where(np.isnan(r), np.inf, r)        # a NaN torque is not held
-        return (np.max(r, axis=1) - 1.0).reshape(batch)
+        e = np.max(r, axis=1) - 1.0
+        self.refused += int(np.count_nonzero(e > 0.0))
+        return e.reshape(batch)
 
     def held(self, q) -> np.ndarray:
         """Whether postures (..., n) are held within ``hold`` at rest."""
@@ -448,7 +451,8 @@ def plan_trajectory(skeleton: Skeleton, scene: Scene, postures, goal_ids, *, dt:
         and the overload is reported in ``Trajectory.static_overload``). The path itself
         avoids postures that cannot be held at rest: every posture on it (sampled) needs
         ``|tau_j(q, 0, 0)| <= hold_j`` (:class:`HoldingChecker`), where a path within that
-        exists (a leg without one is planned as without torques, and its overload reported).
+        exists (a leg without one, where the test refused postures, is planned as without
+        torques, and its overload reported).
     hold : array_like, shape (n,), optional
         The largest static torque a posture of the path may need (default ``torque_limit``;
         :func:`modarm.export.cobra.solution_for_design` leaves room for Coulomb friction,
@@ -518,11 +522,14 @@ def plan_trajectory(skeleton: Skeleton, scene: Scene, postures, goal_ids, *, dt:
     detours = 0
     for k in range(1, P.shape[0]):
         for i, pl in enumerate(planners):
+            refused = getattr(pl.checker, "refused", 0)
             try:
                 path, detour = pl.connect(P[k - 1], P[k])
                 break
             except TrajectoryError as e:
-                if i + 1 == len(planners):
+                # the planner without the static test only where that test refused a posture
+                # (otherwise it would search the same free space again)
+                if i + 1 == len(planners) or getattr(pl.checker, "refused", 0) == refused:
                     raise TrajectoryError(f"from goal {ids[k - 1]} to goal {ids[k]}: {e}"
                                           ) from None
         detours += int(detour)
