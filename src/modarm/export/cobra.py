@@ -30,7 +30,9 @@ written in timor's values and planned within the limits both conventions allow.
 **The trajectory** is :func:`modarm.motion.plan_trajectory`: through the design's postures in
 the goals' order, on the task's time step, within the joints' position, velocity and
 acceleration limits, at rest at every goal, collision free against the task's obstacles.
-When the task limits torques (``joint`` part ``tau``), every move is slowed down until the
+When the task limits torques (``joint`` part ``tau``), the path avoids postures the joints
+cannot hold at rest within their limits less their Coulomb friction (the planner's
+:class:`~modarm.motion.trajectory.HoldingChecker`), and every move is slowed down until the
 torques of timor's model (:mod:`modarm.motion.dynamics`) are within the modules' limits; a
 posture that already needs more at rest, or a move that does even at the slowest timing
 (friction does not vanish with speed), is reported in the notes (the design's torque
@@ -40,7 +42,10 @@ the design counts its bodies (:func:`modarm.design.bodies.needs_bodies`), every 
 trajectory is the bodies' against every obstacle (meshes included) and against each other
 (:mod:`modarm.motion.bodies`, sampled), and each time sample is re-checked. When no path
 joins two of the design's postures (parts of the free joint space that a self-collision
-band separates), the later goal gets another posture (:func:`_reposed`; a note says so).
+band separates), revolute joint values are first written whole turns apart where that is
+nearer the previous goal's (:func:`_unwrapped`, the same poses), then the goals get other
+postures around one goal kept as designed -- the first, else each later one in turn
+(:func:`_reposed`); the notes say so.
 """
 
 from __future__ import annotations

@@ -20,6 +20,9 @@ collision-free joint-space paths and times them on the task's time step:
   (``max s' = 15/8``, ``max |s''| = 10 / sqrt(3)``); ``v`` and ``a`` are the modules' limits
   (times ``margin``), or defaults where a module gives none. The robot is at rest at every
   goal (and every detour corner): ``dq = ddq = 0`` there, exactly.
+* **Torques.** Given a torque model and limits, the path first avoids postures whose static
+  torques the joints cannot hold (:class:`HoldingChecker`, sampled), then each piece is
+  slowed down until its dynamic torques fit.
 
 The same seed gives the same trajectory.
 """
