@@ -29,7 +29,7 @@ import numpy as np
 from modarm.assembly.assembly import Assembly
 from modarm.geometry.rotations import hom_rot_z, trans_z
 from modarm.kinematics.dh import DHChain
-from modarm.kinematics.dh_extract import clean_paper, dh_from_axes
+from modarm.kinematics.dh_extract import DHPrefix, clean_paper, dh_from_axes
 
 #: The swap S of DESIGN.md as a 4x4 transform (a rotation: S S = I).
 S4 = np.array([[0.0, 0, 1, 0], [0, -1, 0, 0], [1, 0, 0, 0], [0, 0, 0, 1]])
@@ -112,6 +112,67 @@ def module_walk(assembly: Assembly, catalog, world_T_base=None, memo: dict | Non
     return out
 
 
+class WalkMemo:
+    """What :func:`walk_dh` keeps of every prefix of rows seen (for one catalog and one
+    ``world_T_base``): a tree with a node per prefix, so that a lookup hashes each row once.
+
+    A node holds the prefix's walk, the D-H chain of its axes so far
+    (:class:`~modarm.kinematics.dh_extract.DHPrefix`) and its joint limits; the memo starts
+    afresh past ``size`` nodes (:data:`WALK_MEMO_SIZE`, a few kB each).
+    """
+
+    def __init__(self, size: int = WALK_MEMO_SIZE):
+        self.size = size
+        self.nodes = 0
+        self.root: dict = {}
+
+
+def walk_dh(assembly: Assembly, catalog, world_T_base, memo: WalkMemo) -> tuple[list, DHChain]:
+    """``(module_walk(assembly, ...), to_dh(assembly, ...))``, the work of every prefix of rows
+    already seen taken from ``memo``: a search's neighbours share their first rows, and only
+    the rest is walked and converted. The same operations in the same order as the direct
+    calls, so the same bits (tested): only their repetition is saved.
+    """
+    base = np.eye(4) if world_T_base is None else np.asarray(world_T_base, dtype=float)
+    if memo.nodes >= memo.size:
+        memo.root.clear()
+        memo.nodes = 0
+    children = memo.root
+    node = None
+    for row in assembly.rows:
+        hit = children.get(row)
+        if hit is None:
+            hit = children[row] = (_extend(node, row, catalog, base), {})
+            memo.nodes += 1
+        node, children = hit
+    if node is None or node[3].n == 0:
+        raise ValueError("assembly has no joints")
+    walk, _, T_end, prefix, lo, hi = node
+    chain, _ = prefix.close(T_end, q_min=np.array(lo), q_max=np.array(hi), name=str(assembly))
+    return list(walk), chain
+
+
+def _extend(node, row, catalog, base) -> tuple:
+    """The memo node of a prefix followed by ``row``: (walk, next joint, world_T after the
+    walk, DHPrefix, lower limits, upper limits)."""
+    if node is None:
+        walk, j, T, prefix, lo, hi = (), 0, base, DHPrefix.start(base, clean_paper), (), ()
+    else:
+        walk, j, T, prefix, lo, hi = node
+    ops, j_next = _row_ops(row, catalog, j)
+    seg = list(_walk(ops, T))
+    for _, Ti in seg:
+        Ti.flags.writeable = False
+    axes = [(Ti[:3, 3].copy(), Ti[:3, 2].copy()) for op, Ti in seg if op[0] == "J"]
+    if row.is_wrist:
+        lim = catalog.wrist(row.joint).limits
+        lo, hi = lo + tuple(lim[:, 0]), hi + tuple(lim[:, 1])
+    else:
+        m = catalog.joint(row.joint)
+        lo, hi = lo + (m.th_min,), hi + (m.th_max,)
+    return walk + tuple(seg), j_next, seg[-1][1], prefix.extend(axes), lo, hi
+
+
 def joint_limits(assembly: Assembly, catalog) -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper limits of the module joint angles in radians, each shape (n,)."""
     lo, hi = [], []
@@ -127,6 +188,26 @@ def joint_limits(assembly: Assembly, catalog) -> tuple[np.ndarray, np.ndarray]:
     return np.array(lo), np.array(hi)
 
 
+#: ``trans_z`` / ``hom_rot_z`` of each ("T" | "R", value) seen (read-only), for the walks at
+#: q = 0: a catalog has few distinct lengths and angles, and building them cost more than the
+#: products; the same matrices, so the same bits
+_OP_MATRICES: dict = {}
+
+
+def _op_matrix(op) -> np.ndarray:
+    """The 4x4 matrix of a "T" or "R" operation, from :data:`_OP_MATRICES`."""
+    v = op[1]
+    key = (op[0], v, math.copysign(1.0, v))  # 0.0 == -0.0 as keys, not as matrices
+    M = _OP_MATRICES.get(key)
+    if M is None:
+        if len(_OP_MATRICES) >= 4096:
+            _OP_MATRICES.clear()
+        M = trans_z(v) if op[0] == "T" else hom_rot_z(v)
+        M.flags.writeable = False
+        _OP_MATRICES[key] = M
+    return M
+
+
 def _walk(ops, world_T_base, q=None):
     """Yield (op, world_T_current after op) walking the chain; batched over q (..., n)."""
     if q is None:
@@ -137,9 +218,9 @@ def _walk(ops, world_T_base, q=None):
     for op in ops:
         kind = op[0]
         if kind == "T":
-            T = T @ trans_z(op[1])
+            T = T @ (trans_z(op[1]) if q is not None else _op_matrix(op))
         elif kind == "R":
-            T = T @ hom_rot_z(op[1])
+            T = T @ (hom_rot_z(op[1]) if q is not None else _op_matrix(op))
         elif kind == "S":
             T = T @ S4
         elif q is not None:
@@ -225,17 +306,18 @@ def skeleton_anchors(assembly: Assembly, catalog, world_T_base=None, chain: DHCh
     F0 = fk_frames_ref(chain, np.zeros(chain.dof))  # frames at q = 0
     Finv = np.linalg.inv(F0)
     idx = [0]
-    pts = [base[:3, 3]]
+    pts = [base[:, 3]]       # homogeneous points: (x, y, z, 1) at q = 0
     joints_seen = 0
     for op, T in (walk if walk is not None else _walk(module_ops(assembly, catalog), base)):
         if op[0] == "J":
             joints_seen = op[1] + 1
         elif op[0] == "T" and op[1] != 0.0:
             idx.append(joints_seen)
-            pts.append(T[:3, 3].copy())
-    idx = np.array(idx, dtype=np.int64)
-    local = np.array([(Finv[i] @ np.append(p, 1.0))[:3] for i, p in zip(idx, pts)])
-    return idx, local
+            pts.append(T[:, 3])
+    P = np.array(pts)
+    P[:, 3] = 1.0
+    local = np.array([(Finv[i] @ p)[:3] for i, p in zip(idx, P)])
+    return np.array(idx, dtype=np.int64), local
 
 
 def joint_points(assembly: Assembly, catalog, world_T_base=None) -> np.ndarray:

@@ -49,7 +49,7 @@ import numpy as np
 
 from modarm._jit import kernel_array
 from modarm.assembly import skeleton_anchors, to_dh
-from modarm.assembly.to_dh import module_walk
+from modarm.assembly.to_dh import WalkMemo, walk_dh
 from modarm.design import _kernels as K
 from modarm.errors import RequestError
 from modarm.geometry.boxes import TOUCH_RTOL, boxes_from_task, skeleton_penetration
@@ -553,8 +553,10 @@ class PenaltyModel:
         prefixes shared with earlier assemblies through this model's walk memo)."""
         cat = self.task.catalog
         base = self.problem.world_T_base
-        walk = module_walk(assembly, cat, base, self.__dict__.setdefault("_walks", {}))
-        chain = to_dh(assembly, cat, base, walk=walk)
+        memo = self.__dict__.get("_walks")
+        if memo is None:
+            memo = self._walks = WalkMemo()
+        walk, chain = walk_dh(assembly, cat, base, memo)
         idx, local = skeleton_anchors(assembly, cat, base, chain=chain, walk=walk)
         return chain, (np.ascontiguousarray(idx, dtype=np.int64),
                        np.ascontiguousarray(local, dtype=float))

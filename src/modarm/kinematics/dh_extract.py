@@ -69,6 +69,13 @@ def _cross(a, b) -> np.ndarray:
                      a[0] * b[1] - a[1] * b[0]])
 
 
+def _norm(v) -> float:
+    """``np.linalg.norm`` of a vector by its very operations (the square root of
+    ``v.dot(v)`` over the vector made contiguous), without its generality's overhead."""
+    v = np.asarray(v).ravel(order="K")
+    return math.sqrt(v.dot(v))
+
+
 def frame_from(x, z, o) -> np.ndarray:
     """The 4x4 frame with axes ``x``, ``z x x``, ``z`` and origin ``o``."""
     T = np.eye(4)
@@ -107,72 +114,167 @@ def dh_from_axes(world_T_base, axes, world_T_tool, *, prismatic=None, q_min=None
     frames : ndarray, shape (n + 1, 4, 4)
         The D-H frames 0..n in the world at q = 0 (``frames[0] == chain.world_T_base``).
     """
-    base = np.asarray(world_T_base, dtype=float)
-    T_end = np.asarray(world_T_tool, dtype=float)
-    n = len(axes)
-    if n == 0:
+    if len(axes) == 0:
         raise ValueError("a chain needs at least one joint")
     pts = [np.asarray(p, dtype=float) for p, _ in axes]
     dirs = [np.asarray(z, dtype=float) for _, z in axes]
     for i, z in enumerate(dirs):  # taken as given (unit to rounding): bit-stable tables
-        if abs(np.linalg.norm(z) - 1.0) > 1e-9:
-            raise ValueError(f"axis {i + 1}: expected a unit direction, got {z.tolist()}")
+        _check_unit(i, z)
+    return DHPrefix.start(world_T_base, rounding).extend(zip(pts, dirs), checked=True).close(
+        world_T_tool, prismatic=prismatic, q_min=q_min, q_max=q_max, name=name)
 
-    # frame 0: z along axis 1, origin at the foot of the base origin, x from the base x
-    p1, z = pts[0], dirs[0]
-    b = base[:3, 3]
-    O = p1 + np.dot(b - p1, z) * z
-    x = base[:3, 0] - np.dot(base[:3, 0], z) * z
-    if np.linalg.norm(x) < 1e-6:
-        x = base[:3, 1] - np.dot(base[:3, 1], z) * z
-    x = x / np.linalg.norm(x)
-    F = [frame_from(x, z, O)]
-    d, a, alpha, off = [], [], [], []
-    for i in range(n):
-        if i + 1 < n:
-            p, zn = pts[i + 1], dirs[i + 1]
-            cr = _cross(z, zn)
-            if np.linalg.norm(cr) < PARALLEL_EPS:  # parallel: normal through the next point
-                c_next = p
-                c = O + np.dot(p - O, z) * z
-            else:  # closest points of the two axis lines
-                w0 = O - p
-                bb = np.dot(z, zn)
-                dd, ee = np.dot(z, w0), np.dot(zn, w0)
-                den = 1.0 - bb * bb
-                c = O + ((bb * ee - dd) / den) * z
-                c_next = p + ((ee - bb * dd) / den) * zn
-        else:  # last frame: at the foot of the tool point on the last axis
-            zn = z
-            cr = np.zeros(3)
-            c_next = T_end[:3, 3]
-            c = O + np.dot(c_next - O, z) * z
-        v = c_next - c
-        ai = np.linalg.norm(v)
+
+def _check_unit(i: int, z) -> None:
+    if abs(_norm(z) - 1.0) > 1e-9:
+        raise ValueError(f"axis {i + 1}: expected a unit direction, got {np.asarray(z).tolist()}")
+
+
+# The D-H placement on 3-vectors as tuples of floats: NumPy's per-call overhead on 3-vectors
+# was most of a design search's Python per assembly. Element-wise operations are IEEE ones
+# either way; a dot product is ``0.0 + x0 y0 + x1 y1 + x2 y2`` in this order, which is what
+# ``np.dot`` of two 3-vectors returns with OpenBLAS (its ddot sums a short vector in order
+# from 0.0, without fused multiply-adds; tests/kinematics/test_dh_extract.py checks this
+# against the NumPy form), so the D-H tables keep their bits.
+
+def _dot(a, b) -> float:
+    return 0.0 + a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _vnorm(a) -> float:
+    return math.sqrt(0.0 + a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+
+
+def _xcross(a, b) -> tuple:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _axpy(o, s, z) -> tuple:
+    """``o + s * z``."""
+    return (o[0] + s * z[0], o[1] + s * z[1], o[2] + s * z[2])
+
+
+def _sub(a, b) -> tuple:
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+def _scale(a, s) -> tuple:
+    """``a / s``."""
+    return (a[0] / s, a[1] / s, a[2] / s)
+
+
+def _frame(x, z, o) -> np.ndarray:
+    """:func:`frame_from` of 3-tuples."""
+    y = _xcross(z, x)
+    return np.array([[x[0], y[0], z[0], o[0]], [x[1], y[1], z[1], o[1]],
+                     [x[2], y[2], z[2], o[2]], [0.0, 0.0, 0.0, 1.0]])
+
+
+def _vec(v) -> tuple:
+    return tuple(np.asarray(v, dtype=float).reshape(3).tolist())
+
+
+class DHPrefix:
+    """:func:`dh_from_axes` one axis at a time: the D-H frames of a chain's first axes.
+
+    The parameters of joint i need axes i and i + 1 (the last joint's need the tool), so a
+    prefix of k axes holds frames 0..k-1 and the parameters of joints 1..k-1; :meth:`extend`
+    adds axes (a new prefix; this one is unchanged, so chains sharing their first axes share
+    the work: :func:`modarm.assembly.to_dh.walk_dh` keeps one per prefix of modules) and
+    :meth:`close` ends the chain at its tool. ``DHPrefix.start(base).extend(axes).close(tool)``
+    is :func:`dh_from_axes`.
+    """
+
+    __slots__ = ("base", "rounding", "n", "O", "x", "z", "params", "frames")
+
+    def __init__(self, base, rounding, n, O, x, z, params, frames):
+        self.base, self.rounding, self.n = base, rounding, n
+        self.O, self.x, self.z = O, x, z     # frame n-1's origin and axes, 3-tuples
+        self.params = params     # tuple of (d, a, alpha, theta_offset), one per joint done
+        self.frames = frames     # tuple of the D-H frames placed (0..n-1), 4x4 arrays
+
+    @classmethod
+    def start(cls, world_T_base, rounding=clean) -> DHPrefix:
+        """No axis yet: the chain's base frame and the rounding of its parameters."""
+        return cls(np.asarray(world_T_base, dtype=float), rounding, 0, None, None, None, (), ())
+
+    def extend(self, axes, checked: bool = False) -> DHPrefix:
+        """This prefix followed by ``axes`` (a sequence of (point, unit direction));
+        ``checked``: the directions are known to be unit ones."""
+        n, O, x, z = self.n, self.O, self.x, self.z
+        params, frames = list(self.params), list(self.frames)
+        for p, zn in axes:
+            if not checked:
+                _check_unit(n, zn)
+            p, zn = _vec(p), _vec(zn)
+            if n == 0:  # frame 0: z along axis 1, origin at the foot of the base origin,
+                base = self.base  # x from the base x
+                z = zn
+                O = _axpy(p, _dot(_sub(_vec(base[:3, 3]), p), z), z)
+                bx = _vec(base[:3, 0])
+                x = _axpy(bx, -_dot(bx, z), z)
+                if _vnorm(x) < 1e-6:
+                    by = _vec(base[:3, 1])
+                    x = _axpy(by, -_dot(by, z), z)
+                x = _scale(x, _vnorm(x))
+                frames.append(_frame(x, z, O))
+            else:
+                cr = _xcross(z, zn)
+                if _vnorm(cr) < PARALLEL_EPS:  # parallel: normal through the next point
+                    c_next = p
+                    c = _axpy(O, _dot(_sub(p, O), z), z)
+                else:  # closest points of the two axis lines
+                    w0 = _sub(O, p)
+                    bb = _dot(z, zn)
+                    dd, ee = _dot(z, w0), _dot(zn, w0)
+                    den = 1.0 - bb * bb
+                    c = _axpy(O, (bb * ee - dd) / den, z)
+                    c_next = _axpy(p, (ee - bb * dd) / den, zn)
+                O, x, z = self._step(O, x, z, zn, cr, c, c_next, params, frames)
+            n += 1
+        return DHPrefix(self.base, self.rounding, n, O, x, z, tuple(params), tuple(frames))
+
+    def _step(self, O, x, z, zn, cr, c, c_next, params, frames):
+        """Joint ``len(params)``'s parameters and the next frame, from the foot ``c`` of the
+        common normal on this axis and ``c_next`` on the next one (appended in place)."""
+        rounding = self.rounding
+        v = _sub(c_next, c)
+        ai = _vnorm(v)
         if ai > PARALLEL_EPS:
-            xn = v / ai
-        elif np.linalg.norm(cr) > PARALLEL_EPS:
-            xn = cr / np.linalg.norm(cr)
+            xn = _scale(v, ai)
+        elif _vnorm(cr) > PARALLEL_EPS:
+            xn = _scale(cr, _vnorm(cr))
         else:
             xn = x
             ai = 0.0
-        al = math.atan2(np.dot(_cross(z, zn), xn), np.dot(z, zn))
+        al = math.atan2(_dot(_xcross(z, zn), xn), _dot(z, zn))
         if abs(abs(al) - math.pi) < 1e-12:
             al = math.pi
-        th = math.atan2(np.dot(_cross(x, xn), z), np.dot(x, xn))
-        d.append(rounding(np.dot(c - O, z)))
-        a.append(rounding(ai))
-        alpha.append(rounding(al))
-        off.append(rounding(th))
+        th = math.atan2(_dot(_xcross(x, xn), z), _dot(x, xn))
+        params.append((rounding(_dot(_sub(c, O), z)), rounding(ai), rounding(al), rounding(th)))
         # the frame origin sits exactly c + a x (== c_next up to rounding)
-        O = c + ai * xn
-        x, z = xn, zn
-        F.append(frame_from(x, z, O))
-    n_T_tool = np.linalg.inv(F[-1]) @ T_end
-    n_T_tool[np.abs(n_T_tool) < 1e-12] = 0.0
-    chain = DHChain(d=d, a=a, alpha=alpha, theta_offset=off, q_min=q_min, q_max=q_max,
-                    world_T_base=F[0], n_T_tool=n_T_tool, prismatic=prismatic, name=name)
-    return chain, np.stack(F)
+        O = _axpy(c, ai, xn)
+        frames.append(_frame(xn, zn, O))
+        return O, xn, zn
+
+    def close(self, world_T_tool, *, prismatic=None, q_min=None, q_max=None,
+              name: str = "") -> tuple[DHChain, np.ndarray]:
+        """The chain ending at ``world_T_tool``: ``(chain, frames)`` as :func:`dh_from_axes`."""
+        if self.n == 0:
+            raise ValueError("a chain needs at least one joint")
+        T_end = np.asarray(world_T_tool, dtype=float)
+        params, frames = list(self.params), list(self.frames)
+        # last frame: at the foot of the tool point on the last axis
+        O, x, z = self.O, self.x, self.z
+        c_next = _vec(T_end[:3, 3])
+        c = _axpy(O, _dot(_sub(c_next, O), z), z)
+        self._step(O, x, z, z, (0.0, 0.0, 0.0), c, c_next, params, frames)
+        n_T_tool = np.linalg.inv(frames[-1]) @ T_end
+        n_T_tool[np.abs(n_T_tool) < 1e-12] = 0.0
+        d, a, alpha, off = (list(col) for col in zip(*params))
+        chain = DHChain(d=d, a=a, alpha=alpha, theta_offset=off, q_min=q_min, q_max=q_max,
+                        world_T_base=frames[0], n_T_tool=n_T_tool, prismatic=prismatic,
+                        name=name)
+        return chain, np.stack(frames)
 
 
 def rigid_anchors(frames0, frame_index, world_T_bodies0) -> np.ndarray:
