@@ -155,3 +155,48 @@ def test_penalty_with_walk_memo_equals_a_fresh_model(fig4_task):
         b1, b2 = shared.breakdown(a), fresh.breakdown(a)
         assert b1.total == b2.total and b1.q.tobytes() == b2.q.tobytes()
         assert b1.terms.tobytes() == b2.terms.tobytes()
+
+
+@pytest.mark.parametrize("grow", [0, 2])
+def test_walk_dh_memo_equals_the_direct_walk_and_chain(fig4_task, grow):
+    """walk_dh (the search's path: one memo node per prefix of rows) gives the very walk and
+    D-H chain of module_walk + to_dh without a memo, on neighbour sequences of the paper
+    catalog (rows inserted and removed too when ``grow``), through memo restarts."""
+    from modarm.assembly.to_dh import WalkMemo, walk_dh
+
+    cat = fig4_task.catalog
+    base = fig4_task.options.world_T_base
+    memo = WalkMemo(size=40)
+    nodes, lengths = [], set()
+    for seed in range(4):
+        space = MoveSpace.for_task(fig4_task, max_dof=fig4_task.dof + grow)
+        rng = np.random.default_rng(seed)
+        a = space.random(rng)
+        for _ in range(80):
+            walk, chain = walk_dh(a, cat, base, memo)
+            plain = module_walk(a, cat, base)
+            assert [op for op, _ in walk] == [op for op, _ in plain]
+            assert all(T.tobytes() == P.tobytes() for (_, T), (_, P) in zip(walk, plain))
+            direct = to_dh(a, cat, base)
+            assert chain == direct and chain.name == direct.name
+            for k in ("d", "a", "alpha", "theta_offset", "q_min", "q_max", "world_T_base",
+                      "n_T_tool"):
+                assert getattr(chain, k).tobytes() == getattr(direct, k).tobytes()
+            nodes.append(memo.nodes)
+            lengths.add(len(a))
+            a = space.neighbour(a, rng)
+    assert max(nodes) <= 40 + 7 and min(nodes[20:]) < max(nodes)  # bounded, and restarted
+    assert (len(lengths) > 1) == bool(grow)
+
+
+def test_penalty_model_compiles_through_the_walk_memo(fig4_task):
+    """The model's chain and anchors are the direct ones (to_dh, skeleton_anchors)."""
+    model = PenaltyModel(fig4_task)
+    cat, base = fig4_task.catalog, fig4_task.options.world_T_base
+    for a in _neighbours(fig4_task, 40, seed=3):
+        chain, (idx, local) = model.compiled(a)
+        direct = to_dh(a, cat, base)
+        assert chain == direct and chain.n_T_tool.tobytes() == direct.n_T_tool.tobytes()
+        i2, l2 = skeleton_anchors(a, cat, base)
+        assert idx.tobytes() == i2.tobytes() and local.tobytes() == l2.tobytes()
+    assert model._walks.nodes < 41 * len(a.rows)  # prefixes shared

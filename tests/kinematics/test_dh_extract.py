@@ -4,6 +4,8 @@ The oracle is a direct composition of the physical transforms, as a module datab
 them: ``child = parent . poseParent . Rz(q) (or Tz(q)) . poseChild``.
 """
 
+import math
+
 import numpy as np
 import pytest
 
@@ -139,3 +141,145 @@ def test_random_chains_are_exact_to_1e_13():
         q = rng.uniform(-np.pi, np.pi, 7)
         worst = max(worst, np.abs(fk_ref(chain, q) - _compose(c, q)[1]).max())
     assert worst < 1e-13
+
+
+# ---------------------------------------------------------------------------------------
+# the float-tuple D-H placement (issue 16) against the NumPy form it replaced
+
+def _dh_numpy(world_T_base, axes, world_T_tool, rounding):
+    """The D-H placement written with NumPy 3-vectors (modarm's form before issue 16): the
+    readable oracle of :class:`modarm.kinematics.dh_extract.DHPrefix`, returning
+    ``(d, a, alpha, theta_offset) rows, frames 0..n, n_T_tool``."""
+    base = np.asarray(world_T_base, dtype=float)
+    T_end = np.asarray(world_T_tool, dtype=float)
+    pts = [np.asarray(p, dtype=float) for p, _ in axes]
+    dirs = [np.asarray(z, dtype=float) for _, z in axes]
+    n = len(axes)
+
+    def frame(x, z, o):
+        T = np.eye(4)
+        T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, np.cross(z, x), z, o
+        return T
+
+    p1, z = pts[0], dirs[0]
+    O = p1 + np.dot(base[:3, 3] - p1, z) * z
+    x = base[:3, 0] - np.dot(base[:3, 0], z) * z
+    if np.linalg.norm(x) < 1e-6:
+        x = base[:3, 1] - np.dot(base[:3, 1], z) * z
+    x = x / np.linalg.norm(x)
+    F, rows = [frame(x, z, O)], []
+    for i in range(n):
+        if i + 1 < n:
+            p, zn = pts[i + 1], dirs[i + 1]
+            cr = np.cross(z, zn)
+            if np.linalg.norm(cr) < 1e-9:
+                c_next, c = p, O + np.dot(p - O, z) * z
+            else:
+                w0 = O - p
+                bb = np.dot(z, zn)
+                dd, ee = np.dot(z, w0), np.dot(zn, w0)
+                den = 1.0 - bb * bb
+                c = O + ((bb * ee - dd) / den) * z
+                c_next = p + ((ee - bb * dd) / den) * zn
+        else:
+            zn, cr = z, np.zeros(3)
+            c_next = T_end[:3, 3]
+            c = O + np.dot(c_next - O, z) * z
+        v = c_next - c
+        ai = np.linalg.norm(v)
+        if ai > 1e-9:
+            xn = v / ai
+        elif np.linalg.norm(cr) > 1e-9:
+            xn = cr / np.linalg.norm(cr)
+        else:
+            xn, ai = x, 0.0
+        al = math.atan2(np.dot(np.cross(z, zn), xn), np.dot(z, zn))
+        if abs(abs(al) - math.pi) < 1e-12:
+            al = math.pi
+        th = math.atan2(np.dot(np.cross(x, xn), z), np.dot(x, xn))
+        rows.append([rounding(np.dot(c - O, z)), rounding(ai), rounding(al), rounding(th)])
+        O = c + ai * xn
+        x, z = xn, zn
+        F.append(frame(x, z, O))
+    tool = np.linalg.inv(F[-1]) @ T_end
+    tool[np.abs(tool) < 1e-12] = 0.0
+    return np.array(rows), np.stack(F), tool
+
+
+def _random_axes(rng, n):
+    """Axes with parallel, antiparallel, intersecting and coincident neighbours, some as
+    strided views of 4x4 frames (as a module walk gives them)."""
+    axes = []
+    for _ in range(n):
+        mode = rng.integers(4)
+        if mode == 1 and axes:
+            z = axes[-1][1].copy()
+        elif mode == 2 and axes:
+            z = -axes[-1][1]
+        elif mode == 3:
+            z = np.eye(3)[rng.integers(3)] * rng.choice([-1.0, 1.0])
+        else:
+            z = rng.normal(size=3)
+            z /= np.linalg.norm(z)
+        p = axes[-1][0].copy() if axes and rng.random() < 0.2 else np.round(rng.normal(size=3), 1)
+        M = np.zeros((4, 4))
+        M[:3, 2], M[:3, 3] = z, p
+        axes.append((M[:3, 3], M[:3, 2]) if rng.random() < 0.5 else (p, z))
+    return axes
+
+
+def test_dot_of_3_vectors_is_the_sequential_sum():
+    """The premise of the float-tuple form: NumPy's dot of two 3-vectors (OpenBLAS ddot,
+    contiguous or strided) is ``0.0 + x0 y0 + x1 y1 + x2 y2`` in this order."""
+    from modarm.kinematics.dh_extract import _dot
+
+    rng = np.random.default_rng(0)
+    M = rng.normal(size=(3000, 4, 4)) * rng.choice([1e-8, 1.0, 1e3], size=(3000, 1, 1))
+    for k in range(M.shape[0]):
+        a, b = M[k, :3, 0], M[k, 3, :3]  # strided and contiguous
+        for u, v in ((a, b), (b.copy(), a.copy())):
+            got, want = _dot(u.tolist(), v.tolist()), float(np.dot(u, v))
+            assert got == want and math.copysign(1, got) == math.copysign(1, want)
+
+
+@pytest.mark.parametrize("rounding", ["clean", "clean_paper"])
+def test_dh_from_axes_equals_the_numpy_form_bit_for_bit(rounding):
+    from modarm.kinematics import dh_extract
+
+    rnd = getattr(dh_extract, rounding)
+    rng = np.random.default_rng(11)
+    for k in range(400):
+        n = int(rng.integers(1, 8))
+        base = np.eye(4) if k % 4 == 0 else _rigid(rng)
+        axes, tool = _random_axes(rng, n), _rigid(rng)
+        chain, frames = dh_from_axes(base, axes, tool, rounding=rnd)
+        rows, F, n_T_tool = _dh_numpy(base, axes, tool, rnd)
+        assert chain.params().tobytes() == rows.tobytes()
+        assert frames.tobytes() == F.tobytes()
+        assert chain.n_T_tool.tobytes() == n_T_tool.tobytes()
+        assert chain.world_T_base.tobytes() == F[0].tobytes()
+
+
+def test_dh_prefix_in_pieces_equals_all_at_once():
+    """Extending a prefix axis group by axis group (what the search's memo does) is the
+    one-shot conversion, and an extension leaves the prefix it extends unchanged."""
+    from modarm.kinematics.dh_extract import DHPrefix, clean_paper
+
+    rng = np.random.default_rng(5)
+    for _ in range(100):
+        n = int(rng.integers(1, 9))
+        base, axes, tool = _rigid(rng), _random_axes(rng, n), _rigid(rng)
+        whole, F = dh_from_axes(base, axes, tool, rounding=clean_paper)
+        cut = sorted(rng.choice(np.arange(n + 1), size=2))
+        p0 = DHPrefix.start(base, clean_paper)
+        p1 = p0.extend(axes[:cut[0]])
+        p2 = p1.extend(axes[cut[0]:cut[1]])
+        before = (p1.n, p1.params, p1.frames)
+        chain, frames = p2.extend(axes[cut[1]:]).close(tool)
+        assert chain == whole and frames.tobytes() == F.tobytes()
+        assert (p1.n, p1.params, p1.frames) == before and p0.n == 0
+    with pytest.raises(ValueError, match="at least one joint"):
+        DHPrefix.start(np.eye(4)).close(np.eye(4))
+    with pytest.raises(ValueError, match="axis 2: expected a unit direction"):
+        DHPrefix.start(np.eye(4)).extend([(np.zeros(3), np.array([0, 0, 1.0])),
+                                          (np.zeros(3), np.array([0, 0, 2.0]))])

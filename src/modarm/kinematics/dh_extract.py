@@ -62,28 +62,11 @@ def clean_paper(x: float) -> float:
     return 0.0 if abs(x) < 1e-12 else round(float(x), 12)
 
 
-def _cross(a, b) -> np.ndarray:
-    """``np.cross`` of two 3-vectors, the same operations (bit-identical), without its
-    generality's overhead (it dominated the search's per-assembly cost)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
-
-
 def _norm(v) -> float:
     """``np.linalg.norm`` of a vector by its very operations (the square root of
     ``v.dot(v)`` over the vector made contiguous), without its generality's overhead."""
     v = np.asarray(v).ravel(order="K")
     return math.sqrt(v.dot(v))
-
-
-def frame_from(x, z, o) -> np.ndarray:
-    """The 4x4 frame with axes ``x``, ``z x x``, ``z`` and origin ``o``."""
-    T = np.eye(4)
-    T[:3, 0] = x
-    T[:3, 1] = _cross(z, x)
-    T[:3, 2] = z
-    T[:3, 3] = o
-    return T
 
 
 def dh_from_axes(world_T_base, axes, world_T_tool, *, prismatic=None, q_min=None, q_max=None,
@@ -163,7 +146,7 @@ def _scale(a, s) -> tuple:
 
 
 def _frame(x, z, o) -> np.ndarray:
-    """:func:`frame_from` of 3-tuples."""
+    """The 4x4 frame with axes ``x``, ``z x x``, ``z`` and origin ``o`` (3-tuples)."""
     y = _xcross(z, x)
     return np.array([[x[0], y[0], z[0], o[0]], [x[1], y[1], z[1], o[1]],
                      [x[2], y[2], z[2], o[2]], [0.0, 0.0, 0.0, 1.0]])
