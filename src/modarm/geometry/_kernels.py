@@ -12,11 +12,15 @@ In the box frame a segment is ``x(t) = (1 - t) a + t b``, ``t`` in [0, 1], and t
 minimum over ``t``.
 
 * **Inside part.** ``g(t) = max_i q_i(t)`` is the upper envelope of the six lines
-  ``s x_i(t) - h_i`` (``s = +-1``): convex and piecewise linear, so its minimum lies at
-  ``t = 0``, ``t = 1`` or a crossing of a rising and a falling (or flat) line: ``x_i(t) = 0``
-  (3 candidates) or ``s x_i(t) - h_i = s' x_j(t) - h_j`` (2 per pair of axes), and we
-  evaluate ``g`` at all of them. Since ``g <= sdf`` with equality inside the box, a minimum ``<= 0`` is the answer
-  (the segment meets the box).
+  ``s x_i(t) - h_i`` (``s = +-1``): convex and piecewise linear, and its minimum over
+  [0, 1] is a 1-D linear program. By Helly's theorem on the intervals
+  ``{t : l(t) <= v}`` and [0, 1], that minimum is the largest of (i) each line's minimum
+  over [0, 1] (its value at t = 0 if it rises, at t = 1 if it falls) and (ii) for each
+  rising line and each falling line, the minimum over all t of the larger of the two: their
+  crossing value, a weighted mean of their values at t = 0 (``-h_i`` for the two lines of
+  one axis, 6 more for pairs of axes). No candidate ``t`` is formed or evaluated. Since
+  ``g <= sdf`` with equality inside the box, a minimum ``<= 0`` is the answer (the segment
+  meets the box).
 * **Outside part.** Otherwise the segment misses the box, and
   ``f(t) = |max(q(t), 0)|^2`` (squared distance to the box) is convex,
   continuously differentiable and piecewise quadratic, with breakpoints where
@@ -26,8 +30,10 @@ minimum over ``t``.
   with ``f' > 0`` (no sorting needed), found by linear interpolation, which is exact there.
   The distance is the sdf there (or at an end point).
 
-Every candidate is evaluated with the exact sdf formula, so a rounding error in a candidate's
-``t`` only costs accuracy of the order of the rounding error of the coordinates themselves.
+The outside part evaluates its candidate with the exact sdf formula, so a rounding error in
+its ``t`` only costs accuracy of the order of the rounding error of the coordinates
+themselves; the inside part's weighted means (positive weights) are within a few ulps of the
+coordinate scale too.
 """
 
 from __future__ import annotations
@@ -51,19 +57,6 @@ def sdf_local(x: float, y: float, z: float, hx: float, hy: float, hz: float) -> 
     m = max(m, qz)
     if m > 0.0:
         return math.sqrt(ox * ox + oy * oy + oz * oz)
-    return m
-
-
-@njit(cache=True)
-def _g_at(t, a0, a1, a2, b0, b1, b2, h0, h1, h2):
-    """``max_i |x_i(t)| - h_i`` at ``x(t) = (1 - t) a + t b``."""
-    u = 1.0 - t
-    q0 = abs(u * a0 + t * b0) - h0
-    q1 = abs(u * a1 + t * b1) - h1
-    q2 = abs(u * a2 + t * b2) - h2
-    m = q0
-    m = max(m, q1)
-    m = max(m, q2)
     return m
 
 
@@ -97,61 +90,49 @@ def _bracket(t, a0, a1, a2, d0, d1, d2, h0, h1, h2, tl, fl, tr, fr):
     return tl, fl, tr, fr
 
 
-@njit(cache=True)
-def _signs(d, a):
-    """Signs s making the line s x(t) - h rise (first) and fall (second); one flat line if d=0."""
+@njit(cache=True, inline="always")
+def _axis_lines(a, b, h):
+    """Axis i's two lines ``+-x_i(t) - h_i`` of g, as (rising value at t=0, falling value
+    at t=0, |slope|) with ``x = a + t (b - a)``, and their largest minimum over [0, 1]
+    together with ``-h`` (where they cross). A flat axis (``a == b``) gives the line
+    ``|a| - h`` twice."""
+    d = b - a
     if d > 0.0:
-        return 1.0, -1.0
-    if d < 0.0:
-        return -1.0, 1.0
-    s = 1.0 if a >= 0.0 else -1.0
-    return s, s
-
-
-@njit(cache=True)
-def _crossing(ai, di, hi, si, aj, dj, hj, sj):
-    """t where si x_i(t) - hi = sj x_j(t) - hj (x = a + t d), or -1 if parallel."""
-    den = si * di - sj * dj
-    if den == 0.0:
-        return -1.0
-    return ((sj * aj - hj) - (si * ai - hi)) / den
-
-
-@njit(cache=True)
-def _g_min_at(t, m, a0, a1, a2, b0, b1, b2, h0, h1, h2):
-    """min(m, g(t)) for a candidate t strictly inside (0, 1); m otherwise."""
-    if 0.0 < t < 1.0:
-        return min(m, _g_at(t, a0, a1, a2, b0, b1, b2, h0, h1, h2))
-    return m
+        s = 1.0
+    elif d < 0.0:
+        s = -1.0
+    else:
+        s = 1.0 if a >= 0.0 else -1.0
+    sa = s * a
+    return sa - h, -sa - h, abs(d), max(max(sa, -s * b) - h, -h)
 
 
 @njit(cache=True, inline="always")
 def _gmin(a0, a1, a2, b0, b1, b2, h0, h1, h2):
-    """Exact minimum over the segment of g = max_i |x_i| - h_i (the inside part)."""
-    d0 = b0 - a0
-    d1 = b1 - a1
-    d2 = b2 - a2
-    m = _g_at(0.0, a0, a1, a2, b0, b1, b2, h0, h1, h2)
-    v = _g_at(1.0, a0, a1, a2, b0, b1, b2, h0, h1, h2)
-    m = min(m, v)
-    # The minimum vertex joins a rising and a falling (or flat) line: x_i = 0 crossings and,
-    # for each pair of axes, (i rising, j falling) and (i falling, j rising).
-    r0, f0 = _signs(d0, a0)
-    r1, f1 = _signs(d1, a1)
-    r2, f2 = _signs(d2, a2)
-    if d0 != 0.0:
-        m = _g_min_at(-a0 / d0, m, a0, a1, a2, b0, b1, b2, h0, h1, h2)
-    if d1 != 0.0:
-        m = _g_min_at(-a1 / d1, m, a0, a1, a2, b0, b1, b2, h0, h1, h2)
-    if d2 != 0.0:
-        m = _g_min_at(-a2 / d2, m, a0, a1, a2, b0, b1, b2, h0, h1, h2)
-    m = _g_min_at(_crossing(a0, d0, h0, r0, a1, d1, h1, f1), m, a0, a1, a2, b0, b1, b2, h0, h1, h2)
-    m = _g_min_at(_crossing(a0, d0, h0, f0, a1, d1, h1, r1), m, a0, a1, a2, b0, b1, b2, h0, h1, h2)
-    m = _g_min_at(_crossing(a0, d0, h0, r0, a2, d2, h2, f2), m, a0, a1, a2, b0, b1, b2, h0, h1, h2)
-    m = _g_min_at(_crossing(a0, d0, h0, f0, a2, d2, h2, r2), m, a0, a1, a2, b0, b1, b2, h0, h1, h2)
-    m = _g_min_at(_crossing(a1, d1, h1, r1, a2, d2, h2, f2), m, a0, a1, a2, b0, b1, b2, h0, h1, h2)
-    m = _g_min_at(_crossing(a1, d1, h1, f1, a2, d2, h2, r2), m, a0, a1, a2, b0, b1, b2, h0, h1, h2)
-    return m
+    """Exact minimum over the segment of g = max_i |x_i| - h_i (the inside part).
+
+    A 1-D linear program, ``min over t in [0, 1] of max_k l_k(t)`` over the six lines
+    (module docstring); by Helly's theorem in one dimension it is the largest of the lines'
+    own minima over [0, 1] and, for each rising line r and falling line f, the minimum over
+    all t of max(r, f): their crossing value ``(r(0) |f'| + f(0) r') / (r' + |f'|)``, a
+    weighted mean (``-h_i`` for the two lines of one axis). Three divisions (the two
+    pairs of two axes share a denominator, and dividing by it is monotone), no branches
+    on the data but the flat-axis guards.
+    """
+    r0, f0, e0, m0 = _axis_lines(a0, b0, h0)
+    r1, f1, e1, m1 = _axis_lines(a1, b1, h1)
+    r2, f2, e2, m2 = _axis_lines(a2, b2, h2)
+    m = max(m0, max(m1, m2))
+    den = e0 + e1
+    if den > 0.0:
+        m = max(m, max(r0 * e1 + f1 * e0, r1 * e0 + f0 * e1) / den)
+    den = e0 + e2
+    if den > 0.0:
+        m = max(m, max(r0 * e2 + f2 * e0, r2 * e0 + f0 * e2) / den)
+    den = e1 + e2
+    if den > 0.0:
+        m = max(m, max(r1 * e2 + f2 * e1, r2 * e1 + f1 * e2) / den)
+    return m + 0.0  # -0.0 (a weighted mean of zeros) -> 0.0, as |x| - h gives
 
 
 @njit(cache=True)
