@@ -29,7 +29,8 @@ every comparison is a ratio against a baseline measured in the same run:
    ``r + min(R - rho, L/2 - |z|)`` (and modarm's), on random poses.
 
 ``--baseline DIR`` (a checkout of the previous code, see ``_baseline.py``) measures the
-rows of sections 2 and 3 (capsules vs the Fig. 4 boxes, PTP_3's mesh) on this tree and on
+rows of sections 1 to 3 (the skeleton kernel and the design penalty's own masked loop of it,
+capsules vs the Fig. 4 boxes, PTP_3's mesh) on this tree and on
 ``DIR/src`` in child processes, alternating, and prints the ratios and whether the two
 trees' values are equal (largest difference otherwise); nothing else runs.
 """
@@ -405,8 +406,9 @@ def coal_cylinder_section(n):
 
 
 def child(n_fast, n_mesh, repeat) -> None:
-    """Sections 2 and 3's rates and values on the modarm first on the path (public calls
-    only, so that an older tree runs them too): one JSON line each."""
+    """Sections 1 to 3's rates and values on the modarm first on the path (public calls,
+    and the design penalty's kernel where the tree has one, so that an older tree runs them
+    too): one JSON line each."""
     task = load_task(ROOT / "examples" / "paper-fig4.task")
     assembly = parse_assembly("10/4/1 14/4/3 3/3/0 12/6/3 14/0/W")
     chain = to_dh(assembly, task.catalog, task.options.world_T_base)
@@ -414,6 +416,23 @@ def child(n_fast, n_mesh, repeat) -> None:
                                   chain=chain)
     F = np.ascontiguousarray(fk_frames(chain, random_q(chain, (n_fast,), 0)))
     boxes_T, boxes_half = gb.boxes_from_task(task)
+    Fk = F[:, idx]  # the skeleton points as the design penalty kernel computes them
+    pts = np.ascontiguousarray((Fk[..., 0] * local[:, 0, None] + Fk[..., 1] * local[:, 1, None]
+                                + Fk[..., 2] * local[:, 2, None] + Fk[..., 3])[..., :3])
+    design_loop = _design_skeleton_loop()
+    for radius in (0.0, 0.05):  # section 1's kernel, and the design penalty's own loop
+        gb.skeleton_penetration(pts[:8], boxes_T, boxes_half, radius)
+        t = best_cpu(partial(gb.skeleton_penetration, pts, boxes_T, boxes_half, radius), repeat)
+        v = gb.skeleton_penetration(pts, boxes_T, boxes_half, radius)
+        emit(key=f"skeleton kernel vs the Fig. 4 boxes, radius {radius}", rate=n_fast / t,
+             values=v[:5000].tolist(), origin=modarm_origin())
+        if design_loop is not None:
+            args = (pts, boxes_T, boxes_half, radius, gb.TOUCH_RTOL)
+            design_loop(*args)
+            t = best_cpu(partial(design_loop, *args), repeat)
+            v = design_loop(*args)
+            emit(key=f"design penalty's skeleton kernel, radius {radius}", rate=n_fast / t,
+                 values=v[:5000].tolist(), origin=modarm_origin())
     obstacles = gc.obstacle_shapes_from_boxes(boxes_T, boxes_half)
     for radius in (0.0, 0.05):
         model = gc.collision_model(gc.skeleton_bodies(idx, local, radius)[0], obstacles)
@@ -434,6 +453,24 @@ def child(n_fast, n_mesh, repeat) -> None:
         name = "capsules" if capsules else "primitive shapes"
         emit(key=f"PTP_3 mesh, {name}", rate=n_mesh / t, values=v.tolist(),
              origin=modarm_origin())
+
+
+def _design_skeleton_loop():
+    """The design penalty's own obstacle kernel (``design._kernels.skeleton_penetration``,
+    per-point face masks) over a batch of polylines, or None on a tree without it."""
+    try:
+        from modarm.design._kernels import skeleton_penetration as kernel
+    except ImportError:
+        return None
+
+    @njit
+    def loop(points, boxes_T, boxes_half, radius, rtol):
+        out = np.empty(points.shape[0])
+        for n in range(points.shape[0]):
+            out[n] = kernel(points[n], boxes_T, boxes_half, radius, rtol)
+        return out
+
+    return loop
 
 
 def compare(baseline, n_fast, n_mesh, repeat, rounds=2) -> None:
@@ -468,7 +505,7 @@ def main(argv=None) -> int:
     ap.add_argument("--record", action="store_true",
                     help="save the performance table's rows (benchmarks/results/)")
     ap.add_argument("--baseline", metavar="DIR",
-                    help="compare sections 2 and 3 with this checkout's src/ (only that)")
+                    help="compare sections 1-3 with this checkout's src/ (only that)")
     ap.add_argument("--child", nargs=3, type=int, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     n_fast, n_ref, n_mesh, repeat = ((20_000, 200, 2_000, 2) if args.quick

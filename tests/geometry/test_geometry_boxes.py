@@ -225,6 +225,59 @@ def test_segment_box_inside_part_against_exact_rational_oracle(fig4_postures):
     assert inside > 500  # the test sees many segments that meet a box
 
 
+def candidate_inside_min(a, b, h):
+    """The candidate formulation of min over t in [0, 1] of g = max_i |x_i(t)| - h_i (box
+    coordinates, arrays (n, 3)): g evaluated at t = 0, t = 1 and every crossing in (0, 1) of
+    two of its six lines +-x_i(t) - h_i (the method the kernel used before its 1-D LP)."""
+    d = b - a
+    s = np.array([1.0, -1.0])
+    v0 = (s[None, None, :] * a[..., None] - h[..., None]).reshape(len(a), 6)  # lines at t=0
+    sl = (s[None, None, :] * d[..., None]).reshape(len(a), 6)                 # their slopes
+    ts = [np.zeros(len(a)), np.ones(len(a))]
+    for k in range(6):
+        for m in range(k + 1, 6):
+            den = sl[:, k] - sl[:, m]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t = (v0[:, m] - v0[:, k]) / den
+            ts.append(np.where((den != 0.0) & (t > 0.0) & (t < 1.0), t, 0.0))
+    t = np.stack(ts, axis=1)[..., None]                                        # (n, 17, 1)
+    x = (1.0 - t) * a[:, None] + t * b[:, None]
+    return (np.abs(x) - h[:, None]).max(axis=-1).min(axis=1)
+
+
+def test_lp_inside_part_equals_the_candidate_formulation():
+    """The kernel's inside part (a 1-D LP by Helly's theorem: no candidate t formed) is the
+    candidate formulation's minimum to 1e-12 of the coordinate scale, on random segments and
+    boxes of every kind: general, an axis (or two, or all) flat in the box frame, zero length,
+    end points on faces, a half extent 0, far away, and coordinates shared between axes."""
+    rng = np.random.default_rng(77)
+    n = 40_000
+    h = rng.uniform(0.05, 2.0, (n, 3))
+    h[rng.random((n, 3)) < 0.05] = 0.0
+    a = rng.normal(size=(n, 3)) * rng.choice([0.5, 2.0, 20.0], (n, 1))
+    b = a + rng.normal(size=(n, 3)) * rng.uniform(0, 4, (n, 1))
+    kind = rng.integers(6, size=n)
+    flat = rng.random((n, 3)) < 0.4                      # coordinates equal at both ends
+    b = np.where((kind == 1)[:, None] & flat, a, b)
+    b = np.where((kind == 2)[:, None], a, b)             # zero length
+    on = rng.integers(3, size=n)                         # an end point on a face
+    sgn = rng.choice([-1.0, 1.0], n)
+    a[kind == 3, on[kind == 3]] = sgn[kind == 3] * h[kind == 3, on[kind == 3]]
+    inside = rng.uniform(-1, 1, (n, 3)) * h              # both ends inside
+    a = np.where((kind == 4)[:, None], inside, a)
+    b = np.where((kind == 4)[:, None], rng.uniform(-1, 1, (n, 3)) * h, b)
+    a[kind == 5, 1] = a[kind == 5, 0]                    # ties between axes
+    b[kind == 5, 2] = -b[kind == 5, 0]
+    h[kind == 5, 1] = h[kind == 5, 0]
+    want = candidate_inside_min(a, b, h)
+    got = np.array([_kernels._gmin(*a[k], *b[k], *h[k]) for k in range(n)])
+    scale = np.maximum(np.abs(a).max(axis=1), np.abs(b).max(axis=1)) + h.max(axis=1)
+    err = np.abs(got - want)
+    assert np.all(err <= 1e-12 * scale), (err / scale).max()
+    assert not np.any(np.signbit(got) & (got == 0.0))    # 0.0, never -0.0
+    assert np.sum(want < 0.0) > 5000 and np.sum(want > 0.0) > 5000  # both parts seen
+
+
 def test_segment_box_distance_known_values():
     T = np.eye(4)
     h = np.array([1.0, 1.0, 1.0])
