@@ -1,6 +1,8 @@
-"""The design search's profiles (issue 16): ``default`` is the reference search, bit for bit
-the search before the option existed; ``fast`` changes only the penalty's settings, and is
-reachable from the API, the CLI and a TOML task's ``options.search``.
+"""The design search's profiles (issue 16): ``default`` is the reference search, pinned bit
+for bit (to the code as of the exact 1-D LP inside part of the segment-box depth, which
+changed the last bits of some depths of the search before the option existed, 9cb3a9a);
+``fast`` changes only the penalty's settings, and is reachable from the API, the CLI and a
+TOML task's ``options.search``.
 
 The recheck of a fast design by an independent checker is in ``test_recheck.py``."""
 
@@ -29,24 +31,28 @@ TABLE1 = "10/4/1 14/4/3 3/3/0 12/6/3 14/0/W"
 
 #: P_conf (float.hex) and a digest of the best postures of the Table 1 assembly and five
 #: random assemblies (``MoveSpace.random`` with ``default_rng(16)``), computed by the code
-#: of commit 9cb3a9a (before the search profiles): the default penalty must keep every bit
+#: as of the LP inside part (branch s25-lp on fe717bf; the code of commit 9cb3a9a, before the
+#: search profiles, gave the same assemblies and postures up to the last bits of P_conf and
+#: of four digests): the default penalty must keep every bit
 PINNED = [
-    ("10/4/1 14/4/3 3/3/0 12/6/3 14/0/W", "0x1.73b8734aed508p+1", "bc7973d46eda1f8b"),
+    ("10/4/1 14/4/3 3/3/0 12/6/3 14/0/W", "0x1.73b8734aed508p+1", "a5f226cdea14caa9"),
     ("8/4/1 6/6/0 8/2/0 9/3/0 4/6/W", "0x1.7906b7f6e367ep+4", "d4679921dec89eb5"),
-    ("1/6/1 0/1/3 0/1/3 11/4/0 3/5/W", "0x1.2870612a1fe1fp+3", "a44e5eff0736173b"),
+    ("1/6/1 0/1/3 0/1/3 11/4/0 3/5/W", "0x1.2870612a1fe1ep+3", "a44e5eff0736173b"),
     ("4/7/0 15/2/2 2/1/3 6/6/1 0/7/W", "0x1.46faeef80e5f6p+3", "8942bef57529ba06"),
-    ("15/2/1 8/3/1 11/1/3 6/1/3 15/3/W", "0x1.dbbc61718df0fp+2", "d918d4dc59ff12f2"),
-    ("15/5/1 9/5/0 2/5/2 10/3/3 8/1/W", "0x1.0bd87006162cfp+3", "1f27b8627c0df2a4"),
+    ("15/2/1 8/3/1 11/1/3 6/1/3 15/3/W", "0x1.dbbc61718df14p+2", "0b34ab42368bc95a"),
+    ("15/5/1 9/5/0 2/5/2 10/3/3 8/1/W", "0x1.0bd87006162ccp+3", "98c98bdf1af42263"),
 ]
-#: ``design(fig4, seed=5, budget=60, options=SearchOptions(chain_budget=40))`` at 9cb3a9a
-PINNED_DESIGN = ("2/4/1 15/7/3 5/7/3 13/2/3 9/5/W", "0x1.1056f529bcc78p+3", 60, 60)
+#: ``design(fig4, seed=5, budget=60, options=SearchOptions(chain_budget=40))`` as of the LP
+#: inside part (9cb3a9a: the same assembly, evaluations and trials, penalty 0x1.1056f529bcc78p+3)
+PINNED_DESIGN = ("2/4/1 15/7/3 5/7/3 13/2/3 9/5/W", "0x1.1056f529bcc74p+3", 60, 60)
 
 
 def _digest(q) -> str:
     return hashlib.sha1(np.ascontiguousarray(q).tobytes()).hexdigest()[:16]
 
 
-def test_default_penalty_keeps_every_bit_of_the_code_before_the_profiles(fig4_task):
+def test_default_penalty_keeps_every_bit_of_the_pinned_code(fig4_task):
+    """The default penalty of six assemblies: P_conf and the postures, bit for bit."""
     model = PenaltyModel(fig4_task)
     space = MoveSpace.for_task(fig4_task)
     rng = np.random.default_rng(16)
@@ -58,7 +64,8 @@ def test_default_penalty_keeps_every_bit_of_the_code_before_the_profiles(fig4_ta
     assert got == PINNED
 
 
-def test_default_search_keeps_every_bit_of_the_code_before_the_profiles(fig4_task):
+def test_default_search_keeps_every_bit_of_the_pinned_code(fig4_task):
+    """A short default search (seed 5): its assembly, penalty bits, evaluations, trials."""
     r = design(fig4_task, seed=5, budget=60, options=SearchOptions(chain_budget=40))
     assert (str(r.assembly), r.penalty.hex(), r.evaluations, r.trials) == PINNED_DESIGN
     assert "search" not in r.inputs     # a default design's file is what it was
