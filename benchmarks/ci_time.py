@@ -46,7 +46,10 @@ def main() -> int:
     for sec, phase, name in _slowest(r.stdout + r.stderr):
         print(f"  {sec:7.1f} s  {phase:8s} {name}")
     if r.returncode != 0:
-        print((r.stdout + r.stderr)[-4000:])
+        out = r.stdout + r.stderr
+        print("\n".join(ln for ln in out.splitlines()
+                        if ln.startswith(("FAILED", "ERROR")) or " Error " in ln))
+        print(r.stdout[-6000:])
         return 1
     if rec is not None and m:
         passed, skipped, t = int(m.group(1)), int(m.group(2) or 0), float(m.group(3))

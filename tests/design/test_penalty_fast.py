@@ -199,4 +199,7 @@ def test_penalty_model_compiles_through_the_walk_memo(fig4_task):
         assert chain == direct and chain.n_T_tool.tobytes() == direct.n_T_tool.tobytes()
         i2, l2 = skeleton_anchors(a, cat, base)
         assert idx.tobytes() == i2.tobytes() and local.tobytes() == l2.tobytes()
-    assert model._walks.nodes < 41 * len(a.rows)  # prefixes shared
+    # one memo node per distinct prefix of the assemblies' rows: prefixes are shared
+    seen = _neighbours(fig4_task, 40, seed=3)
+    prefixes = {tuple(b.rows[:i]) for b in seen for i in range(1, len(b.rows) + 1)}
+    assert model._walks.nodes == len(prefixes)

@@ -124,3 +124,23 @@ def test_reach_lower_bound_is_tight_for_table3():
                        q_min=np.array([-np.inf, -np.inf, 0.0, -np.inf, -np.inf]),
                        q_max=np.array([np.inf, np.inf, 1.0, np.inf, np.inf]))
     assert SK.bound_setup(pr.lock([0], 0.0).kernel_model(), rows)[0] == SK.B_NONE
+
+
+def test_the_sweep_fails_far_targets_by_the_bound(monkeypatch):
+    """The bound is used inside ft-check's sweep, not only sound on its own: targets far out
+    of every ROD's reach are failed by it (the kernel's count of proved failures, read from
+    its ``n_evals`` argument), and the reference loop, which has no bound, fails them too."""
+    counts = []
+    sweep = SK.sweep_rod
+
+    def spy(*a):
+        sweep(*a)
+        counts.append(np.array(a[-3]))       # n_evals (9,): [8] proved by the bound
+
+    monkeypatch.setattr(SK, "sweep_rod", spy)
+    chain = load_robot("template:5dof")
+    far = np.array([[6.0, 0.0, 0.0], [0.0, 5.0, 1.0], [0.0, 0.0, -7.0]])
+    a = check_points(chain, far, 1, space="position", workers=1)
+    assert counts and sum(int(c[8]) for c in counts) == 3    # each failed by the bound
+    assert not a.fault_tolerant.any()
+    _same(a, check_points(chain, far, 1, space="position", workers=1, kernel=False))

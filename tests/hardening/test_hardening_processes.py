@@ -108,7 +108,9 @@ def _workers(child, n):
      "runs"],
     ["design", UNREACHABLE, "--seed", "1", "--budget", "100000", "--workers", "2", "-o",
      "d.json"],
-    ["ftws", "template:5dof", "--workers", "2", "--grid", "151", "-o", "f.json"],
+    # ftws runs its sweep on threads in one process unless an executor is asked for
+    ["ftws", "template:5dof", "--executor", "process", "--workers", "2", "--grid", "151",
+     "-o", "f.json"],
 ], ids=["sweep", "design", "ftws"])
 def test_sigkill_of_the_main_process_leaves_no_process_after_5_s(tmp_path, args):
     child = Child(args, tmp_path)

@@ -274,10 +274,11 @@ def test_dh_prefix_in_pieces_equals_all_at_once():
         p0 = DHPrefix.start(base, clean_paper)
         p1 = p0.extend(axes[:cut[0]])
         p2 = p1.extend(axes[cut[0]:cut[1]])
-        before = (p1.n, p1.params, p1.frames)
+        before = (p1.n, p1.params, [f.tobytes() for f in p1.frames])
         chain, frames = p2.extend(axes[cut[1]:]).close(tool)
         assert chain == whole and frames.tobytes() == F.tobytes()
-        assert (p1.n, p1.params, p1.frames) == before and p0.n == 0
+        # extending a prefix leaves it as it was (its frame arrays too, by their bytes)
+        assert (p1.n, p1.params, [f.tobytes() for f in p1.frames]) == before and p0.n == 0
     with pytest.raises(ValueError, match="at least one joint"):
         DHPrefix.start(np.eye(4)).close(np.eye(4))
     with pytest.raises(ValueError, match="axis 2: expected a unit direction"):

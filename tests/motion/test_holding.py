@@ -109,3 +109,16 @@ def test_holding_checker_segments_and_clearance():
     assert ch.segment_free(DOWN, folded)
     c = ch.clearance(np.array([DOWN, (DOWN + UP) / 2]))
     assert c[0] == np.inf and c[1] == pytest.approx(-(3 * G / LIMIT[0] - 1.0))
+
+
+def test_hold_must_be_one_torque_per_joint_and_not_negative():
+    from modarm.errors import RequestError
+
+    sk, dyn = _arm()
+    pc = PathChecker(sk, Scene(()))
+    for bad in ([1.0], [-1.0, 2.0], [np.nan, 2.0], "x"):
+        with pytest.raises(RequestError, match="hold: expected 2 torques"):
+            holding_checker(pc, dyn.gravity_torques, bad)
+        with pytest.raises(RequestError, match="hold: expected 2 torques"):
+            HoldingChecker(pc, dyn.gravity_torques, bad)
+    assert holding_checker(pc, dyn.gravity_torques, [np.inf, 3.0]).hold.tolist() == [np.inf, 3.0]

@@ -59,8 +59,10 @@ def confirm(task, assembly, breakdown=None, settings: FTSettings | None = None, 
 
     The fifth term on ``settings.dense_angles`` frozen angles per joint with
     ``settings.dense_starts`` fallback starts, and in general mode also ft-check's
-    :func:`~modarm.faults.ftcheck.check_points` (pose space, joint limits on, its default
-    5 degree grid and refinement near failures; reachability only, with its own random starts)
+    :func:`~modarm.faults.ftcheck.check_points` (joint limits on, its default 5 degree grid
+    and refinement near failures; reachability only, with its own random starts; each point
+    at a tenth of its own tolerance, in pose space, or position space for a position-only
+    tolerance box: :func:`_check_groups`)
     followed by its certification (order 1, :mod:`modarm.faults.certify`): a failure found
     between the samples fails the confirmation, and ``dense.extra["certificate"]`` records
     per point whether it is certified or only sampled (``certified``, ``margin``,
@@ -86,12 +88,17 @@ def confirm(task, assembly, breakdown=None, settings: FTSettings | None = None, 
         model = conf_model(task)
         chain = model.chain(assembly)
         targets = model.problem.targets
-        # check_points(..., certify=True), with the certificate's sigma in the term's units
-        fc = check_points(chain, targets, task.options.fault_tolerance, space="pose",
-                          joint_limits=True, tol_pos=0.1 * task.options.tolerance_position,
-                          tol_rot=0.1 * task.options.tolerance_angle)
-        fc = attach_certificate(chain, targets, fc, space="pose", joint_limits=True,
-                                Lc=float(task.options.characteristic_length))
+        parts = []
+        for (space, tp, tr), idx in _check_groups(task, model.problem).items():
+            if space is None:
+                continue
+            # check_points(..., certify=True), with the certificate's sigma in the term's units
+            t = targets[idx]
+            c = check_points(chain, t, task.options.fault_tolerance, space=space,
+                             joint_limits=True, tol_pos=tp, tol_rot=tr)
+            parts.append((idx, attach_certificate(chain, t, c, space=space, joint_limits=True,
+                                                  Lc=float(task.options.characteristic_length))))
+        fc = _joined(parts, len(targets))
         ok = ok and bool(np.all(fc.fault_tolerant))
         dense.extra["certificate"] = {"certified": [bool(v) for v in fc.certified],
                                       "margin": [float(v) for v in fc.margin],
@@ -109,6 +116,69 @@ def confirm(task, assembly, breakdown=None, settings: FTSettings | None = None, 
     dense.extra["margin_met"] = [bool(v) for v in met]
     return Confirmation(fault_tolerant=ok and bool(np.all(met)), dense=dense, ft_check=fc,
                         margins=margins, shortfall=shortfall)
+
+
+def _check_groups(task, problem) -> dict:
+    """The points of a task grouped by how ft-check confirms them independently:
+    ``{(space, tol_pos, tol_rot): indices}``, each tolerance a tenth of the point's own (as the
+    fifth term's IK). A spherical tolerance is checked in pose space; a tolerance box that
+    constrains position only in position space (at its aim, so more strictly than the box);
+    any other box in pose space at its aim with the task-wide tolerances (stricter still);
+    a box that constrains rotation only has no ft-check space (``space`` None: confirmed by
+    the dense term alone)."""
+    tl = problem.tolerances
+    o = task.options
+    K = problem.targets.shape[0]
+    groups: dict = {}
+    for k in range(K):
+        if tl is None:
+            key = ("pose", 0.1 * o.tolerance_position, 0.1 * o.tolerance_angle)
+        else:
+            tp, tr = 0.1 * float(tl.sph[k, 0]), 0.1 * float(tl.sph[k, 1])
+            rows = tuple(int(r) for r in tl.rows[k, :tl.nrows[k]])
+            key = (("pose" if len(rows) == 6 else "position" if rows == (0, 1, 2) else None),
+                   tp, tr)
+        groups.setdefault(key, []).append(k)
+    return {key: np.asarray(v, dtype=np.int64) for key, v in groups.items()}
+
+
+def _joined(parts, K: int):
+    """One :class:`~modarm.faults.ftcheck.FaultCheck` of K points from the checks of groups
+    of them ``[(indices, FaultCheck)]``; a point in no group (not checkable by ft-check) is
+    fault tolerant by the dense term alone and not certified."""
+    from dataclasses import replace
+
+    if len(parts) == 1 and len(parts[0][0]) == K:
+        return parts[0][1]
+    first = parts[0][1] if parts else None
+    k = first.failing_joints.shape[1] if first is not None else 1
+    ft = np.ones(K, dtype=bool)
+    fj = np.full((K, k), -1, dtype=np.int64)
+    fa = np.full((K, k), np.nan)
+    miss = np.full(K, np.nan)
+    cert = np.zeros(K, dtype=bool)
+    margin = np.full(K, np.nan)
+    verdicts = ["sampled, not certified: a rotation-only tolerance (no ft-check space); "
+                "confirmed by the dense term"] * K
+    spaces = [None] * K
+    for idx, c in parts:
+        ft[idx] = c.fault_tolerant
+        fj[idx] = c.failing_joints
+        fa[idx] = c.failing_angles
+        miss[idx] = c.miss
+        cert[idx] = c.certified
+        margin[idx] = c.margin
+        for j, i in enumerate(idx):
+            verdicts[i] = c.verdicts[j]
+            spaces[i] = c.settings.get("space")
+    if first is None:
+        from modarm.faults.ftcheck import FaultCheck
+
+        return FaultCheck(ft, fj, fa, miss, {"point_spaces": spaces}, None, cert, margin,
+                          tuple(verdicts))
+    return replace(first, fault_tolerant=ft, failing_joints=fj, failing_angles=fa, miss=miss,
+                   settings={**first.settings, "point_spaces": spaces}, certified=cert,
+                   margin=margin, verdicts=tuple(verdicts))
 
 
 class FTPenaltyModel:

@@ -299,7 +299,7 @@ def solution_for_design(task, assembly, postures, *, seed: int = 0, author=("mod
                                 limit, seed, anchor)
             except (RequestError, ValueError):  # e.g. a chain whose limits cannot be sampled
                 redo = None
-            if redo is None or (anchor > 0 and np.array_equal(redo[0], P)):
+            if redo is None or np.array_equal(redo[0], P):  # P itself failed above
                 continue
             try:
                 traj = plan(redo[0])

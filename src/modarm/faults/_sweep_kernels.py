@@ -15,9 +15,12 @@ stages of :func:`modarm.faults.ftcheck._reach`:
 
 A target fails at the first frozen value where every stage failed (``miss`` the smallest
 residual ``sqrt(pos_err^2 + rot_err^2)`` of all its starts there) and is not tried further.
-Stage 0 only adds a start in front of the reference's stages: a value the reference reaches
-from the same previous solution is reached here too (its stages follow unchanged), and a
-success is a posture within the tolerances either way.
+Stage 0 only adds a start in front of the reference's stages, and a success is a posture
+within the tolerances either way. Its solution is not the reference's, so the next value
+continues from another posture; with the refinement's continuation (the reference's
+refinement starts from random postures only), a value near the edge of what the IK reaches
+may be decided differently from the reference loop (rare; the tests' grids and Table 3
+give identical arrays).
 
 Failures are where the time went (40 random starts that all fail, for every target outside
 the FTWS), so before stages 1-3 a target is failed at once when it is *proved* out of the

@@ -56,11 +56,12 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--starts", type=int, default=8, help="random IK starts (default 8)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--workers", type=int, default=None,
-                   help="processes, or workers of a dask://local cluster (default: one per "
-                        "core, for large grids and for dask://local; same result)")
+                   help="cores: threads of this process, or with --executor the processes "
+                        "or dask://local workers (default: one per core, for large grids and "
+                        "for dask://local; same result)")
     p.add_argument("--executor", default=None, metavar="SPEC",
                    help="where sample blocks run: local, process, dask://HOST:PORT or "
-                        "dask://local (default $MODARM_EXECUTOR, else --workers processes)")
+                        "dask://local (default $MODARM_EXECUTOR, else --workers threads)")
     p.add_argument("--method", choices=("auto", "numeric", "closed-form"), default="auto",
                    help="closed form for planar positional chains without limits (auto)")
     w = p.add_mutually_exclusive_group()

@@ -286,8 +286,12 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
         (:mod:`modarm.faults._sweep_kernels`: the stages below with a secant predictor in
         front, and the refinement continuing along its values); False: the reference loop
         in Python, one batched IK call per frozen value and stage (always with a
-        ``posture_check``). Both decide every (target, value) by the same stages; the
-        kernel only adds a start in front of them.
+        ``posture_check``). Both run the same stages; the kernel adds a start in front of
+        them, and its refinement continues from the last value's solution where the
+        reference's starts afresh. So the postures found differ, and a (target, value) near
+        the boundary of what the IK reaches may be decided differently (rarely; every
+        success is a posture within the tolerances either way; on Table 3 and the tests'
+        grids the arrays are identical).
 
     Returns
     -------

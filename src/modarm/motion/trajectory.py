@@ -198,7 +198,7 @@ class HoldingChecker:
         self.inner = inner
         self.skeleton = inner.skeleton
         self.statics = statics
-        self.hold = np.asarray(hold, dtype=float)
+        self.hold = _hold_vector(hold, inner.skeleton.n)
         self.cols = np.flatnonzero(np.isfinite(self.hold))
         if step is None:
             step = getattr(inner, "step", None) or max(inner.skeleton._reach, 1e-9) / 400.0
@@ -402,11 +402,25 @@ class Planner:
         return path
 
 
+def _hold_vector(hold, n: int) -> np.ndarray:
+    """``hold`` as n torques >= 0 (``inf``: not tested), or a RequestError."""
+    from modarm.errors import RequestError
+
+    try:
+        h = np.asarray(hold, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise RequestError(f"hold: expected {n} torques, got {hold!r}") from None
+    if h.size != n or np.any(np.isnan(h)) or np.any(h < 0.0):
+        raise RequestError(f"hold: expected {n} torques >= 0 (inf: not tested), got "
+                           f"{np.array2string(h, precision=4)}")
+    return h
+
+
 def holding_checker(checker, statics, hold, goals=None) -> HoldingChecker:
     """``checker`` with the static test of :class:`HoldingChecker`: the torques
     ``statics(q)`` within ``hold``, per joint raised to what the ``goals`` postures (K, n)
     need (a goal is where it is: the path should need no more than it)."""
-    h = np.asarray(hold, dtype=float).copy()
+    h = _hold_vector(hold, checker.skeleton.n).copy()
     if goals is not None:
         G = np.asarray(goals, dtype=float).reshape(-1, h.size)
         need = np.max(np.abs(statics(G)), axis=0) if G.shape[0] else np.zeros(h.size)
