@@ -2,7 +2,6 @@
 changing a single evaluation): the pruned skeleton-obstacle sum, the kinematics that resumes
 at a perturbed joint, the refinement's reach-free gradient terms, and the module walk memo."""
 
-import importlib
 import math
 
 import numpy as np
@@ -20,7 +19,6 @@ from modarm.kinematics._kernels import frames_from_into, frames_into
 from modarm.kinematics.dh import DHChain
 
 #: the module (``modarm.assembly.to_dh`` is also the name of its function)
-to_dh_mod = importlib.import_module("modarm.assembly.to_dh")
 TABLE1 = "10/4/1 14/4/3 3/3/0 12/6/3 14/0/W"
 
 
@@ -127,27 +125,6 @@ def _neighbours(task, count, seed=0):
     return out
 
 
-def test_walk_memo_gives_the_same_chain_and_anchors(fig4_task, monkeypatch):
-    cat = fig4_task.catalog
-    base = fig4_task.options.world_T_base
-    memo = {}
-    monkeypatch.setattr(to_dh_mod, "WALK_MEMO_SIZE", 25)  # forces fresh starts on the way
-    sizes = []
-    for a in _neighbours(fig4_task, 60):
-        walk = module_walk(a, cat, base, memo)
-        plain = module_walk(a, cat, base)
-        assert [op for op, _ in walk] == [op for op, _ in plain]
-        assert all(T.tobytes() == P.tobytes() for (_, T), (_, P) in zip(walk, plain))
-        assert all(not T.flags.writeable for _, T in walk)
-        c1, c2 = to_dh(a, cat, base, walk=walk), to_dh(a, cat, base)
-        assert c1 == c2 and c1.n_T_tool.tobytes() == c2.n_T_tool.tobytes()
-        for x, y in zip(skeleton_anchors(a, cat, base, chain=c1, walk=walk),
-                        skeleton_anchors(a, cat, base, chain=c2)):
-            assert x.tobytes() == y.tobytes()
-        sizes.append(len(memo))
-    assert max(sizes) <= 25 + 7 and min(sizes[10:]) < max(sizes)  # bounded, and cleared
-
-
 def test_penalty_with_walk_memo_equals_a_fresh_model(fig4_task):
     shared = PenaltyModel(fig4_task)
     for a in _neighbours(fig4_task, 6, seed=1):
@@ -177,6 +154,7 @@ def test_walk_dh_memo_equals_the_direct_walk_and_chain(fig4_task, grow):
             plain = module_walk(a, cat, base)
             assert [op for op, _ in walk] == [op for op, _ in plain]
             assert all(T.tobytes() == P.tobytes() for (_, T), (_, P) in zip(walk, plain))
+            assert all(not T.flags.writeable for _, T in walk)
             direct = to_dh(a, cat, base)
             assert chain == direct and chain.name == direct.name
             for k in ("d", "a", "alpha", "theta_offset", "q_min", "q_max", "world_T_base",

@@ -75,41 +75,15 @@ def _row_ops(row, catalog, j: int) -> tuple[list[tuple], int]:
     return ops, j + 1
 
 
-#: entries a :func:`module_walk` memo keeps before it starts afresh (about 1 kB each)
+#: nodes a :class:`WalkMemo` keeps before it starts afresh
 WALK_MEMO_SIZE = 16384
 
 
-def module_walk(assembly: Assembly, catalog, world_T_base=None, memo: dict | None = None
-                ) -> list[tuple]:
-    """``(op, world_T after op)`` at q = 0 for every operation of :func:`module_ops`.
-
-    ``memo`` (a dict owned by the caller, for one catalog and one ``world_T_base``) keeps the
-    walk of every prefix of rows seen, so that assemblies sharing their first rows (a search's
-    neighbours) walk only the rest; the transforms are the very arrays the walk computed (the
-    same bits, read-only), and the memo starts afresh past :data:`WALK_MEMO_SIZE` entries.
-    """
+def module_walk(assembly: Assembly, catalog, world_T_base=None) -> list[tuple]:
+    """``(op, world_T after op)`` at q = 0 for every operation of :func:`module_ops` (a
+    search reuses the walks of the prefixes it has seen through :func:`walk_dh`)."""
     base = np.eye(4) if world_T_base is None else np.asarray(world_T_base, dtype=float)
-    if memo is None:
-        return list(_walk(module_ops(assembly, catalog), base))
-    if len(memo) >= WALK_MEMO_SIZE:
-        memo.clear()
-    out: list[tuple] = []
-    T = base
-    j = 0
-    key: tuple = ()
-    for row in assembly.rows:
-        key = (key, row)
-        hit = memo.get(key)
-        if hit is None:
-            ops, j_next = _row_ops(row, catalog, j)
-            seg = list(_walk(ops, T))
-            for _, Ti in seg:
-                Ti.flags.writeable = False
-            hit = memo[key] = (seg, j_next)
-        seg, j = hit
-        out += seg
-        T = seg[-1][1]
-    return out
+    return list(_walk(module_ops(assembly, catalog), base))
 
 
 class WalkMemo:
@@ -164,27 +138,25 @@ def _extend(node, row, catalog, base) -> tuple:
     for _, Ti in seg:
         Ti.flags.writeable = False
     axes = [(Ti[:3, 3].copy(), Ti[:3, 2].copy()) for op, Ti in seg if op[0] == "J"]
+    rlo, rhi = _row_limits(row, catalog)
+    return walk + tuple(seg), j_next, seg[-1][1], prefix.extend(axes), lo + rlo, hi + rhi
+
+
+def _row_limits(row, catalog) -> tuple[tuple, tuple]:
+    """Lower and upper limits (radians) of one row's joints: a wrist's three, else one."""
     if row.is_wrist:
         lim = catalog.wrist(row.joint).limits
-        lo, hi = lo + tuple(lim[:, 0]), hi + tuple(lim[:, 1])
-    else:
-        m = catalog.joint(row.joint)
-        lo, hi = lo + (m.th_min,), hi + (m.th_max,)
-    return walk + tuple(seg), j_next, seg[-1][1], prefix.extend(axes), lo, hi
+        return tuple(lim[:, 0]), tuple(lim[:, 1])
+    m = catalog.joint(row.joint)
+    return (m.th_min,), (m.th_max,)
 
 
 def joint_limits(assembly: Assembly, catalog) -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper limits of the module joint angles in radians, each shape (n,)."""
-    lo, hi = [], []
+    lo, hi = (), ()
     for row in assembly.rows:
-        if row.is_wrist:
-            lim = catalog.wrist(row.joint).limits
-            lo += list(lim[:, 0])
-            hi += list(lim[:, 1])
-        else:
-            m = catalog.joint(row.joint)
-            lo.append(m.th_min)
-            hi.append(m.th_max)
+        rlo, rhi = _row_limits(row, catalog)
+        lo, hi = lo + rlo, hi + rhi
     return np.array(lo), np.array(hi)
 
 
