@@ -56,9 +56,10 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--starts", type=int, default=8, help="random IK starts (default 8)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--workers", type=int, default=None,
-                   help="cores: threads of this process, or with --executor the processes "
-                        "or dask://local workers (default: one per core, for large grids and "
-                        "for dask://local; same result)")
+                   help="cores: threads of this process (processes for a check in a task's "
+                        "world), or with --executor the processes or dask://local workers "
+                        "(default: one per core, for large grids and for dask://local; same "
+                        "result)")
     p.add_argument("--executor", default=None, metavar="SPEC",
                    help="where sample blocks run: local, process, dask://HOST:PORT or "
                         "dask://local (default $MODARM_EXECUTOR, else --workers threads)")
