@@ -203,10 +203,126 @@ def reach_lower_bound(rod, mode, f, c, rho, R, p, F, q0):
     return math.hypot(rp - rc, hp - hc) - (rho + R)
 
 
+#: Newton steps of the position-only corrector (:func:`newton_pos`) before it gives up
+NEWTON_ITER = 3
+#: largest Newton step (radians, Euclidean over the free joints) it takes
+NEWTON_MAX_STEP = 0.5
+
+
+@njit(cache=True)
+def fast_corrector(rod, rows):
+    """Whether :func:`newton_pos` applies: the task rows are exactly the position rows
+    ``[0, 1, 2]``, the ROD has at least 3 free joints, all revolute and unlimited."""
+    if rows.shape[0] != 3 or rows[0] != 0 or rows[1] != 1 or rows[2] != 2:
+        return False
+    dof = rod.free.shape[0]
+    if dof < 3:
+        return False
+    for j in range(dof):
+        if rod.prismatic[rod.free[j]] or not (math.isinf(rod.lo[j]) and
+                                              math.isinf(rod.hi[j])):
+            return False
+    return True
+
+
+@njit(cache=True)
+def newton_pos(rod, Tt, q_start, tol_pos, q_out, F, T, J, qn):
+    """A light position-only corrector from a good start (the secant predictor): undamped
+    Gauss-Newton steps ``dx = J^T (J J^T)^-1 e`` over the position rows (minimum norm, so it
+    stays near the start on the self-motion manifold), each one accepted only when it
+    shortens the position error and is at most :data:`NEWTON_MAX_STEP` long.
+
+    Applies where :func:`fast_corrector` says so (no limits to project on). Returns ``(ok,
+    pos_err, iterations)``; ``ok`` means ``pos_err <= tol_pos`` (the IK's success for the
+    position rows), the posture in ``q_out`` (unlimited angles wrapped into [-pi, pi)).
+    On failure (not converged in :data:`NEWTON_ITER` steps, a step rejected, a singular
+    ``J J^T``) the caller falls back to the Levenberg-Marquardt IK from the same start.
+    ``F`` (n + 1, 4, 4), ``T`` (4, 4), ``J`` (6, dof) and ``qn`` (dof,) are scratch."""
+    dof = q_start.shape[0]
+    n = rod.params.shape[0]
+    for j in range(dof):
+        q_out[j] = q_start[j]
+    K.posture_into(rod, q_out, F, T, J)
+    ex = Tt[0, 3] - T[0, 3]
+    ey = Tt[1, 3] - T[1, 3]
+    ez = Tt[2, 3] - T[2, 3]
+    pe = math.sqrt(ex * ex + ey * ey + ez * ez)
+    it = 0
+    while pe > tol_pos:
+        if it >= NEWTON_ITER:
+            return False, pe, it
+        # A = J J^T (3 x 3, symmetric), Cholesky
+        a00 = 0.0
+        a10 = 0.0
+        a11 = 0.0
+        a20 = 0.0
+        a21 = 0.0
+        a22 = 0.0
+        for j in range(dof):
+            j0 = J[0, j]
+            j1 = J[1, j]
+            j2 = J[2, j]
+            a00 += j0 * j0
+            a10 += j1 * j0
+            a11 += j1 * j1
+            a20 += j2 * j0
+            a21 += j2 * j1
+            a22 += j2 * j2
+        if not a00 > 0.0:
+            return False, pe, it
+        l00 = math.sqrt(a00)
+        l10 = a10 / l00
+        l20 = a20 / l00
+        d1 = a11 - l10 * l10
+        if not d1 > 1e-12 * a00:
+            return False, pe, it
+        l11 = math.sqrt(d1)
+        l21 = (a21 - l20 * l10) / l11
+        d2 = a22 - l20 * l20 - l21 * l21
+        if not d2 > 1e-12 * a00:
+            return False, pe, it
+        l22 = math.sqrt(d2)
+        y0 = ex / l00
+        y1 = (ey - l10 * y0) / l11
+        y2 = (ez - l20 * y0 - l21 * y1) / l22
+        y2 = y2 / l22
+        y1 = (y1 - l21 * y2) / l11
+        y0 = (y0 - l10 * y1 - l20 * y2) / l00
+        step = 0.0
+        for j in range(dof):
+            dxj = J[0, j] * y0 + J[1, j] * y1 + J[2, j] * y2
+            qn[j] = q_out[j] + dxj
+            step += dxj * dxj
+        it += 1
+        if not step <= NEWTON_MAX_STEP * NEWTON_MAX_STEP:
+            return False, pe, it
+        K.frames_into(rod, qn, F)
+        K.tool_into(F[n], rod.tool, T)
+        fx = Tt[0, 3] - T[0, 3]
+        fy = Tt[1, 3] - T[1, 3]
+        fz = Tt[2, 3] - T[2, 3]
+        pn = math.sqrt(fx * fx + fy * fy + fz * fz)
+        if not pn < pe:
+            return False, pe, it
+        for j in range(dof):
+            q_out[j] = qn[j]
+        ex = fx
+        ey = fy
+        ez = fz
+        pe = pn
+        if pe > tol_pos:
+            K.jacobian_into(F, rod, T, J)
+    for j in range(dof):
+        v = q_out[j]
+        if v < -math.pi or v >= math.pi:
+            q_out[j] = (v + math.pi) % (2.0 * math.pi) - math.pi
+    return True, pe, it
+
+
 @njit(cache=True)
 def _sweep_target(rod, locked_q, jcols, grid, Tt, rows, starts_a, starts_b, max_iter, tol_pos,
                   tol_rot, cont, predict, wrap, q_prev, q_prev2, q_try, q_out, ws, bad,
-                  n_evals, bmode, bf, bc, brho, bR, F, q0):
+                  n_evals, bmode, bf, bc, brho, bR, F, q0, fast):
     """One target's sweep (see :func:`sweep_rod`): the index of the first frozen value no
     stage reaches (-1: none) and the best residual there (or the proof's distance bound)."""
     dof = rod.free.shape[0]
@@ -226,11 +342,19 @@ def _sweep_target(rod, locked_q, jcols, grid, Tt, rows, starts_a, starts_b, max_
                     if wrap[j]:
                         d = (d + math.pi) % (2.0 * math.pi) - math.pi
                     q_try[j] = q_prev[j] + r * d
-                ok, pe, re, it, st = K.ik_solve_one(rod, Tt, q_try, rows, max_iter, tol_pos,
-                                                    tol_rot, q_out, ws)
-                n_evals[4] += it
+                ok = False
+                if fast:
+                    ok, pe, it = newton_pos(rod, Tt, q_try, tol_pos, q_out, ws.F, ws.T, ws.J,
+                                            ws.qn)
+                    n_evals[10] += it
+                    if ok:
+                        n_evals[9] += 1
                 if not ok:
-                    best = min(best, math.sqrt(pe * pe + re * re))
+                    ok, pe, re, it, st = K.ik_solve_one(rod, Tt, q_try, rows, max_iter,
+                                                        tol_pos, tol_rot, q_out, ws)
+                    n_evals[4] += it
+                    if not ok:
+                        best = min(best, math.sqrt(pe * pe + re * re))
         if not ok and bmode != B_NONE:
             # out of the ROD's reach by more than the tolerance: no start can succeed
             lb = reach_lower_bound(rod, bmode, bf, bc, brho, bR, Tt[:3, 3], F, q0)
@@ -278,8 +402,8 @@ def _sweep_target(rod, locked_q, jcols, grid, Tt, rows, starts_a, starts_b, max_
 
 @njit(cache=True, nogil=True)
 def sweep_rod(model, locked, jcols, grid, targets, rows, starts_a, starts_b, max_iter,
-                   tol_pos, tol_rot, cont, predict, use_bound, ft, fail_g, miss, bad, n_evals,
-                   first, stride):
+              tol_pos, tol_rot, cont, predict, use_bound, use_fast, ft, fail_g, miss, bad,
+              n_evals, first, stride):
     """Sweep one joint set's frozen values for targets still fault tolerant.
 
     Parameters
@@ -304,6 +428,10 @@ def sweep_rod(model, locked, jcols, grid, targets, rows, starts_a, starts_b, max
     use_bound : bool
         Before stages 1-3, fail a target that :func:`reach_lower_bound` proves farther than
         ``tol_pos`` from every tool position of the ROD (none of their starts could succeed).
+    use_fast : bool
+        Try the predictor first with the position-only Newton corrector
+        (:func:`newton_pos`, where :func:`fast_corrector` applies), and only if it fails
+        with the Levenberg-Marquardt IK.
     ft : ndarray of bool, shape (T,)
         In: targets to sweep (the others are skipped); out: False where one failed here.
     fail_g : ndarray of int64, shape (T,)
@@ -312,9 +440,10 @@ def sweep_rod(model, locked, jcols, grid, targets, rows, starts_a, starts_b, max
         Out: the failure's best residual (untouched where none).
     bad : ndarray of bool, shape (G,)
         Out: set where some target of this call failed.
-    n_evals : ndarray of int64, shape (9,)
+    n_evals : ndarray of int64, shape (11,)
         Accumulates how many (target, value) pairs ended in stage 0, 1, 2 or 3, the IK
-        iterations run in each stage, and the failures proved by the bound.
+        iterations run in each stage, the failures proved by the bound, and the Newton
+        corrector's successes and steps.
     first, stride : int
         This call sweeps targets ``first, first + stride, ...`` (the others are left as
         they are): the kernel releases the GIL, so ``stride`` threads may each take one
@@ -338,6 +467,7 @@ def sweep_rod(model, locked, jcols, grid, targets, rows, starts_a, starts_b, max
                                                                        0.0, 0.0)
     F = np.zeros((n + 1, 4, 4))
     q0 = np.zeros(dof)
+    fast = fast_corrector(rod, rows) if use_fast else False
     for t in range(first, targets.shape[0], stride):
         fail_g[t] = -1
         if not ft[t]:
@@ -345,7 +475,7 @@ def sweep_rod(model, locked, jcols, grid, targets, rows, starts_a, starts_b, max
         g, best = _sweep_target(rod, locked_q, jcols, grid, targets[t], rows, starts_a,
                                 starts_b, max_iter, tol_pos, tol_rot, cont, predict, wrap,
                                 q_prev, q_prev2, q_try, q_out, ws, bad, n_evals, bmode, bf,
-                                bc, brho, bR, F, q0)
+                                bc, brho, bR, F, q0, fast)
         if g >= 0:
             ft[t] = False
             fail_g[t] = g

@@ -475,12 +475,12 @@ def _kernel_sweep(job, refine: bool):
         locked[jcols] = True
         grid = np.ascontiguousarray(grid, dtype=float).reshape(len(grid), k)
         bad = np.zeros((threads, grid.shape[0]), dtype=np.bool_)
-        n_evals = np.zeros((threads, 9), dtype=np.int64)
+        n_evals = np.zeros((threads, 11), dtype=np.int64)
         before = ft.copy()
         args = (model, locked, jcols, grid, targets, solver.rows,
                 np.ascontiguousarray(starts_a, dtype=float),
                 np.ascontiguousarray(starts_b, dtype=float), int(max_iter),
-                float(solver.tol_pos), float(solver.tol_rot), bool(cont), bool(cont), True,
+                float(solver.tol_pos), float(solver.tol_rot), bool(cont), bool(cont), True, True,
                 ft, fail_g, miss)
         if threads == 1:
             SK.sweep_rod(*args, bad[0], n_evals[0], 0, 1)
