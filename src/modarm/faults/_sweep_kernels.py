@@ -364,11 +364,18 @@ def _sweep_target(rod, locked_q, jcols, grid, Tt, rows, starts_a, starts_b, max_
                 return g, lb
         if not ok and cont and dof > 0 and chain_len >= 1:
             stage = 1
-            ok, pe, re, it, st = K.ik_solve_one(rod, Tt, q_prev, rows, max_iter, tol_pos,
-                                                tol_rot, q_out, ws)
-            n_evals[5] += it
+            if fast:
+                ok, pe, it = newton_pos(rod, Tt, q_prev, tol_pos, q_out, ws.F, ws.T, ws.J,
+                                        ws.qn)
+                n_evals[10] += it
+                if ok:
+                    n_evals[9] += 1
             if not ok:
-                best = min(best, math.sqrt(pe * pe + re * re))
+                ok, pe, re, it, st = K.ik_solve_one(rod, Tt, q_prev, rows, max_iter, tol_pos,
+                                                    tol_rot, q_out, ws)
+                n_evals[5] += it
+                if not ok:
+                    best = min(best, math.sqrt(pe * pe + re * re))
         from_cont = ok
         if not ok:
             stage = 2
