@@ -467,29 +467,39 @@ def _kernel_sweep(job, refine: bool):
     threads = max(1, min(int(job[4][9]), Tt.shape[0]))
     model = base.kernel_model()
     targets = np.ascontiguousarray(Tt, dtype=float)
-    fail_g = np.empty(Tt.shape[0], dtype=np.int64)
-    bad_sets = []
+    rows = solver.rows
+    sets = []
     for joints, grid, starts_a, starts_b in plan:
         locked = np.array(base.locked, dtype=np.bool_)
         jcols = np.array(joints, dtype=np.int64)
         locked[jcols] = True
         grid = np.ascontiguousarray(grid, dtype=float).reshape(len(grid), k)
-        bad = np.zeros((threads, grid.shape[0]), dtype=np.bool_)
-        n_evals = np.zeros((threads, 11), dtype=np.int64)
-        before = ft.copy()
-        args = (model, locked, jcols, grid, targets, solver.rows,
+        args = (model, locked, jcols, grid, targets, rows,
                 np.ascontiguousarray(starts_a, dtype=float),
                 np.ascontiguousarray(starts_b, dtype=float), int(max_iter),
-                float(solver.tol_pos), float(solver.tol_rot), bool(cont), bool(cont), True, True,
-                ft, fail_g, miss)
-        if threads == 1:
-            SK.sweep_rod(*args, bad[0], n_evals[0], 0, 1)
-        else:   # the kernel releases the GIL: thread w takes targets w, w + threads, ...
-            with ThreadPoolExecutor(threads) as pool:
-                for f in [pool.submit(SK.sweep_rod, *args, bad[w], n_evals[w], w, threads)
-                          for w in range(threads)]:
-                    f.result()
-        idx = np.flatnonzero(before & ~ft)
+                float(solver.tol_pos), float(solver.tol_rot), bool(cont), bool(cont), True,
+                True, ft)
+        sets.append((joints, grid, args, np.empty(Tt.shape[0], dtype=np.int64),
+                     np.zeros((threads, grid.shape[0]), dtype=np.bool_),
+                     np.zeros((threads, 11), dtype=np.int64)))
+
+    def run(w):
+        # thread w takes targets w, w + threads, ... through every joint set in turn: a
+        # target's sets stay in order, and no thread waits for another between sets
+        for _joints, _grid, args, fail_g, bad, n_evals in sets:
+            SK.sweep_rod(*args, fail_g, miss, bad[w], n_evals[w], w, threads)
+
+    if threads == 1:
+        run(0)
+    else:   # the kernel releases the GIL; this thread takes w = 0
+        with ThreadPoolExecutor(threads - 1) as pool:
+            futures = [pool.submit(run, w) for w in range(1, threads)]
+            run(0)
+            for f in futures:
+                f.result()
+    bad_sets = []
+    for joints, grid, _args, fail_g, bad, _n in sets:
+        idx = np.flatnonzero(fail_g >= 0)      # a target fails in one set at most
         fj[idx] = joints
         fa[idx] = grid[fail_g[idx]]
         bad_sets.append(set(np.flatnonzero(bad.any(axis=0)).tolist()))
