@@ -135,7 +135,7 @@ def test_the_sweep_fails_far_targets_by_the_bound(monkeypatch):
 
     def spy(*a):
         sweep(*a)
-        counts.append(np.array(a[-3]))       # n_evals (9,): [8] proved by the bound
+        counts.append(np.array(a[-3]))       # n_evals (11,): [8] proved by the bound
 
     monkeypatch.setattr(SK, "sweep_rod", spy)
     chain = load_robot("template:5dof")
@@ -144,3 +144,84 @@ def test_the_sweep_fails_far_targets_by_the_bound(monkeypatch):
     assert counts and sum(int(c[8]) for c in counts) == 3    # each failed by the bound
     assert not a.fault_tolerant.any()
     _same(a, check_points(chain, far, 1, space="position", workers=1, kernel=False))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_newton_corrector_reaches_targets_from_near_starts(seed):
+    """The position-only corrector in front of the LM IK: from a start near a posture that
+    reaches the target (0.05 rad per joint off, as a predictor is), it succeeds, and the
+    posture it returns puts the tool within ``tol_pos`` of the target by the NumPy forward
+    kinematics (an independent path), its unlimited angles wrapped into [-pi, pi); a target
+    out of the ROD's reach is never a success. Random chains, one joint frozen."""
+    rng = np.random.default_rng(seed)
+    chain = _random_chain(rng, 5).without_limits()
+    rows = space_rows("position")
+    F = np.zeros((chain.n + 1, 4, 4))
+    T = np.zeros((4, 4))
+    wins = 0
+    for frozen in ([0], [2], [4]):
+        rod = chain.lock(frozen, rng.uniform(-np.pi, np.pi, 1))
+        model = rod.kernel_model()
+        assert SK.fast_corrector(model, rows)
+        J = np.zeros((6, rod.dof))
+        qn = np.zeros(rod.dof)
+        q_out = np.zeros(rod.dof)
+        for _ in range(40):
+            q_star = rng.uniform(-np.pi, np.pi, rod.dof)
+            Tt = np.eye(4)
+            Tt[:3, 3] = fk_ref(rod, q_star[None])[0, :3, 3]
+            start = q_star + rng.uniform(-0.05, 0.05, rod.dof)
+            ok, pe, it = SK.newton_pos(model, Tt, start, 1e-6, q_out, F, T, J, qn)
+            if ok:
+                wins += 1
+                tip = fk_ref(rod, q_out[None])[0, :3, 3]
+                assert np.linalg.norm(tip - Tt[:3, 3]) <= 1e-6 + 1e-12
+                assert np.all((q_out >= -np.pi) & (q_out < np.pi))
+                assert pe <= 1e-6 and it <= SK.NEWTON_ITER
+            far = np.eye(4)
+            far[:3, 3] = Tt[:3, 3] + 50.0    # beyond any tool position of these chains
+            assert not SK.newton_pos(model, far, start, 1e-6, q_out, F, T, J, qn)[0]
+    # 120 tries: near singular postures (parallel axes) it may decline, the LM follows
+    assert wins >= 60
+
+
+def test_newton_corrector_applies_only_to_unlimited_positional_rods():
+    chain = load_robot("template:5dof")
+    free = chain.without_limits().lock([0], 0.3).kernel_model()
+    assert SK.fast_corrector(free, space_rows("position"))
+    assert not SK.fast_corrector(free, space_rows("pose"))
+    assert not SK.fast_corrector(free, space_rows("planar-position"))
+    limited = chain.replace(q_min=np.full(5, -3.0), q_max=np.full(5, 3.0)).lock([0], 0.3)
+    assert not SK.fast_corrector(limited.kernel_model(), space_rows("position"))
+
+
+def test_sweep_with_and_without_the_newton_corrector_decides_alike(monkeypatch):
+    """Inside the sweep the corrector only adds a cheaper try in front of the LM solve (the
+    LM still runs where it declines), so on a Table 3 grid both give the same failures at
+    the same frozen values, and the corrector does most of the predictor's solves."""
+    counts = {True: [], False: []}
+    fails = {True: [], False: []}
+    sweep = SK.sweep_rod
+
+    def spy(*a):
+        a = list(a)
+        for fast in (False, True):
+            ft = a[15].copy()
+            fail_g = np.empty_like(a[16])
+            miss = np.full_like(a[17], np.nan)
+            n_evals = np.zeros_like(a[-3])
+            b = a[:14] + [fast, ft, fail_g, miss, a[18].copy(), n_evals] + a[-2:]
+            sweep(*b)
+            counts[fast].append(n_evals)
+            fails[fast].append((ft, fail_g))
+        sweep(*a)
+
+    monkeypatch.setattr(SK, "sweep_rod", spy)
+    chain = load_robot("template:5dof")
+    ftws_grid(chain, 1, plane="xz", grid=11, bounds=((0, 3), (-3, 3)), n_angles=24)
+    for (ft1, g1), (ft0, g0) in zip(fails[True], fails[False]):
+        np.testing.assert_array_equal(ft1, ft0)
+        np.testing.assert_array_equal(g1, g0)
+    newton = sum(int(c[9]) for c in counts[True])
+    assert sum(int(c[9]) for c in counts[False]) == 0
+    assert newton > 0.5 * sum(int(c[0]) for c in counts[True])
