@@ -320,6 +320,128 @@ def newton_pos(rod, Tt, q_start, tol_pos, q_out, F, T, J, qn):
 
 
 @njit(cache=True)
+def lm_pos(rod, Tt, q_start, max_iter, tol_pos, tol_rot, q_out, ws):
+    """:func:`modarm.kinematics._kernels.ik_solve_one` for the position rows ``[0, 1, 2]`` of
+    a ROD without limits (where :func:`fast_corrector` applies), with the same floating-point
+    operations in the same order, so the same bits: without limits no joint is projected or
+    held (every column weight is 1), the rotation error is 0, and the Jacobian of a trial
+    posture is computed only once the step is accepted and the IK goes on. Same returns."""
+    n = rod.params.shape[0]
+    dof = q_start.shape[0]
+    F = ws.F
+    T = ws.T
+    J = ws.J
+    A = ws.A
+    y = ws.y
+    g = ws.g
+    dx = ws.dx
+    q = ws.q
+    qn = ws.qn
+    for j in range(dof):
+        q[j] = q_start[j]
+    K.posture_into(rod, q, F, T, J)
+    e0 = Tt[0, 3] - T[0, 3]
+    e1 = Tt[1, 3] - T[1, 3]
+    e2 = Tt[2, 3] - T[2, 3]
+    pe = math.sqrt(0.0 + e0 * e0 + e1 * e1 + e2 * e2)
+    re = 0.0
+    cost = 0.5 * (pe * pe + re * re)
+    dmax = 0.0
+    for j in range(dof):
+        sj = 0.0 + J[0, j] ** 2 + J[1, j] ** 2 + J[2, j] ** 2
+        dmax = max(dmax, sj)
+    lam = 1e-3 * max(dmax, 1e-12)
+    nu = 2.0
+    it = 0
+    stall_window = K.STALL_WINDOW
+    next_check = stall_window
+    cost_check = cost
+    success = pe <= tol_pos and re <= tol_rot
+    status = K.IK_MAX_ITER
+    while not success and it < max_iter:
+        for j in range(dof):
+            g[j] = 0.0 + J[0, j] * e0 + J[1, j] * e1 + J[2, j] * e2
+        for a_ in range(3):
+            for b_ in range(a_ + 1):
+                sab = 0.0
+                for j in range(dof):
+                    sab += J[a_, j] * J[b_, j]
+                A[a_, b_] = sab
+                A[b_, a_] = sab
+            A[a_, a_] += lam
+        y[0] = e0
+        y[1] = e1
+        y[2] = e2
+        if not K._chol_solve(A, y, 3):
+            lam *= nu
+            nu *= 2.0
+            it += 1
+            continue
+        pred = 0.0
+        step = 0.0
+        qnorm = 0.0
+        for j in range(dof):
+            dxj = 0.0 + J[0, j] * y[0] + J[1, j] * y[1] + J[2, j] * y[2]
+            dx[j] = dxj
+            pred += dxj * (lam * dxj + g[j])
+            qn[j] = q[j] + dxj
+            step += (qn[j] - q[j]) ** 2
+            qnorm += q[j] * q[j]
+        pred *= 0.5
+        if step <= 1e-30 * (qnorm + 1e-30):
+            status = K.IK_NO_STEP
+            break
+        K.frames_into(rod, qn, F)
+        K.tool_into(F[n], rod.tool, T)
+        f0 = Tt[0, 3] - T[0, 3]
+        f1 = Tt[1, 3] - T[1, 3]
+        f2 = Tt[2, 3] - T[2, 3]
+        pen = math.sqrt(0.0 + f0 * f0 + f1 * f1 + f2 * f2)
+        cost_n = 0.5 * (pen * pen + re * re)
+        it += 1
+        if cost_n < cost:
+            rho = (cost - cost_n) / pred if pred > 0.0 else 1.0
+            q, qn = qn, q
+            e0 = f0
+            e1 = f1
+            e2 = f2
+            pe = pen
+            cost = cost_n
+            t = 2.0 * rho - 1.0
+            lam *= max(1.0 / 3.0, 1.0 - t * t * t)
+            nu = 2.0
+            success = pe <= tol_pos and re <= tol_rot
+            if not success:
+                K.jacobian_into(F, rod, T, J)
+        else:
+            lam *= nu
+            nu *= 2.0
+            if lam > 1e16 * max(dmax, 1e-12):
+                status = K.IK_DAMPING
+                break
+        if stall_window > 0 and it >= next_check:
+            if cost > (1.0 - K.STALL_DROP) * cost_check:
+                status = K.IK_STALLED
+                break
+            cost_check = cost
+            next_check = it + stall_window
+    if success:
+        status = K.IK_CONVERGED
+    for j in range(dof):
+        q_out[j] = (q[j] + math.pi) % (2.0 * math.pi) - math.pi
+    return success, pe, re, it, status
+
+
+@njit(cache=True)
+def _lm(fast, rod, Tt, q_start, rows, max_iter, tol_pos, tol_rot, q_out, ws):
+    """The LM IK of one start: :func:`lm_pos` where it applies (``fast``: the same bits),
+    else :func:`modarm.kinematics._kernels.ik_solve_one`."""
+    if fast:
+        return lm_pos(rod, Tt, q_start, max_iter, tol_pos, tol_rot, q_out, ws)
+    return K.ik_solve_one(rod, Tt, q_start, rows, max_iter, tol_pos, tol_rot, q_out, ws)
+
+
+@njit(cache=True)
 def _sweep_target(rod, locked_q, jcols, grid, Tt, rows, starts_a, starts_b, max_iter, tol_pos,
                   tol_rot, cont, predict, wrap, q_prev, q_prev2, q_try, q_out, ws, bad,
                   n_evals, bmode, bf, bc, brho, bR, F, q0, fast):
@@ -350,8 +472,8 @@ def _sweep_target(rod, locked_q, jcols, grid, Tt, rows, starts_a, starts_b, max_
                     if ok:
                         n_evals[9] += 1
                 if not ok:
-                    ok, pe, re, it, st = K.ik_solve_one(rod, Tt, q_try, rows, max_iter,
-                                                        tol_pos, tol_rot, q_out, ws)
+                    ok, pe, re, it, st = _lm(fast, rod, Tt, q_try, rows, max_iter, tol_pos,
+                                             tol_rot, q_out, ws)
                     n_evals[4] += it
                     if not ok:
                         best = min(best, math.sqrt(pe * pe + re * re))
@@ -371,8 +493,8 @@ def _sweep_target(rod, locked_q, jcols, grid, Tt, rows, starts_a, starts_b, max_
                 if ok:
                     n_evals[9] += 1
             if not ok:
-                ok, pe, re, it, st = K.ik_solve_one(rod, Tt, q_prev, rows, max_iter, tol_pos,
-                                                    tol_rot, q_out, ws)
+                ok, pe, re, it, st = _lm(fast, rod, Tt, q_prev, rows, max_iter, tol_pos,
+                                         tol_rot, q_out, ws)
                 n_evals[5] += it
                 if not ok:
                     best = min(best, math.sqrt(pe * pe + re * re))
@@ -380,8 +502,8 @@ def _sweep_target(rod, locked_q, jcols, grid, Tt, rows, starts_a, starts_b, max_
         if not ok:
             stage = 2
             for s in range(starts_a.shape[0]):
-                ok, pe, re, it, st = K.ik_solve_one(rod, Tt, starts_a[s], rows, max_iter,
-                                                    tol_pos, tol_rot, q_out, ws)
+                ok, pe, re, it, st = _lm(fast, rod, Tt, starts_a[s], rows, max_iter,
+                                         tol_pos, tol_rot, q_out, ws)
                 n_evals[6] += it
                 if ok:
                     break
@@ -389,8 +511,8 @@ def _sweep_target(rod, locked_q, jcols, grid, Tt, rows, starts_a, starts_b, max_
         if not ok:
             stage = 3
             for s in range(starts_b.shape[0]):
-                ok, pe, re, it, st = K.ik_solve_one(rod, Tt, starts_b[s], rows, 3 * max_iter,
-                                                    tol_pos, tol_rot, q_out, ws)
+                ok, pe, re, it, st = _lm(fast, rod, Tt, starts_b[s], rows, 3 * max_iter,
+                                         tol_pos, tol_rot, q_out, ws)
                 n_evals[7] += it
                 if ok:
                     break
