@@ -292,3 +292,24 @@ def test_fault_check_summary_fields():
                                   "joint ")
     ok = check_points(chain, np.array([[0.5, 0.0]]), 1, space="planar-position", n_angles=12)
     assert ok.success and ok.status == 0 and ok.message == "all 1 targets are 1-fault tolerant"
+
+
+@pytest.mark.parametrize("n", [11, 64, 101])
+def test_grid_margin_is_the_distance_to_the_nearest_boundary_point(n):
+    """The grid's signed margin against a k-d tree (scipy's, an independent nearest-neighbour
+    search): the same distances to the traced boundary, to the bit, inside and outside."""
+    from scipy.spatial import cKDTree
+
+    from modarm.faults.workspace import _grid_margin, trace_boundary
+
+    rng = np.random.default_rng(n)
+    u = np.linspace(-1.0, 3.0, n)
+    v = np.linspace(-3.0, 3.0, n + 3)
+    U, V = np.meshgrid(u, v)
+    inside = (np.hypot(U - 0.5, V) < 1.7) | (rng.random(U.shape) < 0.03)
+    b = trace_boundary(u, v, inside)
+    got = _grid_margin(u, v, inside, b)
+    d, _ = cKDTree(b).query(np.stack([U.ravel(), V.ravel()], -1))
+    d = d.reshape(U.shape)
+    np.testing.assert_array_equal(got, np.where(inside, d, -d))
+    assert (got > 0).any() and (got < 0).any()

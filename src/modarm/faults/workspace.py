@@ -214,12 +214,25 @@ def trace_boundary(u, v, inside) -> np.ndarray:
 
 
 def _grid_margin(u, v, inside, boundary) -> np.ndarray:
+    """Distance from every sample to the nearest traced boundary point, signed (> 0 inside).
+
+    Brute force in chunks of samples (``sqrt(du^2 + dv^2)``, the minimum over the boundary):
+    a grid's boundary has a few hundred points, so this is milliseconds, and it spares the
+    first grid of a process importing ``scipy.spatial`` (a third of a second) for a k-d tree.
+    """
     if boundary.shape[0] == 0:
         return np.where(inside, np.inf, -np.inf)
-    from scipy.spatial import cKDTree
-
     U, V = np.meshgrid(u, v)
-    d, _ = cKDTree(boundary).query(np.stack([U.ravel(), V.ravel()], -1))
+    pu = U.ravel()
+    pv = V.ravel()
+    bu = boundary[:, 0]
+    bv = boundary[:, 1]
+    d = np.empty(pu.size)
+    chunk = max(1, 2_000_000 // boundary.shape[0])
+    for i in range(0, pu.size, chunk):
+        du = pu[i:i + chunk, None] - bu[None, :]
+        dv = pv[i:i + chunk, None] - bv[None, :]
+        d[i:i + chunk] = np.sqrt(np.min(du * du + dv * dv, axis=1))
     d = d.reshape(U.shape)
     return np.where(inside, d, -d)
 
