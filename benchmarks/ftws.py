@@ -23,9 +23,10 @@ for those failures, and where the not certified cells lie (distance to the analy
 boundary). With ``--record`` its row is saved as the record ``ftws_certify``.
 
 ``--baseline DIR`` (a checkout of the previous code, see ``_baseline.py``) instead runs the
-grid in child processes on this tree and on DIR, alternating (1 worker, then one per core),
-and prints whether the classification, failing joints and angles and margins are identical
-and the ratio of the wall (and CPU) times.
+grid in child processes on this tree and on DIR, alternating (1 worker, then one per core;
+``--repeat N`` times each, the best wall kept), and prints whether the classification,
+failing joints and angles and margins are identical in every run and the ratio of the wall
+(and CPU) times. Each child warms the numba kernels on one point before its clock starts.
 """
 
 from __future__ import annotations
@@ -61,20 +62,31 @@ def _child(n: int, workers: int) -> None:
 TARGET = "issue 16: 2 s on 2 cores (issue 4: < 60 s)"
 
 
-def compare(n: int, baseline: str, rec=None) -> None:
+def compare(n: int, baseline: str, rec=None, repeat: int = 1) -> None:
+    """This tree against ``baseline``, alternating children, ``repeat`` times per worker
+    count; the best wall of each (the least disturbed on a shared machine) and their ratio,
+    every run's wall printed, and whether the arrays are identical in every run."""
     cores = len(os.sched_getaffinity(0))
     parts, same = [], True
     print(f"{n}x{n} Table 3 grid; load average before {os.getloadavg()[0]:.2f}; baseline "
-          f"{baseline}")
+          f"{baseline}; {repeat} run(s) each")
     for i, workers in enumerate(sorted({1, cores})):
-        order = [None, baseline] if i % 2 == 0 else [baseline, None]
-        got = {t: run_child(__file__, [str(n), str(workers)], t)[-1] for t in order}
-        a, b = got[None], got[baseline]
+        runs = {None: [], baseline: []}
+        for r in range(repeat):
+            order = [None, baseline] if (i + r) % 2 == 0 else [baseline, None]
+            for t in order:
+                runs[t].append(run_child(__file__, [str(n), str(workers)], t)[-1])
+        a = min(runs[None], key=lambda x: x["wall"])
+        b = min(runs[baseline], key=lambda x: x["wall"])
+        ok = len({x["digest"] for x in runs[None] + runs[baseline]}) == 1
+        walls = "; ".join(f"{x['wall']:.1f}/{y['wall']:.1f}" for x, y in
+                          zip(runs[None], runs[baseline]))
         print(f"  {workers} worker(s): this tree {a['wall']:6.1f} s (cpu {a['cpu']:.1f} s), "
               f"baseline {b['wall']:6.1f} s (cpu {b['cpu']:.1f} s): wall ratio "
-              f"{b['wall'] / a['wall']:.3f}x; identical arrays: {a['digest'] == b['digest']} "
-              f"({a['inside']} inside)", flush=True)
-        same = same and a["digest"] == b["digest"]
+              f"{b['wall'] / a['wall']:.3f}x, cpu ratio {b['cpu'] / a['cpu']:.3f}x; identical "
+              f"arrays: {ok} ({a['inside']} inside); every run (this/baseline s): {walls}",
+              flush=True)
+        same = same and ok
         parts.append(f"**{a['wall']:.1f} s** on {workers} worker{'s' if workers > 1 else ''} "
                      f"({b['wall'] / a['wall']:.2f}x the baseline)")
         inside = a["inside"]
@@ -148,6 +160,8 @@ def main() -> None:
     ap.add_argument("--grid", type=int, default=101)
     ap.add_argument("--quick", action="store_true", help="51 x 51 grid")
     ap.add_argument("--baseline", metavar="DIR", help="compare with this checkout's src/")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="with --baseline: runs per tree and worker count (the best is kept)")
     ap.add_argument("--certify", action="store_true",
                     help="the certification's cost: the grid sampled and certified (record "
                          "ftws_certify)")
@@ -158,7 +172,7 @@ def main() -> None:
         return
     rec = Recorder("ftws") if args.record else None
     if args.baseline:
-        compare(n, args.baseline, rec)
+        compare(n, args.baseline, rec, max(1, args.repeat))
         return
     chain = template_5dof(0.3, 0.2)
     cores = len(os.sched_getaffinity(0))

@@ -22,6 +22,16 @@ refinement starts from random postures only), a value near the edge of what the 
 may be decided differently from the reference loop (rare; the tests' grids and Table 3
 give identical arrays).
 
+For the position rows of a ROD without limits (:func:`fast_corrector`: the paper's theory
+drops the revolute limits) two cheaper solvers take over. Stages 0 and 1 first try
+:func:`newton_pos` from their start: undamped minimum-norm Gauss-Newton steps on the
+position rows (about two per solve from the predictor), accepted only while they shorten
+the error; where it declines, the stage's LM solve runs as before. Every LM solve is then
+:func:`lm_pos`, the same operations as ``ik_solve_one`` in the same order for that case
+(the same bits), without the projections, the rotation rows and the Jacobians of trial
+postures. A Newton success is a posture within ``tol_pos`` like an LM one, so only which
+posture continues the sweep changes (Table 3 and the tests' grids: identical arrays).
+
 Failures are where the time went (40 random starts that all fail, for every target outside
 the FTWS), so before stages 1-3 a target is failed at once when it is *proved* out of the
 ROD's reach by more than ``tol_pos`` (:func:`reach_lower_bound`: a lower bound of the

@@ -287,11 +287,12 @@ def check_points(chain: DHChain, targets, order: int = 1, *, space: str | None =
         front, and the refinement continuing along its values); False: the reference loop
         in Python, one batched IK call per frozen value and stage (always with a
         ``posture_check``). Both run the same stages; the kernel adds a start in front of
-        them, and its refinement continues from the last value's solution where the
-        reference's starts afresh. So the postures found differ, and a (target, value) near
-        the boundary of what the IK reaches may be decided differently (rarely; every
-        success is a posture within the tolerances either way; on Table 3 and the tests'
-        grids the arrays are identical).
+        them (and, for positions without limits, a light Newton corrector in front of the
+        predictor's and the continuation's LM solves), and its refinement continues from
+        the last value's solution where the reference's starts afresh. So the postures
+        found differ, and a (target, value) near the boundary of what the IK reaches may
+        be decided differently (rarely; every success is a posture within the tolerances
+        either way; on Table 3 and the tests' grids the arrays are identical).
 
     Returns
     -------
