@@ -1,9 +1,53 @@
 """Shared by every test folder: tests/ itself on the import path, for the oracles kept here
-(coal_oracle)."""
+(coal_oracle), and how ``--dist loadgroup`` (``make test``) hands the tests to the workers.
+
+Every test is in an ``xdist_group``: its file's (so a file's tests run on one worker, one
+after another, and its module fixtures are computed once, as with ``--dist loadfile``),
+unless it names its own (tests/test_readme.py: one group per chain of README steps). The
+groups are handed out in collection order, but for :data:`LONG_FIRST`: the groups that take
+longest on a fresh machine (benchmarks/RESULTS.md, table ``ci-slowest``) go first, so that
+no long group starts last while the other worker has nothing left to do. This is an order,
+not a selection: every test runs, with or without xdist.
+"""
 
 import sys
 from pathlib import Path
 
+import pytest
+
 _HERE = str(Path(__file__).parent)
 if _HERE not in sys.path:
     sys.path.insert(0, _HERE)
+
+#: the longest groups, longest first (README chains are named by their first step's line;
+#: a name that matches no group is harmless, a test checks that each matches one)
+LONG_FIRST = (
+    "readme-line266",                                   # kit workflow: IMPROV design, ft-check
+    "tests/design/test_recheck_modules.py",
+    "readme-line592",                                   # FTWS, FT design, trajectory, 3-D view
+    "tests/export/test_cobra_export.py",
+    "readme-line317",                                   # IMPROV FT design
+    "tests/design_ft/test_ft_design.py",
+    "readme-line455",                                   # Fig. 4 design, library, sweep
+    "tests/hardening/test_hardening_reproducers.py",
+    "tests/geometry/test_mesh.py",
+    "tests/design/test_recheck.py",
+)
+
+
+def group_of(item) -> str:
+    """The item's xdist group (the name its mark gives, else its file)."""
+    mark = item.get_closest_marker("xdist_group")
+    if mark is not None:
+        return str(mark.args[0] if mark.args else mark.kwargs.get("name", "default"))
+    return item.nodeid.split("::")[0]
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None:
+            item.add_marker(pytest.mark.xdist_group(group_of(item)))
+    rank = {g: k for k, g in enumerate(LONG_FIRST)}
+    # a stable sort: within a group, and among the other groups, the collection order stays
+    items.sort(key=lambda it: rank.get(group_of(it), len(LONG_FIRST)))

@@ -19,6 +19,13 @@ table only); a line ending in ``...`` matches any line that starts with the text
 Not run, by rule: lines that are not ``modarm`` commands (``make``, ``pip``, ``dask``,
 ``export``) and blocks that address a Dask scheduler at ``HOST`` (a placeholder for the
 reader's own cluster).
+
+The steps fall into chains (:func:`chains`): steps that name a common ``out/`` path (one
+writes what another reads, or a folder and a file in it) are one chain, every other step is
+a chain of its own. Each chain runs, in the README's order, in its own empty folder after
+the README's first command, so a chain needs nothing that another chain wrote (a README
+section a reader runs alone works too), and the chains are ``xdist_group``s that
+``--dist loadgroup`` spreads over the workers (each worker builds its own wheel install).
 """
 
 from __future__ import annotations
@@ -110,6 +117,33 @@ def steps(text: str) -> list[Step]:
 
 STEPS = steps(README.read_text(encoding="utf-8"))
 
+_OUT_PATH = re.compile(r"\bout/[\w./-]*")
+
+
+def chains(steps: list[Step]) -> list[int]:
+    """Each step's chain: the index of the chain's first step. Two steps are in one chain
+    when they name a common ``out/`` path, or one names a folder the other's path is in."""
+    paths = [{m.rstrip("/") for m in _OUT_PATH.findall(s.code)} for s in steps]
+    parent = list(range(len(steps)))
+
+    def root(i):
+        while parent[i] != i:
+            i = parent[i]
+        return i
+
+    def related(a, b):
+        return a == b or a.startswith(b + "/") or b.startswith(a + "/")
+
+    for i in range(len(steps)):
+        for j in range(i):
+            if any(related(a, b) for a in paths[i] for b in paths[j]):
+                ri, rj = root(i), root(j)
+                parent[max(ri, rj)] = min(ri, rj)
+    return [root(i) for i in range(len(steps))]
+
+
+CHAINS = chains(STEPS)
+
 
 def test_the_readme_has_snippets_of_both_kinds():
     kinds = {s.kind for s in STEPS}
@@ -151,6 +185,26 @@ def test_the_wheel_ships_every_file_the_readme_names(install):
     # the check can fail: a file the README would name but the wheel does not ship
     assert _named_example_files([Step("shell", "modarm check examples/nope.toml", 1, None)]) \
         - {n.removeprefix("modarm/data/examples/") for n in names} == {"nope.toml"}
+
+
+def test_steps_that_share_an_out_file_are_one_chain():
+    """What makes running the chains in separate folders sound: a step that reads an out/
+    file runs after the step that writes it, in its folder."""
+    def sh(code):
+        return Step("shell", code, 1, None)
+
+    got = chains([sh("modarm examples --copy examples"), sh("modarm design t -o out/a.json"),
+                  sh("modarm dh t --json out/b.json"), sh("modarm render out/a.json -o x.png"),
+                  sh("modarm sweep t -o out/runs/"), sh("modarm view out/b.json out/c.json"),
+                  sh("modarm sweep u -o out/runs"), sh("modarm x out/runs/t/seed-1.json")])
+    assert got == [0, 1, 2, 1, 4, 2, 4, 4]
+    # in the README: the kit workflow's design and the commands that read its file
+    by_line = {s.line: c for s, c in zip(STEPS, CHAINS)}
+    at = {s.line: s for s in STEPS}
+    design = next(ln for ln, s in at.items() if "-o out/improv.json" in s.code)
+    readers = [ln for ln, s in at.items() if "out/improv.json" in s.code and ln != design]
+    assert readers and all(by_line[ln] == by_line[design] for ln in readers)
+    assert len(set(CHAINS)) > 5 and CHAINS[0] == 0 and CHAINS.count(0) == 1
 
 
 def test_excerpts_are_matched_in_order():
@@ -225,11 +279,13 @@ def _clean_env() -> dict:
 @dataclass(frozen=True)
 class Install:
     bin: Path      # the venv's bin folder (python, modarm)
-    folder: Path   # the empty folder outside the repository the README runs in
+    folder: Path   # the empty folder outside the repository the README's chains run in
     numba: Path    # the numba cache every step shares
 
 
-@pytest.fixture(scope="module")
+# session scope: one wheel install per worker, however loadgroup interleaves the chains
+# with other files' tests
+@pytest.fixture(scope="session")
 def install(tmp_path_factory):
     base = tmp_path_factory.mktemp("wheel")
     assert ROOT not in base.resolve().parents
@@ -268,15 +324,43 @@ def _shown(out: str, expected: str) -> bool:
                for i in range(len(got) - len(want) + 1))
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("step", STEPS, ids=[f"line{s.line}" for s in STEPS])
-def test_readme_snippet(step, install):
+def _run(step: Step, install: Install, cwd: Path) -> subprocess.CompletedProcess:
     if step.kind == "python":
         argv = [str(install.bin / "python"), "-c", step.code]
     else:
         argv = ["bash", "-c", step.code]
-    r = subprocess.run(argv, cwd=install.folder, env=_env(install), capture_output=True,
-                       text=True, check=False, timeout=1800)
+    return subprocess.run(argv, cwd=cwd, env=_env(install), capture_output=True, text=True,
+                          check=False, timeout=1800)
+
+
+def _chain_folder(install: Install, chain: int) -> Path:
+    """The chain's folder: empty for the first step's chain (that step is the README's first
+    command), else a copy of what the README's first command made (run once per install,
+    in ``first``)."""
+    folder = install.folder / f"chain-line{STEPS[chain].line}"
+    if not folder.exists():
+        if chain == 0:
+            folder.mkdir()
+            return folder
+        first = install.folder / "first-command"
+        if not first.exists():
+            first.mkdir()
+            r = _run(STEPS[0], install, first)
+            assert r.returncode == 0, f"README.md:{STEPS[0].line}: {r.stdout}\n{r.stderr}"
+        shutil.copytree(first, folder, symlinks=True)
+    return folder
+
+
+#: the chain of each step is its xdist_group (run in the README's order, on one worker)
+_PARAMS = [pytest.param(s, marks=pytest.mark.xdist_group(f"readme-line{STEPS[c].line}"),
+                        id=f"line{s.line}") for s, c in zip(STEPS, CHAINS)]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("step", _PARAMS)
+def test_readme_snippet(step, install):
+    folder = _chain_folder(install, CHAINS[STEPS.index(step)])
+    r = _run(step, install, folder)
     where = f"README.md:{step.line}: {step.code.splitlines()[0]}"
     assert r.returncode == step.status, f"{where}\n{r.stdout}\n{r.stderr}"
     assert "Traceback" not in r.stderr, f"{where}\n{r.stderr}"
