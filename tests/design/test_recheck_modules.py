@@ -212,11 +212,60 @@ def dh_tool(doc, values_deg_or_len):
             th, d = math.radians(row["theta_offset_deg"]), row["d"] + v
         else:
             th, d = math.radians(v + row["theta_offset_deg"]), row["d"]
-        T = T @ _rz(th) @ _tz(d)
-        A = np.eye(4)
-        A[0, 3] = row["a"]
-        T = T @ A @ _rx(math.radians(row["alpha_deg"]))
+        # Rz(theta) Tz(d) Tx(a) Rx(alpha), multiplied out (one product a row: the bounded
+        # least squares below evaluates this tens of thousands of times)
+        ct, st = math.cos(th), math.sin(th)
+        alpha = math.radians(row["alpha_deg"])
+        ca, sa, a = math.cos(alpha), math.sin(alpha), row["a"]
+        T = T @ np.array([[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st],
+                          [0.0, sa, ca, d], [0.0, 0.0, 0.0, 1.0]])
     return T @ np.array(doc["tool"], float)
+
+
+def _rotvec(R):
+    """The rotation vector of the rotation matrix ``R`` (axis times angle in [0, pi]), by
+    its unit quaternion (Shepperd's choice of the largest component)."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    k = int(np.argmax([tr, R[0, 0], R[1, 1], R[2, 2]]))
+    if k == 0:
+        w = math.sqrt(max(1.0 + tr, 0.0)) / 2
+        x, y, z = (R[2, 1] - R[1, 2]) / (4 * w), (R[0, 2] - R[2, 0]) / (4 * w), \
+            (R[1, 0] - R[0, 1]) / (4 * w)
+    elif k == 1:
+        x = math.sqrt(max(1.0 + 2 * R[0, 0] - tr, 0.0)) / 2
+        w, y, z = (R[2, 1] - R[1, 2]) / (4 * x), (R[0, 1] + R[1, 0]) / (4 * x), \
+            (R[0, 2] + R[2, 0]) / (4 * x)
+    elif k == 2:
+        y = math.sqrt(max(1.0 + 2 * R[1, 1] - tr, 0.0)) / 2
+        w, x, z = (R[0, 2] - R[2, 0]) / (4 * y), (R[0, 1] + R[1, 0]) / (4 * y), \
+            (R[1, 2] + R[2, 1]) / (4 * y)
+    else:
+        z = math.sqrt(max(1.0 + 2 * R[2, 2] - tr, 0.0)) / 2
+        w, x, y = (R[1, 0] - R[0, 1]) / (4 * z), (R[0, 2] + R[2, 0]) / (4 * z), \
+            (R[1, 2] + R[2, 1]) / (4 * z)
+    if w < 0:
+        w, x, y, z = -w, -x, -y, -z
+    s = math.sqrt(x * x + y * y + z * z)
+    if s < 1e-300:
+        return np.zeros(3)
+    angle = 2 * math.atan2(s, w)
+    return np.array([x, y, z]) * (angle / s)
+
+
+def test_rotvec_is_scipys():
+    """The least squares' rotation error: scipy's rotation vector, near 0 and pi too."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(3)
+    vecs = [rng.normal(size=3) for _ in range(50)]
+    vecs = [v / np.linalg.norm(v) * a for v, a in zip(vecs, rng.uniform(0, math.pi, 50))]
+    axis = np.array([0.6, -0.8, 0.0])
+    vecs += [np.zeros(3), 1e-9 * axis, 1e-5 * axis, (math.pi - 1e-7) * axis, 0.5 * axis]
+    for v in vecs:
+        R = Rotation.from_rotvec(v).as_matrix()
+        np.testing.assert_allclose(_rotvec(R), Rotation.from_matrix(R).as_rotvec(), atol=1e-9)
+    with pytest.raises(AssertionError):  # the check can fail: the angle is wrong
+        np.testing.assert_allclose(_rotvec(_rz(0.3)), [0, 0, 0.31], atol=1e-9)
 
 
 @pytest.fixture(scope="module")
@@ -266,12 +315,17 @@ def test_recheck_is_not_vacuous(task, kit, tmp_path):
         recheck(doc, task, kit)
 
 
+class _Reached(Exception):
+    """Raised by the residual of :func:`_reaches_with_frozen` at a witness posture."""
+
+
 def _reaches_with_frozen(doc, goal, frozen, q_frozen_deg, warm_deg, starts, rng, tol_p, tol_r):
     """Whether the file's D-H robot (:func:`dh_tool`) with joint ``frozen`` fixed at
     ``q_frozen_deg`` reaches ``goal`` within the other joints' limits: scipy's bounded least
-    squares from the posture and random starts (none of modarm's IK or fault tolerance)."""
+    squares from the posture and random starts (none of modarm's IK or fault tolerance).
+    A start stops at the first posture it evaluates that is within the limits and the
+    tolerances (a witness: the answer is True); it need not converge to 1e-12 beyond."""
     from scipy.optimize import least_squares
-    from scipy.spatial.transform import Rotation
 
     rows = doc["dh"]["rows"]
     free = [i for i in range(len(rows)) if i != frozen]
@@ -285,15 +339,27 @@ def _reaches_with_frozen(doc, goal, frozen, q_frozen_deg, warm_deg, starts, rng,
 
     def errors(x):
         T = dh_tool(doc, full(x))
-        return T[:3, 3] - goal[:3, 3], Rotation.from_matrix(goal[:3, :3].T @ T[:3, :3]).as_rotvec()
+        return T[:3, 3] - goal[:3, 3], _rotvec(goal[:3, :3].T @ T[:3, :3])
+
+    def within(x, dp, dr):
+        return bool(np.all((lo <= x) & (x <= hi)) and np.linalg.norm(dp) <= tol_p
+                    and np.linalg.norm(dr) <= tol_r)
+
+    def residual(x):
+        dp, dr = errors(x)
+        if within(x, dp, dr):
+            raise _Reached
+        return np.concatenate((dp, dr))
 
     x0s = [np.clip(np.asarray(warm_deg)[free], lo, hi)]
     x0s += [rng.uniform(lo, hi) for _ in range(starts)]
     for x0 in x0s:
-        sol = least_squares(lambda x: np.concatenate(errors(x)), x0, bounds=(lo, hi),
-                            xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=300)
-        dp, dr = errors(sol.x)
-        if np.linalg.norm(dp) <= tol_p and np.linalg.norm(dr) <= tol_r:
+        try:
+            sol = least_squares(residual, x0, bounds=(lo, hi), xtol=1e-12, ftol=1e-12,
+                                gtol=1e-12, max_nfev=300)
+        except _Reached:
+            return True
+        if within(sol.x, *errors(sol.x)):
             return True
     return False
 
