@@ -53,7 +53,7 @@ demo: setup
 ## (one numba cache for the whole run, also the README's wheel install's: tests/test_readme.py;
 ## the 15 slowest tests are listed at the end: where the suite's time goes)
 test: setup-test
-	NUMBA_CACHE_DIR=$(CURDIR)/$(VENV)/numba-cache $(BIN)/python -m pytest -q -n auto --dist loadgroup --durations=15
+	NUMBA_CACHE_DIR=$(CURDIR)/$(VENV)/numba-cache $(BIN)/python -m pytest -q -n auto --dist loadgroup --no-loadscope-reorder --durations=15
 
 reproduce: setup
 	$(BIN)/modarm reproduce

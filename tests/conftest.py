@@ -4,7 +4,9 @@
 Every test is in an ``xdist_group``: its file's (so a file's tests run on one worker, one
 after another, and its module fixtures are computed once, as with ``--dist loadfile``),
 unless it names its own (tests/test_readme.py: one group per chain of README steps). The
-groups are handed out in collection order, but for :data:`LONG_FIRST`: the groups that take
+groups are handed out in collection order (``--no-loadscope-reorder``: xdist's default
+hands out the groups with the most tests first, which puts the README's short chains last),
+but for :data:`LONG_FIRST`: the groups that take
 longest on a fresh machine (benchmarks/RESULTS.md, table ``ci-slowest``) go first, so that
 no long group starts last while the other worker has nothing left to do. This is an order,
 not a selection: every test runs, with or without xdist.
