@@ -2,11 +2,15 @@
 tests together unless they name their own group, and every name of ``LONG_FIRST`` a group."""
 
 from collections import defaultdict
+from pathlib import Path
 
-import conftest
+TOP = Path(__file__).resolve().parent / "conftest.py"
 
 
 def test_every_long_first_name_is_a_group_and_files_stay_together(request):
+    # tests/conftest.py as pytest loaded it (``import conftest`` may give a subfolder's)
+    (conftest,) = [m for m in request.config.pluginmanager.get_plugins()
+                   if Path(getattr(m, "__file__", "") or "").resolve() == TOP]
     items = request.session.items
     groups = defaultdict(set)
     for item in items:
