@@ -532,6 +532,85 @@ def refine_posture(model, prob, point, Tt, rows, ik_tol, ik_iter, q, iters, ws, 
     return cur
 
 
+#: numba's quicksort: partitions of this many elements or fewer are insertion-sorted
+_SMALL_SORT = 15
+
+
+@njit(cache=True, _nrt=True)
+def _argsort(a):
+    """``np.argsort(a)`` of a float64 vector, the very permutation numba's quicksort gives,
+    ties and NaNs included (its median-of-three partition above 16 elements, insertion sort
+    below, NaNs last), written as one kernel: numba's own is a tree of six small kernels whose
+    compile costs about 5 % of a first design. ``tests/design/test_argsort.py`` compares the
+    two on arrays full of ties."""
+    N = a.shape[0]
+    R = np.empty(N, dtype=np.int64)
+    for i in range(N):
+        R[i] = i
+    if N < 2:
+        return R
+    stack = np.empty((100, 2), dtype=np.int64)
+    stack[0, 0] = 0
+    stack[0, 1] = N - 1
+    n = 1
+    while n > 0:
+        n -= 1
+        low = stack[n, 0]
+        high = stack[n, 1]
+        while high - low >= _SMALL_SORT:
+            # partition around the median of {low, mid, high}
+            mid = (low + high) >> 1
+            if _lt(a[R[mid]], a[R[low]]):
+                R[low], R[mid] = R[mid], R[low]
+            if _lt(a[R[high]], a[R[mid]]):
+                R[high], R[mid] = R[mid], R[high]
+            if _lt(a[R[mid]], a[R[low]]):
+                R[low], R[mid] = R[mid], R[low]
+            pivot = a[R[mid]]
+            R[high], R[mid] = R[mid], R[high]
+            i = low
+            j = high - 1
+            while True:
+                while i < high and _lt(a[R[i]], pivot):
+                    i += 1
+                while j >= low and _lt(pivot, a[R[j]]):
+                    j -= 1
+                if i >= j:
+                    break
+                R[i], R[j] = R[j], R[i]
+                i += 1
+                j -= 1
+            R[i], R[high] = R[high], R[i]
+            # the larger side waits on the stack
+            if high - i > i - low:
+                if high > i:
+                    stack[n, 0] = i + 1
+                    stack[n, 1] = high
+                    n += 1
+                high = i - 1
+            else:
+                if i > low:
+                    stack[n, 0] = low
+                    stack[n, 1] = i - 1
+                    n += 1
+                low = i + 1
+        for i in range(low + 1, high + 1):
+            k = R[i]
+            v = a[k]
+            j = i
+            while j > low and _lt(v, a[R[j - 1]]):
+                R[j] = R[j - 1]
+                j -= 1
+            R[j] = k
+    return R
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _lt(x, y):
+    """numba's (and NumPy's) sort order of floats: NaNs last."""
+    return x < y or (math.isnan(y) and not math.isnan(x))
+
+
 @njit(cache=True)
 def conf_penalty(model, prob, targets, unit_starts, effort, bound, out_terms, out_raw, out_q):
     """P_conf of one assembly: ``sum over points of min over postures of P_post``.
@@ -630,7 +709,7 @@ def conf_penalty(model, prob, targets, unit_starts, effort, bound, out_terms, ou
                 if p == 0.0:
                     break
             if best > 0.0 and n_refine > 0:
-                order = np.argsort(ps[s0:nst]) + s0
+                order = _argsort(ps[s0:nst]) + s0
                 done = 0
                 for oi in range(nst - s0):
                     s = order[oi]
