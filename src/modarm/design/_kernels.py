@@ -23,6 +23,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+from numba.core import types
+from numba.extending import overload
 
 from modarm._jit import njit
 from modarm.geometry._kernels import (
@@ -89,6 +91,38 @@ class PenaltyProblem(NamedTuple):
     body: tuple
 
 
+class SphereTolerances(NamedTuple):
+    """``PenaltyProblem.tol_mode`` of a problem whose every point has the spherical form (the
+    paper's tasks), ``mode`` the original (K,) zeros. A type of its own, like
+    :class:`~modarm.design._body_kernels.NoBody`: the kernels that take it compile no
+    tolerance-box code (:func:`box_excess`, its projections). :func:`lean_problem` sets it."""
+
+    mode: np.ndarray
+
+
+class IsotropyMeasure(NamedTuple):
+    """``PenaltyProblem.measure`` of a problem that asks for the isotropy (``measure`` 0):
+    the kernels that take it compile no sigma-ratio code (an eigenvalue solver).
+    :func:`lean_problem` sets it."""
+
+    measure: int
+
+
+def lean_problem(prob):
+    """``prob`` (a :class:`PenaltyProblem`) with :class:`SphereTolerances` and
+    :class:`IsotropyMeasure` when both apply (the paper's tasks), else ``prob`` itself: the
+    same penalty, bit for bit, from kernels that compile only what the problem uses. Both or
+    neither, so that the kernels have two variants, not four."""
+    if (isinstance(prob.measure, IsotropyMeasure) or prob.measure != 0
+            or prob.tol_mode.any()):
+        return prob
+    return prob._replace(measure=IsotropyMeasure(0), tol_mode=SphereTolerances(prob.tol_mode))
+
+
+def _is(ty, cls) -> bool:
+    return isinstance(ty, types.BaseNamedTuple) and ty.instance_class is cls
+
+
 class Effort(NamedTuple):
     """How hard P_conf searches a point (:class:`modarm.design.penalty.Settings`).
 
@@ -149,6 +183,25 @@ def _measure(model, J, Jc, char_length, measure):
     if measure == 0:
         return isotropy_one(Jc)
     return sigma_ratio_one(Jc)
+
+
+def measure_of(measure, model, J, Jc, char_length):
+    """:func:`_measure` of the problem's ``measure``: from a kernel, an
+    :class:`IsotropyMeasure` compiles the isotropy alone."""
+    if isinstance(measure, IsotropyMeasure):
+        measure = measure.measure
+    return _measure(model, J, Jc, char_length, measure)
+
+
+@overload(measure_of, jit_options={"cache": False})
+def _measure_of(measure, model, J, Jc, char_length):
+    if _is(measure, IsotropyMeasure):
+        def isotropy(measure, model, J, Jc, char_length):
+            scale_into(model, J, Jc, char_length)
+            return isotropy_one(Jc)
+        return isotropy
+    return lambda measure, model, J, Jc, char_length: _measure(model, J, Jc, char_length,
+                                                               measure)
 
 
 @njit(cache=True, _nrt=False)
@@ -231,6 +284,35 @@ def box_excess(prob, k, T, Rerr):
     return total
 
 
+def reach_term(mode, prob, point, T, Rerr, pe, re):
+    """The reach term of task ``point`` at tool pose ``T`` (position and rotation errors
+    ``pe``, ``re`` from its nominal pose): the spherical form, or its tolerance box
+    (:func:`box_excess`, ``Rerr`` (3, 3) scratch). ``mode`` is ``prob.tol_mode``: from a
+    kernel, a :class:`SphereTolerances` compiles the spherical form alone."""
+    if isinstance(mode, SphereTolerances) or mode[point] == 0:
+        return (max(0.0, pe - prob.tol_sph[point, 0])
+                + prob.char_length * max(0.0, re - prob.tol_sph[point, 1]))
+    return box_excess(prob, point, T, Rerr)
+
+
+@overload(reach_term, jit_options={"cache": False})
+def _reach_term(mode, prob, point, T, Rerr, pe, re):
+    # not cached on its own (numba's cache would not see edits of box_excess's callees in
+    # other files); the kernels that call it are
+    if _is(mode, SphereTolerances):
+        def sphere(mode, prob, point, T, Rerr, pe, re):
+            return (max(0.0, pe - prob.tol_sph[point, 0])
+                    + prob.char_length * max(0.0, re - prob.tol_sph[point, 1]))
+        return sphere
+
+    def either(mode, prob, point, T, Rerr, pe, re):
+        if mode[point] == 0:
+            return (max(0.0, pe - prob.tol_sph[point, 0])
+                    + prob.char_length * max(0.0, re - prob.tol_sph[point, 1]))
+        return box_excess(prob, point, T, Rerr)
+    return either
+
+
 @njit(cache=True, _nrt=False)
 def posture_terms(model, prob, point, q, ws, terms, raw):
     """The four requirement terms of one posture ``q`` (n,) at task ``point`` into ``terms``.
@@ -246,11 +328,7 @@ def posture_terms(model, prob, point, q, ws, terms, raw):
     pose_error_into(prob.nominal[point], ws.T, True, ws.Rerr, e)
     pe = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
     re = math.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5])
-    if prob.tol_mode[point] == 0:
-        terms[REACH] = (max(0.0, pe - prob.tol_sph[point, 0])
-                        + prob.char_length * max(0.0, re - prob.tol_sph[point, 1]))
-    else:
-        terms[REACH] = box_excess(prob, point, ws.T, ws.Rerr)
+    terms[REACH] = reach_term(prob.tol_mode, prob, point, ws.T, ws.Rerr, pe, re)
     _other_terms(model, prob, q, ws, terms, raw)
     raw[0] = pe
     raw[1] = re
@@ -379,7 +457,7 @@ def _other_terms(model, prob, q, ws, terms, raw):
     terms[OBSTACLES] = pen
     terms[SELF] = slf
     terms[TORQUE] = tq
-    mi = _measure(model, ws.J, ws.Jc, prob.char_length, prob.measure)
+    mi = measure_of(prob.measure, model, ws.J, ws.Jc, prob.char_length)
     terms[ISOTROPY] = max(0.0, prob.mi_min - mi)
     raw[2] = mi
     raw[3] = pen
@@ -611,8 +689,16 @@ def _lt(x, y):
     return x < y or (math.isnan(y) and not math.isnan(x))
 
 
-@njit(cache=True)
 def conf_penalty(model, prob, targets, unit_starts, effort, bound, out_terms, out_raw, out_q):
+    """:func:`conf_penalty_kernel` of :func:`lean_problem` ``(prob)``: a command compiles
+    only the terms its task uses (the paper's tasks: no tolerance boxes, the isotropy)."""
+    return conf_penalty_kernel(model, lean_problem(prob), targets, unit_starts, effort, bound,
+                               out_terms, out_raw, out_q)
+
+
+@njit(cache=True)
+def conf_penalty_kernel(model, prob, targets, unit_starts, effort, bound, out_terms, out_raw,
+                        out_q):
     """P_conf of one assembly: ``sum over points of min over postures of P_post``.
 
     Parameters
