@@ -487,21 +487,13 @@ class IKWork(NamedTuple):
 
 @njit(cache=True)
 def ik_work(n, dof):
-    """An :class:`IKWork` for n joints of which dof are free (views into one allocation)."""
-    sizes = ((n + 1) * 16, 16, 6 * dof, 6 * dof, 9, 6, 6, dof, dof, dof, dof, dof, 36, 6)
-    total = 0
-    for k in sizes:
-        total += k
-    buf = np.empty(total)
-    o = np.empty(len(sizes) + 1, dtype=np.int64)
-    o[0] = 0
-    for i in range(len(sizes)):
-        o[i + 1] = o[i] + sizes[i]
-    return IKWork(buf[o[0]:o[1]].reshape((n + 1, 4, 4)), buf[o[1]:o[2]].reshape((4, 4)),
-                  buf[o[2]:o[3]].reshape((6, dof)), buf[o[3]:o[4]].reshape((6, dof)),
-                  buf[o[4]:o[5]].reshape((3, 3)), buf[o[5]:o[6]], buf[o[6]:o[7]],
-                  buf[o[7]:o[8]], buf[o[8]:o[9]], buf[o[9]:o[10]], buf[o[10]:o[11]],
-                  buf[o[11]:o[12]], buf[o[12]:o[13]].reshape((6, 6)), buf[o[13]:o[14]])
+    """An :class:`IKWork` for n joints of which dof are free (one allocation per array: a
+    third of the compile of the views into one buffer it was, for a few allocations more
+    per solve set)."""
+    return IKWork(np.empty((n + 1, 4, 4)), np.empty((4, 4)), np.empty((6, dof)),
+                  np.empty((6, dof)), np.empty((3, 3)), np.empty(6), np.empty(6), np.empty(dof),
+                  np.empty(dof), np.empty(dof), np.empty(dof), np.empty(dof), np.empty((6, 6)),
+                  np.empty(6))
 
 
 @njit(cache=True, _nrt=False)
