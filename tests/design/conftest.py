@@ -21,3 +21,25 @@ def fig4_path():
 @pytest.fixture(scope="session")
 def unreachable_path():
     return DATA / "design" / "unreachable.task"
+
+
+def _walk(task, count, seed=0):
+    """A random assembly of ``task`` and ``count`` neighbour moves from it (all returned)."""
+    import numpy as np
+
+    from modarm.design.moves import MoveSpace
+
+    space = MoveSpace.for_task(task, max_dof=task.dof)
+    rng = np.random.default_rng(seed)
+    a = space.random(rng)
+    out = [a]
+    for _ in range(count):
+        a = space.neighbour(a, rng)
+        out.append(a)
+    return out
+
+
+@pytest.fixture(scope="session")
+def neighbour_walk():
+    """``walk(task, count, seed=0)``: a random assembly and ``count`` neighbour moves."""
+    return _walk

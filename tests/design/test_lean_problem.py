@@ -8,18 +8,6 @@ import numpy as np
 
 from modarm.design import _kernels as K
 from modarm.design.penalty import PenaltyModel, Settings, kernel_problem
-from modarm.design.moves import MoveSpace
-
-
-def _assemblies(task, count, seed):
-    space = MoveSpace.for_task(task, max_dof=task.dof)
-    rng = np.random.default_rng(seed)
-    a = space.random(rng)
-    out = [a]
-    for _ in range(count):
-        a = space.neighbour(a, rng)
-        out.append(a)
-    return out
 
 
 def _run(kernel, km, kp, targets, starts, effort, bound):
@@ -29,9 +17,9 @@ def _run(kernel, km, kp, targets, starts, effort, bound):
     return np.float64(total).tobytes(), complete, terms.tobytes(), raw.tobytes(), q.tobytes()
 
 
-def test_lean_problem_marks_only_spheres_with_isotropy(fig4_task):
+def test_lean_problem_marks_only_spheres_with_isotropy(fig4_task, neighbour_walk):
     model = PenaltyModel(fig4_task)
-    a = _assemblies(fig4_task, 0, 1)[0]
+    a = neighbour_walk(fig4_task, 0, 1)[0]
     chain, anchors = model.compiled(a)
     kp = kernel_problem(anchors, model.problem)
     lean = K.lean_problem(kp)
@@ -44,7 +32,7 @@ def test_lean_problem_marks_only_spheres_with_isotropy(fig4_task):
     assert K.lean_problem(box) is box
 
 
-def test_lean_kernel_is_the_general_kernel_bit_for_bit(fig4_task):
+def test_lean_kernel_is_the_general_kernel_bit_for_bit(fig4_task, neighbour_walk):
     model = PenaltyModel(fig4_task)
     st = Settings()
     effort = K.Effort(int(st.starts), float(st.close), int(st.max_iter), float(st.ik_tol),
@@ -52,7 +40,7 @@ def test_lean_kernel_is_the_general_kernel_bit_for_bit(fig4_task):
                       float(st.refine_min_step))
     rng = np.random.default_rng(7)
     positive = 0
-    for a in _assemblies(fig4_task, 5, seed=3):
+    for a in neighbour_walk(fig4_task, 5, seed=3):
         chain, anchors = model.compiled(a)
         km = chain.kernel_model()
         kp = kernel_problem(anchors, model.problem)

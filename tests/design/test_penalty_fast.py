@@ -114,20 +114,9 @@ def test_gradient_terms_resume_at_the_joint_bit_for_bit(fig4_task):
     assert seen_obstacle
 
 
-def _neighbours(task, count, seed=0):
-    space = MoveSpace.for_task(task, max_dof=task.dof)
-    rng = np.random.default_rng(seed)
-    a = space.random(rng)
-    out = [a]
-    for _ in range(count):
-        a = space.neighbour(a, rng)
-        out.append(a)
-    return out
-
-
-def test_penalty_with_walk_memo_equals_a_fresh_model(fig4_task):
+def test_penalty_with_walk_memo_equals_a_fresh_model(fig4_task, neighbour_walk):
     shared = PenaltyModel(fig4_task)
-    for a in _neighbours(fig4_task, 6, seed=1):
+    for a in neighbour_walk(fig4_task, 6, seed=1):
         fresh = PenaltyModel(fig4_task)
         b1, b2 = shared.breakdown(a), fresh.breakdown(a)
         assert b1.total == b2.total and b1.q.tobytes() == b2.q.tobytes()
@@ -167,17 +156,17 @@ def test_walk_dh_memo_equals_the_direct_walk_and_chain(fig4_task, grow):
     assert (len(lengths) > 1) == bool(grow)
 
 
-def test_penalty_model_compiles_through_the_walk_memo(fig4_task):
+def test_penalty_model_compiles_through_the_walk_memo(fig4_task, neighbour_walk):
     """The model's chain and anchors are the direct ones (to_dh, skeleton_anchors)."""
     model = PenaltyModel(fig4_task)
     cat, base = fig4_task.catalog, fig4_task.options.world_T_base
-    for a in _neighbours(fig4_task, 40, seed=3):
+    for a in neighbour_walk(fig4_task, 40, seed=3):
         chain, (idx, local) = model.compiled(a)
         direct = to_dh(a, cat, base)
         assert chain == direct and chain.n_T_tool.tobytes() == direct.n_T_tool.tobytes()
         i2, l2 = skeleton_anchors(a, cat, base)
         assert idx.tobytes() == i2.tobytes() and local.tobytes() == l2.tobytes()
     # one memo node per distinct prefix of the assemblies' rows: prefixes are shared
-    seen = _neighbours(fig4_task, 40, seed=3)
+    seen = neighbour_walk(fig4_task, 40, seed=3)
     prefixes = {tuple(b.rows[:i]) for b in seen for i in range(1, len(b.rows) + 1)}
     assert model._walks.nodes == len(prefixes)
