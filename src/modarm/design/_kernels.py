@@ -284,14 +284,21 @@ def box_excess(prob, k, T, Rerr):
     return total
 
 
+@njit(cache=True, _nrt=False)
+def _sphere_excess(prob, point, pe, re):
+    """The spherical reach term of task ``point`` (position and rotation errors ``pe``,
+    ``re``): how far they exceed its tolerances, the rotation in length units."""
+    return (max(0.0, pe - prob.tol_sph[point, 0])
+            + prob.char_length * max(0.0, re - prob.tol_sph[point, 1]))
+
+
 def reach_term(mode, prob, point, T, Rerr, pe, re):
     """The reach term of task ``point`` at tool pose ``T`` (position and rotation errors
     ``pe``, ``re`` from its nominal pose): the spherical form, or its tolerance box
     (:func:`box_excess`, ``Rerr`` (3, 3) scratch). ``mode`` is ``prob.tol_mode``: from a
     kernel, a :class:`SphereTolerances` compiles the spherical form alone."""
     if isinstance(mode, SphereTolerances) or mode[point] == 0:
-        return (max(0.0, pe - prob.tol_sph[point, 0])
-                + prob.char_length * max(0.0, re - prob.tol_sph[point, 1]))
+        return _sphere_excess(prob, point, pe, re)
     return box_excess(prob, point, T, Rerr)
 
 
@@ -301,14 +308,12 @@ def _reach_term(mode, prob, point, T, Rerr, pe, re):
     # other files); the kernels that call it are
     if _is(mode, SphereTolerances):
         def sphere(mode, prob, point, T, Rerr, pe, re):
-            return (max(0.0, pe - prob.tol_sph[point, 0])
-                    + prob.char_length * max(0.0, re - prob.tol_sph[point, 1]))
+            return _sphere_excess(prob, point, pe, re)
         return sphere
 
     def either(mode, prob, point, T, Rerr, pe, re):
         if mode[point] == 0:
-            return (max(0.0, pe - prob.tol_sph[point, 0])
-                    + prob.char_length * max(0.0, re - prob.tol_sph[point, 1]))
+            return _sphere_excess(prob, point, pe, re)
         return box_excess(prob, point, T, Rerr)
     return either
 

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from modarm.errors import ModarmError
+from modarm.errors import ModarmError, RequestError
 from modarm.motion.collision import Scene
 from modarm.motion.robot import Skeleton
 
@@ -404,8 +404,6 @@ class Planner:
 
 def _hold_vector(hold, n: int) -> np.ndarray:
     """``hold`` as n torques >= 0 (``inf``: not tested), or a RequestError."""
-    from modarm.errors import RequestError
-
     try:
         h = np.asarray(hold, dtype=float).reshape(-1)
     except (TypeError, ValueError):
