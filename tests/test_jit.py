@@ -7,6 +7,7 @@ import ast
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from modarm import _jit
 from modarm._jit import kernel_array, njit
@@ -25,8 +26,8 @@ def test_constants_at_call_sites_share_one_specialization():
 
     assert caller(1.0) == (1.0 + 3) + (1.0 - 100) + (2.0 + 7)
     # numba's own njit compiles callee three times here (Literal[bool], Literal[int] each)
-    assert len(callee.signatures) == 1
-    assert [str(t) for t in callee.signatures[0]] == ["float64", "bool", "int64"]
+    assert len(_jit.signatures(callee)) == 1
+    assert [str(t) for t in _jit.signatures(callee)[0]] == ["float64", "bool", "int64"]
 
 
 def test_numba_alone_would_specialize_per_constant():
@@ -43,6 +44,73 @@ def test_numba_alone_would_specialize_per_constant():
 
     caller(1.0)
     assert len(callee.signatures) == 2
+
+
+def test_a_kernel_calls_the_twin_without_wrappers_python_the_kernel_itself():
+    @njit(cache=False)
+    def callee(x):
+        return 2.0 * x
+
+    @njit(cache=False)
+    def caller(y):
+        return callee(y) + 1.0
+
+    assert caller(3.0) == 7.0
+    # the call from a kernel compiled the twin only, without numba's wrappers
+    assert callee.signatures == [] and len(callee.kernel_call.signatures) == 1
+    twin = callee.kernel_call.overloads[callee.kernel_call.signatures[0]]
+    assert twin.fndesc is not None and twin.library.get_pointer_to_function(
+        twin.fndesc.llvm_cpython_wrapper_name) == 0
+    # Python compiles (and calls) the kernel itself, with its wrapper
+    assert callee(3.0) == 6.0 and len(callee.signatures) == 1
+    own = callee.overloads[callee.signatures[0]]
+    assert own.library.get_pointer_to_function(own.fndesc.llvm_cpython_wrapper_name) != 0
+    assert len(_jit.signatures(callee)) == 2 and _jit.signatures(caller) == caller.signatures
+    with pytest.raises(TypeError, match="only inside kernels"):
+        callee.kernel_call(3.0)
+
+
+def test_the_twins_never_load_each_others_cache(tmp_path):
+    """A fresh process that caches the twin (a kernel's call) and then one that calls the
+    kernel from Python first: it must not load the twin's machine code (no Python wrapper:
+    a null entry point), and both twins load from the cache afterwards."""
+    import os
+    import subprocess
+    import sys
+
+    (tmp_path / "kmod.py").write_text(
+        "from modarm._jit import njit\n\n\n@njit\ndef callee(x):\n    return 2.0 * x\n\n\n"
+        "@njit\ndef caller(y):\n    return callee(y) + 1.0\n")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"),
+               PYTHONPATH=os.pathsep.join([str(tmp_path), str(SRC.parent)]))
+
+    def run(code: str) -> str:
+        r = subprocess.run([sys.executable, "-c", "import kmod\n" + code], env=env,
+                           capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr[-2000:]
+        return r.stdout.strip()
+
+    hits = ("import numba.core.event as E\n"
+            "n = []\n"
+            "class L(E.Listener):\n"
+            "    def on_start(s, ev): n.append(ev.data['dispatcher'])\n"
+            "    def on_end(s, ev): pass\n"
+            "E.register('numba:compile', L())\n")
+    assert run(hits + "print(kmod.caller(3.0), len(n))") == "7.0 2"    # caller, twin
+    assert run(hits + "print(kmod.callee(3.0), len(n))") == "6.0 1"    # its own compile
+    assert run(hits + "print(kmod.callee(3.0), kmod.caller(3.0), len(n))") == "6.0 7.0 0"
+
+
+def test_the_twins_cache_keys_differ():
+    @njit(cache=False)
+    def f(x):
+        return x
+
+    f(1)
+    sig, codegen = f.signatures[0], f.targetctx.codegen()
+    own = _jit._Cache(f.py_func)._index_key(sig, codegen)
+    twin = _jit._Cache(f.py_func, "kernel-call")._index_key(sig, codegen)
+    assert own != twin and own[:-1] == twin[:-1]
 
 
 def test_cache_key_holds_the_digest_of_every_kernel_source(tmp_path, monkeypatch):
@@ -67,7 +135,7 @@ def test_cache_key_holds_the_digest_of_every_kernel_source(tmp_path, monkeypatch
 
         f(1)
         key = _jit._Cache(f.py_func)._index_key(f.signatures[0], f.targetctx.codegen())
-        assert key[-1] == d2
+        assert key[-2] == d2
     finally:
         _jit.kernel_sources_digest.cache_clear()
 

@@ -25,6 +25,18 @@ instead: identical sources share their machine code wherever they are installed,
 different versions of modarm never write into one folder. Without ``NUMBA_CACHE_DIR``
 numba's own places are used.
 
+**Kernels call a twin without wrappers.** numba compiles every kernel with a Python
+wrapper (unboxing each argument from Python objects: for a kernel taking a
+:class:`~modarm.kinematics.model.KernelModel` or a penalty problem, a tuple of many arrays,
+a large piece of code) and a C wrapper, although most modarm kernels are only ever called
+by other kernels. So each kernel has a twin, :attr:`KernelDispatcher.kernel_call`: the same
+function compiled without either wrapper, and a kernel that calls another calls its twin
+(numba types the name as the twin). A Python call compiles the kernel itself, with its
+wrappers; a kernel that Python and kernels both call is compiled twice, once for each. The
+two are cached under different keys. Measured on a first ``modarm design`` of the paper's
+Fig. 4 task (``benchmarks/first_run.py``): about a fifth less compile time.
+:func:`signatures` lists what either twin was compiled for.
+
 **A word before a long compile.** The first compile of a process says so once, with
 :data:`COMPILE_NOTICE`, on :data:`modarm._io.compile_notice_stream` (the command line's
 standard error), since a first run spends many seconds compiling before any progress line.
@@ -87,16 +99,33 @@ class _CacheImpl(CompileResultCacheImpl):
 
 
 class _Cache(FunctionCache):
-    """numba's function cache, keyed also by :func:`kernel_sources_digest`."""
+    """numba's function cache, keyed also by :func:`kernel_sources_digest` and by the
+    dispatcher's variant (a kernel's own machine code or its kernel-call twin's)."""
 
     _impl_class = _CacheImpl
 
+    def __init__(self, py_func, variant: str = "python"):
+        super().__init__(py_func)
+        self._variant = variant
+
     def _index_key(self, sig, codegen):
-        return super()._index_key(sig, codegen) + (kernel_sources_digest(),)
+        return super()._index_key(sig, codegen) + (kernel_sources_digest(), self._variant)
 
 
 class KernelDispatcher(CPUDispatcher):
-    """numba's CPU dispatcher, typing calls from other kernels without literal constants."""
+    """numba's CPU dispatcher, typing calls from other kernels without literal constants;
+    a kernel calls its twin :attr:`kernel_call` (see the module)."""
+
+    #: the twin that kernels call (compiled without the Python and C wrappers); None for
+    #: the twin itself
+    kernel_call: KernelDispatcher | None = None
+    #: part of the cache key, so that the two twins never load each other's machine code
+    _variant = "python"
+
+    @property
+    def _numba_type_(self):
+        # what a kernel that names this one sees (numba's typeof): the twin, if any
+        return types.Dispatcher(self if self.kernel_call is None else self.kernel_call)
 
     def get_call_template(self, args, kws):
         return super().get_call_template(
@@ -104,7 +133,20 @@ class KernelDispatcher(CPUDispatcher):
             {k: types.unliteral(v) for k, v in kws.items()})
 
     def enable_caching(self):
-        self._cache = _Cache(self.py_func)
+        self._cache = _Cache(self.py_func, self._variant)
+
+
+class _KernelCallDispatcher(KernelDispatcher):
+    """The twin of a :class:`KernelDispatcher` that other kernels call: the same function,
+    compiled without numba's Python wrapper (boxing and unboxing every argument, a large
+    part of a small kernel's compile) and its C wrapper. Not callable from Python: its
+    entry point is a null pointer."""
+
+    _variant = "kernel-call"
+
+    def __call__(self, *args, **kwargs):
+        raise TypeError(f"{self.py_func.__qualname__}: the kernel-call twin runs only "
+                        "inside kernels; call the kernel itself")
 
 
 #: what a command prints when it starts compiling (issue 16's wording)
@@ -152,11 +194,22 @@ def njit(func=None, *, cache: bool = True, **options):
         opts["nopython"] = True
         opts.setdefault("boundscheck", None)
         d = KernelDispatcher(py_func=f, locals={}, targetoptions=opts)
+        d.kernel_call = _KernelCallDispatcher(
+            py_func=f, locals={},
+            targetoptions=dict(opts, no_cpython_wrapper=True, no_cfunc_wrapper=True))
         if cache:
             d.enable_caching()
+            d.kernel_call.enable_caching()
         return d
 
     return wrap if func is None else wrap(func)
+
+
+def signatures(d: KernelDispatcher) -> list:
+    """Every signature the kernel ``d`` was compiled for: called from Python (``d``'s own)
+    and called from kernels (its twin's, :attr:`KernelDispatcher.kernel_call`)."""
+    twin = d.kernel_call
+    return list(d.signatures) + ([] if twin is None else list(twin.signatures))
 
 
 def kernel_array(a, dtype=None) -> np.ndarray:

@@ -265,6 +265,7 @@ def test_a_problem_without_bodies_compiles_no_physical_kernel():
     """The paper's skeleton problem carries a NoBody: the kernels pick the trivial branch by
     type, so neither the collision nor the statics kernels are compiled for it (a paper
     design's first compile took twice as long when they were)."""
+    from modarm import _jit
     from modarm._jit import njit
     from modarm.design import _body_kernels as BK
 
@@ -280,4 +281,4 @@ def test_a_problem_without_bodies_compiles_no_physical_kernel():
     F = np.tile(np.eye(4), (4, 1, 1))
     assert probe(nb, F, 3) == (False, 0.0, 3)
     for kernel in (BK.active, BK.body_terms, BK.body_work):
-        assert not any("NoBody" in str(sig) for sig in kernel.signatures), kernel
+        assert not any("NoBody" in str(sig) for sig in _jit.signatures(kernel)), kernel
