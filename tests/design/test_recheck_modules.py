@@ -278,11 +278,28 @@ def kit(task):
     return Kit((TASK.parent / task["catalog"]["modules"]).resolve())
 
 
+@pytest.fixture(scope="module")
+def designed(tmp_path_factory):
+    """``design(seed)``: the text of ``modarm design TASK --seed SEED``'s file, run once per
+    seed for the module (the recheck test and the vacuity test read the same seed-1 design;
+    each test parses its own copy)."""
+    folder = tmp_path_factory.mktemp("improv")
+    texts = {}
+
+    def design(seed):
+        if seed not in texts:
+            out = folder / f"improv-{seed}.json"
+            assert main(["design", str(TASK), "--seed", str(seed), "-o", str(out),
+                         "--quiet"]) == 0
+            texts[seed] = out.read_text()
+        return texts[seed]
+
+    return design
+
+
 @pytest.mark.parametrize("seed", SEEDS)
-def test_improv_design_passes_independent_recheck(seed, task, kit, tmp_path):
-    out = tmp_path / f"improv-{seed}.json"
-    assert main(["design", str(TASK), "--seed", str(seed), "-o", str(out), "--quiet"]) == 0
-    doc = json.loads(out.read_text())
+def test_improv_design_passes_independent_recheck(seed, task, kit, designed):
+    doc = json.loads(designed(seed))
     assert doc["schema"] == "modarm.design/1" and doc["success"] is True
     a = doc["assembly"]
     assert a["catalog"] == "modules" and Path(a["modules_file"]).resolve() == (
@@ -304,11 +321,9 @@ def test_improv_design_passes_independent_recheck(seed, task, kit, tmp_path):
                                    atol=1e-9)
 
 
-def test_recheck_is_not_vacuous(task, kit, tmp_path):
+def test_recheck_is_not_vacuous(task, kit, designed):
     """A design file whose posture is moved off its task point fails the recheck."""
-    out = tmp_path / "d.json"
-    assert main(["design", str(TASK), "--seed", "1", "-o", str(out), "--quiet"]) == 0
-    doc = json.loads(out.read_text())
+    doc = json.loads(designed(1))
     recheck(doc, task, kit)
     doc["postures"][0]["joint_values"][0] += 5.0
     with pytest.raises(AssertionError):
