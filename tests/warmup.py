@@ -61,8 +61,10 @@ COMMANDS = [
     ("trajectory-spatial", ["trajectory", f"{EX}/paths/spatial4.robot.json",
                             f"{EX}/paths/spatial4-circle-ok.csv", "--grid", "8,8",
                             "-o", "{out}/sp.json"]),
+    # a solution to export: seed 1 succeeds after 326 evaluations (the budget is a cap)
     ("cobra-primitives", ["design", "PTP_1", "--modules", "geometric_primitive_modules",
-                          "--seed", "1", "--budget", "3", "-o", "{out}/ptp1.json", "--quiet"],
+                          "--seed", "1", "--budget", "3000", "-o", "{out}/ptp1.json",
+                          "--quiet"],
      ["export", "{out}/ptp1.json", "--cobra", "{out}/ptp1-cobra"]),
     ("cobra-mesh", ["design", "PTP_3", "--modules", "IMPROV", "--seed", "1", "--budget", "3",
                     "-o", "{out}/ptp3.json", "--quiet"]),
