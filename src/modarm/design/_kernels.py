@@ -38,7 +38,7 @@ from modarm.geometry._kernels import (
 from modarm.kinematics._kernels import (
     frames_from_into,
     frames_into,
-    ik_solve_one,
+    ik_solve_fast,
     ik_work,
     jacobian_into,
     pose_error_into,
@@ -598,7 +598,7 @@ def refine_posture(model, prob, point, Tt, rows, ik_tol, ik_iter, q, iters, ws, 
         for j in range(n):
             qt[j] = project_joint(q[j] - step * g[j] / gn, q_min[j], q_max[j],
                                   model.prismatic[model.free[j]])
-        ik_solve_one(model, Tt, qt, rows, ik_iter, ik_tol, ik_tol, qc, iw)
+        ik_solve_fast(model, Tt, qt, rows, ik_iter, ik_tol, ik_tol, qc, iw)
         new = posture_terms(model, prob, point, qc, ws, tt, rt)
         if new < cur:
             for j in range(n):
@@ -785,7 +785,7 @@ def conf_penalty_kernel(model, prob, targets, unit_starts, effort, bound, out_te
             for s in range(s0, s1):
                 for j in range(n):
                     q0[j] = lo[j] + unit_starts[s, j] * width[j]
-                ik_solve_one(model, Tt, q0, rows, max_iter, ik_tol, ik_tol, qs[s], iw)
+                ik_solve_fast(model, Tt, q0, rows, max_iter, ik_tol, ik_tol, qs[s], iw)
                 p = posture_terms(model, prob, k, qs[s], ws, terms, raw)
                 ps[s] = p
                 reached[s] = terms[REACH] == 0.0

@@ -724,3 +724,434 @@ def ik_solve_flat_parallel(model, targets, q0, rows, max_iter, tol_pos, tol_rot,
             rot_err[t, s] = re
             iters[t, s] = it
             status[t, s] = st
+
+
+# ---------------------------------------------------------------------------------------
+# the full-pose IK of the design penalty: ik_solve_one's operations, specialised
+
+
+@njit(cache=True, _nrt=False)
+def _chol_solve6(A, b):
+    """:func:`_chol_solve` of a 6 x 6 ``A`` (the same operations in the same order, so the
+    same ``b`` and return), unrolled on scalars; ``A`` is read, not overwritten."""
+    a00 = A[0, 0]
+    a10, a11 = A[1, 0], A[1, 1]
+    a20, a21, a22 = A[2, 0], A[2, 1], A[2, 2]
+    a30, a31, a32, a33 = A[3, 0], A[3, 1], A[3, 2], A[3, 3]
+    a40, a41, a42, a43, a44 = A[4, 0], A[4, 1], A[4, 2], A[4, 3], A[4, 4]
+    a50, a51, a52, a53, a54, a55 = A[5, 0], A[5, 1], A[5, 2], A[5, 3], A[5, 4], A[5, 5]
+    s = a00
+    if not s > 0.0:
+        return False
+    l00 = math.sqrt(s)
+    s = a10
+    l10 = s / l00
+    s = a20
+    l20 = s / l00
+    s = a30
+    l30 = s / l00
+    s = a40
+    l40 = s / l00
+    s = a50
+    l50 = s / l00
+    s = a11
+    s -= l10 * l10
+    if not s > 0.0:
+        return False
+    l11 = math.sqrt(s)
+    s = a21
+    s -= l20 * l10
+    l21 = s / l11
+    s = a31
+    s -= l30 * l10
+    l31 = s / l11
+    s = a41
+    s -= l40 * l10
+    l41 = s / l11
+    s = a51
+    s -= l50 * l10
+    l51 = s / l11
+    s = a22
+    s -= l20 * l20
+    s -= l21 * l21
+    if not s > 0.0:
+        return False
+    l22 = math.sqrt(s)
+    s = a32
+    s -= l30 * l20
+    s -= l31 * l21
+    l32 = s / l22
+    s = a42
+    s -= l40 * l20
+    s -= l41 * l21
+    l42 = s / l22
+    s = a52
+    s -= l50 * l20
+    s -= l51 * l21
+    l52 = s / l22
+    s = a33
+    s -= l30 * l30
+    s -= l31 * l31
+    s -= l32 * l32
+    if not s > 0.0:
+        return False
+    l33 = math.sqrt(s)
+    s = a43
+    s -= l40 * l30
+    s -= l41 * l31
+    s -= l42 * l32
+    l43 = s / l33
+    s = a53
+    s -= l50 * l30
+    s -= l51 * l31
+    s -= l52 * l32
+    l53 = s / l33
+    s = a44
+    s -= l40 * l40
+    s -= l41 * l41
+    s -= l42 * l42
+    s -= l43 * l43
+    if not s > 0.0:
+        return False
+    l44 = math.sqrt(s)
+    s = a54
+    s -= l50 * l40
+    s -= l51 * l41
+    s -= l52 * l42
+    s -= l53 * l43
+    l54 = s / l44
+    s = a55
+    s -= l50 * l50
+    s -= l51 * l51
+    s -= l52 * l52
+    s -= l53 * l53
+    s -= l54 * l54
+    if not s > 0.0:
+        return False
+    l55 = math.sqrt(s)
+    s = b[0]
+    x0 = s / l00
+    s = b[1]
+    s -= l10 * x0
+    x1 = s / l11
+    s = b[2]
+    s -= l20 * x0
+    s -= l21 * x1
+    x2 = s / l22
+    s = b[3]
+    s -= l30 * x0
+    s -= l31 * x1
+    s -= l32 * x2
+    x3 = s / l33
+    s = b[4]
+    s -= l40 * x0
+    s -= l41 * x1
+    s -= l42 * x2
+    s -= l43 * x3
+    x4 = s / l44
+    s = b[5]
+    s -= l50 * x0
+    s -= l51 * x1
+    s -= l52 * x2
+    s -= l53 * x3
+    s -= l54 * x4
+    x5 = s / l55
+    s = x5
+    z5 = s / l55
+    s = x4
+    s -= l54 * z5
+    z4 = s / l44
+    s = x3
+    s -= l43 * z4
+    s -= l53 * z5
+    z3 = s / l33
+    s = x2
+    s -= l32 * z3
+    s -= l42 * z4
+    s -= l52 * z5
+    z2 = s / l22
+    s = x1
+    s -= l21 * z2
+    s -= l31 * z3
+    s -= l41 * z4
+    s -= l51 * z5
+    z1 = s / l11
+    s = x0
+    s -= l10 * z1
+    s -= l20 * z2
+    s -= l30 * z3
+    s -= l40 * z4
+    s -= l50 * z5
+    z0 = s / l00
+    b[0] = z0
+    b[1] = z1
+    b[2] = z2
+    b[3] = z3
+    b[4] = z4
+    b[5] = z5
+    return True
+
+
+@njit(cache=True, _nrt=False)
+def _normal_pose(J, dof, A):
+    """``A = J J^T`` (6, 6) of ``J`` (6, dof), every entry summed over the columns in order from
+    0.0 (the bits of :func:`_lm_step`'s unweighted sums), the 21 sums side by side."""
+    s00 = s10 = s11 = s20 = s21 = s22 = s30 = s31 = s32 = s33 = s40 = s41 = s42 = s43 = s44 = s50 = s51 = s52 = s53 = s54 = s55 = 0.0
+    for j in range(dof):
+        j0 = J[0, j]
+        j1 = J[1, j]
+        j2 = J[2, j]
+        j3 = J[3, j]
+        j4 = J[4, j]
+        j5 = J[5, j]
+        s00 += j0 * j0
+        s10 += j1 * j0
+        s11 += j1 * j1
+        s20 += j2 * j0
+        s21 += j2 * j1
+        s22 += j2 * j2
+        s30 += j3 * j0
+        s31 += j3 * j1
+        s32 += j3 * j2
+        s33 += j3 * j3
+        s40 += j4 * j0
+        s41 += j4 * j1
+        s42 += j4 * j2
+        s43 += j4 * j3
+        s44 += j4 * j4
+        s50 += j5 * j0
+        s51 += j5 * j1
+        s52 += j5 * j2
+        s53 += j5 * j3
+        s54 += j5 * j4
+        s55 += j5 * j5
+    A[0, 0] = s00
+    A[1, 0] = s10
+    A[0, 1] = s10
+    A[1, 1] = s11
+    A[2, 0] = s20
+    A[0, 2] = s20
+    A[2, 1] = s21
+    A[1, 2] = s21
+    A[2, 2] = s22
+    A[3, 0] = s30
+    A[0, 3] = s30
+    A[3, 1] = s31
+    A[1, 3] = s31
+    A[3, 2] = s32
+    A[2, 3] = s32
+    A[3, 3] = s33
+    A[4, 0] = s40
+    A[0, 4] = s40
+    A[4, 1] = s41
+    A[1, 4] = s41
+    A[4, 2] = s42
+    A[2, 4] = s42
+    A[4, 3] = s43
+    A[3, 4] = s43
+    A[4, 4] = s44
+    A[5, 0] = s50
+    A[0, 5] = s50
+    A[5, 1] = s51
+    A[1, 5] = s51
+    A[5, 2] = s52
+    A[2, 5] = s52
+    A[5, 3] = s53
+    A[3, 5] = s53
+    A[5, 4] = s54
+    A[4, 5] = s54
+    A[5, 5] = s55
+
+
+@njit(cache=True, _nrt=False)
+def _lm_step_pose(J, e, dof, lam, w, weighted, A, y, g, dx):
+    """:func:`_lm_step` for the rows ``[0, 1, 2, 3, 4, 5]`` and ``dof >= 6`` (its m x m form),
+    the same operations in the same order; ``weighted`` False when every ``w`` is 1 (the
+    multiplications by it, exact, are left out)."""
+    for j in range(dof):
+        s = 0.0
+        for r in range(6):
+            s += J[r, j] * e[r]
+        g[j] = s * w[j] if weighted else s
+    if weighted:
+        for a_ in range(6):
+            for b_ in range(a_ + 1):
+                s = 0.0
+                for j in range(dof):
+                    s += J[a_, j] * J[b_, j] * w[j]
+                A[a_, b_] = s
+                A[b_, a_] = s
+    else:
+        _normal_pose(J, dof, A)
+    for a_ in range(6):
+        A[a_, a_] += lam
+        y[a_] = e[a_]
+    if not _chol_solve6(A, y):
+        return False
+    for j in range(dof):
+        s = 0.0
+        for r in range(6):
+            s += J[r, j] * y[r]
+        dx[j] = s * w[j] if weighted else s
+    return True
+
+
+@njit(cache=True, _nrt=False)
+def ik_pose(model, Tt, q_start, max_iter, tol_pos, tol_rot, q_out, ws):
+    """:func:`ik_solve_one` for the rows ``[0, 1, 2, 3, 4, 5]`` (a full pose) and at least 6
+    free joints (the design penalty's IK), with the same floating-point operations in the same
+    order, so the same bits and the same returns; the caller checks that it applies
+    (:func:`ik_pose_applies`). Cheaper per iteration: the rows are known (no indirection, the
+    m x m normal equations of a fixed size), the column weights are multiplied in only once a
+    joint is held, and the Jacobian of a trial posture is computed only when the step is
+    accepted and the IK goes on (a rejected trial, or the last accepted one, needs none)."""
+    n = model.params.shape[0]
+    q_min = model.lo
+    q_max = model.hi
+    free = model.free
+    prism = model.prismatic
+    dof = q_start.shape[0]
+    F = ws.F
+    T = ws.T
+    J = ws.J
+    Rerr = ws.Rerr
+    e = ws.e
+    en = ws.en
+    q = ws.q
+    qn = ws.qn
+    dx = ws.dx
+    g = ws.g
+    A = ws.A
+    y = ws.y
+    w = ws.w
+    for j in range(dof):
+        q[j] = project_joint(q_start[j], q_min[j], q_max[j], prism[free[j]])
+    frames_into(model, q, F)
+    tool_into(F[n], model.tool, T)
+    jacobian_into(F, model, T, J)
+    pose_error_into(Tt, T, True, Rerr, e)
+    pe, re = _errs_pose(e)
+    cost = 0.5 * (pe * pe + re * re)
+    dmax = 0.0
+    for j in range(dof):
+        s = 0.0
+        for r in range(6):
+            s += J[r, j] ** 2
+        dmax = max(dmax, s)
+    lam = 1e-3 * max(dmax, 1e-12)
+    nu = 2.0
+    it = 0
+    stall_window = STALL_WINDOW
+    next_check = stall_window
+    cost_check = cost
+    success = pe <= tol_pos and re <= tol_rot
+    status = IK_MAX_ITER
+    need_jac = False   # F and T hold q's frames, J does not yet hold its Jacobian
+    while not success and it < max_iter:
+        if need_jac:
+            jacobian_into(F, model, T, J)
+            need_jac = False
+        for j in range(dof):
+            w[j] = 1.0
+        weighted = False
+        for _pass in range(4):
+            ok = _lm_step_pose(J, e, dof, lam, w, weighted, A, y, g, dx)
+            if not ok:
+                break
+            changed = False
+            for j in range(dof):
+                if (w[j] == 1.0 and (q[j] == q_min[j] or q[j] == q_max[j])
+                        and project_joint(q[j] + dx[j], q_min[j], q_max[j],
+                                          prism[free[j]]) == q[j]):
+                    w[j] = 0.0
+                    changed = True
+            if not changed:
+                break
+            weighted = True
+        if not ok:
+            lam *= nu
+            nu *= 2.0
+            it += 1
+            continue
+        pred = 0.0
+        step = 0.0
+        qnorm = 0.0
+        for j in range(dof):
+            pred += dx[j] * (lam * dx[j] + g[j])
+            qn[j] = project_joint(q[j] + dx[j], q_min[j], q_max[j], prism[free[j]])
+            step += (qn[j] - q[j]) ** 2
+            qnorm += q[j] * q[j]
+        pred *= 0.5
+        if step <= 1e-30 * (qnorm + 1e-30):
+            status = IK_NO_STEP
+            break
+        frames_into(model, qn, F)
+        tool_into(F[n], model.tool, T)
+        pose_error_into(Tt, T, True, Rerr, en)
+        pen, ren = _errs_pose(en)
+        cost_n = 0.5 * (pen * pen + ren * ren)
+        it += 1
+        if cost_n < cost:
+            rho = (cost - cost_n) / pred if pred > 0.0 else 1.0
+            q, qn = qn, q
+            e, en = en, e
+            pe = pen
+            re = ren
+            cost = cost_n
+            t = 2.0 * rho - 1.0
+            lam *= max(1.0 / 3.0, 1.0 - t * t * t)
+            nu = 2.0
+            success = pe <= tol_pos and re <= tol_rot
+            need_jac = True
+        else:
+            lam *= nu
+            nu *= 2.0
+            if lam > 1e16 * max(dmax, 1e-12):
+                status = IK_DAMPING
+                break
+        if stall_window > 0 and it >= next_check:
+            if cost > (1.0 - STALL_DROP) * cost_check:
+                status = IK_STALLED
+                break
+            cost_check = cost
+            next_check = it + stall_window
+    if success:
+        status = IK_CONVERGED
+    for j in range(dof):
+        v = q[j]
+        if math.isinf(q_min[j]) and math.isinf(q_max[j]) and not prism[free[j]]:
+            v = (v + math.pi) % (2.0 * math.pi) - math.pi
+        q_out[j] = v
+    return success, pe, re, it, status
+
+
+@njit(cache=True, _nrt=False)
+def _errs_pose(e):
+    """:func:`_errs` of the rows ``[0, 1, 2, 3, 4, 5]``."""
+    pe = 0.0
+    re = 0.0
+    for r in range(3):
+        pe += e[r] * e[r]
+    for r in range(3, 6):
+        re += e[r] * e[r]
+    return math.sqrt(pe), math.sqrt(re)
+
+
+@njit(cache=True, _nrt=False)
+def ik_pose_applies(rows, dof):
+    """Whether :func:`ik_pose` is :func:`ik_solve_one` for these task rows and free joints."""
+    if rows.shape[0] != 6 or dof < 6:
+        return False
+    for r in range(6):
+        if rows[r] != r:
+            return False
+    return True
+
+
+@njit(cache=True, _nrt=False)
+def ik_solve_fast(model, Tt, q_start, rows, max_iter, tol_pos, tol_rot, q_out, ws):
+    """:func:`ik_solve_one` (same arguments, same bits and returns), by :func:`ik_pose` where
+    that applies (a full pose, at least 6 free joints)."""
+    if ik_pose_applies(rows, q_start.shape[0]):
+        return ik_pose(model, Tt, q_start, max_iter, tol_pos, tol_rot, q_out, ws)
+    return ik_solve_one(model, Tt, q_start, rows, max_iter, tol_pos, tol_rot, q_out, ws)
