@@ -183,7 +183,12 @@ def isotropy6(J):
     scratch allocation."""
     if J.shape[1] < 6:
         return 0.0
-    a00 = a10 = a11 = a20 = a21 = a22 = a30 = a31 = a32 = a33 = a40 = a41 = a42 = a43 = a44 = a50 = a51 = a52 = a53 = a54 = a55 = 0.0
+    a00 = 0.0
+    a10 = a11 = 0.0
+    a20 = a21 = a22 = 0.0
+    a30 = a31 = a32 = a33 = 0.0
+    a40 = a41 = a42 = a43 = a44 = 0.0
+    a50 = a51 = a52 = a53 = a54 = a55 = 0.0
     for k in range(J.shape[1]):
         j0 = J[0, k]
         j1 = J[1, k]

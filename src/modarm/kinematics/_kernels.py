@@ -893,77 +893,6 @@ def _chol_solve6(A, b):
 
 
 @njit(cache=True, _nrt=False)
-def _normal_pose(J, dof, A):
-    """``A = J J^T`` (6, 6) of ``J`` (6, dof), every entry summed over the columns in order from
-    0.0 (the bits of :func:`_lm_step`'s unweighted sums), the 21 sums side by side."""
-    s00 = s10 = s11 = s20 = s21 = s22 = s30 = s31 = s32 = s33 = s40 = s41 = s42 = s43 = s44 = s50 = s51 = s52 = s53 = s54 = s55 = 0.0
-    for j in range(dof):
-        j0 = J[0, j]
-        j1 = J[1, j]
-        j2 = J[2, j]
-        j3 = J[3, j]
-        j4 = J[4, j]
-        j5 = J[5, j]
-        s00 += j0 * j0
-        s10 += j1 * j0
-        s11 += j1 * j1
-        s20 += j2 * j0
-        s21 += j2 * j1
-        s22 += j2 * j2
-        s30 += j3 * j0
-        s31 += j3 * j1
-        s32 += j3 * j2
-        s33 += j3 * j3
-        s40 += j4 * j0
-        s41 += j4 * j1
-        s42 += j4 * j2
-        s43 += j4 * j3
-        s44 += j4 * j4
-        s50 += j5 * j0
-        s51 += j5 * j1
-        s52 += j5 * j2
-        s53 += j5 * j3
-        s54 += j5 * j4
-        s55 += j5 * j5
-    A[0, 0] = s00
-    A[1, 0] = s10
-    A[0, 1] = s10
-    A[1, 1] = s11
-    A[2, 0] = s20
-    A[0, 2] = s20
-    A[2, 1] = s21
-    A[1, 2] = s21
-    A[2, 2] = s22
-    A[3, 0] = s30
-    A[0, 3] = s30
-    A[3, 1] = s31
-    A[1, 3] = s31
-    A[3, 2] = s32
-    A[2, 3] = s32
-    A[3, 3] = s33
-    A[4, 0] = s40
-    A[0, 4] = s40
-    A[4, 1] = s41
-    A[1, 4] = s41
-    A[4, 2] = s42
-    A[2, 4] = s42
-    A[4, 3] = s43
-    A[3, 4] = s43
-    A[4, 4] = s44
-    A[5, 0] = s50
-    A[0, 5] = s50
-    A[5, 1] = s51
-    A[1, 5] = s51
-    A[5, 2] = s52
-    A[2, 5] = s52
-    A[5, 3] = s53
-    A[3, 5] = s53
-    A[5, 4] = s54
-    A[4, 5] = s54
-    A[5, 5] = s55
-
-
-@njit(cache=True, _nrt=False)
 def _lm_step_pose(J, e, dof, lam, w, weighted, A, y, g, dx):
     """:func:`_lm_step` for the rows ``[0, 1, 2, 3, 4, 5]`` and ``dof >= 6`` (its m x m form),
     the same operations in the same order; ``weighted`` False when every ``w`` is 1 (the
@@ -982,7 +911,77 @@ def _lm_step_pose(J, e, dof, lam, w, weighted, A, y, g, dx):
                 A[a_, b_] = s
                 A[b_, a_] = s
     else:
-        _normal_pose(J, dof, A)
+        # the 21 sums side by side (each over the columns in order, from 0.0)
+        s00 = 0.0
+        s10 = s11 = 0.0
+        s20 = s21 = s22 = 0.0
+        s30 = s31 = s32 = s33 = 0.0
+        s40 = s41 = s42 = s43 = s44 = 0.0
+        s50 = s51 = s52 = s53 = s54 = s55 = 0.0
+        for j in range(dof):
+            j0 = J[0, j]
+            j1 = J[1, j]
+            j2 = J[2, j]
+            j3 = J[3, j]
+            j4 = J[4, j]
+            j5 = J[5, j]
+            s00 += j0 * j0
+            s10 += j1 * j0
+            s11 += j1 * j1
+            s20 += j2 * j0
+            s21 += j2 * j1
+            s22 += j2 * j2
+            s30 += j3 * j0
+            s31 += j3 * j1
+            s32 += j3 * j2
+            s33 += j3 * j3
+            s40 += j4 * j0
+            s41 += j4 * j1
+            s42 += j4 * j2
+            s43 += j4 * j3
+            s44 += j4 * j4
+            s50 += j5 * j0
+            s51 += j5 * j1
+            s52 += j5 * j2
+            s53 += j5 * j3
+            s54 += j5 * j4
+            s55 += j5 * j5
+        A[0, 0] = s00
+        A[1, 0] = s10
+        A[0, 1] = s10
+        A[1, 1] = s11
+        A[2, 0] = s20
+        A[0, 2] = s20
+        A[2, 1] = s21
+        A[1, 2] = s21
+        A[2, 2] = s22
+        A[3, 0] = s30
+        A[0, 3] = s30
+        A[3, 1] = s31
+        A[1, 3] = s31
+        A[3, 2] = s32
+        A[2, 3] = s32
+        A[3, 3] = s33
+        A[4, 0] = s40
+        A[0, 4] = s40
+        A[4, 1] = s41
+        A[1, 4] = s41
+        A[4, 2] = s42
+        A[2, 4] = s42
+        A[4, 3] = s43
+        A[3, 4] = s43
+        A[4, 4] = s44
+        A[5, 0] = s50
+        A[0, 5] = s50
+        A[5, 1] = s51
+        A[1, 5] = s51
+        A[5, 2] = s52
+        A[2, 5] = s52
+        A[5, 3] = s53
+        A[3, 5] = s53
+        A[5, 4] = s54
+        A[4, 5] = s54
+        A[5, 5] = s55
     for a_ in range(6):
         A[a_, a_] += lam
         y[a_] = e[a_]
@@ -1030,7 +1029,8 @@ def ik_pose(model, Tt, q_start, max_iter, tol_pos, tol_rot, q_out, ws):
     tool_into(F[n], model.tool, T)
     jacobian_into(F, model, T, J)
     pose_error_into(Tt, T, True, Rerr, e)
-    pe, re = _errs_pose(e)
+    pe = math.sqrt(0.0 + e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+    re = math.sqrt(0.0 + e[3] * e[3] + e[4] * e[4] + e[5] * e[5])
     cost = 0.5 * (pe * pe + re * re)
     dmax = 0.0
     for j in range(dof):
@@ -1088,7 +1088,8 @@ def ik_pose(model, Tt, q_start, max_iter, tol_pos, tol_rot, q_out, ws):
         frames_into(model, qn, F)
         tool_into(F[n], model.tool, T)
         pose_error_into(Tt, T, True, Rerr, en)
-        pen, ren = _errs_pose(en)
+        pen = math.sqrt(0.0 + en[0] * en[0] + en[1] * en[1] + en[2] * en[2])
+        ren = math.sqrt(0.0 + en[3] * en[3] + en[4] * en[4] + en[5] * en[5])
         cost_n = 0.5 * (pen * pen + ren * ren)
         it += 1
         if cost_n < cost:
@@ -1123,18 +1124,6 @@ def ik_pose(model, Tt, q_start, max_iter, tol_pos, tol_rot, q_out, ws):
             v = (v + math.pi) % (2.0 * math.pi) - math.pi
         q_out[j] = v
     return success, pe, re, it, status
-
-
-@njit(cache=True, _nrt=False)
-def _errs_pose(e):
-    """:func:`_errs` of the rows ``[0, 1, 2, 3, 4, 5]``."""
-    pe = 0.0
-    re = 0.0
-    for r in range(3):
-        pe += e[r] * e[r]
-    for r in range(3, 6):
-        re += e[r] * e[r]
-    return math.sqrt(pe), math.sqrt(re)
 
 
 @njit(cache=True, _nrt=False)
