@@ -1126,7 +1126,7 @@ def ik_pose(model, Tt, q_start, max_iter, tol_pos, tol_rot, q_out, ws):
     return success, pe, re, it, status
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def ik_pose_applies(rows, dof):
     """Whether :func:`ik_pose` is :func:`ik_solve_one` for these task rows and free joints."""
     if rows.shape[0] != 6 or dof < 6:
@@ -1137,7 +1137,7 @@ def ik_pose_applies(rows, dof):
     return True
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def ik_solve_fast(model, Tt, q_start, rows, max_iter, tol_pos, tol_rot, q_out, ws):
     """:func:`ik_solve_one` (same arguments, same bits and returns), by :func:`ik_pose` where
     that applies (a full pose, at least 6 free joints)."""
