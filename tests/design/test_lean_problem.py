@@ -22,14 +22,22 @@ def test_lean_problem_marks_only_spheres_with_isotropy(fig4_task, neighbour_walk
     a = neighbour_walk(fig4_task, 0, 1)[0]
     chain, anchors = model.compiled(a)
     kp = kernel_problem(anchors, model.problem)
-    lean = K.lean_problem(kp)
+    n = chain.n
+    lean = K.lean_problem(kp, n)
     assert isinstance(lean.measure, K.IsotropyMeasure)
     assert isinstance(lean.tol_mode, K.SphereTolerances)
-    assert K.lean_problem(lean) is lean
+    assert K.lean_problem(lean, n) is lean
     sigma = kp._replace(measure=1)
-    assert K.lean_problem(sigma) is sigma
+    assert K.lean_problem(sigma, n) is sigma
     box = kp._replace(tol_mode=np.where(np.arange(kp.tol_mode.size) == 2, 1, 0))
-    assert K.lean_problem(box) is box
+    assert K.lean_problem(box, n) is box
+    # the lean kernels compile only the full-pose IK: not for fewer than 6 joints, nor
+    # where a point's IK matches fewer rows (a position-only point)
+    assert K.lean_problem(kp, 5) is kp
+    rows = kp.ik_nrows.copy()
+    rows[3] = 3
+    position_only = kp._replace(ik_nrows=rows)
+    assert K.lean_problem(position_only, n) is position_only
 
 
 def test_lean_kernel_is_the_general_kernel_bit_for_bit(fig4_task, neighbour_walk):

@@ -38,6 +38,7 @@ from modarm.geometry._kernels import (
 from modarm.kinematics._kernels import (
     frames_from_into,
     frames_into,
+    ik_pose,
     ik_solve_fast,
     ik_work,
     jacobian_into,
@@ -92,10 +93,13 @@ class PenaltyProblem(NamedTuple):
 
 
 class SphereTolerances(NamedTuple):
-    """``PenaltyProblem.tol_mode`` of a problem whose every point has the spherical form (the
-    paper's tasks), ``mode`` the original (K,) zeros. A type of its own, like
+    """``PenaltyProblem.tol_mode`` of a problem whose every point has the spherical form and
+    an IK of the full pose (the paper's tasks), for an assembly of at least 6 joints; ``mode``
+    the original (K,) zeros. A type of its own, like
     :class:`~modarm.design._body_kernels.NoBody`: the kernels that take it compile no
-    tolerance-box code (:func:`box_excess`, its projections). :func:`lean_problem` sets it."""
+    tolerance-box code (:func:`box_excess`, its projections) and only the full-pose IK
+    (:func:`~modarm.kinematics._kernels.ik_pose`, not the general ``ik_solve_one``).
+    :func:`lean_problem` sets it."""
 
     mode: np.ndarray
 
@@ -108,15 +112,41 @@ class IsotropyMeasure(NamedTuple):
     measure: int
 
 
-def lean_problem(prob):
-    """``prob`` (a :class:`PenaltyProblem`) with :class:`SphereTolerances` and
-    :class:`IsotropyMeasure` when both apply (the paper's tasks), else ``prob`` itself: the
-    same penalty, bit for bit, from kernels that compile only what the problem uses. Both or
-    neither, so that the kernels have two variants, not four."""
+def lean_problem(prob, n: int):
+    """``prob`` (a :class:`PenaltyProblem`) for an assembly of ``n`` joints, with
+    :class:`SphereTolerances` and :class:`IsotropyMeasure` when both apply (the paper's
+    tasks: spherical tolerances, the isotropy, IK rows of the full pose at every point, at
+    least 6 joints), else ``prob`` itself: the same penalty, bit for bit, from kernels that
+    compile only what the problem uses. Both or neither, so that the kernels have two
+    variants, not four."""
     if (isinstance(prob.measure, IsotropyMeasure) or prob.measure != 0
-            or prob.tol_mode.any()):
+            or prob.tol_mode.any() or n < 6 or not _pose_rows(prob)):
         return prob
     return prob._replace(measure=IsotropyMeasure(0), tol_mode=SphereTolerances(prob.tol_mode))
+
+
+def _pose_rows(prob) -> bool:
+    """Whether every point's IK rows are the full pose, ``[0, 1, 2, 3, 4, 5]``."""
+    rows = prob.ik_rows
+    return bool((prob.ik_nrows == 6).all() and rows.shape[1] >= 6
+                and (rows[:, :6] == np.arange(6)).all())
+
+
+def ik_task(mode, model, Tt, q_start, rows, max_iter, tol_pos, tol_rot, q_out, ws):
+    """The penalty's IK of a task point (:func:`~modarm.kinematics._kernels.ik_solve_one`'s
+    arguments and returns; the same bits): ``mode`` is ``prob.tol_mode``; from a kernel, a
+    :class:`SphereTolerances` compiles the full-pose IK alone."""
+    return ik_solve_fast(model, Tt, q_start, rows, max_iter, tol_pos, tol_rot, q_out, ws)
+
+
+@overload(ik_task, inline="always", jit_options={"cache": False})
+def _ik_task(mode, model, Tt, q_start, rows, max_iter, tol_pos, tol_rot, q_out, ws):
+    if _is(mode, SphereTolerances):
+        def pose(mode, model, Tt, q_start, rows, max_iter, tol_pos, tol_rot, q_out, ws):
+            return ik_pose(model, Tt, q_start, max_iter, tol_pos, tol_rot, q_out, ws)
+        return pose
+    return lambda mode, model, Tt, q_start, rows, max_iter, tol_pos, tol_rot, q_out, ws: \
+        ik_solve_fast(model, Tt, q_start, rows, max_iter, tol_pos, tol_rot, q_out, ws)
 
 
 def _is(ty, cls) -> bool:
@@ -748,7 +778,7 @@ def refine_posture(model, prob, point, Tt, rows, ik_tol, ik_iter, q, iters, ws, 
         for j in range(n):
             qt[j] = project_joint(q[j] - step * g[j] / gn, q_min[j], q_max[j],
                                   model.prismatic[model.free[j]])
-        ik_solve_fast(model, Tt, qt, rows, ik_iter, ik_tol, ik_tol, qc, iw)
+        ik_task(prob.tol_mode, model, Tt, qt, rows, ik_iter, ik_tol, ik_tol, qc, iw)
         new = posture_terms(model, prob, point, qc, ws, tt, rt)
         if new < cur:
             for j in range(n):
@@ -847,7 +877,7 @@ def _lt(x, y):
 def conf_penalty(model, prob, targets, unit_starts, effort, bound, out_terms, out_raw, out_q):
     """:func:`conf_penalty_kernel` of :func:`lean_problem` ``(prob)``: a command compiles
     only the terms its task uses (the paper's tasks: no tolerance boxes, the isotropy)."""
-    return conf_penalty_kernel(model, lean_problem(prob), targets, unit_starts, effort, bound,
+    return conf_penalty_kernel(model, lean_problem(prob, model.params.shape[0]), targets, unit_starts, effort, bound,
                                out_terms, out_raw, out_q)
 
 
@@ -935,7 +965,8 @@ def conf_penalty_kernel(model, prob, targets, unit_starts, effort, bound, out_te
             for s in range(s0, s1):
                 for j in range(n):
                     q0[j] = lo[j] + unit_starts[s, j] * width[j]
-                ik_solve_fast(model, Tt, q0, rows, max_iter, ik_tol, ik_tol, qs[s], iw)
+                ik_task(prob.tol_mode, model, Tt, q0, rows, max_iter, ik_tol, ik_tol, qs[s],
+                        iw)
                 p = posture_terms(model, prob, k, qs[s], ws, terms, raw)
                 ps[s] = p
                 reached[s] = terms[REACH] == 0.0
