@@ -51,11 +51,8 @@ demo: setup
 
 ## test: the whole test suite, optional extras installed
 ## (one numba cache for the whole run, also the README's wheel install's: tests/test_readme.py;
-## the 15 slowest tests are listed at the end: where the suite's time goes; tests/warmup.py
-## first compiles each numba kernel tree once into that cache, the trees spread over the cores,
-## instead of both test workers compiling the same trees at the same time)
+## the 15 slowest tests are listed at the end: where the suite's time goes)
 test: setup-test
-	NUMBA_CACHE_DIR=$(CURDIR)/$(VENV)/numba-cache $(BIN)/python tests/warmup.py
 	NUMBA_CACHE_DIR=$(CURDIR)/$(VENV)/numba-cache $(BIN)/python -m pytest -q -n auto --dist loadgroup --no-loadscope-reorder --durations=15
 
 reproduce: setup

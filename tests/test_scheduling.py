@@ -27,31 +27,3 @@ def test_every_long_first_name_is_a_group_and_files_stay_together(request):
     # the long groups come first, in LONG_FIRST's order
     order = list(dict.fromkeys(conftest.group_of(it) for it in items))
     assert order[:len(conftest.LONG_FIRST)] == list(conftest.LONG_FIRST)
-
-
-def test_the_warmup_commands_are_valid_modarm_commands(tmp_path):
-    """tests/warmup.py (``make test``'s first step) ignores its commands' exit statuses, so a
-    renamed option or a moved example would make it warm nothing, silently: each of its
-    commands parses with modarm's own parser, and each example file it names exists."""
-    import sys
-
-    import pytest
-
-    from modarm.cli import build_parser
-
-    sys.path.insert(0, str(TOP.parent))
-    try:
-        import warmup
-    finally:
-        sys.path.remove(str(TOP.parent))
-    parser = build_parser()
-    assert len(warmup.COMMANDS) >= 10
-    for name, *commands in warmup.COMMANDS:
-        for args in commands:
-            argv = [a.replace("{out}", str(tmp_path)) for a in args]
-            parser.parse_args(argv)  # argparse exits (SystemExit) on an unknown option
-            for a in argv:
-                if a.startswith(f"{warmup.EX}/"):
-                    assert (warmup.ROOT / a).is_file(), (name, a)
-    with pytest.raises(SystemExit):  # the check can fail: an option modarm does not have
-        parser.parse_args(["design", "examples/paper-fig4.task", "--no-such-option"])
