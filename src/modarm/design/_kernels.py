@@ -877,8 +877,8 @@ def _lt(x, y):
 def conf_penalty(model, prob, targets, unit_starts, effort, bound, out_terms, out_raw, out_q):
     """:func:`conf_penalty_kernel` of :func:`lean_problem` ``(prob)``: a command compiles
     only the terms its task uses (the paper's tasks: no tolerance boxes, the isotropy)."""
-    return conf_penalty_kernel(model, lean_problem(prob, model.params.shape[0]), targets, unit_starts, effort, bound,
-                               out_terms, out_raw, out_q)
+    return conf_penalty_kernel(model, lean_problem(prob, model.params.shape[0]), targets,
+                               unit_starts, effort, bound, out_terms, out_raw, out_q)
 
 
 @njit(cache=True)
