@@ -681,7 +681,11 @@ def refine_posture(model, prob, point, Tt, rows, ik_tol, ik_iter, q, iters, ws, 
     else it shrinks. Stops at zero, after ``iters`` iterations or when the step is below
     ``min_step`` (each failed step multiplies it by 0.4, from 0.3 at the start); a failed
     step leaves ``q`` as it was, so the next iteration reuses its gradient (the very bits a
-    recomputation gives: the gradient is a function of ``q`` alone). The IK
+    recomputation gives: the gradient is a function of ``q`` alone). The projection after a
+    failed step uses the Jacobian of that failed trial (``ws.J``, which its
+    :func:`posture_terms` overwrote), not of ``q``: part of the penalty's definition. Using
+    ``q``'s instead made the Fig. 4 search worse (seeds 1-20: median 1,126 evaluations
+    against 700, max 4,527 against 3,016, `benchmarks/design.py`). The IK
     correction runs ``ik_iter`` iterations to ``ik_tol``.
     ``terms``/``raw`` describe ``q`` on return; ``ws`` is a :class:`PostureWork`, ``iw`` an
     :class:`~modarm.kinematics._kernels.IKWork`.
