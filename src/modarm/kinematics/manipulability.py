@@ -186,6 +186,156 @@ def isotropy_one(J):
     return math.exp(logdet / m)
 
 
+@njit(cache=True, _nrt=False)
+def isotropy6(J):
+    """:func:`isotropy_one` of a 6 x n ``J`` with the same operations in the same order (so
+    the same bits), unrolled on scalars and without its scratch allocation (the design
+    penalty's isotropy)."""
+    if J.shape[1] < 6:
+        return 0.0
+    a00 = 0.0
+    a10 = a11 = 0.0
+    a20 = a21 = a22 = 0.0
+    a30 = a31 = a32 = a33 = 0.0
+    a40 = a41 = a42 = a43 = a44 = 0.0
+    a50 = a51 = a52 = a53 = a54 = a55 = 0.0
+    for k in range(J.shape[1]):
+        j0 = J[0, k]
+        j1 = J[1, k]
+        j2 = J[2, k]
+        j3 = J[3, k]
+        j4 = J[4, k]
+        j5 = J[5, k]
+        a00 += j0 * j0
+        a10 += j1 * j0
+        a11 += j1 * j1
+        a20 += j2 * j0
+        a21 += j2 * j1
+        a22 += j2 * j2
+        a30 += j3 * j0
+        a31 += j3 * j1
+        a32 += j3 * j2
+        a33 += j3 * j3
+        a40 += j4 * j0
+        a41 += j4 * j1
+        a42 += j4 * j2
+        a43 += j4 * j3
+        a44 += j4 * j4
+        a50 += j5 * j0
+        a51 += j5 * j1
+        a52 += j5 * j2
+        a53 += j5 * j3
+        a54 += j5 * j4
+        a55 += j5 * j5
+    tr = 0.0
+    tr += a00
+    tr += a11
+    tr += a22
+    tr += a33
+    tr += a44
+    tr += a55
+    if not tr > 0.0:
+        return 0.0
+    mean = tr / 6
+    logdet = 0.0
+    s = a00
+    if not s > 1e-300:
+        return 0.0
+    l00 = math.sqrt(s)
+    logdet += math.log(s / mean)
+    s2 = a10
+    l10 = s2 / l00
+    s2 = a20
+    l20 = s2 / l00
+    s2 = a30
+    l30 = s2 / l00
+    s2 = a40
+    l40 = s2 / l00
+    s2 = a50
+    l50 = s2 / l00
+    s = a11
+    s -= l10 * l10
+    if not s > 1e-300:
+        return 0.0
+    l11 = math.sqrt(s)
+    logdet += math.log(s / mean)
+    s2 = a21
+    s2 -= l20 * l10
+    l21 = s2 / l11
+    s2 = a31
+    s2 -= l30 * l10
+    l31 = s2 / l11
+    s2 = a41
+    s2 -= l40 * l10
+    l41 = s2 / l11
+    s2 = a51
+    s2 -= l50 * l10
+    l51 = s2 / l11
+    s = a22
+    s -= l20 * l20
+    s -= l21 * l21
+    if not s > 1e-300:
+        return 0.0
+    l22 = math.sqrt(s)
+    logdet += math.log(s / mean)
+    s2 = a32
+    s2 -= l30 * l20
+    s2 -= l31 * l21
+    l32 = s2 / l22
+    s2 = a42
+    s2 -= l40 * l20
+    s2 -= l41 * l21
+    l42 = s2 / l22
+    s2 = a52
+    s2 -= l50 * l20
+    s2 -= l51 * l21
+    l52 = s2 / l22
+    s = a33
+    s -= l30 * l30
+    s -= l31 * l31
+    s -= l32 * l32
+    if not s > 1e-300:
+        return 0.0
+    l33 = math.sqrt(s)
+    logdet += math.log(s / mean)
+    s2 = a43
+    s2 -= l40 * l30
+    s2 -= l41 * l31
+    s2 -= l42 * l32
+    l43 = s2 / l33
+    s2 = a53
+    s2 -= l50 * l30
+    s2 -= l51 * l31
+    s2 -= l52 * l32
+    l53 = s2 / l33
+    s = a44
+    s -= l40 * l40
+    s -= l41 * l41
+    s -= l42 * l42
+    s -= l43 * l43
+    if not s > 1e-300:
+        return 0.0
+    l44 = math.sqrt(s)
+    logdet += math.log(s / mean)
+    s2 = a54
+    s2 -= l50 * l40
+    s2 -= l51 * l41
+    s2 -= l52 * l42
+    s2 -= l53 * l43
+    l54 = s2 / l44
+    s = a55
+    s -= l50 * l50
+    s -= l51 * l51
+    s -= l52 * l52
+    s -= l53 * l53
+    s -= l54 * l54
+    if not s > 1e-300:
+        return 0.0
+    l55 = math.sqrt(s)
+    logdet += math.log(s / mean)
+    return math.exp(logdet / 6)
+
+
 @njit(cache=True)
 def isotropy_flat(J):
     """Measure of isotropy for a flat batch J (N, m, n) -> (N,)."""

@@ -3,13 +3,12 @@
 import numpy as np
 
 from modarm._jit import njit
-from modarm.design import _kernels as DK
-from modarm.kinematics.manipulability import isotropy_one
+from modarm.kinematics.manipulability import isotropy6, isotropy_one
 
 
 @njit(cache=False)
 def _both(J):
-    return isotropy_one(J), DK.isotropy6(J)
+    return isotropy_one(J), isotropy6(J)
 
 
 def test_isotropy6_same_bits():
