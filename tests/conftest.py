@@ -24,16 +24,16 @@ if _HERE not in sys.path:
 #: the longest groups, long first (README chains are named by their first step's line; a
 #: name that matches no group is harmless, a test checks that each matches one). The first
 #: three need different kernel trees, so that the two workers do not compile the same kernels
-#: at the same time on a cold cache: in a clean-clone run with readme-line266 and
+#: at the same time on a cold cache: in a clean-clone run with readme-line272 and
 #: test_recheck_modules first, their first tests took 95-98 s each, for a 68-evaluation
 #: IMPROV design and its checks: mostly, it seems, both compiling the IMPROV kernel tree
 LONG_FIRST = (
     "tests/design/test_recheck_modules.py",             # IMPROV designs and rechecks
-    "readme-line592",                                   # FTWS, FT design, trajectory, 3-D view
-    "readme-line455",                                   # Fig. 4 design, library, sweep
-    "readme-line266",                                   # kit workflow: IMPROV design, ft-check
+    "readme-line598",                                   # FTWS, FT design, trajectory, 3-D view
+    "readme-line461",                                   # Fig. 4 design, library, sweep
+    "readme-line272",                                   # kit workflow: IMPROV design, ft-check
     "tests/export/test_cobra_export.py",
-    "readme-line317",                                   # IMPROV FT design
+    "readme-line323",                                   # IMPROV FT design
     "tests/design_ft/test_ft_design.py",
     "tests/hardening/test_hardening_reproducers.py",
     "tests/geometry/test_mesh.py",
