@@ -23,7 +23,7 @@ from modarm.design._kernels import box_excess
 from modarm.geometry._kernels import skeleton_penetration_posture
 from modarm.kinematics._kernels import (
     frames_into,
-    ik_solve_one,
+    ik_solve_fast,
     ik_work,
     jacobian_into,
     pose_error_into,
@@ -300,7 +300,7 @@ def ft_kernel(model, prob, targets, postures, reached, sets, angles, unit_starts
                         if not locked[i]:
                             q0[m] = postures[p, i]
                             m += 1
-                ik_solve_one(rod, Tt, q0, rows, max_iter, ik_tp, ik_tr, qb, iw)
+                ik_solve_fast(rod, Tt, q0, rows, max_iter, ik_tp, ik_tr, qb, iw)
                 best = _margin_score(rod, prob, p, Tt, qb, F, T, Rerr, e, pts, raw, bw, sigma_req,
                                      J, Jc)
                 s = -1 if (w >= 0 and okA[w]) else 0
@@ -315,7 +315,7 @@ def ft_kernel(model, prob, targets, postures, reached, sets, angles, unit_starts
                             else:
                                 q0[m] = lo[m] + (hi[m] - lo[m]) * unit_starts[s, i]
                             m += 1
-                    ik_solve_one(rod, Tt, q0, rows, max_iter, ik_tp, ik_tr, qt, iw)
+                    ik_solve_fast(rod, Tt, q0, rows, max_iter, ik_tp, ik_tr, qt, iw)
                     v = _margin_score(rod, prob, p, Tt, qt, F, T, Rerr, e, pts, raw, bw,
                                       sigma_req, J, Jc)
                     if v < best:
