@@ -137,3 +137,35 @@ def test_chol_solve6_same_bits():
         if ok1:
             np.testing.assert_array_equal(_bits(b1), _bits(b2))
     assert 0 < n_fail < 3000
+
+
+@njit(cache=False)
+def _chol_shifted(A, b, lam):
+    A1 = A.copy()
+    for i in range(6):
+        A1[i, i] += lam
+    b1 = b.copy()
+    ok1 = K._chol_solve6(A1, b1)
+    b2 = b.copy()
+    ok2 = K._chol_solve6(A, b2, lam)
+    return ok1, b1, ok2, b2
+
+
+def test_chol_solve6_shift_is_the_damped_diagonal():
+    """ik_pose keeps J J^T across rejected steps and passes the damping as ``shift``: the
+    same bits as adding it to the diagonal first (what _lm_step did)."""
+    rng = np.random.default_rng(12)
+    n_ok = 0
+    for i in range(2000):
+        M = rng.normal(size=(6, rng.integers(3, 9))) * 10.0 ** rng.uniform(-4, 4)
+        A = M @ M.T
+        if i % 5 == 0:
+            A[4, 4] = -abs(A[4, 4]) - 1.0   # not positive definite for small shifts
+        lam = 10.0 ** rng.uniform(-14, 2)
+        b = rng.normal(size=6)
+        ok1, b1, ok2, b2 = _chol_shifted(A, b, lam)
+        assert ok1 == ok2
+        n_ok += ok1
+        if ok1:
+            np.testing.assert_array_equal(_bits(b1), _bits(b2))
+    assert 0 < n_ok < 2000

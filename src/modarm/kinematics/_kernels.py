@@ -731,15 +731,18 @@ def ik_solve_flat_parallel(model, targets, q0, rows, max_iter, tol_pos, tol_rot,
 
 
 @njit(cache=True, _nrt=False)
-def _chol_solve6(A, b):
-    """:func:`_chol_solve` of a 6 x 6 ``A`` (the same operations in the same order, so the
-    same ``b`` and return), unrolled on scalars; ``A`` is read, not overwritten."""
-    a00 = A[0, 0]
-    a10, a11 = A[1, 0], A[1, 1]
-    a20, a21, a22 = A[2, 0], A[2, 1], A[2, 2]
-    a30, a31, a32, a33 = A[3, 0], A[3, 1], A[3, 2], A[3, 3]
-    a40, a41, a42, a43, a44 = A[4, 0], A[4, 1], A[4, 2], A[4, 3], A[4, 4]
-    a50, a51, a52, a53, a54, a55 = A[5, 0], A[5, 1], A[5, 2], A[5, 3], A[5, 4], A[5, 5]
+def _chol_solve6(A, b, shift=0.0):
+    """:func:`_chol_solve` of the 6 x 6 ``A + shift I`` (the same operations in the same
+    order, so the same ``b`` and return as when ``shift`` is added to the diagonal first),
+    unrolled on scalars; ``A`` is read, not overwritten (a damped solver keeps its Gram
+    matrix across damping changes)."""
+    a00 = A[0, 0] + shift
+    a10, a11 = A[1, 0], A[1, 1] + shift
+    a20, a21, a22 = A[2, 0], A[2, 1], A[2, 2] + shift
+    a30, a31, a32, a33 = A[3, 0], A[3, 1], A[3, 2], A[3, 3] + shift
+    a40, a41, a42, a43, a44 = A[4, 0], A[4, 1], A[4, 2], A[4, 3], A[4, 4] + shift
+    a50, a51, a52, a53, a54 = A[5, 0], A[5, 1], A[5, 2], A[5, 3], A[5, 4]
+    a55 = A[5, 5] + shift
     s = a00
     if not s > 0.0:
         return False
@@ -893,10 +896,12 @@ def _chol_solve6(A, b):
 
 
 @njit(cache=True, _nrt=False)
-def _lm_step_pose(J, e, dof, lam, w, weighted, A, y, g, dx):
+def _lm_step_pose(J, e, dof, lam, w, weighted, A, y, g, dx, have_gram=False):
     """:func:`_lm_step` for the rows ``[0, 1, 2, 3, 4, 5]`` and ``dof >= 6`` (its m x m form),
     the same operations in the same order; ``weighted`` False when every ``w`` is 1 (the
-    multiplications by it, exact, are left out)."""
+    multiplications by it, exact, are left out). ``A`` is left holding the Gram matrix
+    ``J W J^T`` without the damping; ``have_gram``: it already holds the unweighted one of
+    this ``J`` (a step rejected, tried again with more damping), not computed again."""
     for j in range(dof):
         s = 0.0
         for r in range(6):
@@ -910,7 +915,7 @@ def _lm_step_pose(J, e, dof, lam, w, weighted, A, y, g, dx):
                     s += J[a_, j] * J[b_, j] * w[j]
                 A[a_, b_] = s
                 A[b_, a_] = s
-    else:
+    elif not have_gram:
         # the 21 sums side by side (each over the columns in order, from 0.0)
         s00 = 0.0
         s10 = s11 = 0.0
@@ -983,9 +988,8 @@ def _lm_step_pose(J, e, dof, lam, w, weighted, A, y, g, dx):
         A[4, 5] = s54
         A[5, 5] = s55
     for a_ in range(6):
-        A[a_, a_] += lam
         y[a_] = e[a_]
-    if not _chol_solve6(A, y):
+    if not _chol_solve6(A, y, lam):
         return False
     for j in range(dof):
         s = 0.0
@@ -1047,15 +1051,18 @@ def ik_pose(model, Tt, q_start, max_iter, tol_pos, tol_rot, q_out, ws):
     success = pe <= tol_pos and re <= tol_rot
     status = IK_MAX_ITER
     need_jac = False   # F and T hold q's frames, J does not yet hold its Jacobian
+    gram = False       # A holds the unweighted Gram matrix of J
     while not success and it < max_iter:
         if need_jac:
             jacobian_into(F, model, T, J)
             need_jac = False
+            gram = False
         for j in range(dof):
             w[j] = 1.0
         weighted = False
         for _pass in range(4):
-            ok = _lm_step_pose(J, e, dof, lam, w, weighted, A, y, g, dx)
+            ok = _lm_step_pose(J, e, dof, lam, w, weighted, A, y, g, dx, gram and not weighted)
+            gram = not weighted
             if not ok:
                 break
             changed = False
