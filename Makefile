@@ -60,6 +60,7 @@ reproduce: setup
 
 ## bench: every benchmark with --record, then benchmarks/RESULTS.md and the README's tables
 ## from the records (BASELINE=DIR: a checkout of the previous code, for the ratios;
+## demo_time.py times `make demo` on a fresh clone (about a minute, wheels from the registry);
 ## CI_TIME=1 also times .ci/run on a fresh clone, about 12 minutes; TIMOR_GA=1 reruns timor's
 ## GA beside modarm in benchmarks/cobra.py, about 50 minutes, else its last record is kept;
 ## cobra.py checks the exported solutions with timor's checker when MODARM_TIMOR_PYTHON is set)
@@ -78,6 +79,7 @@ bench: setup-test
 	$(BIN)/python benchmarks/trajectory.py --record $(if $(BASELINE),--baseline $(BASELINE))
 	$(BIN)/python benchmarks/scale.py --record
 	$(BIN)/python benchmarks/first_run.py --record
+	$(BIN)/python benchmarks/demo_time.py --record
 	$(if $(CI_TIME),$(BIN)/python benchmarks/ci_time.py --record)
 	$(BIN)/python benchmarks/reproduce.py --record
 	$(BIN)/python benchmarks/certify.py --record

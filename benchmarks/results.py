@@ -28,7 +28,8 @@ README = ROOT / "README.md"
 
 #: the order of the performance table (record names; records not listed come last, sorted)
 ORDER = ("kinematics", "geometry", "design", "design-fast", "ftdesign", "ftdesign-margin",
-         "ftws", "ftws_certify", "trajectory", "first_run", "ci_time", "scale", "reproduce")
+         "ftws", "ftws_certify", "trajectory", "first_run", "demo_time", "ci_time", "scale",
+         "reproduce")
 
 
 def load_records(folder: Path = RESULTS_DIR) -> list[dict]:
