@@ -60,6 +60,20 @@ def _head() -> str:
     return commit()
 
 
+def fresh_clone(tmp: str) -> tuple[Path, str, dict]:
+    """A clone of this repository's HEAD in ``tmp`` for a fresh-machine benchmark: its path,
+    its commit (the one measured; the checkout may move on while the benchmark runs) and an
+    environment without this checkout's venv and paths (``VIRTUAL_ENV``, ``PYTHONPATH``,
+    ``NUMBA_*``)."""
+    clone = Path(tmp) / "modarm"
+    subprocess.run(["git", "clone", "-q", str(ROOT), str(clone)], check=True)
+    head = subprocess.run(["git", "-C", str(clone), "rev-parse", "--short=10", "HEAD"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    env = {k: v for k, v in os.environ.items()
+           if not k.startswith(("VIRTUAL_ENV", "PYTHONPATH", "NUMBA_"))}
+    return clone, head, env
+
+
 def commit() -> str:
     """The commit measured; ``+dirty`` when src/ or benchmarks/ (but the records themselves)
     differ from it."""

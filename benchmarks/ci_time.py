@@ -10,16 +10,12 @@ Targets: under 15 minutes on 2 cores (CI); issue 16: ``make test`` in 4 minutes 
 from __future__ import annotations
 
 import argparse
-import os
 import re
 import subprocess
 import tempfile
 import time
-from pathlib import Path
 
-from _record import Recorder
-
-ROOT = Path(__file__).resolve().parents[1]
+from _record import Recorder, fresh_clone
 
 
 def main() -> int:
@@ -27,13 +23,7 @@ def main() -> int:
     ap.add_argument("--record", action="store_true", help="save the performance table's row (benchmarks/results/)")
     rec = Recorder("ci_time") if ap.parse_args().record else None
     with tempfile.TemporaryDirectory() as tmp:
-        clone = Path(tmp) / "modarm"
-        subprocess.run(["git", "clone", "-q", str(ROOT), str(clone)], check=True)
-        # the commit measured is the clone's (the checkout may move on while this runs)
-        head = subprocess.run(["git", "-C", str(clone), "rev-parse", "--short=10", "HEAD"],
-                              capture_output=True, text=True, check=True).stdout.strip()
-        env = {k: v for k, v in os.environ.items() if not k.startswith(("VIRTUAL_ENV",
-                                                                          "PYTHONPATH"))}
+        clone, head, env = fresh_clone(tmp)
         t0 = time.perf_counter()
         r = subprocess.run(["bash", ".ci/run"], cwd=clone, env=env, capture_output=True,
                            text=True, check=False)

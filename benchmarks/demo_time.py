@@ -14,15 +14,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import subprocess
 import tempfile
 import time
-from pathlib import Path
 
-from _record import Recorder
+from _record import Recorder, fresh_clone
 
-ROOT = Path(__file__).resolve().parents[1]
 OUTPUTS = ("paper-fig4-design.json", "paper-fig4-design.png", "paper-fig4-design.urdf")
 
 
@@ -35,12 +32,8 @@ def main() -> int:
     args = ap.parse_args()
     rec = Recorder("demo_time") if args.record else None
     with tempfile.TemporaryDirectory() as tmp:
-        clone = Path(tmp) / "modarm"
-        subprocess.run(["git", "clone", "-q", str(ROOT), str(clone)], check=True)
-        head = subprocess.run(["git", "-C", str(clone), "rev-parse", "--short=10", "HEAD"],
-                              capture_output=True, text=True, check=True).stdout.strip()
-        env = {k: v for k, v in os.environ.items()
-               if not k.startswith(("VIRTUAL_ENV", "PYTHONPATH", "NUMBA_", "PIP_"))}
+        clone, head, env = fresh_clone(tmp)
+        env = {k: v for k, v in env.items() if not k.startswith("PIP_")}
         if not args.pip_cache:
             env["PIP_NO_CACHE_DIR"] = "1"
         t0 = time.perf_counter()

@@ -17,24 +17,24 @@ from modarm.kinematics import fk
 
 
 @njit(cache=False)
+def _put(r, res):
+    """An IK's returns ``(success, pe, re, iterations, status)`` into the row ``r``."""
+    r[0] = res[0]
+    r[1] = res[1]
+    r[2] = res[2]
+    r[3] = res[3]
+    r[4] = res[4]
+
+
+@njit(cache=False)
 def _solve_both(model, targets, starts, rows, max_iter, tol_pos, tol_rot, q_a, q_b, r_a, r_b):
     dof = starts.shape[1]
     ws = K.ik_work(model.params.shape[0], dof)
     for i in range(starts.shape[0]):
-        ok, pe, re, it, st = K.ik_solve_one(model, targets[i], starts[i], rows, max_iter,
-                                            tol_pos, tol_rot, q_a[i], ws)
-        r_a[i, 0] = ok
-        r_a[i, 1] = pe
-        r_a[i, 2] = re
-        r_a[i, 3] = it
-        r_a[i, 4] = st
-        ok, pe, re, it, st = K.ik_solve_fast(model, targets[i], starts[i], rows, max_iter,
-                                             tol_pos, tol_rot, q_b[i], ws)
-        r_b[i, 0] = ok
-        r_b[i, 1] = pe
-        r_b[i, 2] = re
-        r_b[i, 3] = it
-        r_b[i, 4] = st
+        _put(r_a[i], K.ik_solve_one(model, targets[i], starts[i], rows, max_iter, tol_pos,
+                                    tol_rot, q_a[i], ws))
+        _put(r_b[i], K.ik_solve_fast(model, targets[i], starts[i], rows, max_iter, tol_pos,
+                                     tol_rot, q_b[i], ws))
 
 
 def _bits(x):
